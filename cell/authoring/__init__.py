@@ -1,0 +1,1 @@
+"""Authoring tools that write scene folders: parts, tables, textures. Scenes are data once written."""

@@ -1,0 +1,145 @@
+"""Scene folders and the compiled cell: the scene's MJCF with the robot, the camera tool attached."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from cell.camera_tool import CAMERA_NAME, OPTICAL_SITE, CameraSpec, add_free_camera, attach_camera_tool
+from cell.errors import NameNotFoundError, SceneError
+from cell.names import id_of, names_of
+from cell.robot import ROBOTS_DIR, RobotDescription
+
+SCENE_FILES = ("scene.xml", "workpiece.xml", "seam.csv", "markers.json")
+ROBOT_TEXT = "cell/robot"  # <custom><text name="cell/robot" data="FOLDER"/> names the robot under robots/
+WORKPIECE_BODY = "workpiece/workpiece"  # scene.xml attaches workpiece.xml's body 'workpiece' with prefix 'workpiece/'
+WELD_PREFIX = "weld"  # every weld bead geom's own name starts with this
+
+
+def check_scene_folder(scene_dir: Path) -> Path:
+    """The scene folder, or a SceneError naming what is missing."""
+    scene_dir = Path(scene_dir)
+    if not scene_dir.is_dir():
+        raise SceneError(f"scene folder {scene_dir} does not exist")
+    missing = [name for name in SCENE_FILES if not (scene_dir / name).is_file()]
+    if missing:
+        raise SceneError(f"scene folder {scene_dir} lacks {', '.join(missing)}; a scene folder holds "
+                         f"{', '.join(SCENE_FILES)} (see DESIGN.md, on-disk contracts)")
+    return scene_dir
+
+
+def _robot_of(spec: mujoco.MjSpec, scene_xml: Path) -> RobotDescription:
+    texts = {t.name: t.data for t in spec.texts}
+    if ROBOT_TEXT not in texts:
+        raise SceneError(f"{scene_xml} does not say which robot it carries: add "
+                         f'<custom><text name="{ROBOT_TEXT}" data="ur5e"/></custom>')
+    return RobotDescription.load(ROBOTS_DIR / texts[ROBOT_TEXT])
+
+
+@dataclass
+class Cell:
+    """A compiled cell. ``model`` is never edited after compilation; the spec stays for editing
+    copies. Names of robot elements here carry the robot's prefix (``ur5e/...``).
+    """
+
+    scene_dir: Path
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    robot: RobotDescription
+    camera: CameraSpec
+    robot_prefix: str
+    qpos_indices: np.ndarray = field(init=False)
+    actuator_ids: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.qpos_indices = np.array([self.model.jnt_qposadr[id_of(self.model, "joint", self.robot_prefix + j)]
+                                      for j in self.robot.joints])
+        self.actuator_ids = np.array([id_of(self.model, "actuator", self.robot_prefix + a)
+                                      for a in self.robot.actuators])
+
+    @property
+    def flange_site(self) -> str:
+        return self.robot_prefix + self.robot.flange_site
+
+    @property
+    def camera_name(self) -> str:
+        return CAMERA_NAME
+
+    @property
+    def optical_site(self) -> str:
+        return OPTICAL_SITE
+
+    @property
+    def base_body(self) -> str:
+        return self.robot_prefix + self.robot.base_body
+
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper joint position limits in rad, (dof,) each."""
+        ids = [id_of(self.model, "joint", self.robot_prefix + j) for j in self.robot.joints]
+        return self.model.jnt_range[ids, 0].copy(), self.model.jnt_range[ids, 1].copy()
+
+    def home_key(self) -> str:
+        """The scene's own 'home' key if it has one (mounting changes what home means), else the robot's."""
+        keys = names_of(self.model, "key")
+        return "home" if "home" in keys else self.robot_prefix + self.robot.home_key
+
+    def make_data(self, key: str | None = None) -> mujoco.MjData:
+        """Fresh data at the named keyframe (default: home), forward kinematics done."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(self.model, data, id_of(self.model, "key", key or self.home_key()))
+        mujoco.mj_forward(self.model, data)
+        return data
+
+    def set_joints(self, data: mujoco.MjData, q: np.ndarray) -> None:
+        """Put the arm at q (rad) and hold it there: qpos and position-actuator targets."""
+        data.qpos[self.qpos_indices] = q
+        data.qvel[:] = 0.0
+        data.ctrl[self.actuator_ids] = q
+        mujoco.mj_forward(self.model, data)
+
+    def weld_geom_ids(self) -> np.ndarray:
+        ids = [i for i, name in enumerate(names_of(self.model, "geom"))
+               if name.split("/")[-1].startswith(WELD_PREFIX)]
+        if not ids:
+            raise SceneError(f"{self.scene_dir / 'workpiece.xml'} has no weld geom: name every bead geom "
+                             f"'{WELD_PREFIX}...'")
+        return np.array(ids)
+
+    def T_world_workpiece(self, data: mujoco.MjData) -> np.ndarray:
+        body = data.body(self.model.body(id_of(self.model, "body", WORKPIECE_BODY)).id)
+        T = np.eye(4)
+        T[:3, :3] = body.xmat.reshape(3, 3)
+        T[:3, 3] = body.xpos
+        return T
+
+
+def _load_spec(path: Path) -> mujoco.MjSpec:
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except ValueError as err:
+        raise SceneError(f"{path} does not compile: {err}") from err
+
+
+def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec()) -> Cell:
+    """Compile the scene with its robot, the camera tool on the flange and a free world camera."""
+    scene_dir = check_scene_folder(scene_dir)
+    scene_xml = scene_dir / "scene.xml"
+    spec = _load_spec(scene_xml)
+    robot = _robot_of(spec, scene_xml)
+    prefix = robot.name + "/"
+    site_names = [s.name for s in spec.sites]
+    if prefix + robot.flange_site not in site_names:
+        raise NameNotFoundError("site", prefix + robot.flange_site, site_names, where=str(scene_xml)) from None
+    attach_camera_tool(spec, prefix + robot.flange_site, camera)
+    add_free_camera(spec, camera)
+    # the offscreen buffer must hold the camera's image
+    spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, camera.width_px)
+    spec.visual.global_.offheight = max(spec.visual.global_.offheight, camera.height_px)
+    try:
+        model = spec.compile()
+    except ValueError as err:
+        raise SceneError(f"{scene_xml} does not compile with the camera tool attached: {err}") from err
+    return Cell(scene_dir=scene_dir, spec=spec, model=model, robot=robot, camera=camera, robot_prefix=prefix)

@@ -1,0 +1,1 @@
+"""weldmap: photos in, seam map and scan path out. Robot- and simulator-agnostic."""
