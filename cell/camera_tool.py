@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from cell.errors import NameNotFoundError
 from weldmap.camera import PinholeCamera
 
 TOOL_PREFIX = "camera_tool/"
@@ -52,11 +53,9 @@ class CameraSpec:
         return PinholeCamera(self.width_px, self.height_px, f, f, self.width_px / 2 - 0.5, self.height_px / 2 - 0.5)
 
 
-def _camera_tool_spec(camera: CameraSpec) -> mujoco.MjSpec:
-    """The bracket, camera body and lens as their own small spec, frame = the flange frame."""
-    tool = mujoco.MjSpec()
-    tool.compiler.degree = False
-    bracket = tool.worldbody.add_body(name="bracket", gravcomp=1.0)
+def _add_camera_tool(bracket: mujoco.MjsBody, camera: CameraSpec) -> None:
+    """Fill the bracket body (its frame is the flange frame) with the camera tool's parts."""
+    p = TOOL_PREFIX
     ox, oy, oz = camera.offset_flange_m
     bracket.explicitinertial = True
     bracket.mass = camera.mass_kg
@@ -66,33 +65,39 @@ def _camera_tool_spec(camera: CameraSpec) -> mujoco.MjSpec:
     aluminium = [0.70, 0.71, 0.73, 1.0]
     body_black = [0.10, 0.10, 0.11, 1.0]
     # flange plate, then an arm along +x to the camera housing
-    bracket.add_geom(name="plate", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.032, 0.004, 0],
+    bracket.add_geom(name=p + "plate", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.032, 0.004, 0],
                      pos=[0, 0, 0.004], rgba=aluminium, **visual)
-    bracket.add_geom(name="arm", type=mujoco.mjtGeom.mjGEOM_BOX, size=[(ox + 0.02) / 2, 0.02, 0.004],
+    bracket.add_geom(name=p + "arm", type=mujoco.mjtGeom.mjGEOM_BOX, size=[(ox + 0.02) / 2, 0.02, 0.004],
                      pos=[(ox - 0.01) / 2, oy, 0.012], rgba=aluminium, **visual)
     housing_center = [ox, oy, oz - 0.03]
-    bracket.add_geom(name="housing", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.02, 0.03, 0.022],
+    bracket.add_geom(name=p + "housing", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.02, 0.03, 0.022],
                      pos=housing_center, rgba=body_black, **visual)
-    bracket.add_geom(name="lens", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.012, 0.006, 0],
+    bracket.add_geom(name=p + "lens", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.012, 0.006, 0],
                      pos=[ox, oy, oz - 0.006], rgba=body_black, **visual)
     collision = dict(group=3, rgba=[0.9, 0.2, 0.2, 0.3])
-    bracket.add_geom(name="collision_arm", type=mujoco.mjtGeom.mjGEOM_BOX, size=[(ox + 0.03) / 2, 0.025, 0.01],
+    bracket.add_geom(name=p + "collision_arm", type=mujoco.mjtGeom.mjGEOM_BOX, size=[(ox + 0.03) / 2, 0.025, 0.01],
                      pos=[(ox - 0.01) / 2, oy, 0.01], **collision)
-    bracket.add_geom(name="collision_housing", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.025, 0.035, 0.032],
+    bracket.add_geom(name=p + "collision_housing", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.025, 0.035, 0.032],
                      pos=[ox, oy, oz - 0.024], **collision)
     # optical frame (OpenCV): z along the optical axis, y down in the image
-    bracket.add_site(name="optical", pos=[ox, oy, oz], size=[0.004, 0, 0], group=4)
+    bracket.add_site(name=p + "optical", pos=[ox, oy, oz], size=[0.004, 0, 0], group=4)
     # MuJoCo's camera looks down its -z with +y up: half a turn about x from the optical frame
-    bracket.add_camera(name="camera", pos=[ox, oy, oz], quat=[0, 1, 0, 0], fovy=camera.vertical_fov_deg,
+    bracket.add_camera(name=p + "camera", pos=[ox, oy, oz], quat=[0, 1, 0, 0], fovy=camera.vertical_fov_deg,
                        resolution=[camera.width_px, camera.height_px])
-    return tool
 
 
-def attach_camera_tool(spec: mujoco.MjSpec, flange_site: str, camera: CameraSpec) -> None:
-    """Attach the camera tool at the named flange site of ``spec``; names get ``camera_tool/``."""
+def attach_camera_tool(spec: mujoco.MjSpec, flange_site: str, camera: CameraSpec, where: str = "the model") -> None:
+    """Attach the camera tool at the named flange site of ``spec``; its names start with ``camera_tool/``.
+
+    The bracket becomes a child body of the flange's body at the site's pose, rather than an
+    attached sub-spec: attaching wraps it in an MJCF <frame>, which Pinocchio's MJCF reader
+    skips, and the kinematics must see the same tool as MuJoCo.
+    """
     site = spec.site(flange_site)
-    tool = _camera_tool_spec(camera)
-    site.attach_body(tool.body("bracket"), TOOL_PREFIX, "")
+    if site is None:
+        raise NameNotFoundError("site", flange_site, [s.name for s in spec.sites], where=where)
+    bracket = site.parent.add_body(name=TOOL_PREFIX + "bracket", pos=site.pos, quat=site.quat, gravcomp=1.0)
+    _add_camera_tool(bracket, camera)
 
 
 def add_free_camera(spec: mujoco.MjSpec, camera: CameraSpec) -> None:

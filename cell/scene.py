@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from cell.camera_tool import CAMERA_NAME, OPTICAL_SITE, CameraSpec, add_free_camera, attach_camera_tool
-from cell.errors import NameNotFoundError, SceneError
+from cell.errors import SceneError
 from cell.names import id_of, names_of
 from cell.robot import ROBOTS_DIR, RobotDescription
 
@@ -129,11 +129,8 @@ def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec()) -> Cell:
     scene_xml = scene_dir / "scene.xml"
     spec = _load_spec(scene_xml)
     robot = _robot_of(spec, scene_xml)
-    prefix = robot.name + "/"
-    site_names = [s.name for s in spec.sites]
-    if prefix + robot.flange_site not in site_names:
-        raise NameNotFoundError("site", prefix + robot.flange_site, site_names, where=str(scene_xml)) from None
-    attach_camera_tool(spec, prefix + robot.flange_site, camera)
+    prefix = robot.name + "/"  # scene.xml attaches the robot with its name as prefix
+    attach_camera_tool(spec, prefix + robot.flange_site, camera, where=str(scene_xml))
     add_free_camera(spec, camera)
     # the offscreen buffer must hold the camera's image
     spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, camera.width_px)

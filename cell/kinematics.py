@@ -1,0 +1,81 @@
+"""Arm kinematics with Pinocchio, built from the same MJCF and camera tool as the MuJoCo cell."""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from cell.camera_tool import OPTICAL_SITE, attach_camera_tool
+from cell.errors import NameNotFoundError
+from cell.names import id_of
+from cell.scene import Cell
+from cell.transforms import make_T
+
+
+def _arm_with_tool_mjcf(cell: Cell) -> str:
+    """MJCF text of the robot alone with the cell's camera tool attached, in the robot's base frame."""
+    spec = mujoco.MjSpec.from_file(str(cell.robot.mjcf))
+    attach_camera_tool(spec, cell.robot.flange_site, cell.camera, where=str(cell.robot.mjcf))
+    spec.compile()
+    return spec.to_xml()
+
+
+@dataclass
+class ArmKinematics:
+    """Forward kinematics and frame Jacobians of the arm in the world frame of the cell.
+
+    Pinocchio works in the robot's base frame; T_world_base (from the compiled cell, where
+    the base is welded to the world) carries results into the world frame.
+    """
+
+    model: pin.Model
+    data: pin.Data
+    T_world_base: np.ndarray
+    q_indices: np.ndarray  # position of each of the robot's joints (robot.json order) in Pinocchio's q
+    frame_ids: dict[str, int]
+
+    @classmethod
+    def from_cell(cls, cell: Cell) -> ArmKinematics:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / f"{cell.robot.name}_with_camera_tool.xml"
+            path.write_text(_arm_with_tool_mjcf(cell))
+            model = pin.buildModelFromMJCF(str(path))
+        data = model.createData()
+        q_indices = np.array([model.joints[model.getJointId(j)].idx_q for j in cell.robot.joints])
+        frames = {"flange": cell.robot.flange_site, "camera": OPTICAL_SITE}
+        frame_ids = {}
+        for key, name in frames.items():
+            if not model.existFrame(name):
+                raise NameNotFoundError("frame", name, [f.name for f in model.frames], where="the Pinocchio model")
+            frame_ids[key] = model.getFrameId(name)
+        mj_data = mujoco.MjData(cell.model)
+        mujoco.mj_kinematics(cell.model, mj_data)
+        base = mj_data.body(id_of(cell.model, "body", cell.base_body))
+        T_world_base = make_T(base.xmat.reshape(3, 3).copy(), base.xpos.copy())
+        return cls(model=model, data=data, T_world_base=T_world_base, q_indices=q_indices, frame_ids=frame_ids)
+
+    def _pin_q(self, q: np.ndarray) -> np.ndarray:
+        q_pin = pin.neutral(self.model)
+        q_pin[self.q_indices] = q
+        return q_pin
+
+    def forward(self, q: np.ndarray, frame: str = "camera") -> np.ndarray:
+        """T_world_<frame> at joint angles q (rad, robot.json order); frame is 'camera' or 'flange'.
+
+        'camera' is the OpenCV optical frame of the tool camera.
+        """
+        pin.framesForwardKinematics(self.model, self.data, self._pin_q(q))
+        return self.T_world_base @ self.data.oMf[self.frame_ids[frame]].homogeneous
+
+    def jacobian_local(self, q: np.ndarray, frame: str = "camera") -> np.ndarray:
+        """(6, dof) Jacobian of the frame's twist in its own frame (linear first), columns in robot.json order."""
+        q_pin = self._pin_q(q)
+        pin.computeJointJacobians(self.model, self.data, q_pin)
+        pin.updateFramePlacements(self.model, self.data)
+        J = pin.getFrameJacobian(self.model, self.data, self.frame_ids[frame], pin.ReferenceFrame.LOCAL)
+        return J[:, self.q_indices]
