@@ -64,8 +64,12 @@ class CellRenderer:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def render(self, data: mujoco.MjData, camera: str | None = None, T_world_cam: np.ndarray | None = None) -> Frame:
-        """Render from the named camera (default: the tool camera) or from an OpenCV pose T_world_cam."""
+    def render(self, data: mujoco.MjData, camera: str | None = None, T_world_cam: np.ndarray | None = None,
+               shadows: bool = True) -> Frame:
+        """Render from the named camera (default: the tool camera) or from an OpenCV pose T_world_cam.
+
+        shadows=False is for geometry checks, where a shadow edge would only bias a detector.
+        """
         model = self.cell.model
         if T_world_cam is not None:
             # the free camera hangs in the world body, so its model pose is its world pose
@@ -79,6 +83,7 @@ class CellRenderer:
             raise NameNotFoundError("camera", camera, names_of(model, "camera"))
         r = self._renderer
         r.update_scene(data, camera=camera)
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
         rgb = r.render().copy()
         r.enable_depth_rendering()
         r.update_scene(data, camera=camera)

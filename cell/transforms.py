@@ -49,5 +49,7 @@ def mat_to_quat_wxyz(R: np.ndarray) -> np.ndarray:
 
 
 def rotation_angle_rad(R: np.ndarray) -> float:
-    """Angle of a rotation matrix, robust near 0 and pi."""
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+    """Angle of a rotation matrix; atan2 keeps full precision near 0, where arccos of the trace loses it."""
+    sin_part = 0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    cos_part = 0.5 * (np.trace(R) - 1.0)
+    return float(np.arctan2(sin_part, cos_part))
