@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -123,11 +124,18 @@ def _load_spec(path: Path) -> mujoco.MjSpec:
         raise SceneError(f"{path} does not compile: {err}") from err
 
 
-def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec()) -> Cell:
-    """Compile the scene with its robot, the camera tool on the flange and a free world camera."""
+def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec(),
+              edit: Callable[[mujoco.MjSpec], None] | None = None) -> Cell:
+    """Compile the scene with its robot, the camera tool on the flange and a free world camera.
+
+    edit, if given, changes the scene's spec before anything is attached (e.g. moves the
+    robot's mount frame for a layout study).
+    """
     scene_dir = check_scene_folder(scene_dir)
     scene_xml = scene_dir / "scene.xml"
     spec = _load_spec(scene_xml)
+    if edit is not None:
+        edit(spec)
     robot = _robot_of(spec, scene_xml)
     prefix = robot.name + "/"  # scene.xml attaches the robot with its name as prefix
     attach_camera_tool(spec, prefix + robot.flange_site, camera, where=str(scene_xml))

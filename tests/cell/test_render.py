@@ -8,6 +8,7 @@ import pytest
 import trimesh
 
 from cell.transforms import apply, invert, look_at
+from cell.visibility import visible_points
 from weldmap.ground_truth import read_seam_csv
 from weldmap.markers import ARUCO_DICTIONARIES, MarkerLayout
 
@@ -50,15 +51,8 @@ def test_depth_above_tube_top_face_equals_the_distance(default_cell, renderer, d
 def _visible_seam_pixels(cell, frame, data):
     truth = read_seam_csv(DEFAULT_SCENE / "seam.csv")
     points_world = apply(cell.T_world_workpiece(data), truth.points_m[~truth.hidden])
-    points_cam = apply(invert(frame.T_world_cam), points_world)
-    uv = frame.intrinsics.project(points_cam)
-    h, w = frame.depth_m.shape
-    px = np.round(uv).astype(int)
-    inside = (points_cam[:, 2] > 0) & (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
-    px, z = px[inside], points_cam[inside, 2]
-    # visible: nothing nearer than the seam point along its pixel's ray
-    visible = frame.depth_m[px[:, 1], px[:, 0]] > z - 1.5e-3
-    return px[visible]
+    seen, px = visible_points(frame, points_world)
+    return px[seen]
 
 
 @pytest.mark.parametrize("az_deg,el_deg", [(-90, 35), (0, 40), (135, 45), (-60, 80)])

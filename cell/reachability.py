@@ -1,0 +1,93 @@
+"""Whether the arm can take the camera to a view: IK, joint limits and clearance from everything else."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from cell.ik import IKOptions, solve_ik_all
+from cell.kinematics import ArmKinematics
+from cell.scene import Cell
+
+TOOL_BODY_PREFIX = "camera_tool/"
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Outcome for one view. q: joint angles (rad) when reachable; reason: why not, else ''."""
+
+    reachable: bool
+    q: np.ndarray | None
+    reason: str = ""
+    clearance_m: float = np.inf
+
+
+class ReachChecker:
+    """IK plus a clearance check between the arm and tool geoms and the rest of the cell.
+
+    Clearance is measured with ``mj_geomDistance`` between collision geoms, so the safety
+    margin does not alter the simulated contacts.
+    """
+
+    def __init__(self, cell: Cell, margin_m: float = 0.01, ik: IKOptions = IKOptions()):
+        self.cell, self.margin_m, self.ik = cell, margin_m, ik
+        self.kin = ArmKinematics.from_cell(cell)
+        self.lower, self.upper = cell.joint_limits()
+        self.data = mujoco.MjData(cell.model)
+        model = cell.model
+        # moving parts of the arm and tool; the base is welded to the world and never moves
+        own = {i for i in range(model.nbody) if model.body(i).name.startswith((cell.robot_prefix, TOOL_BODY_PREFIX))
+               and model.body_weldid[i] != 0}
+        collides = [i for i in range(model.ngeom) if model.geom_contype[i] or model.geom_conaffinity[i]]
+        excluded = {frozenset((int(s >> 16), int(s & 0xFFFF))) for s in model.exclude_signature}
+        self._pairs = []
+        for i, a in enumerate(collides):
+            for b in collides[i + 1:]:
+                ba, bb = model.geom_bodyid[a], model.geom_bodyid[b]
+                if (ba in own or bb in own) and self._mujoco_would_collide(a, b, excluded):
+                    self._pairs.append((a, b))
+
+    def _mujoco_would_collide(self, a: int, b: int, excluded: set) -> bool:
+        """MuJoCo's own pair filter: contype/conaffinity bits, welded bodies, parent-child, excludes."""
+        m = self.cell.model
+        if not (m.geom_contype[a] & m.geom_conaffinity[b] or m.geom_contype[b] & m.geom_conaffinity[a]):
+            return False
+        wa, wb = m.body_weldid[m.geom_bodyid[a]], m.body_weldid[m.geom_bodyid[b]]
+        if wa == wb:
+            return False
+        pa, pb = m.body_weldid[m.body_parentid[wa]], m.body_weldid[m.body_parentid[wb]]
+        if (pa == wb and wb != 0) or (pb == wa and wa != 0):
+            return False
+        return frozenset((int(m.geom_bodyid[a]), int(m.geom_bodyid[b]))) not in excluded
+
+    def clearance(self, q: np.ndarray) -> tuple[float, str]:
+        """Smallest distance (m) from the arm and tool to the cell or to themselves, and the pair."""
+        model, data = self.cell.model, self.data
+        data.qpos[self.cell.qpos_indices] = q
+        mujoco.mj_kinematics(model, data)
+        best, pair = np.inf, ""
+        fromto = np.zeros(6)
+        for a, b in self._pairs:
+            d = mujoco.mj_geomDistance(model, data, a, b, self.margin_m, fromto)
+            if d < best:
+                best = d
+                pair = f"{model.geom(a).name or model.body(model.geom_bodyid[a]).name} - " \
+                       f"{model.geom(b).name or model.body(model.geom_bodyid[b]).name}"
+        return best, pair
+
+    def check(self, T_world_cam: np.ndarray, q_reference: np.ndarray, rng: np.random.Generator) -> Reach:
+        """The reachable, collision-free solution nearest q_reference, or why there is none."""
+        solutions = solve_ik_all(self.kin, T_world_cam, q_reference, self.lower, self.upper, rng, self.ik)
+        if not solutions[0].success:
+            return Reach(False, None, f"out of reach (IK residual {solutions[0].position_error_m * 1000:.1f} mm)")
+        closest_pair, closest = "", -np.inf
+        for solution in solutions:
+            distance, pair = self.clearance(solution.q)
+            if distance >= self.margin_m:
+                return Reach(True, solution.q, "", distance)
+            if distance > closest:
+                closest, closest_pair = distance, pair
+        return Reach(False, None, f"collision: {closest_pair} at {closest * 1000:.1f} mm "
+                                  f"(margin {self.margin_m * 1000:.0f} mm)", closest)
