@@ -43,6 +43,13 @@ class CameraSpec:
         half = np.deg2rad(self.horizontal_fov_deg) / 2
         return float(np.rad2deg(2 * np.arctan(np.tan(half) * self.height_px / self.width_px)))
 
+    def padded(self, pad_px: int) -> CameraSpec:
+        """The same camera on a canvas pad_px larger on every side, with the same focal length."""
+        f = self.intrinsics().fx_px
+        width = self.width_px + 2 * pad_px
+        hfov = float(np.rad2deg(2 * np.arctan(0.5 * width / f)))
+        return CameraSpec(width, self.height_px + 2 * pad_px, hfov, self.offset_flange_m, self.mass_kg)
+
     def intrinsics(self) -> PinholeCamera:
         """OpenCV intrinsics of the rendered image: f = 0.5 h / tan(fovy / 2).
 

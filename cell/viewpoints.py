@@ -1,11 +1,19 @@
-"""Viewpoint strategies: named, parameterized generators of camera poses looking at the part."""
+"""Viewpoint strategies: named, parameterized, seeded generators of camera poses looking at the part.
+
+Every strategy works in the workpiece frame and knows only what a real cell knows before
+the first photo: the part's placement and, for ``seam_aware``, a seam prior the user gives
+(a CAD-level guess of where welds are), never the true seam.
+"""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from cell.errors import CellError
 from cell.transforms import apply, look_at
 
 
@@ -17,39 +25,180 @@ class View:
     T_world_cam: np.ndarray
 
 
+def _view_at(T_world_wp: np.ndarray, name: str, eye_wp: np.ndarray, target_wp: np.ndarray) -> View:
+    eye, target = apply(T_world_wp, np.array([eye_wp, target_wp]))
+    return View(name, look_at(eye, target, up_hint=T_world_wp[:3, 2]))
+
+
+def _direction(azimuth_rad: float, elevation_rad: float) -> np.ndarray:
+    return np.array([np.cos(azimuth_rad) * np.cos(elevation_rad), np.sin(azimuth_rad) * np.cos(elevation_rad),
+                     np.sin(elevation_rad)])
+
+
 @dataclass(frozen=True)
 class Orbit:
     """Rings around the part, as a person with a smartphone walks around it.
 
     radii_m: distances from the target; elevations_deg: above the table plane;
     views_per_ring: evenly spread azimuths, the first at ``azimuth_offset_deg`` from the
-    workpiece +x axis; target_wp_m: the point looked at, in the workpiece frame.
+    workpiece +x axis, each ring turned by half a step against the one below so views
+    interleave; jitter_deg: seeded random perturbation of azimuth and elevation;
+    target_wp_m: the point looked at, in the workpiece frame.
     """
 
     radii_m: tuple[float, ...] = (0.4,)
     elevations_deg: tuple[float, ...] = (25.0, 45.0, 65.0)
     views_per_ring: int = 16
     azimuth_offset_deg: float = 0.0
+    jitter_deg: float = 0.0
     target_wp_m: tuple[float, float, float] = (0.0, 0.0, 0.03)
 
     def __post_init__(self) -> None:
         if self.views_per_ring < 1 or not self.radii_m or not self.elevations_deg:
-            raise ValueError("an orbit needs at least one radius, one elevation and one view per ring")
+            raise CellError("an orbit needs at least one radius, one elevation and one view per ring")
         if any(r <= 0 for r in self.radii_m) or any(not 0 < e <= 90 for e in self.elevations_deg):
-            raise ValueError(f"radii must be positive and elevations in (0, 90] deg: {self.radii_m}, "
-                             f"{self.elevations_deg}")
+            raise CellError(f"orbit radii must be positive and elevations in (0, 90] deg: {self.radii_m}, "
+                            f"{self.elevations_deg}")
 
-    def views(self, T_world_wp: np.ndarray) -> list[View]:
-        target_wp = np.asarray(self.target_wp_m)
-        target = apply(T_world_wp, target_wp[None])[0]
+    @property
+    def n_views(self) -> int:
+        return len(self.radii_m) * len(self.elevations_deg) * self.views_per_ring
+
+    def views(self, T_world_wp: np.ndarray, rng: np.random.Generator | None = None) -> list[View]:
+        rng = rng or np.random.default_rng(0)
+        target = np.asarray(self.target_wp_m)
         out = []
         for radius in self.radii_m:
-            for elevation in self.elevations_deg:
-                el = np.deg2rad(elevation)
+            for ring, elevation in enumerate(self.elevations_deg):
                 for k in range(self.views_per_ring):
-                    az = np.deg2rad(self.azimuth_offset_deg) + 2 * np.pi * k / self.views_per_ring
-                    offset_wp = radius * np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)])
-                    eye = apply(T_world_wp, (target_wp + offset_wp)[None])[0]
-                    out.append(View(f"orbit_r{radius * 1000:.0f}_e{elevation:.0f}_a{np.rad2deg(az):05.1f}",
-                                    look_at(eye, target, up_hint=T_world_wp[:3, 2])))
+                    az = self.azimuth_offset_deg + 360.0 * (k + 0.5 * (ring % 2)) / self.views_per_ring
+                    az_j, el_j = (rng.normal(0.0, self.jitter_deg, 2) if self.jitter_deg > 0 else (0.0, 0.0))
+                    el = float(np.clip(elevation + el_j, 1.0, 90.0))
+                    eye = target + radius * _direction(np.deg2rad(az + az_j), np.deg2rad(el))
+                    out.append(_view_at(T_world_wp, f"orbit_r{radius * 1000:.0f}_e{elevation:.0f}_a{az % 360:05.1f}",
+                                        eye, target))
         return out
+
+
+@dataclass(frozen=True)
+class Hemisphere:
+    """Views spread evenly (a Fibonacci spiral) over a spherical cap above the part.
+
+    n_views over elevations from min_elevation_deg to the zenith at radius_m; the seed turns
+    the spiral about the vertical so different seeds give different, equally even sets.
+    """
+
+    n_views: int = 24
+    radius_m: float = 0.4
+    min_elevation_deg: float = 20.0
+    target_wp_m: tuple[float, float, float] = (0.0, 0.0, 0.03)
+
+    def __post_init__(self) -> None:
+        if self.n_views < 1:
+            raise CellError(f"a hemisphere needs at least one view, got n_views={self.n_views}")
+        if not 0 <= self.min_elevation_deg < 90 or self.radius_m <= 0:
+            raise CellError("hemisphere: min_elevation_deg must lie in [0, 90) and radius_m be positive")
+
+    def views(self, T_world_wp: np.ndarray, rng: np.random.Generator | None = None) -> list[View]:
+        rng = rng or np.random.default_rng(0)
+        target = np.asarray(self.target_wp_m)
+        z_lo = np.sin(np.deg2rad(self.min_elevation_deg))
+        golden = np.pi * (3.0 - np.sqrt(5.0))
+        turn = rng.uniform(0.0, 2 * np.pi)
+        out = []
+        for k in range(self.n_views):
+            # equal-area bands: z uniform on [z_lo, 1) gives uniform density on the cap
+            z = z_lo + (1.0 - z_lo) * (k + 0.5) / self.n_views
+            az = turn + golden * k
+            el = np.arcsin(z)
+            eye = target + self.radius_m * _direction(az, el)
+            out.append(_view_at(T_world_wp, f"hemi_{k:03d}", eye, target))
+        return out
+
+
+@dataclass(frozen=True)
+class SeamPrior:
+    """Where the user expects welds, before any photo: polylines in the workpiece frame (m)
+    and how far off the guess may be (m). Read from a ``seam_prior.json``."""
+
+    polylines_m: tuple[np.ndarray, ...]
+    uncertainty_m: float
+
+    @classmethod
+    def from_json(cls, path: Path) -> SeamPrior:
+        path = Path(path)
+        if not path.is_file():
+            raise CellError(f"seam prior {path} does not exist; seam_aware needs one (a CAD-level guess of the "
+                            "weld lines: {\"frame\": \"workpiece\", \"polylines\": [[[x, y, z], ...]], "
+                            "\"uncertainty_m\": 0.01})")
+        doc = json.loads(path.read_text())
+        try:
+            lines = tuple(np.asarray(p, float).reshape(-1, 3) for p in doc["polylines"])
+            return cls(lines, float(doc.get("uncertainty_m", 0.01)))
+        except (KeyError, ValueError) as err:
+            raise CellError(f"{path} is not a seam prior: {err}") from err
+
+
+@dataclass(frozen=True)
+class SeamAware:
+    """Dense views along the expected weld plus a sparse ring for context and overlap.
+
+    Along every prior polyline, stations are spaced ``station_spacing_m`` apart; each gets
+    ``views_per_station`` cameras at radius_m, looking at the station from directions
+    tilted up to ``tilt_deg`` off the outward normal (estimated from the part's vertical
+    axis through ``axis_wp_m``), never from below ``min_elevation_deg``. A context orbit of
+    ``context_views`` at ``context_elevation_deg`` keeps the marker sheets and the rest of
+    the part in the set so the reconstruction holds together.
+    """
+
+    prior: SeamPrior
+    station_spacing_m: float = 0.06
+    views_per_station: int = 3
+    radius_m: float = 0.3
+    tilt_deg: float = 30.0
+    min_elevation_deg: float = 15.0
+    context_views: int = 8
+    context_radius_m: float = 0.45
+    context_elevation_deg: float = 50.0
+    axis_wp_m: tuple[float, float, float] = (0.0, 0.0, 0.03)
+
+    def views(self, T_world_wp: np.ndarray, rng: np.random.Generator | None = None) -> list[View]:
+        rng = rng or np.random.default_rng(0)
+        out = Orbit(radii_m=(self.context_radius_m,), elevations_deg=(self.context_elevation_deg,),
+                    views_per_ring=self.context_views, azimuth_offset_deg=rng.uniform(0, 360),
+                    target_wp_m=self.axis_wp_m).views(T_world_wp, rng) if self.context_views else []
+        axis = np.asarray(self.axis_wp_m)
+        for line_index, line in enumerate(self.prior.polylines_m):
+            seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+            s = np.concatenate([[0.0], np.cumsum(seg)])
+            n_stations = max(int(s[-1] / self.station_spacing_m), 1)
+            offsets = rng.uniform(0, 1)
+            for k in range(n_stations):
+                at = (k + offsets) * s[-1] / n_stations
+                station = np.array([np.interp(at, s, line[:, i]) for i in range(3)])
+                normal = station - axis
+                normal[0] = 0.0  # outward from the part's long axis (x in the workpiece frame)
+                normal = normal / max(np.linalg.norm(normal), 1e-9)
+                for j in range(self.views_per_station):
+                    tilt = np.deg2rad(self.tilt_deg) * np.sqrt(rng.uniform(0, 1))
+                    spin = 2 * np.pi * (j + rng.uniform(0, 1)) / self.views_per_station
+                    direction = _tilted(normal, tilt, spin)
+                    min_z = np.sin(np.deg2rad(self.min_elevation_deg))
+                    if direction[2] < min_z:  # never look from below the table-level horizon
+                        direction[2] = min_z
+                        direction /= np.linalg.norm(direction)
+                    eye = station + self.radius_m * direction
+                    out.append(_view_at(T_world_wp, f"seam{line_index}_s{k:02d}_v{j}", eye, station))
+        return out
+
+
+def _tilted(axis: np.ndarray, tilt_rad: float, spin_rad: float) -> np.ndarray:
+    """A unit vector tilt_rad away from axis, turned spin_rad about it."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(axis, helper)
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    return np.cos(tilt_rad) * axis + np.sin(tilt_rad) * (np.cos(spin_rad) * u + np.sin(spin_rad) * v)
+
+
+STRATEGIES = ("orbit", "hemisphere", "seam_aware")

@@ -48,6 +48,8 @@ class LayoutResult:
     seam_seen_by_any_view: float  # share of the not-hidden seam that some candidate view sees
     seam_covered_1: float  # share seen by at least one reachable view
     seam_covered_2: float  # ... by at least two (needed to triangulate)
+    views_per_point_all: float  # median number of candidate views that see a seam point
+    views_per_point_reachable: float  # ... of reachable views
     reasons: dict[str, int]
 
 
@@ -67,6 +69,7 @@ def study(scene_dir: Path, mount: Mount, orbit: Orbit, seed: int = 0) -> LayoutR
     rng = np.random.default_rng(seed)
     seen_any = np.zeros(len(seam_world), bool)
     seen_count = np.zeros(len(seam_world), int)
+    seen_count_all = np.zeros(len(seam_world), int)
     reasons: dict[str, int] = {}
     n_reachable = 0
     q_ref = cell.make_data().qpos[cell.qpos_indices].copy()
@@ -76,6 +79,7 @@ def study(scene_dir: Path, mount: Mount, orbit: Orbit, seed: int = 0) -> LayoutR
             frame = renderer.render(data, T_world_cam=view.T_world_cam)
             seen, _ = visible_points(frame, seam_world)
             seen_any |= seen
+            seen_count_all += seen
             reach = checker.check(view.T_world_cam, q_ref, rng)
             if reach.reachable:
                 n_reachable += 1
@@ -86,7 +90,8 @@ def study(scene_dir: Path, mount: Mount, orbit: Orbit, seed: int = 0) -> LayoutR
                 reasons[kind] = reasons.get(kind, 0) + 1
     visible = max(len(seam_world), 1)
     return LayoutResult(mount.name, len(views), n_reachable, seen_any.sum() / visible,
-                        (seen_count >= 1).sum() / visible, (seen_count >= 2).sum() / visible, reasons)
+                        (seen_count >= 1).sum() / visible, (seen_count >= 2).sum() / visible,
+                        float(np.median(seen_count_all)), float(np.median(seen_count)), reasons)
 
 
 def main() -> None:
@@ -94,12 +99,14 @@ def main() -> None:
     parser.add_argument("scene", type=Path)
     args = parser.parse_args()
     orbit = Orbit(radii_m=(0.35, 0.45), elevations_deg=(15.0, 30.0, 45.0, 60.0, 75.0), views_per_ring=24)
-    print("| mount | views | reachable | seam seen by any view | covered by >= 1 reachable | >= 2 | rejections |")
-    print("|---|---|---|---|---|---|---|")
+    print("| mount | views | reachable | seam seen by any view | covered by >= 1 reachable | >= 2 | "
+          "median views per seam point, all / reachable | rejections |")
+    print("|---|---|---|---|---|---|---|---|")
     for mount in MOUNTS:
         r = study(args.scene, mount, orbit)
         print(f"| {r.mount} | {r.n_views} | {r.n_reachable} | {r.seam_seen_by_any_view:.1%} | "
-              f"{r.seam_covered_1:.1%} | {r.seam_covered_2:.1%} | {r.reasons} |", flush=True)
+              f"{r.seam_covered_1:.1%} | {r.seam_covered_2:.1%} | {r.views_per_point_all:.0f} / "
+              f"{r.views_per_point_reachable:.0f} | {r.reasons} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ Workpiece frame: origin on the table surface below the weld, x along the tube ax
 from __future__ import annotations
 
 import argparse
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -226,6 +227,17 @@ def write_seam_csv(rows: np.ndarray, path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
+def write_seam_prior(contour: RoundedRectangle, center_z_m: float, path: Path, spacing_m: float = 0.002) -> None:
+    """What a user knows from the drawing: the joint runs around the tube's nominal outer
+    contour where the two sections meet. No bead shape, wander or crown: those are unknown."""
+    n = int(np.ceil(contour.perimeter_m / spacing_m))
+    yz, _ = contour.evaluate(np.arange(n + 1) * contour.perimeter_m / n)
+    loop = np.column_stack([np.zeros(n + 1), yz[:, 0], yz[:, 1] + center_z_m])
+    doc = {"frame": "workpiece", "units": "m", "source": "nominal drawing: butt joint at mid-length",
+           "uncertainty_m": 0.01, "polylines": [np.round(loop, 6).tolist()]}
+    path.write_text(json.dumps(doc) + "\n")
+
+
 def generate(spec: TubeButtJointSpec, out_dir: Path) -> None:
     """Write the part files of the scene folder ``out_dir``."""
     rng = np.random.default_rng(spec.seed)
@@ -287,6 +299,7 @@ def generate(spec: TubeButtJointSpec, out_dir: Path) -> None:
     MarkerLayout(family="tag36h11", frame="workpiece", tags=tuple(tags)).to_json(out_dir / "markers.json")
 
     write_seam_csv(seam_table(bead), out_dir / "seam.csv")
+    write_seam_prior(contour, center_z, out_dir / "seam_prior.json")
     ws.modelfiledir = str(out_dir.resolve())
     ws.compile()  # fails here, not in a later user's scene, if a generated part is broken
     (out_dir / "workpiece.xml").write_text(ws.to_xml())
