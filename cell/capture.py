@@ -1,0 +1,318 @@
+"""A simulated photo session: plan views, reach them, order them, move, expose, write the capture folder.
+
+Capture folder (DESIGN.md): ``images/``, ``cameras.json``, ``poses.json`` (what the robot
+reports), ``capture.json`` (what produced it), and ``gt/`` (true poses, depth, weld masks,
+seam, markers) kept apart for evaluation.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import cv2
+import mujoco
+import numpy as np
+
+from cell.camera_model import (CAMERA_PRESETS, LensWarp, apply_camera, encode, lens_warp, linear_light,
+                               required_padding_px, srgb_uint8, warp_nearest)
+from cell.camera_tool import CameraSpec
+from cell.capture_config import CaptureConfig
+from cell.errors import CellError
+from cell.hand_eye import HandEyeError
+from cell.kinematics import ArmKinematics
+from cell.reachability import ReachChecker
+from cell.render import CellRenderer, T_world_cam_of
+from cell.scene import Cell, load_cell
+from cell.tour import order_views
+from cell.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
+from cell.viewpoints import View
+from weldmap.camera import write_cameras_json
+from weldmap.markers import ARUCO_DICTIONARIES, MarkerLayout
+
+DEPTH_UNIT_M = 1e-4  # gt/depth/*.png hold uint16 depth in units of 0.1 mm; 0 where nothing was hit
+CAMERA_NAME = "camera"  # the one camera of a simulated capture, as keyed in cameras.json
+
+
+@dataclass
+class ViewRecord:
+    """What happened to one planned view."""
+
+    name: str
+    status: str = "planned"  # captured | unreachable | motion_failed | failed
+    reason: str = ""
+    image: str = ""
+    q_rad: list[float] = field(default_factory=list)
+    exposure_time_s: float = 0.0
+    tracking_error_rad: float = 0.0
+    tags_seen: int = 0
+
+
+@dataclass(frozen=True)
+class Leg:
+    """A move to a view: the trajectory and the view it ends at (index into the records)."""
+
+    trajectory: JointTrajectory
+    view: int
+
+
+def _tag_detector(layout: MarkerLayout) -> cv2.aruco.ArucoDetector:
+    dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, ARUCO_DICTIONARIES[layout.family]))
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    return cv2.aruco.ArucoDetector(dictionary, params)
+
+
+class CaptureSession:
+    """Runs one capture into ``out``; every stage reports through ``progress(stage, done, total)``."""
+
+    def __init__(self, config: CaptureConfig, out: Path,
+                 progress: Callable[[str, int, int], None] | None = None):
+        self.config, self.out = config, Path(out)
+        self.progress = progress or (lambda stage, done, total: None)
+        self.camera_model = CAMERA_PRESETS[config.camera]
+        nominal = CameraSpec(config.width_px, config.height_px, config.hfov_deg)
+        self.lens = self.camera_model.lens(nominal.intrinsics())
+        pad = required_padding_px(self.lens) if not self.camera_model.is_ideal else 0
+        self.warp: LensWarp = lens_warp(self.lens, pad)
+        # the renderer draws a pinhole image with the same focal length on a larger canvas
+        self.cell: Cell = load_cell(config.scene, nominal.padded(pad))
+        self.markers = MarkerLayout.from_json(Path(config.scene) / "markers.json")
+        if not self.markers.tags:
+            raise CellError(f"{Path(config.scene) / 'markers.json'} lists no tags: the pipeline needs AprilTags "
+                            "for scale; add a marker sheet to the scene")
+        self.rng = np.random.default_rng(config.seed)
+        self.limits = JointLimits.of(self.cell.robot, *self.cell.joint_limits())
+
+    # -- planning -------------------------------------------------------------------------
+
+    def plan_views(self) -> list[View]:
+        data = self.cell.make_data()
+        strategy = self.config.strategy.strategy(self.config.scene)
+        views = strategy.views(self.cell.T_world_workpiece(data), self.rng)[: self.config.strategy.n_views]
+        if not views:
+            raise CellError("the strategy produced no views; raise n_views")
+        return views
+
+    def reach(self, views: list[View], records: list[ViewRecord]) -> dict[int, np.ndarray]:
+        checker = ReachChecker(self.cell, margin_m=self.config.clearance_m)
+        q_ref = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
+        reached: dict[int, np.ndarray] = {}
+        for i, view in enumerate(views):
+            result = checker.check(view.T_world_cam, q_ref, self.rng)
+            if result.reachable:
+                reached[i] = result.q
+                q_ref = result.q
+            else:
+                records[i].status, records[i].reason = "unreachable", result.reason
+            self.progress("reach", i + 1, len(views))
+        if not reached:
+            reasons = sorted({r.reason.split(" (")[0] for r in records})
+            raise CellError(f"none of the {len(views)} views is reachable ({'; '.join(reasons)}); change the "
+                            "strategy's radius or elevations, or the robot's mount")
+        self._checker = checker
+        return reached
+
+    def _motion_is_clear(self, traj: JointTrajectory) -> tuple[bool, str]:
+        report = check_limits(traj, self.limits)
+        if not report.within():
+            return False, f"limits exceeded ({report})"
+        # every 5th sample: 10 ms apart, under 3 mm of flange travel at full speed
+        for q in traj.q[::5]:
+            distance, pair = self._checker.clearance(q)
+            if distance < self.config.motion_clearance_m:
+                return False, f"collision along the move: {pair} at {distance * 1000:.1f} mm"
+        return True, ""
+
+    def plan_route(self, reached: dict[int, np.ndarray], records: list[ViewRecord]) -> list[Leg]:
+        q_home = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
+        indices = list(reached)
+        order = [indices[k] for k in order_views(q_home, np.array([reached[i] for i in indices]),
+                                                 self.limits.velocity)]
+        fly = self.config.mode == "fly"
+        legs: list[Leg] = []
+        q_now, v_now = q_home, np.zeros_like(q_home)
+        for n, i in enumerate(order):
+            v_goal = np.zeros_like(q_home)
+            if fly and n + 1 < len(order):
+                # pass through the view heading for the next one, at a fraction of the speed limit
+                ahead = reached[order[n + 1]] - reached[i]
+                scale = np.abs(ahead).max() / self.limits.velocity[np.argmax(np.abs(ahead))]
+                if scale > 0:
+                    v_goal = self.config.fly_speed_fraction * ahead / scale
+                    v_goal *= np.min(self.limits.velocity / np.maximum(np.abs(v_goal), 1e-12)).clip(max=1.0)
+            traj = plan_motion(q_now, reached[i], self.limits, v_now, v_goal)
+            ok, reason = self._motion_is_clear(traj)
+            if not ok:
+                # retry through home, the safe pose above the part, stopping there
+                via = plan_motion(q_now, q_home, self.limits, v_now, None)
+                onward = plan_motion(q_home, reached[i], self.limits, None, v_goal)
+                ok_via, reason_via = self._motion_is_clear(via)
+                ok_on, reason_on = self._motion_is_clear(onward)
+                if ok_via and ok_on:
+                    traj = via.then(onward)
+                    ok = True
+                else:
+                    reason = f"{reason}; via home: {reason_via or reason_on}"
+            if not ok:
+                records[i].status, records[i].reason = "motion_failed", reason
+                continue
+            legs.append(Leg(traj, i))
+            q_now, v_now = reached[i], v_goal
+            self.progress("plan", n + 1, len(order))
+        return legs
+
+    # -- simulation and exposure -------------------------------------------------------------
+
+    def _expose(self, renderer: CellRenderer, data: mujoco.MjData, step: Callable[[], None],
+                record: ViewRecord) -> dict:
+        """Render over the exposure: one frame when still, sub-frames averaged when moving."""
+        model = self.camera_model
+        n_sub = self.config.blur_subframes if self.config.mode == "fly" else 1
+        period = self.cell.model.opt.timestep
+        steps_per_sub = max(int(round(model.exposure_time_s / max(n_sub - 1, 1) / period)), 1) if n_sub > 1 else 0
+        accum = None
+        mid = None
+        for k in range(n_sub):
+            frame = renderer.render(data)
+            lin = linear_light(frame.rgb)
+            accum = lin if accum is None else accum + lin
+            if k == n_sub // 2:
+                mid = (frame, data.qpos[self.cell.qpos_indices].copy(), data.time,
+                       T_world_cam_of(self.cell.model, data, self.cell.camera_name))
+            if k + 1 < n_sub:
+                for _ in range(steps_per_sub):
+                    step()
+        if n_sub == 1:
+            for _ in range(max(int(round(model.exposure_time_s / period)), 1)):
+                step()
+        frame, q, t, T_true = mid
+        image = accum / n_sub
+        return {"linear": image, "frame": frame, "q": q, "t": t, "T_world_cam": T_true}
+
+    def run(self) -> dict:
+        """The whole session; writes the capture folder and returns the summary of capture.json."""
+        started = time.time()
+        self.out.mkdir(parents=True, exist_ok=True)
+        for sub in ("images", "gt/depth", "gt/masks"):
+            (self.out / sub).mkdir(parents=True, exist_ok=True)
+        views = self.plan_views()
+        records = [ViewRecord(v.name) for v in views]
+        summary: dict = {}
+        try:
+            reached = self.reach(views, records)
+            legs = self.plan_route(reached, records)
+            summary = self._simulate(legs, records)
+        finally:
+            # whatever happened, what was captured is described
+            summary.update(self._describe(views, records, started))
+            (self.out / "capture.json").write_text(json.dumps(summary, indent=1) + "\n")
+        return summary
+
+    def _simulate(self, legs: list[Leg], records: list[ViewRecord]) -> dict:
+        cell = self.cell
+        data = cell.make_data()
+        detector = _tag_detector(self.markers)
+        hand_eye = HandEyeError.sample(self.rng, self.config.hand_eye_translation_m,
+                                       np.deg2rad(self.config.hand_eye_rotation_deg))
+        kin = ArmKinematics.from_cell(cell)
+        reported, truth = {}, {}
+        worst_tracking = 0.0
+
+        def step() -> None:
+            mujoco.mj_step(cell.model, data)
+
+        with CellRenderer(cell) as renderer:
+            for n, leg in enumerate(legs):
+                record = records[leg.view]
+                tracking = 0.0
+                for q_ref in leg.trajectory.q[1:]:
+                    data.ctrl[cell.actuator_ids] = q_ref
+                    step()
+                    tracking = max(tracking, float(np.abs(data.qpos[cell.qpos_indices] - q_ref).max()))
+                if self.config.mode == "stop":
+                    settle_until = data.time + self.config.max_settle_s
+                    while (np.abs(data.qvel[cell.qpos_indices]).max() > self.config.settle_tolerance_rad_s
+                           and data.time < settle_until):
+                        step()
+                try:
+                    shot = self._expose(renderer, data, step, record)
+                    name = f"view_{n:03d}"
+                    record.image = self._write_view(name, shot)
+                    record.status = "captured"
+                except Exception as err:  # one bad frame must not lose the others
+                    record.status, record.reason = "failed", f"{type(err).__name__}: {err}"
+                    continue
+                record.q_rad = [float(x) for x in shot["q"]]
+                record.exposure_time_s = float(shot["t"])
+                record.tracking_error_rad = tracking
+                worst_tracking = max(worst_tracking, tracking)
+                gray = cv2.imread(str(self.out / "images" / record.image), cv2.IMREAD_GRAYSCALE)
+                _, ids, _ = detector.detectMarkers(gray)
+                record.tags_seen = 0 if ids is None else len(ids)
+                T_reported = kin.forward(shot["q"], "flange") @ hand_eye.T_flange_cam(kin, shot["q"])
+                reported[record.image] = {"T_world_cam": T_reported.round(9).tolist()}
+                truth[record.image] = {"T_world_cam": shot["T_world_cam"].round(12).tolist(), "q_rad": record.q_rad}
+                self.progress("capture", n + 1, len(legs))
+            acquisition_time = float(data.time)
+        convention = "T_world_cam maps OpenCV camera coordinates (x right, y down, z forward) to the cell's world frame, m"
+        (self.out / "poses.json").write_text(json.dumps({"frame": "world", "convention": convention,
+                                                         "source": "forward kinematics with hand-eye calibration",
+                                                         "poses": reported}, indent=1) + "\n")
+        (self.out / "gt" / "poses.json").write_text(json.dumps({"frame": "world", "convention": convention,
+                                                                "poses": truth}, indent=1) + "\n")
+        write_cameras_json({CAMERA_NAME: self.lens}, self.out / "cameras.json")
+        self._write_ground_truth(data)
+        return {"acquisition_time_s": acquisition_time, "max_tracking_error_rad": worst_tracking,
+                "hand_eye_error": hand_eye.describe()}
+
+    def _write_view(self, name: str, shot: dict) -> str:
+        frame = shot["frame"]
+        if self.camera_model.is_ideal:
+            p, h, w = self.warp.pad_px, self.lens.height_px, self.lens.width_px
+            crop = (slice(p, p + h), slice(p, p + w))
+            still = self.config.mode == "stop"
+            rgb = frame.rgb[crop] if still else srgb_uint8(shot["linear"])[crop]
+            depth, mask = frame.depth_m[crop], frame.weld_mask[crop]
+        else:
+            rgb = apply_camera(self.camera_model, shot["linear"], self.warp, self.rng)
+            depth = warp_nearest(frame.depth_m, self.warp)
+            mask = warp_nearest(frame.weld_mask.astype(np.uint8), self.warp).astype(bool)
+        data, ext = encode(self.camera_model, rgb)
+        image_name = name + ext
+        (self.out / "images" / image_name).write_bytes(data)
+        depth_units = np.where(np.isfinite(depth), np.round(depth / DEPTH_UNIT_M), 0).clip(0, 65535).astype(np.uint16)
+        cv2.imwrite(str(self.out / "gt" / "depth" / f"{name}.png"), depth_units)
+        cv2.imwrite(str(self.out / "gt" / "masks" / f"{name}.png"), mask.astype(np.uint8) * 255)
+        return image_name
+
+    def _write_ground_truth(self, data: mujoco.MjData) -> None:
+        scene = Path(self.config.scene)
+        shutil.copy(scene / "seam.csv", self.out / "gt" / "seam.csv")
+        shutil.copy(scene / "markers.json", self.out / "gt" / "markers.json")
+        T_world_wp = self.cell.T_world_workpiece(data)
+        (self.out / "gt" / "scene.json").write_text(json.dumps({
+            "T_world_workpiece": T_world_wp.round(12).tolist(),
+            "depth_unit_m": DEPTH_UNIT_M, "seam_frame": "workpiece", "markers_frame": "workpiece"}, indent=1) + "\n")
+
+    def _describe(self, views: list[View], records: list[ViewRecord], started: float) -> dict:
+        captured = [r for r in records if r.status == "captured"]
+        with_scale = sum(r.tags_seen >= 4 for r in captured)
+        config = asdict(self.config)
+        return {
+            "scene": str(self.config.scene), "strategy": self.config.strategy.name, "mode": self.config.mode,
+            "camera": self.config.camera, "seed": self.config.seed, "config": json.loads(json.dumps(config, default=str)),
+            "n_views_planned": len(views), "n_views_reachable": sum(r.status not in ("unreachable",) for r in records),
+            "n_views_captured": len(captured), "n_views_with_4_tags": with_scale,
+            "wall_time_s": time.time() - started,
+            "views": [asdict(r) for r in records],
+        }
+
+
+def capture(config: CaptureConfig, out: Path, progress: Callable[[str, int, int], None] | None = None) -> dict:
+    """Run one capture into ``out`` and return its summary (also written to capture.json)."""
+    return CaptureSession(config, out, progress).run()

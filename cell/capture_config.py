@@ -1,0 +1,103 @@
+"""Configuration of a simulated capture, with the named presets ``ci``, ``default`` and ``paper``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from cell.errors import CellError
+from cell.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
+
+SEAM_PRIOR_FILE = "seam_prior.json"  # in the scene folder: the user's CAD-level guess of the welds
+
+
+@dataclass(frozen=True)
+class StrategyConfig:
+    """Which viewpoint strategy, and how many views."""
+
+    name: Literal["orbit", "hemisphere", "seam_aware"] = "orbit"
+    """orbit: rings at fixed elevations; hemisphere: Fibonacci cap; seam_aware: dense along the seam prior."""
+    n_views: int = 24
+    """Views planned (before reachability)."""
+    radius_m: float = 0.4
+    """Camera distance from the part centre (orbit, hemisphere) or from the seam (seam_aware), m."""
+    elevations_deg: tuple[float, ...] = (30.0, 55.0)
+    """Ring elevations of the orbit, deg above the table."""
+    min_elevation_deg: float = 20.0
+    """Lowest view of the hemisphere and seam_aware strategies, deg."""
+    jitter_deg: float = 3.0
+    """Seeded perturbation of orbit azimuths and elevations, deg (a hand-held photographer's)."""
+    seam_prior: Path | None = None
+    """Seam prior for seam_aware; default: the scene's seam_prior.json."""
+
+    def strategy(self, scene_dir: Path) -> Orbit | Hemisphere | SeamAware:
+        if self.n_views < 1:
+            raise CellError(f"n_views is {self.n_views}: plan at least one view")
+        if self.name == "orbit":
+            per_ring = math.ceil(self.n_views / len(self.elevations_deg))
+            return Orbit(radii_m=(self.radius_m,), elevations_deg=self.elevations_deg, views_per_ring=per_ring,
+                         jitter_deg=self.jitter_deg)
+        if self.name == "hemisphere":
+            return Hemisphere(n_views=self.n_views, radius_m=self.radius_m, min_elevation_deg=self.min_elevation_deg)
+        prior = SeamPrior.from_json(self.seam_prior or Path(scene_dir) / SEAM_PRIOR_FILE)
+        context = max(self.n_views // 3, 4)
+        per_station = 2
+        length = sum(float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum()) for line in prior.polylines_m)
+        stations = max((self.n_views - context) // per_station, 1)
+        return SeamAware(prior=prior, station_spacing_m=length / stations, views_per_station=per_station,
+                         radius_m=0.75 * self.radius_m, min_elevation_deg=self.min_elevation_deg,
+                         context_views=context, context_radius_m=self.radius_m * 1.1)
+
+
+@dataclass(frozen=True)
+class CaptureConfig:
+    """One simulated photo session."""
+
+    scene: Path = Path("scenes/tube_butt_joint")
+    """Scene folder."""
+    strategy: StrategyConfig = field(default_factory=StrategyConfig)
+    width_px: int = 1920
+    """Image width."""
+    height_px: int = 1080
+    """Image height."""
+    hfov_deg: float = 66.0
+    """Horizontal field of view, deg."""
+    camera: Literal["realistic", "ideal"] = "realistic"
+    """Camera imperfections: realistic (distortion, noise, JPEG) or ideal (pinhole, lossless)."""
+    mode: Literal["stop", "fly"] = "stop"
+    """stop: settle, then expose; fly: expose while passing the view, with motion blur."""
+    blur_subframes: int = 5
+    """Renders averaged over the exposure in fly mode."""
+    fly_speed_fraction: float = 0.15
+    """Joint speed when passing a view in fly mode, as a fraction of the velocity limit."""
+    settle_tolerance_rad_s: float = 2e-3
+    """Stop mode exposes once every joint is slower than this (rad/s) ..."""
+    max_settle_s: float = 0.5
+    """... or after this long, s."""
+    clearance_m: float = 0.01
+    """Smallest distance between the arm or tool and anything else at a view, m."""
+    motion_clearance_m: float = 0.005
+    """Smallest distance along the moves between views, m."""
+    hand_eye_translation_m: float = 0.001
+    """Standard deviation of the hand-eye calibration error per axis, m (for poses.json)."""
+    hand_eye_rotation_deg: float = 0.1
+    """Standard deviation of the hand-eye rotation error per axis, deg."""
+    seed: int = 0
+    """Seeds every random choice of the capture."""
+
+    def with_overrides(self, **changes) -> CaptureConfig:
+        return replace(self, **changes)
+
+
+CAPTURE_PRESETS: dict[str, CaptureConfig] = {
+    # small and fast: enough views for a reconstruction, at a quarter of the pixels
+    "ci": CaptureConfig(strategy=StrategyConfig(n_views=14, elevations_deg=(35.0, 60.0)), width_px=960,
+                        height_px=540),
+    "default": CaptureConfig(),
+    # the paper's 68 photos from all accessible sides, at 1920x1080
+    "paper": CaptureConfig(strategy=StrategyConfig(n_views=68, elevations_deg=(20.0, 40.0, 60.0, 75.0))),
+}

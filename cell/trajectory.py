@@ -1,0 +1,118 @@
+"""Jerk-limited time-optimal joint trajectories with ruckig, and their checks against limits."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+from cell.errors import CellError
+from cell.robot import RobotDescription
+
+SAMPLE_PERIOD_S = 0.002  # the simulation's time step: the servo targets are sampled at this rate
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint limits: position (rad), velocity (rad/s), acceleration (rad/s^2), jerk (rad/s^3)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+    @classmethod
+    def of(cls, robot: RobotDescription, lower: np.ndarray, upper: np.ndarray) -> JointLimits:
+        return cls(lower, upper, robot.velocity_limit, robot.acceleration_limit, robot.jerk_limit)
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """Samples of a joint-space motion at a fixed period.
+
+    t_s: (T,) times from the start; q: (T, dof) rad; qd: (T, dof) rad/s; qdd: (T, dof) rad/s^2.
+    """
+
+    t_s: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t_s[-1])
+
+    def then(self, other: JointTrajectory) -> JointTrajectory:
+        """This trajectory followed by another that starts where this one ends."""
+        later = other.t_s[1:] - other.t_s[0] + self.t_s[-1]
+        return JointTrajectory(np.concatenate([self.t_s, later]), np.vstack([self.q, other.q[1:]]),
+                               np.vstack([self.qd, other.qd[1:]]), np.vstack([self.qdd, other.qdd[1:]]))
+
+
+def plan_motion(q_start: np.ndarray, q_goal: np.ndarray, limits: JointLimits,
+                v_start: np.ndarray | None = None, v_goal: np.ndarray | None = None,
+                period_s: float = SAMPLE_PERIOD_S) -> JointTrajectory:
+    """Time-optimal, jerk-limited motion from (q_start, v_start) to (q_goal, v_goal), all joints synchronized."""
+    dof = len(q_start)
+    otg = Ruckig(dof)
+    inp = InputParameter(dof)
+    inp.current_position = list(map(float, q_start))
+    inp.current_velocity = list(map(float, v_start if v_start is not None else np.zeros(dof)))
+    inp.current_acceleration = [0.0] * dof
+    inp.target_position = list(map(float, q_goal))
+    inp.target_velocity = list(map(float, v_goal if v_goal is not None else np.zeros(dof)))
+    inp.target_acceleration = [0.0] * dof
+    inp.max_velocity = list(map(float, limits.velocity))
+    inp.max_acceleration = list(map(float, limits.acceleration))
+    inp.max_jerk = list(map(float, limits.jerk))
+    trajectory = Trajectory(dof)
+    result = otg.calculate(inp, trajectory)
+    if result not in (Result.Working, Result.Finished):
+        raise CellError(f"ruckig could not plan the motion ({result}); the target state may violate the limits")
+    n = int(np.ceil(trajectory.duration / period_s)) + 1
+    t = np.minimum(np.arange(n) * period_s, trajectory.duration)
+    samples = [trajectory.at_time(float(ti)) for ti in t]
+    q = np.array([s[0] for s in samples])
+    qd = np.array([s[1] for s in samples])
+    qdd = np.array([s[2] for s in samples])
+    return JointTrajectory(t, q, qd, qdd)
+
+
+@dataclass(frozen=True)
+class LimitReport:
+    """Largest value over the samples divided by its limit, per quantity (1.0 = at the limit)."""
+
+    position: float
+    velocity: float
+    acceleration: float
+    jerk: float
+
+    def within(self, tolerance: float = 1e-6) -> bool:
+        return max(self.velocity, self.acceleration, self.jerk) <= 1.0 + tolerance and self.position <= 0.0
+
+
+def check_limits(traj: JointTrajectory, limits: JointLimits) -> LimitReport:
+    """Limits checked from the sampled positions alone, by finite differences.
+
+    Divided differences of order k are bounded by the bound on the k-th derivative, so a
+    trajectory within its limits passes exactly; the sampled derivatives of ruckig are not
+    trusted here. position is the largest excursion beyond the range in rad (<= 0 when inside).
+    """
+    q, t = traj.q, traj.t_s
+    dt = np.diff(t)
+    if len(q) < 4:
+        return LimitReport(float(np.max(np.maximum(limits.lower - q, q - limits.upper))), 0.0, 0.0, 0.0)
+    # a uniform grid is needed for the divided differences: drop the shorter final step
+    uniform = np.isclose(dt, dt[0], rtol=1e-6)
+    h = dt[0]
+    last = len(q) if uniform.all() else int(np.argmin(uniform)) + 1
+    qu = q[:last]
+    v = np.diff(qu, axis=0) / h
+    a = np.diff(qu, n=2, axis=0) / h**2
+    j = np.diff(qu, n=3, axis=0) / h**3
+    position = float(np.max(np.maximum(limits.lower - q, q - limits.upper)))
+    return LimitReport(position, float(np.max(np.abs(v) / limits.velocity)),
+                       float(np.max(np.abs(a) / limits.acceleration)) if len(a) else 0.0,
+                       float(np.max(np.abs(j) / limits.jerk)) if len(j) else 0.0)
