@@ -7,13 +7,16 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from cell.errors import NameNotFoundError
+from cell.errors import CellError, NameNotFoundError
 from weldmap.camera import PinholeCamera
 
 TOOL_PREFIX = "camera_tool/"
 CAMERA_NAME = TOOL_PREFIX + "camera"
 OPTICAL_SITE = TOOL_PREFIX + "optical"
 FREE_CAMERA = "free_view"  # a world camera the renderer can place anywhere
+# OpenGL implementations guarantee renderbuffers of 8192 px a side (Mesa's llvmpipe allows 16384,
+# but a 16k RGB+depth buffer is 2 GB); the distortion margin must fit too
+MAX_IMAGE_SIDE_PX = 8192
 
 
 @dataclass(frozen=True)
@@ -32,10 +35,11 @@ class CameraSpec:
     mass_kg: float = 0.35
 
     def __post_init__(self) -> None:
-        if self.width_px <= 0 or self.height_px <= 0:
-            raise ValueError(f"image size must be positive, got {self.width_px}x{self.height_px}")
+        if not (0 < self.width_px <= MAX_IMAGE_SIDE_PX and 0 < self.height_px <= MAX_IMAGE_SIDE_PX):
+            raise CellError(f"image size {self.width_px}x{self.height_px} px: each side must lie in "
+                            f"1..{MAX_IMAGE_SIDE_PX}, the largest offscreen buffer the renderer can hold")
         if not 1.0 < self.horizontal_fov_deg < 170.0:
-            raise ValueError(f"horizontal field of view {self.horizontal_fov_deg} deg must lie in (1, 170)")
+            raise CellError(f"horizontal field of view {self.horizontal_fov_deg} deg must lie in (1, 170)")
 
     @property
     def vertical_fov_deg(self) -> float:

@@ -24,6 +24,7 @@ from cell.camera_tool import CameraSpec
 from cell.capture_config import CaptureConfig
 from cell.errors import CellError
 from cell.hand_eye import HandEyeError
+from cell.ik import IKOptions
 from cell.kinematics import ArmKinematics
 from cell.reachability import ReachChecker
 from cell.render import CellRenderer, T_world_cam_of
@@ -99,11 +100,15 @@ class CaptureSession:
         return views
 
     def reach(self, views: list[View], records: list[ViewRecord]) -> dict[int, np.ndarray]:
-        checker = ReachChecker(self.cell, margin_m=self.config.clearance_m)
-        q_ref = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
+        # more seeds than for a single pose: a view is only usable through a branch that is
+        # collision-free and joined to the safe pose by a clear path
+        checker = ReachChecker(self.cell, margin_m=self.config.clearance_m, ik=IKOptions(random_seeds=30))
+        q_home = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
+        q_ref = q_home
         reached: dict[int, np.ndarray] = {}
         for i, view in enumerate(views):
-            result = checker.check(view.T_world_cam, q_ref, self.rng)
+            result = checker.check(view.T_world_cam, q_ref, self.rng, q_safe=q_home,
+                                   path_margin_m=self.config.motion_clearance_m)
             if result.reachable:
                 reached[i] = result.q
                 q_ref = result.q
@@ -135,16 +140,16 @@ class CaptureSession:
                                                  self.limits.velocity)]
         fly = self.config.mode == "fly"
         legs: list[Leg] = []
-        q_now, v_now = q_home, np.zeros_like(q_home)
+        q_now, v_now = q_home, None
         for n, i in enumerate(order):
-            v_goal = np.zeros_like(q_home)
+            v_goal = None
             if fly and n + 1 < len(order):
                 # pass through the view heading for the next one, at a fraction of the speed limit
                 ahead = reached[order[n + 1]] - reached[i]
-                scale = np.abs(ahead).max() / self.limits.velocity[np.argmax(np.abs(ahead))]
-                if scale > 0:
-                    v_goal = self.config.fly_speed_fraction * ahead / scale
-                    v_goal *= np.min(self.limits.velocity / np.maximum(np.abs(v_goal), 1e-12)).clip(max=1.0)
+                # the slowest joint at the full fraction of its limit, the others in proportion
+                time_needed = np.max(np.abs(ahead) / self.limits.velocity)
+                if time_needed > 0:
+                    v_goal = self.config.fly_speed_fraction * ahead / time_needed
             traj = plan_motion(q_now, reached[i], self.limits, v_now, v_goal)
             ok, reason = self._motion_is_clear(traj)
             if not ok:
@@ -158,11 +163,11 @@ class CaptureSession:
                     ok = True
                 else:
                     reason = f"{reason}; via home: {reason_via or reason_on}"
-            if not ok:
+            if ok:
+                legs.append(Leg(traj, i))
+                q_now, v_now = reached[i], v_goal
+            else:
                 records[i].status, records[i].reason = "motion_failed", reason
-                continue
-            legs.append(Leg(traj, i))
-            q_now, v_now = reached[i], v_goal
             self.progress("plan", n + 1, len(order))
         return legs
 
@@ -230,13 +235,17 @@ class CaptureSession:
             for n, leg in enumerate(legs):
                 record = records[leg.view]
                 tracking = 0.0
-                for q_ref in leg.trajectory.q[1:]:
-                    data.ctrl[cell.actuator_ids] = q_ref
+                traj = leg.trajectory
+                # the servo acts on the target of the step's start; the state after the step is
+                # compared with the target of its end
+                for k in range(len(traj.t_s) - 1):
+                    cell.command(data, traj.q[k], traj.qd[k], traj.qdd[k])
                     step()
-                    tracking = max(tracking, float(np.abs(data.qpos[cell.qpos_indices] - q_ref).max()))
+                    tracking = max(tracking, float(np.abs(data.qpos[cell.qpos_indices] - traj.q[k + 1]).max()))
+                cell.command(data, traj.q[-1], traj.qd[-1])
                 if self.config.mode == "stop":
                     settle_until = data.time + self.config.max_settle_s
-                    while (np.abs(data.qvel[cell.qpos_indices]).max() > self.config.settle_tolerance_rad_s
+                    while (np.abs(data.qvel[cell.dof_indices]).max() > self.config.settle_tolerance_rad_s
                            and data.time < settle_until):
                         step()
                 try:

@@ -5,8 +5,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from dataclasses import replace
+from typing import Literal
+
 import numpy as np
 import tyro
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
 
 from cell.errors import CellError
 from weldmap.errors import WeldmapError
@@ -38,9 +44,68 @@ def render(scene: Path = Path("scenes/tube_butt_joint"), out: Path = Path("recor
     print(f"wrote {len(written)} images and cameras.json to {out}")
 
 
+def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
+            scene: Path | None = None, strategy: Literal["orbit", "hemisphere", "seam_aware"] | None = None,
+            n_views: int | None = None, mode: Literal["stop", "fly"] | None = None,
+            camera: Literal["realistic", "ideal"] | None = None, seed: int | None = None) -> None:
+    """Simulate a photo session and write a capture folder (images, cameras.json, poses.json, gt/).
+
+    Args:
+        out: capture folder to write.
+        preset: ci (14 views, 960x540), default (24 views, 1920x1080) or paper (68 views, 1920x1080).
+        scene: scene folder (default: the preset's).
+        strategy: viewpoint strategy (default: the preset's).
+        n_views: views to plan (default: the preset's).
+        mode: stop (settle, then expose) or fly (expose while moving).
+        camera: realistic (distortion, noise, JPEG) or ideal (pinhole, lossless PNG).
+        seed: seeds every random choice.
+    """
+    from cell.capture import capture as run_capture
+    from cell.capture_config import CAPTURE_PRESETS
+
+    config = CAPTURE_PRESETS[preset]
+    strategy_config = config.strategy
+    if strategy is not None:
+        strategy_config = replace(strategy_config, name=strategy)
+    if n_views is not None:
+        strategy_config = replace(strategy_config, n_views=n_views)
+    overrides = {k: v for k, v in dict(scene=scene, mode=mode, camera=camera, seed=seed).items() if v is not None}
+    config = replace(config, strategy=strategy_config, **overrides)
+    with StageProgress() as progress:
+        summary = run_capture(config, out, progress=progress.update)
+    table = Table(title=f"capture {out}")
+    for key in ("n_views_planned", "n_views_reachable", "n_views_captured", "n_views_with_4_tags",
+                "acquisition_time_s", "max_tracking_error_rad", "wall_time_s"):
+        value = summary.get(key)
+        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+    Console().print(table)
+    for view in summary["views"]:
+        if view["status"] != "captured":
+            print(f"  {view['name']}: {view['status']}: {view['reason']}")
+
+
+class StageProgress:
+    """One progress bar per pipeline stage, driven by (stage, done, total) reports."""
+
+    def __enter__(self) -> StageProgress:
+        self._progress = Progress(TextColumn("{task.description:>10}"), BarColumn(), MofNCompleteColumn(),
+                                  TimeElapsedColumn(), transient=False)
+        self._progress.__enter__()
+        self._tasks: dict[str, int] = {}
+        return self
+
+    def update(self, stage: str, done: int, total: int) -> None:
+        if stage not in self._tasks:
+            self._tasks[stage] = self._progress.add_task(stage, total=total)
+        self._progress.update(self._tasks[stage], completed=done, total=total)
+
+    def __exit__(self, *exc) -> None:
+        self._progress.__exit__(*exc)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
-        tyro.extras.subcommand_cli_from_dict({"render": render}, args=argv, prog="cell")
+        tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture}, args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)
         return 2

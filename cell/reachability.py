@@ -77,17 +77,40 @@ class ReachChecker:
                        f"{model.geom(b).name or model.body(model.geom_bodyid[b]).name}"
         return best, pair
 
-    def check(self, T_world_cam: np.ndarray, q_reference: np.ndarray, rng: np.random.Generator) -> Reach:
-        """The reachable, collision-free solution nearest q_reference, or why there is none."""
+    def path_clearance(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03) -> tuple[float, str]:
+        """Smallest clearance along the straight joint-space line between two configurations."""
+        n = max(int(np.ceil(np.abs(q_to - q_from).max() / max_step_rad)), 1)
+        worst, worst_pair = np.inf, ""
+        for s in np.linspace(0.0, 1.0, n + 1):
+            distance, pair = self.clearance(q_from + s * (q_to - q_from))
+            if distance < worst:
+                worst, worst_pair = distance, pair
+        return worst, worst_pair
+
+    def check(self, T_world_cam: np.ndarray, q_reference: np.ndarray, rng: np.random.Generator,
+              q_safe: np.ndarray | None = None, path_margin_m: float = 0.005) -> Reach:
+        """The reachable, collision-free solution nearest q_reference, or why there is none.
+
+        With q_safe, a solution also needs a clear straight joint-space path from q_safe (the
+        rest-to-rest moves are straight lines in joint space), so that any view can be reached
+        through the safe pose when a direct move between two views collides.
+        """
         solutions = solve_ik_all(self.kin, T_world_cam, q_reference, self.lower, self.upper, rng, self.ik)
         if not solutions[0].success:
             return Reach(False, None, f"out of reach (IK residual {solutions[0].position_error_m * 1000:.1f} mm)")
-        closest_pair, closest = "", -np.inf
+        problems = []
         for solution in solutions:
             distance, pair = self.clearance(solution.q)
-            if distance >= self.margin_m:
-                return Reach(True, solution.q, "", distance)
-            if distance > closest:
-                closest, closest_pair = distance, pair
-        return Reach(False, None, f"collision: {closest_pair} at {closest * 1000:.1f} mm "
-                                  f"(margin {self.margin_m * 1000:.0f} mm)", closest)
+            if distance < self.margin_m:
+                problems.append((distance, f"collision: {pair} at {distance * 1000:.1f} mm "
+                                           f"(margin {self.margin_m * 1000:.0f} mm)"))
+                continue
+            if q_safe is not None:
+                path, path_pair = self.path_clearance(q_safe, solution.q)
+                if path < path_margin_m:
+                    problems.append((path, f"collision on the way from the safe pose: {path_pair} at "
+                                           f"{path * 1000:.1f} mm"))
+                    continue
+            return Reach(True, solution.q, "", distance)
+        distance, reason = max(problems)
+        return Reach(False, None, reason, distance)

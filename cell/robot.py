@@ -28,7 +28,8 @@ class RobotDescription:
     flange_site: str
     home_key: str
     joints: tuple[str, ...]
-    actuators: tuple[str, ...]
+    actuators: tuple[str, ...]  # position servos, one per joint
+    velocity_actuators: tuple[str, ...]  # velocity (damping) servos, one per joint; empty if none
     velocity_limit: np.ndarray
     acceleration_limit: np.ndarray
     jerk_limit: np.ndarray
@@ -52,6 +53,7 @@ class RobotDescription:
                 name=str(doc["name"]), folder=folder, mjcf=folder / doc["mjcf"],
                 base_body=str(doc["base_body"]), flange_site=str(doc["flange_site"]),
                 home_key=str(doc["home_key"]), joints=joints, actuators=tuple(doc["actuators"]),
+                velocity_actuators=tuple(doc.get("velocity_actuators", ())),
                 velocity_limit=np.asarray(doc["velocity_limit_rad_s"], float),
                 acceleration_limit=np.asarray(doc["acceleration_limit_rad_s2"], float),
                 jerk_limit=np.asarray(doc["jerk_limit_rad_s3"], float), reach_m=float(doc["reach_m"]))
@@ -61,8 +63,9 @@ class RobotDescription:
             limits = getattr(desc, field_name)
             if limits.shape != (len(joints),) or np.any(limits <= 0):
                 raise SceneError(f"{meta}: {field_name} needs {len(joints)} positive values, got {limits.tolist()}")
-        if len(desc.actuators) != len(joints):
-            raise SceneError(f"{meta}: {len(desc.actuators)} actuators for {len(joints)} joints")
+        if len(desc.actuators) != len(joints) or len(desc.velocity_actuators) not in (0, len(joints)):
+            raise SceneError(f"{meta}: {len(desc.actuators)} position and {len(desc.velocity_actuators)} velocity "
+                             f"actuators for {len(joints)} joints; give one of each per joint")
         if not desc.mjcf.is_file():
             raise SceneError(f"{meta} names MJCF file {desc.mjcf}, which does not exist")
         return desc

@@ -53,13 +53,18 @@ class Cell:
     camera: CameraSpec
     robot_prefix: str
     qpos_indices: np.ndarray = field(init=False)
+    dof_indices: np.ndarray = field(init=False)
     actuator_ids: np.ndarray = field(init=False)
+    velocity_actuator_ids: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
-        self.qpos_indices = np.array([self.model.jnt_qposadr[id_of(self.model, "joint", self.robot_prefix + j)]
-                                      for j in self.robot.joints])
+        joint_ids = [id_of(self.model, "joint", self.robot_prefix + j) for j in self.robot.joints]
+        self.qpos_indices = self.model.jnt_qposadr[joint_ids].copy()
+        self.dof_indices = self.model.jnt_dofadr[joint_ids].copy()
         self.actuator_ids = np.array([id_of(self.model, "actuator", self.robot_prefix + a)
                                       for a in self.robot.actuators])
+        self.velocity_actuator_ids = np.array([id_of(self.model, "actuator", self.robot_prefix + a)
+                                               for a in self.robot.velocity_actuators], dtype=int)
 
     @property
     def flange_site(self) -> str:
@@ -95,11 +100,29 @@ class Cell:
         return data
 
     def set_joints(self, data: mujoco.MjData, q: np.ndarray) -> None:
-        """Put the arm at q (rad) and hold it there: qpos and position-actuator targets."""
+        """Put the arm at q (rad) and hold it there: qpos and servo targets, at rest."""
         data.qpos[self.qpos_indices] = q
-        data.qvel[:] = 0.0
-        data.ctrl[self.actuator_ids] = q
+        data.qvel[self.dof_indices] = 0.0
+        self.command(data, q, np.zeros_like(q))
         mujoco.mj_forward(self.model, data)
+
+    def command(self, data: mujoco.MjData, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray | None = None) -> None:
+        """Servo targets for one step: position q (rad), velocity qd (rad/s), and, when qdd is
+        given, the inverse-dynamics feedforward a robot controller adds: M(q) qdd plus the
+        Coriolis, centrifugal and joint friction forces of the current state (gravity is
+        compensated by the bodies' gravcomp, so it is taken out of MuJoCo's bias force)."""
+        data.ctrl[self.actuator_ids] = q
+        if len(self.velocity_actuator_ids):
+            data.ctrl[self.velocity_actuator_ids] = qd
+        data.qfrc_applied[:] = 0.0
+        if qdd is not None:
+            acc = np.zeros(self.model.nv)
+            acc[self.dof_indices] = qdd
+            force = np.zeros(self.model.nv)
+            mujoco.mj_mulM(self.model, data, force, acc)
+            # the controller also knows the joints' viscous friction (qfrc_damper is its reaction)
+            known = data.qfrc_bias - data.qfrc_gravcomp - data.qfrc_damper
+            data.qfrc_applied[self.dof_indices] = force[self.dof_indices] + known[self.dof_indices]
 
     def weld_geom_ids(self) -> np.ndarray:
         ids = [i for i, name in enumerate(names_of(self.model, "geom"))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, Trajectory
+from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
 
 from cell.errors import CellError
 from cell.robot import RobotDescription
@@ -54,7 +54,8 @@ class JointTrajectory:
 def plan_motion(q_start: np.ndarray, q_goal: np.ndarray, limits: JointLimits,
                 v_start: np.ndarray | None = None, v_goal: np.ndarray | None = None,
                 period_s: float = SAMPLE_PERIOD_S) -> JointTrajectory:
-    """Time-optimal, jerk-limited motion from (q_start, v_start) to (q_goal, v_goal), all joints synchronized."""
+    """Time-optimal, jerk-limited motion from (q_start, v_start) to (q_goal, v_goal), all joints
+    synchronized; None velocities mean at rest."""
     dof = len(q_start)
     otg = Ruckig(dof)
     inp = InputParameter(dof)
@@ -67,6 +68,10 @@ def plan_motion(q_start: np.ndarray, q_goal: np.ndarray, limits: JointLimits,
     inp.max_velocity = list(map(float, limits.velocity))
     inp.max_acceleration = list(map(float, limits.acceleration))
     inp.max_jerk = list(map(float, limits.jerk))
+    if v_start is None and v_goal is None:
+        # rest to rest: phase synchronization keeps the motion on the straight joint-space line,
+        # which is the path the reach check cleared
+        inp.synchronization = Synchronization.Phase
     trajectory = Trajectory(dof)
     result = otg.calculate(inp, trajectory)
     if result not in (Result.Working, Result.Finished):

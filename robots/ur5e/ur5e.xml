@@ -6,18 +6,27 @@
   <default>
     <default class="ur5e">
       <joint axis="0 0 1" armature="0.1" damping="0.5"/>
-      <position dampratio="1" forcelimited="true"/>
+      <!-- a PD servo as two actuators: stiffness on the position target and damping on the
+           velocity target, so a moving target is tracked without the lag of pure damping.
+           Actuator defaults are shared by every actuator shortcut of a class, hence one class
+           per kind of servo. -->
       <default class="size3">
         <joint range="-6.28319 6.28319"/>
-        <position kp="4000" forcerange="-150 150" ctrlrange="-6.28319 6.28319"/>
+        <position kp="10000" forcelimited="true" forcerange="-150 150" ctrlrange="-6.28319 6.28319"/>
         <default class="size3_elbow">
           <joint range="-3.14159 3.14159"/>
           <position ctrlrange="-3.14159 3.14159"/>
         </default>
       </default>
+      <default class="size3_velocity">
+        <velocity kv="400" forcelimited="true" forcerange="-150 150" ctrlrange="-3.14159 3.14159"/>
+      </default>
       <default class="size1">
         <joint range="-6.28319 6.28319"/>
-        <position kp="1000" forcerange="-28 28" ctrlrange="-6.28319 6.28319"/>
+        <position kp="2000" forcelimited="true" forcerange="-28 28" ctrlrange="-6.28319 6.28319"/>
+      </default>
+      <default class="size1_velocity">
+        <velocity kv="40" forcelimited="true" forcerange="-28 28" ctrlrange="-3.14159 3.14159"/>
       </default>
       <default class="visual">
         <geom type="cylinder" contype="0" conaffinity="0" group="2" density="0" material="ur_grey"/>
@@ -105,10 +114,16 @@
     <position name="wrist_1" joint="wrist_1_joint" class="size1"/>
     <position name="wrist_2" joint="wrist_2_joint" class="size1"/>
     <position name="wrist_3" joint="wrist_3_joint" class="size1"/>
+    <velocity name="shoulder_pan_velocity" joint="shoulder_pan_joint" class="size3_velocity"/>
+    <velocity name="shoulder_lift_velocity" joint="shoulder_lift_joint" class="size3_velocity"/>
+    <velocity name="elbow_velocity" joint="elbow_joint" class="size3_velocity"/>
+    <velocity name="wrist_1_velocity" joint="wrist_1_joint" class="size1_velocity"/>
+    <velocity name="wrist_2_velocity" joint="wrist_2_joint" class="size1_velocity"/>
+    <velocity name="wrist_3_velocity" joint="wrist_3_joint" class="size1_velocity"/>
   </actuator>
 
   <keyframe>
     <key name="home" qpos="-1.5708 -1.5708 1.5708 -1.5708 -1.5708 0"
-         ctrl="-1.5708 -1.5708 1.5708 -1.5708 -1.5708 0"/>
+         ctrl="-1.5708 -1.5708 1.5708 -1.5708 -1.5708 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -70,8 +70,8 @@
 
   <keyframe>
     <!-- hanging arm: upper arm down, forearm level, camera flange facing the table -->
-    <key name="home" qpos="0 -1.5708 1.5708 1.5708 -1.5708 0" ctrl="0 -1.5708 1.5708 1.5708 -1.5708 0"/>
+    <key name="home" qpos="0 -1.5708 1.5708 1.5708 -1.5708 0" ctrl="0 -1.5708 1.5708 1.5708 -1.5708 0 0 0 0 0 0 0"/>
     <!-- folded up under the beam and off to +y: out of the way of cameras placed freely around the part -->
-    <key name="park" qpos="1.5708 0 -2.8 0 1.5708 0" ctrl="1.5708 0 -2.8 0 1.5708 0"/>
+    <key name="park" qpos="1.5708 0 -2.8 0 1.5708 0" ctrl="1.5708 0 -2.8 0 1.5708 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -41,11 +41,12 @@ def test_mjcf_matches_description(folder: Path):
     for i in range(model.ngeom):
         collides = model.geom_contype[i] or model.geom_conaffinity[i]
         assert (model.geom_group[i] == 3) == bool(collides), model.geom(i).name
-    # every actuator is a position servo on its joint, limited in force
-    for actuator, joint in zip(desc.actuators, desc.joints):
-        a = model.actuator(actuator)
-        assert model.joint(a.trnid[0]).name == joint
-        assert a.forcelimited and np.all(np.abs(a.forcerange) > 0)
+    # one position and one velocity servo per joint, each limited in force
+    for actuators in (desc.actuators, desc.velocity_actuators):
+        for actuator, joint in zip(actuators, desc.joints):
+            a = model.actuator(actuator)
+            assert model.joint(a.trnid[0]).name == joint
+            assert a.forcelimited and np.all(np.abs(a.forcerange) > 0)
 
 
 def test_ur5e_limits_are_the_datasheet_values():

@@ -1,0 +1,173 @@
+"""`cell capture` writes a capture folder the pipeline can read, reproducibly, and fails clearly."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from cell.capture import DEPTH_UNIT_M, capture
+from cell.capture_config import CAPTURE_PRESETS, StrategyConfig
+from cell.cli import main
+from cell.errors import CellError
+from cell.transforms import invert, rotation_angle_rad
+from weldmap.capture import read_capture
+
+from ..conftest import DEFAULT_SCENE
+
+
+@pytest.fixture(scope="module")
+def ci_capture(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("capture") / "ci"
+    assert main(["capture", "--preset", "ci", "--scene", str(DEFAULT_SCENE), "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.slow
+def test_ci_capture_is_a_readable_capture_folder(ci_capture):
+    cap = read_capture(ci_capture)
+    summary = json.loads((ci_capture / "capture.json").read_text())
+    assert len(cap.images) == summary["n_views_captured"] >= 10
+    assert summary["n_views_planned"] == 14
+    camera = cap.camera_of(cap.images[0])
+    assert (camera.width_px, camera.height_px) == (960, 540) and any(camera.distortion)
+    for image in cap.images:
+        pixels = cv2.imread(str(image))
+        assert pixels.shape == (540, 960, 3) and image.suffix == ".jpg"
+        assert image.name in cap.poses_world_cam
+        depth = cv2.imread(str(ci_capture / "gt" / "depth" / f"{image.stem}.png"), cv2.IMREAD_UNCHANGED)
+        mask = cv2.imread(str(ci_capture / "gt" / "masks" / f"{image.stem}.png"), cv2.IMREAD_UNCHANGED)
+        assert depth.dtype == np.uint16 and depth.shape == (540, 960) and mask.shape == (540, 960)
+        metres = depth[depth > 0] * DEPTH_UNIT_M
+        assert 0.2 < np.median(metres) < 0.8  # the views look at the part from about 0.4 m
+    # the scale needs tags: every captured view sees several
+    assert summary["n_views_with_4_tags"] >= 0.8 * summary["n_views_captured"]
+    assert summary["acquisition_time_s"] > 0 and summary["max_tracking_error_rad"] < 2e-3
+
+
+@pytest.mark.slow
+def test_reported_poses_are_off_by_the_hand_eye_error_only(ci_capture):
+    reported = read_capture(ci_capture).poses_world_cam
+    truth = json.loads((ci_capture / "gt" / "poses.json").read_text())["poses"]
+    summary = json.loads((ci_capture / "capture.json").read_text())
+    errors_mm, errors_deg = [], []
+    for name, T_reported in reported.items():
+        T_true = np.asarray(truth[name]["T_world_cam"])
+        delta = invert(T_true) @ T_reported
+        errors_mm.append(1000 * np.linalg.norm(delta[:3, 3]))
+        errors_deg.append(np.rad2deg(rotation_angle_rad(delta[:3, :3])))
+    # one fixed calibration error: the same offset in the camera frame for every view
+    assert np.ptp(errors_mm) < 0.05 and np.ptp(errors_deg) < 0.01
+    assert np.mean(errors_mm) == pytest.approx(summary["hand_eye_error"]["translation_mm"], abs=0.05)
+    assert 0.05 < np.mean(errors_mm) < 5.0
+
+
+@pytest.mark.slow
+def test_realistic_images_differ_from_ideal_ones_by_noise_and_distortion(tmp_path):
+    small = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=2, elevations_deg=(60.0,)),
+                    scene=DEFAULT_SCENE)
+    capture(replace(small, camera="ideal"), tmp_path / "ideal")
+    capture(small, tmp_path / "real")
+    ideal = cv2.imread(str(tmp_path / "ideal" / "images" / "view_000.png")).astype(float)
+    real = cv2.imread(str(tmp_path / "real" / "images" / "view_000.jpg")).astype(float)
+    # the centre barely moves under distortion: there the difference is noise and exposure
+    centre = (slice(230, 310), slice(440, 520))
+    residual = real[centre] - ideal[centre]
+    assert 0.5 < (residual - residual.mean()).std() < 12
+    # tag corners sit where the lens model moves the ideal (pinhole) corners, which is not where they were
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11), params)
+    lens = read_capture(tmp_path / "real").camera_of(Path("view_000.jpg"))
+    found = []
+    for image in (ideal, real):
+        corners, ids, _ = detector.detectMarkers(cv2.cvtColor(image.astype(np.uint8), cv2.COLOR_BGR2GRAY))
+        found.append({int(i): c.reshape(4, 2) for c, i in zip(corners, ids.ravel())})
+    common = sorted(set(found[0]) & set(found[1]))
+    assert len(common) >= 8
+    pinhole = np.concatenate([found[0][i] for i in common])
+    seen = np.concatenate([found[1][i] for i in common])
+    rays = np.column_stack([(pinhole - [lens.cx_px, lens.cy_px]) / [lens.fx_px, lens.fy_px], np.ones(len(pinhole))])
+    predicted, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), lens.K, np.asarray(lens.distortion))
+    moved = np.linalg.norm(seen - pinhole, axis=1)
+    off_model = np.linalg.norm(seen - predicted.reshape(-1, 2), axis=1)
+    print(f"corner shift by the lens: median {np.median(moved):.2f} px, max {np.max(moved):.2f} px; "
+          f"off the model: median {np.median(off_model):.2f} px")
+    assert np.median(off_model) < 0.5 and np.max(moved) > 3.0 and np.median(off_model) < np.median(moved) / 2
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != "capture.json"}
+
+
+@pytest.mark.slow
+def test_same_seed_gives_the_same_capture_byte_for_byte(tmp_path):
+    small = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=3, elevations_deg=(50.0,)),
+                    scene=DEFAULT_SCENE, seed=7)
+    capture(small, tmp_path / "a")
+    capture(small, tmp_path / "b")
+    capture(replace(small, seed=8), tmp_path / "c")
+    assert _digest(tmp_path / "a") == _digest(tmp_path / "b")
+    assert _digest(tmp_path / "a") != _digest(tmp_path / "c")
+
+
+def test_zero_views_is_refused(tmp_path):
+    config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=0), scene=DEFAULT_SCENE)
+    with pytest.raises(CellError, match="n_views is 0"):
+        capture(config, tmp_path / "out")
+
+
+def test_no_reachable_view_says_what_to_change(tmp_path):
+    config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=3, radius_m=3.0), scene=DEFAULT_SCENE)
+    with pytest.raises(CellError, match="none of the 3 views is reachable.*radius"):
+        capture(config, tmp_path / "out")
+    assert json.loads((tmp_path / "out" / "capture.json").read_text())["n_views_captured"] == 0
+
+
+def test_resolution_beyond_the_offscreen_buffer_is_refused(tmp_path):
+    config = replace(CAPTURE_PRESETS["ci"], width_px=20000, scene=DEFAULT_SCENE)
+    with pytest.raises(CellError, match="20000x540.*offscreen buffer"):
+        capture(config, tmp_path / "out")
+
+
+def test_scene_without_markers_is_refused(tmp_path):
+    import shutil
+
+    scene = tmp_path / "scenes" / "bare"
+    shutil.copytree(DEFAULT_SCENE, scene)
+    shutil.copytree(DEFAULT_SCENE.parent.parent / "robots", tmp_path / "robots")
+    (scene / "markers.json").write_text(json.dumps({"family": "tag36h11", "frame": "workpiece", "tags": []}))
+    with pytest.raises(CellError, match="lists no tags"):
+        capture(replace(CAPTURE_PRESETS["ci"], scene=scene), tmp_path / "out")
+
+
+@pytest.mark.slow
+def test_a_view_that_fails_is_reported_and_the_others_kept(tmp_path, monkeypatch):
+    import cell.capture as capture_module
+
+    real_encode = capture_module.encode
+    calls = {"n": 0}
+
+    def flaky_encode(model, rgb):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise OSError("disk full")
+        return real_encode(model, rgb)
+
+    monkeypatch.setattr(capture_module, "encode", flaky_encode)
+    config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=4, elevations_deg=(50.0,)),
+                     scene=DEFAULT_SCENE)
+    summary = capture(config, tmp_path / "out")
+    statuses = [v["status"] for v in summary["views"]]
+    reachable = summary["n_views_reachable"]
+    assert reachable >= 3
+    assert statuses.count("failed") == 1 and statuses.count("captured") == reachable - 1
+    failed = next(v for v in summary["views"] if v["status"] == "failed")
+    assert "disk full" in failed["reason"]
+    assert len(read_capture(tmp_path / "out").images) == reachable - 1
