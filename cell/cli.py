@@ -17,6 +17,8 @@ from rich.table import Table
 from cell.errors import CellError
 from weldmap.errors import WeldmapError
 
+MIN_VIEWS_WITH_TAGS = 3  # views that see 4+ tags, for a metric scale with some redundancy
+
 
 def render(scene: Path = Path("scenes/tube_butt_joint"), out: Path = Path("recordings/render"),
            width: int = 1920, height: int = 1080, hfov_deg: float = 66.0) -> None:
@@ -82,6 +84,10 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
     for view in summary["views"]:
         if view["status"] != "captured":
             print(f"  {view['name']}: {view['status']}: {view['reason']}")
+    if summary["n_views_with_4_tags"] < MIN_VIEWS_WITH_TAGS:
+        print(f"warning: only {summary['n_views_with_4_tags']} views see 4 or more AprilTags; the metric scale "
+              f"needs at least {MIN_VIEWS_WITH_TAGS}: use more views, a larger radius or lower elevations",
+              file=sys.stderr)
 
 
 class StageProgress:

@@ -33,7 +33,7 @@ def robot_pixel_share(cell: Cell, data, renderer: mujoco.Renderer) -> float:
     renderer.update_scene(data, camera=cell.camera_name)
     seg = renderer.render()
     renderer.disable_segmentation_rendering()
-    geom = seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM
+    geom = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
     bodies = cell.model.geom_bodyid[seg[..., 0][geom]]
     names = [cell.model.body(b).name for b in np.unique(bodies)]
     own = [b for b, n in zip(np.unique(bodies), names) if n.startswith((cell.robot_prefix, "camera_tool/"))]

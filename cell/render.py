@@ -95,6 +95,6 @@ class CellRenderer:
         r.disable_segmentation_rendering()
         far = model.vis.map.zfar * model.stat.extent
         depth[depth >= far * 0.999] = np.inf
-        weld = (seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM) & np.isin(seg[..., 0], self._weld_ids)
+        weld = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], self._weld_ids)
         return Frame(rgb=rgb, depth_m=depth, weld_mask=weld, T_world_cam=T_world_cam_of(model, data, camera),
                      intrinsics=self.intrinsics)

@@ -1,0 +1,84 @@
+"""Viewpoint strategies put cameras where their parameters say, looking at what they should."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cell.errors import CellError
+from cell.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
+
+from ..conftest import DEFAULT_SCENE
+
+T_WORLD_WP = np.eye(4)
+T_WORLD_WP[:3, 3] = [0.1, -0.2, 0.75]
+
+
+def _distance_to_ray(T_world_cam: np.ndarray, point: np.ndarray) -> float:
+    origin, axis = T_world_cam[:3, 3], T_world_cam[:3, 2]
+    d = point - origin
+    return float(np.linalg.norm(d - (d @ axis) * axis))
+
+
+def test_orbit_rings_at_their_radius_and_elevation_look_at_the_target():
+    orbit = Orbit(radii_m=(0.3, 0.5), elevations_deg=(20.0, 60.0), views_per_ring=8)
+    views = orbit.views(T_WORLD_WP)
+    assert len(views) == orbit.n_views == 32
+    target = T_WORLD_WP[:3, 3] + np.array(orbit.target_wp_m)
+    for view in views:
+        offset = view.T_world_cam[:3, 3] - target
+        assert np.linalg.norm(offset) in (pytest.approx(0.3), pytest.approx(0.5))
+        elevation = np.rad2deg(np.arcsin(offset[2] / np.linalg.norm(offset)))
+        assert min(abs(elevation - 20.0), abs(elevation - 60.0)) < 1e-6
+        assert _distance_to_ray(view.T_world_cam, target) < 1e-9
+        assert np.allclose(view.T_world_cam[:3, :3].T @ view.T_world_cam[:3, :3], np.eye(3))
+
+
+def test_orbit_jitter_is_seeded():
+    orbit = Orbit(jitter_deg=5.0)
+    a = orbit.views(T_WORLD_WP, np.random.default_rng(1))
+    b = orbit.views(T_WORLD_WP, np.random.default_rng(1))
+    c = orbit.views(T_WORLD_WP, np.random.default_rng(2))
+    assert all(np.array_equal(x.T_world_cam, y.T_world_cam) for x, y in zip(a, b))
+    assert not all(np.array_equal(x.T_world_cam, y.T_world_cam) for x, y in zip(a, c))
+
+
+def test_hemisphere_spreads_views_evenly_above_the_minimum_elevation():
+    cap = Hemisphere(n_views=40, radius_m=0.4, min_elevation_deg=20.0)
+    views = cap.views(T_WORLD_WP, np.random.default_rng(0))
+    target = T_WORLD_WP[:3, 3] + np.array(cap.target_wp_m)
+    dirs = np.array([(v.T_world_cam[:3, 3] - target) / 0.4 for v in views])
+    assert np.all(np.rad2deg(np.arcsin(dirs[:, 2])) >= 20.0 - 1e-9)
+    angles = np.arccos(np.clip(dirs @ dirs.T, -1, 1))
+    np.fill_diagonal(angles, np.inf)
+    nearest = angles.min(axis=1)
+    # even: the nearest-neighbour spacing varies little around sqrt(cap area / n)
+    spacing = np.sqrt(2 * np.pi * (1 - np.sin(np.deg2rad(20.0))) / 40)
+    assert nearest.min() > 0.6 * spacing and nearest.max() < 1.6 * spacing
+
+
+def test_seam_aware_views_follow_the_prior_not_the_truth():
+    prior = SeamPrior.from_json(DEFAULT_SCENE / "seam_prior.json")
+    shifted = SeamPrior(tuple(line + [0.05, 0.0, 0.0] for line in prior.polylines_m), prior.uncertainty_m)
+    for p, offset in ((prior, 0.0), (shifted, 0.05)):
+        strategy = SeamAware(prior=p, context_views=0)
+        views = strategy.views(np.eye(4), np.random.default_rng(0))
+        assert len(views) > 5
+        line = p.polylines_m[0]
+        for view in views:
+            # each camera looks at a point of the prior line
+            d = [_distance_to_ray(view.T_world_cam, q) for q in line]
+            assert min(d) < 2e-3
+            assert abs(line[int(np.argmin(d)), 0] - offset) < 1e-9
+
+
+def test_seam_aware_without_a_prior_says_what_it_needs(tmp_path):
+    with pytest.raises(CellError, match="seam prior .* does not exist"):
+        SeamPrior.from_json(tmp_path / "seam_prior.json")
+
+
+def test_bad_strategy_parameters_are_refused():
+    with pytest.raises(CellError):
+        Orbit(views_per_ring=0)
+    with pytest.raises(CellError):
+        Hemisphere(n_views=0)
