@@ -49,6 +49,7 @@ class ViewRecord:
     image: str = ""
     q_rad: list[float] = field(default_factory=list)
     exposure_time_s: float = 0.0
+    camera_speed_m_s: float = 0.0  # speed of the optical centre at mid-exposure
     tracking_error_rad: float = 0.0
     tags_seen: int = 0
 
@@ -173,31 +174,23 @@ class CaptureSession:
 
     # -- simulation and exposure -------------------------------------------------------------
 
-    def _expose(self, renderer: CellRenderer, data: mujoco.MjData, step: Callable[[], None],
-                record: ViewRecord) -> dict:
-        """Render over the exposure: one frame when still, sub-frames averaged when moving."""
-        model = self.camera_model
-        n_sub = self.config.blur_subframes if self.config.mode == "fly" else 1
-        period = self.cell.model.opt.timestep
-        steps_per_sub = max(int(round(model.exposure_time_s / max(n_sub - 1, 1) / period)), 1) if n_sub > 1 else 0
-        accum = None
-        mid = None
-        for k in range(n_sub):
-            frame = renderer.render(data)
-            lin = linear_light(frame.rgb)
-            accum = lin if accum is None else accum + lin
-            if k == n_sub // 2:
-                mid = (frame, data.qpos[self.cell.qpos_indices].copy(), data.time,
-                       T_world_cam_of(self.cell.model, data, self.cell.camera_name))
-            if k + 1 < n_sub:
-                for _ in range(steps_per_sub):
-                    step()
-        if n_sub == 1:
-            for _ in range(max(int(round(model.exposure_time_s / period)), 1)):
-                step()
-        frame, q, t, T_true = mid
-        image = accum / n_sub
-        return {"linear": image, "frame": frame, "q": q, "t": t, "T_world_cam": T_true}
+    def _shot(self, renderer: CellRenderer, data: mujoco.MjData) -> dict:
+        """One render with the state it shows: joint angles, time, true pose, optical-centre speed."""
+        model = self.cell.model
+        frame = renderer.render(data)
+        twist = np.zeros(6)  # (angular, linear) in world orientation
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_CAMERA, model.camera(self.cell.camera_name).id,
+                                 twist, 0)
+        return {"linear": linear_light(frame.rgb), "frame": frame, "q": data.qpos[self.cell.qpos_indices].copy(),
+                "t": float(data.time), "T_world_cam": T_world_cam_of(model, data, self.cell.camera_name),
+                "speed": float(np.linalg.norm(twist[3:]))}
+
+    @staticmethod
+    def _combine(shots: list[dict]) -> dict:
+        """Sub-frames averaged in linear light (motion blur); the middle one stands for the pose."""
+        mid = dict(shots[len(shots) // 2])
+        mid["linear"] = np.mean([s["linear"] for s in shots], axis=0)
+        return mid
 
     def run(self) -> dict:
         """The whole session; writes the capture folder and returns the summary of capture.json."""
@@ -232,24 +225,38 @@ class CaptureSession:
             mujoco.mj_step(cell.model, data)
 
         with CellRenderer(cell) as renderer:
+            period = cell.model.opt.timestep
+            exposure_steps = max(int(round(self.camera_model.exposure_time_s / period)), 1)
+            fly = self.config.mode == "fly"
+            n_sub = max(self.config.blur_subframes, 2) if fly else 1
             for n, leg in enumerate(legs):
                 record = records[leg.view]
                 tracking = 0.0
                 traj = leg.trajectory
+                n_steps = len(traj.t_s) - 1
+                # fly: the sub-frames span the last exposure_steps of the move, ending at the view
+                sub_steps = {n_steps - int(round(exposure_steps * (1 - i / (n_sub - 1)))) for i in range(n_sub)} \
+                    if fly else set()
+                shots = []
                 # the servo acts on the target of the step's start; the state after the step is
                 # compared with the target of its end
-                for k in range(len(traj.t_s) - 1):
+                for k in range(n_steps):
                     cell.command(data, traj.q[k], traj.qd[k], traj.qdd[k])
                     step()
                     tracking = max(tracking, float(np.abs(data.qpos[cell.qpos_indices] - traj.q[k + 1]).max()))
+                    if k + 1 in sub_steps:
+                        shots.append(self._shot(renderer, data))
                 cell.command(data, traj.q[-1], traj.qd[-1])
-                if self.config.mode == "stop":
+                if not fly:
                     settle_until = data.time + self.config.max_settle_s
                     while (np.abs(data.qvel[cell.dof_indices]).max() > self.config.settle_tolerance_rad_s
                            and data.time < settle_until):
                         step()
+                    shots.append(self._shot(renderer, data))
+                    for _ in range(exposure_steps):  # the shutter stays open while the arm waits
+                        step()
                 try:
-                    shot = self._expose(renderer, data, step, record)
+                    shot = self._combine(shots)
                     name = f"view_{n:03d}"
                     record.image = self._write_view(name, shot)
                     record.status = "captured"
@@ -258,6 +265,7 @@ class CaptureSession:
                     continue
                 record.q_rad = [float(x) for x in shot["q"]]
                 record.exposure_time_s = float(shot["t"])
+                record.camera_speed_m_s = shot["speed"]
                 record.tracking_error_rad = tracking
                 worst_tracking = max(worst_tracking, tracking)
                 gray = cv2.imread(str(self.out / "images" / record.image), cv2.IMREAD_GRAYSCALE)

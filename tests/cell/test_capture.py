@@ -11,10 +11,11 @@ import cv2
 import numpy as np
 import pytest
 
-from cell.capture import DEPTH_UNIT_M, capture
+from cell.capture import DEPTH_UNIT_M, CaptureSession, ViewRecord, capture
 from cell.capture_config import CAPTURE_PRESETS, StrategyConfig
 from cell.cli import main
 from cell.errors import CellError
+from cell.trajectory import check_limits
 from cell.transforms import invert, rotation_angle_rad
 from weldmap.capture import read_capture
 
@@ -115,6 +116,39 @@ def test_same_seed_gives_the_same_capture_byte_for_byte(tmp_path):
     capture(replace(small, seed=8), tmp_path / "c")
     assert _digest(tmp_path / "a") == _digest(tmp_path / "b")
     assert _digest(tmp_path / "a") != _digest(tmp_path / "c")
+
+
+@pytest.mark.slow
+def test_planned_moves_are_within_limits_and_collision_free(tmp_path):
+    session = CaptureSession(replace(CAPTURE_PRESETS["ci"], scene=DEFAULT_SCENE), tmp_path / "out")
+    views = session.plan_views()
+    records = [ViewRecord(v.name) for v in views]
+    legs = session.plan_route(session.reach(views, records), records)
+    assert len(legs) >= 8
+    for leg in legs:
+        assert check_limits(leg.trajectory, session.limits).within()
+        # densely: every second sample (4 ms, under 2 mm of travel at full speed)
+        clearance = min(session._checker.clearance(q)[0] for q in leg.trajectory.q[::2])
+        assert clearance > 0.0
+
+
+@pytest.mark.slow
+def test_fly_mode_blurs_what_stop_mode_keeps_sharp(tmp_path):
+    base = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=4, elevations_deg=(50.0,)),
+                   scene=DEFAULT_SCENE, camera="ideal")
+    stop = capture(base, tmp_path / "stop")
+    fly = capture(replace(base, mode="fly", fly_speed_fraction=0.4), tmp_path / "fly")
+    moving = [v for v in fly["views"] if v["status"] == "captured" and v["camera_speed_m_s"] > 0.05]
+    assert moving, "no view was exposed while moving"
+    assert all(v["camera_speed_m_s"] < 1e-3 for v in stop["views"] if v["status"] == "captured")
+
+    def sharpness(folder, image):
+        gray = cv2.imread(str(folder / "images" / image), cv2.IMREAD_GRAYSCALE)
+        return cv2.Laplacian(gray, cv2.CV_64F).var()
+
+    for v in moving:
+        twin = next(s for s in stop["views"] if s["name"] == v["name"])
+        assert sharpness(tmp_path / "fly", v["image"]) < 0.9 * sharpness(tmp_path / "stop", twin["image"])
 
 
 def test_zero_views_is_refused(tmp_path):
