@@ -1,8 +1,9 @@
 """A simulated photo session: plan views, reach them, order them, move, expose, write the capture folder.
 
 Capture folder (DESIGN.md): ``images/``, ``cameras.json``, ``poses.json`` (what the robot
-reports), ``capture.json`` (what produced it), and ``gt/`` (true poses, depth, weld masks,
-seam, markers) kept apart for evaluation.
+reports), ``markers.json`` (the printed tag layout, which the user knows), ``capture.json``
+(what produced it), and ``gt/`` (true poses, depth, weld masks, seam, scene placement) kept
+apart for evaluation.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from cell.viewpoints import View
 from weldmap.camera import write_cameras_json
 from weldmap.markers import ARUCO_DICTIONARIES, MarkerLayout
 
+WORKPIECE_PREFIX = "workpiece/"
 DEPTH_UNIT_M = 1e-4  # gt/depth/*.png hold uint16 depth in units of 0.1 mm; 0 where nothing was hit
 CAMERA_NAME = "camera"  # the one camera of a simulated capture, as keyed in cameras.json
 
@@ -283,6 +285,8 @@ class CaptureSession:
         (self.out / "gt" / "poses.json").write_text(json.dumps({"frame": "world", "convention": convention,
                                                                 "poses": truth}, indent=1) + "\n")
         write_cameras_json({CAMERA_NAME: self.lens}, self.out / "cameras.json")
+        # the printed marker layout is something the user knows, as they made the sheets
+        self.markers.to_json(self.out / "markers.json")
         self._write_ground_truth(data)
         return {"acquisition_time_s": acquisition_time, "max_tracking_error_rad": worst_tracking,
                 "hand_eye_error": hand_eye.describe()}
@@ -312,8 +316,10 @@ class CaptureSession:
         shutil.copy(scene / "seam.csv", self.out / "gt" / "seam.csv")
         shutil.copy(scene / "markers.json", self.out / "gt" / "markers.json")
         T_world_wp = self.cell.T_world_workpiece(data)
+        lo, hi = part_bounds_workpiece(self.cell, data)
         (self.out / "gt" / "scene.json").write_text(json.dumps({
             "T_world_workpiece": T_world_wp.round(12).tolist(),
+            "part_bounds_workpiece_m": {"min": lo.round(9).tolist(), "max": hi.round(9).tolist()},
             "depth_unit_m": DEPTH_UNIT_M, "seam_frame": "workpiece", "markers_frame": "workpiece"}, indent=1) + "\n")
 
     def _describe(self, views: list[View], records: list[ViewRecord], started: float) -> dict:
@@ -328,6 +334,24 @@ class CaptureSession:
             "wall_time_s": time.time() - started,
             "views": [asdict(r) for r in records],
         }
+
+
+def part_bounds_workpiece(cell: Cell, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned bounds (m) in the workpiece frame of the part's mesh geoms, the marker sheets left out."""
+    model = cell.model
+    T_wp_world = np.linalg.inv(cell.T_world_workpiece(data))
+    points = []
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        if not name.startswith(WORKPIECE_PREFIX) or "marker" in name or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
+            continue
+        mesh = model.geom_dataid[g]
+        start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+        local = model.mesh_vert[start:start + count]
+        world = local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+        points.append(world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
+    stacked = np.concatenate(points)
+    return stacked.min(axis=0), stacked.max(axis=0)
 
 
 def capture(config: CaptureConfig, out: Path, progress: Callable[[str, int, int], None] | None = None) -> dict:

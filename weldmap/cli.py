@@ -1,13 +1,57 @@
-"""The ``weldmap`` command line; pipeline stages register here as they land."""
+"""The ``weldmap`` command line: one subcommand per pipeline stage, each on files on disk."""
 
 from __future__ import annotations
 
+import json
 import sys
+from pathlib import Path
+
+import tyro
+
+from weldmap.errors import WeldmapError
+
+
+def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | None = None, no_pose_priors: bool = False,
+                refine_intrinsics: bool = False, overwrite: bool = False) -> None:
+    """Reconstruct a capture folder in the metric AprilTag frame; writes OUT/reconstruction/.
+
+    Args:
+        capture: capture folder (images/, optionally cameras.json, poses.json, markers.json).
+        out: run folder.
+        markers: marker layout file (default: the capture's markers.json).
+        no_pose_priors: match exhaustively even when poses.json exists.
+        refine_intrinsics: refine focal length and distortion in bundle adjustment.
+        overwrite: recompute what already exists.
+    """
+    from weldmap.evaluate import evaluate_reconstruction
+    from weldmap.reconstruct import ReconstructOptions
+    from weldmap.reconstruct import reconstruct as run_stage
+
+    options = ReconstructOptions(markers=markers, use_pose_priors=not no_pose_priors,
+                                 refine_intrinsics=refine_intrinsics, overwrite=overwrite)
+    folder = run_stage(capture, out, options)
+    report = json.loads((folder / "reconstruction.json").read_text())
+    print(f"registered {report['n_registered']} of {report['n_images']} images, reprojection error "
+          f"{report['mean_reprojection_error_px']:.2f} px, marker fit residual "
+          f"{report['marker_frame']['residual_mm']:.2f} mm ({len(report['marker_frame']['tags_used'])} tags)")
+    if (Path(capture) / "gt").is_dir():
+        metrics_path = Path(out) / "metrics.json"
+        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+        metrics["reconstruction"] = evaluate_reconstruction(capture, out)
+        metrics_path.write_text(json.dumps(metrics, indent=1) + "\n")
+        m = metrics["reconstruction"]
+        print(f"against gt/: camera centre error {m['camera_center_error_mm']:.3f} mm mean, "
+              f"{m['camera_center_error_max_mm']:.3f} mm max")
+    print(f"wrote {folder}")
 
 
 def main(argv: list[str] | None = None) -> int:
-    print("weldmap: no pipeline stage is available yet; see the project's open issues", file=sys.stderr)
-    return 2
+    try:
+        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct}, args=argv, prog="weldmap")
+    except WeldmapError as err:
+        print(f"weldmap: error: {err}", file=sys.stderr)
+        return 2
+    return 0
 
 
 if __name__ == "__main__":

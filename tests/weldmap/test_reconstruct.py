@@ -1,0 +1,155 @@
+"""Reconstruction of simulated captures in the metric AprilTag frame, and its bad inputs."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from weldmap.cli import main as weldmap_main
+from weldmap.errors import InputFileError, WeldmapError
+from weldmap.evaluate import evaluate_reconstruction
+from weldmap.markers import MarkerLayout, Tag
+from weldmap.reconstruct import ReconstructOptions, reconstruct
+
+from ..conftest import DEFAULT_SCENE
+
+
+@pytest.fixture(scope="module")
+def ci_capture(tmp_path_factory) -> Path:
+    from cell.capture import capture
+    from cell.capture_config import CAPTURE_PRESETS
+
+    out = tmp_path_factory.mktemp("rec") / "capture"
+    capture(replace(CAPTURE_PRESETS["ci"], scene=DEFAULT_SCENE), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def ci_run(ci_capture, tmp_path_factory) -> Path:
+    run = tmp_path_factory.mktemp("rec") / "run"
+    assert weldmap_main(["reconstruct", str(ci_capture), "--out", str(run)]) == 0
+    return run
+
+
+@pytest.mark.slow
+def test_ci_capture_registers_every_view_within_a_millimetre(ci_capture, ci_run):
+    metrics = json.loads((ci_run / "metrics.json").read_text())["reconstruction"]
+    n_images = len(list((ci_capture / "images").iterdir()))
+    assert metrics["n_registered"] == n_images
+    assert metrics["camera_center_error_mm"] <= 1.0 and metrics["camera_center_error_max_mm"] <= 2.0
+    assert metrics["mean_reprojection_error_px"] < 1.0
+    assert metrics["marker_fit_residual_mm"] < 1.0
+
+
+@pytest.mark.slow
+def test_outputs_are_a_colmap_model_in_the_marker_frame(ci_run):
+    from weldmap import colmap
+
+    folder = ci_run / "reconstruction"
+    model = colmap.read_model(folder / "sparse")
+    poses = json.loads((folder / "poses.json").read_text())
+    assert poses["frame"] == "workpiece"
+    registered = colmap.registered_images(model)
+    assert set(registered) == set(poses["poses"])
+    for name, image in registered.items():
+        assert np.allclose(image.T_world_cam, np.asarray(poses["poses"][name]["T_world_cam"]), atol=1e-8)
+        # cameras about 0.4 m from the part, above the table
+        assert 0.2 < np.linalg.norm(image.T_world_cam[:3, 3] - [0, 0, 0.03]) < 0.7 and image.T_world_cam[2, 3] > 0.1
+    assert (folder / "points.ply").is_file() and (folder / "cameras.json").is_file()
+
+
+@pytest.mark.slow
+def test_rerunning_skips_what_is_done(ci_capture, ci_run):
+    report = ci_run / "reconstruction" / "reconstruction.json"
+    before = report.stat().st_mtime_ns
+    reconstruct(ci_capture, ci_run)
+    assert report.stat().st_mtime_ns == before
+
+
+@pytest.mark.slow
+def test_plain_photos_without_poses_or_intrinsics_land_in_the_marker_frame(ci_capture, tmp_path):
+    photos = tmp_path / "photos"
+    shutil.copytree(ci_capture / "images", photos / "images")
+    markers = tmp_path / "my_sheets.json"
+    shutil.copy(ci_capture / "markers.json", markers)
+    folder = reconstruct(photos, tmp_path / "run", ReconstructOptions(markers=markers, refine_intrinsics=True))
+    report = json.loads((folder / "reconstruction.json").read_text())
+    assert report["matching"] == "exhaustive"
+    assert report["n_registered"] >= 0.8 * report["n_images"]
+    assert report["marker_frame"]["residual_mm"] < 2.0
+    # judged against the truth only here, in the test: the frame is the markers' own
+    shutil.copytree(ci_capture / "gt", photos / "gt")
+    metrics = evaluate_reconstruction(photos, tmp_path / "run")
+    assert metrics["camera_center_error_mm"] < 5.0
+
+
+def _photos(ci_capture: Path, tmp_path: Path, n: int) -> Path:
+    folder = tmp_path / "few"
+    (folder / "images").mkdir(parents=True)
+    for image in sorted((ci_capture / "images").iterdir())[:n]:
+        shutil.copy(image, folder / "images" / image.name)
+    shutil.copy(ci_capture / "markers.json", folder / "markers.json")
+    return folder
+
+
+@pytest.mark.slow
+def test_fewer_than_three_images_is_refused(ci_capture, tmp_path):
+    with pytest.raises(InputFileError, match="2 image.*at least 3"):
+        reconstruct(_photos(ci_capture, tmp_path, 2), tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_truncated_image_is_named(ci_capture, tmp_path):
+    folder = _photos(ci_capture, tmp_path, 4)
+    victim = sorted((folder / "images").iterdir())[1]
+    victim.write_bytes(victim.read_bytes()[:200])
+    with pytest.raises(InputFileError, match=victim.name):
+        reconstruct(folder, tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_images_of_different_sizes_need_per_image_intrinsics(ci_capture, tmp_path):
+    import cv2
+
+    folder = _photos(ci_capture, tmp_path, 4)
+    victim = sorted((folder / "images").iterdir())[0]
+    cv2.imwrite(str(victim), cv2.resize(cv2.imread(str(victim)), (480, 270)))
+    with pytest.raises(InputFileError, match="different sizes.*480x270"):
+        reconstruct(folder, tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_marker_file_that_disagrees_with_the_print_is_reported(ci_capture, ci_run, tmp_path):
+    layout = MarkerLayout.from_json(ci_capture / "markers.json")
+    # a user who typed the wrong size for one sheet: tags 15-29 at 60 mm instead of 40 mm
+    wrong = tuple(Tag(t.id, t.size_m, (t.corners_m - t.center_m) * 1.5 + t.center_m if t.id >= 15 else t.corners_m,
+                      t.sheet) for t in layout.tags)
+    bad = tmp_path / "markers.json"
+    MarkerLayout(layout.family, layout.frame, wrong).to_json(bad)
+    run = tmp_path / "run"
+    shutil.copytree(ci_run / "reconstruction", run / "reconstruction")
+    (run / "reconstruction" / "reconstruction.json").unlink()
+    folder = reconstruct(ci_capture, run, ReconstructOptions(markers=bad))
+    report = json.loads((folder / "reconstruction.json").read_text())["marker_frame"]
+    # the consensus keeps the sheet that fits and names the tags that do not
+    triangulated = set(map(int, report["tag_residual_mm"]))
+    assert set(report["tags_rejected"]) == {t for t in triangulated if t >= 15} != set()
+    assert report["residual_mm"] < 1.0
+
+
+@pytest.mark.slow
+def test_no_tag_in_view_is_reported(ci_capture, ci_run, tmp_path):
+    layout = MarkerLayout.from_json(ci_capture / "markers.json")
+    other_ids = tuple(Tag(t.id + 100, t.size_m, t.corners_m, t.sheet) for t in layout.tags)
+    bad = tmp_path / "markers.json"
+    MarkerLayout(layout.family, layout.frame, other_ids).to_json(bad)
+    run = tmp_path / "run"
+    shutil.copytree(ci_run / "reconstruction", run / "reconstruction")
+    (run / "reconstruction" / "reconstruction.json").unlink()
+    with pytest.raises(WeldmapError, match=r"only 0 tag.*ids \[0, 1, 2"):
+        reconstruct(ci_capture, run, ReconstructOptions(markers=bad))

@@ -1,0 +1,192 @@
+"""Reconstruction stage: SIFT, matching, incremental mapping, and the metric AprilTag frame.
+
+``reconstruct(capture, run)`` reads a capture folder and writes ``run/reconstruction/``:
+``database.db``, ``sparse/`` (COLMAP model in the marker frame, readable by COLMAP),
+``points.ply``, ``cameras.json`` and ``poses.json`` (T_world_cam in the marker frame),
+``tags.json`` (detections) and ``reconstruction.json`` (counts, errors, fit residual,
+timings). Steps whose outputs exist are skipped unless ``overwrite``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+import warnings
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from weldmap import colmap
+from weldmap.camera import PinholeCamera, write_cameras_json
+from weldmap.capture import Capture, read_capture
+from weldmap.errors import InputFileError, WeldmapError
+from weldmap.markers import MarkerLayout
+from weldmap.metric_frame import fit_marker_frame, triangulate_tag_corners
+from weldmap.tags import TagDetections, detect_tags, detector_for
+
+MIN_IMAGES = 3
+
+
+@dataclass(frozen=True)
+class ReconstructOptions:
+    """Settings of the reconstruction stage."""
+
+    markers: Path | None = None
+    """Marker layout file; default: the capture's markers.json."""
+    use_pose_priors: bool = True
+    """Match each image only with its spatial neighbours when poses.json gives robot-reported poses."""
+    spatial_neighbors: int = 12
+    """Neighbours per image for pose-prior matching."""
+    refine_intrinsics: bool = False
+    """Refine focal length and distortion in bundle adjustment (off: trust cameras.json)."""
+    max_image_size: int = 3200
+    """SIFT runs on images downscaled to this longest side, px."""
+    seed: int = 0
+    """Seed of COLMAP's RANSAC and mapper."""
+    overwrite: bool = False
+    """Recompute steps whose outputs already exist."""
+
+
+def check_images(capture: Capture) -> tuple[int, int]:
+    """Every image readable and of one size (when one camera is given for all); returns (width, height)."""
+    if len(capture.images) < MIN_IMAGES:
+        raise InputFileError(f"{capture.folder / 'images'} has {len(capture.images)} image(s); a reconstruction "
+                             f"needs at least {MIN_IMAGES} overlapping views")
+    sizes: dict[tuple[int, int], list[str]] = {}
+    for path in capture.images:
+        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise InputFileError(f"{path} cannot be read (truncated or not an image); remove or replace it")
+        sizes.setdefault((img.shape[1], img.shape[0]), []).append(path.name)
+    if len(sizes) > 1 and len(capture.cameras) <= 1:
+        listing = "; ".join(f"{w}x{h}: {', '.join(names[:3])}{'...' if len(names) > 3 else ''}"
+                            for (w, h), names in sizes.items())
+        raise InputFileError(f"images of different sizes ({listing}) but one camera: give per-image intrinsics in "
+                             "cameras.json or use images from one camera")
+    (size,) = sizes if len(sizes) == 1 else (next(iter(sizes)),)
+    camera = capture.camera_of(capture.images[0])
+    if camera is not None and (camera.width_px, camera.height_px) != size:
+        raise InputFileError(f"cameras.json describes {camera.width_px}x{camera.height_px} images but the images "
+                             f"are {size[0]}x{size[1]}")
+    return size
+
+
+def _detect_all(capture: Capture, layout: MarkerLayout, out: Path, overwrite: bool) -> list[TagDetections]:
+    path = out / "tags.json"
+    if path.is_file() and not overwrite:
+        doc = json.loads(path.read_text())
+        return [TagDetections(d["image"], {int(k): np.asarray(v) for k, v in d["corners_px"].items()}) for d in doc]
+    detector = detector_for(layout.family)
+    detections = [detect_tags(p, detector) for p in capture.images]
+    path.write_text(json.dumps([{"image": d.image, "corners_px": {str(k): v.tolist() for k, v in d.corners_px.items()}}
+                                for d in detections]) + "\n")
+    return detections
+
+
+def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = ReconstructOptions()) -> Path:
+    """Run the stage; returns ``run_dir / 'reconstruction'``."""
+    capture = read_capture(capture_dir)
+    out = Path(run_dir) / "reconstruction"
+    report_path = out / "reconstruction.json"
+    if report_path.is_file() and not options.overwrite:
+        return out
+    if options.overwrite and out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+    timings: dict[str, float] = {}
+    check_images(capture)
+    marker_file = options.markers or capture.folder / "markers.json"
+    if not Path(marker_file).is_file():
+        raise InputFileError(f"no marker layout: {marker_file} does not exist; pass the tag family, size and layout "
+                             "as a markers.json (see weldmap/markers.py)")
+    layout = MarkerLayout.from_json(marker_file)
+    camera = capture.camera_of(capture.images[0])
+    names = [p.name for p in capture.images]
+    database = out / "database.db"
+
+    started = time.perf_counter()
+    if not database.is_file():
+        colmap.extract_sift(database, capture.folder / "images", names, camera, options.max_image_size)
+    timings["features_s"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    use_priors = options.use_pose_priors and bool(capture.poses_world_cam)
+    if colmap.has_verified_pairs(database):
+        pass  # matched by an earlier run
+    elif use_priors:
+        centres = {name: T[:3, 3] for name, T in capture.poses_world_cam.items()}
+        # the robot's poses are good to a few mm; the prior only picks which pairs to match
+        colmap.write_position_priors(database, centres, sigma_m=0.01)
+        colmap.match(database, spatial_neighbors=min(options.spatial_neighbors, len(names) - 1), max_distance_m=10.0)
+    else:
+        colmap.match(database)
+    timings["matching_s"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    models = colmap.map_incremental(database, capture.folder / "images", out / "models", options.refine_intrinsics,
+                                    options.seed)
+    timings["mapping_s"] = time.perf_counter() - started
+    if not models:
+        raise WeldmapError(f"COLMAP registered no images of {capture.folder}: the views share too little texture or "
+                           "overlap; use more views or a smaller orbit step")
+    model = models[0]
+    registered = colmap.registered_images(model)
+    if len(models) > 1:
+        others = [sorted(colmap.registered_images(m)) for m in models[1:]]
+        warnings.warn(f"the reconstruction split into {len(models)} models; keeping the largest "
+                      f"({len(registered)} images); left out: {others}", stacklevel=2)
+    missing = sorted(set(names) - set(registered))
+    if len(registered) < MIN_IMAGES:
+        raise WeldmapError(f"only {len(registered)} of {len(names)} images registered; the views share too little "
+                           "overlap; use more views or a smaller orbit step")
+
+    started = time.perf_counter()
+    detections = _detect_all(capture, layout, out, options.overwrite)
+    if not any(d.corners_px for d in detections):
+        raise WeldmapError(f"no AprilTag ({layout.family}) is visible in any of the {len(names)} images; the metric "
+                           "frame needs the marker sheets in view")
+    corners = triangulate_tag_corners(detections, registered)
+    fit = fit_marker_frame(corners, layout)
+    timings["marker_frame_s"] = time.perf_counter() - started
+
+    colmap.transform(model, fit.T_marker_model)
+    colmap.write_model(model, out / "sparse")
+    in_marker = colmap.registered_images(model)
+    xyz, rgb = colmap.points_world(model)
+    _write_ply(out / "points.ply", xyz, rgb)
+    cams = {name: img.camera for name, img in in_marker.items()}
+    write_cameras_json(_unique_cameras(cams), out / "cameras.json")
+    (out / "poses.json").write_text(json.dumps({
+        "frame": layout.frame, "convention": "T_world_cam: OpenCV camera to the marker frame, metres",
+        "poses": {name: {"T_world_cam": img.T_world_cam.round(10).tolist()} for name, img in in_marker.items()}},
+        indent=1) + "\n")
+    report = {
+        "n_images": len(names), "n_registered": len(registered), "unregistered": missing,
+        "n_models": len(models), "mean_reprojection_error_px": colmap.mean_reprojection_error_px(model),
+        "n_points": int(len(xyz)), "matching": "spatial (pose priors)" if use_priors else "exhaustive",
+        "marker_frame": {"frame": layout.frame, "scale": fit.scale, "residual_mm": fit.residual_mm,
+                         "tags_used": list(fit.used), "tags_rejected": list(fit.rejected),
+                         "unknown_tag_ids": list(fit.unknown_ids),
+                         "tag_residual_mm": {str(k): v for k, v in fit.tag_residual_mm.items()}},
+        "options": json.loads(json.dumps(asdict(options), default=str)), "timings": timings,
+    }
+    report_path.write_text(json.dumps(report, indent=1) + "\n")
+    return out
+
+
+def _unique_cameras(cams: dict[str, PinholeCamera]) -> dict[str, PinholeCamera]:
+    """One entry when every image shares the camera (as cameras.json holds for a capture)."""
+    distinct = {c for c in cams.values()}
+    return {"camera": next(iter(distinct))} if len(distinct) == 1 else {Path(n).stem: c for n, c in cams.items()}
+
+
+def _write_ply(path: Path, xyz: np.ndarray, rgb: np.ndarray) -> None:
+    import open3d as o3d
+
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz))
+    if len(rgb):
+        cloud.colors = o3d.utility.Vector3dVector(rgb.astype(float) / 255.0)
+    o3d.io.write_point_cloud(str(path), cloud)
