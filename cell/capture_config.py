@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
@@ -88,9 +88,6 @@ class CaptureConfig:
     """Standard deviation of the hand-eye rotation error per axis, deg."""
     seed: int = 0
     """Seeds every random choice of the capture."""
-
-    def with_overrides(self, **changes) -> CaptureConfig:
-        return replace(self, **changes)
 
 
 CAPTURE_PRESETS: dict[str, CaptureConfig] = {

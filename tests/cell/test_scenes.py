@@ -58,20 +58,24 @@ def test_missing_scene_folder_is_named(tmp_path):
         load_cell(tmp_path / "nowhere")
 
 
-def _scene_copy(tmp_path: Path) -> Path:
+def _edited_scene(tmp_path: Path, old: str, new: str) -> Path:
+    """A copy of the default scene (and the robots it finds at ../../robots) with one text edit."""
     scene = tmp_path / "scenes" / "tube_butt_joint"
     shutil.copytree(REPO / "scenes" / "tube_butt_joint", scene)
-    # scene.xml finds its robot at ../../robots
     shutil.copytree(REPO / "robots", tmp_path / "robots")
+    text = (scene / "scene.xml").read_text()
+    assert old in text
+    (scene / "scene.xml").write_text(text.replace(old, new))
     return scene
 
 
-def test_mjcf_that_does_not_compile_is_reported_with_its_file(tmp_path):
-    scene = _scene_copy(tmp_path)
-    text = (scene / "scene.xml").read_text().replace('<geom name="floor"', '<geom name="floor" typo="1"')
-    (scene / "scene.xml").write_text(text)
-    with pytest.raises(SceneError, match=r"scene\.xml does not compile"):
-        load_cell(scene)
+@pytest.mark.parametrize("old,new,message", [
+    ('<geom name="floor"', '<geom name="floor" typo="1"', r"scene\.xml does not compile"),
+    ('data="ur5e"', 'data="ur99"', r"robots available: .*ur5e"),
+], ids=["mjcf_does_not_compile", "unknown_robot"])
+def test_broken_scene_is_reported_with_its_file_and_the_valid_choices(tmp_path, old, new, message):
+    with pytest.raises(SceneError, match=message):
+        load_cell(_edited_scene(tmp_path, old, new))
 
 
 def test_robot_without_flange_site_lists_valid_sites(tmp_path, monkeypatch):
@@ -82,14 +86,6 @@ def test_robot_without_flange_site_lists_valid_sites(tmp_path, monkeypatch):
     monkeypatch.setattr("cell.scene.ROBOTS_DIR", tmp_path / "robots")
     with pytest.raises(NameNotFoundError, match=r"'ur5e/tool0'.*ur5e/attachment_site"):
         load_cell(REPO / "scenes" / "tube_butt_joint")
-
-
-def test_scene_naming_an_unknown_robot_lists_the_known_ones(tmp_path):
-    scene = _scene_copy(tmp_path)
-    text = (scene / "scene.xml").read_text().replace('data="ur5e"', 'data="ur99"')
-    (scene / "scene.xml").write_text(text)
-    with pytest.raises(SceneError, match=r"robots available: .*ur5e"):
-        load_cell(scene)
 
 
 def test_unknown_camera_name_lists_the_cameras(default_cell, renderer):
