@@ -1,8 +1,9 @@
 """Reconstruction stage timings, and pose-prior (spatial) matching against exhaustive matching.
 
-On one capture folder, runs the stage twice from scratch, once matching each image with its
-nearest neighbours by the robot-reported poses and once exhaustively, and reports each
-step's time, the matching speed-up, and the accuracy figures against gt/ for both.
+On one capture folder, runs the stage from scratch three times: matching each image with its
+nearest neighbours by the robot-reported poses, matching exhaustively (both with the
+incremental mapper), and pose-prior matching with COLMAP's global mapper. Reports each
+step's time, the matching speed-up, and the accuracy figures against gt/.
 
 Run: ``python benchmarks/reconstruct_bench.py CAPTURE [--workdir DIR]``; make a capture
 first with ``cell capture --preset ci --out CAPTURE`` (or ``--preset default``).
@@ -20,9 +21,9 @@ from weldmap.evaluate import evaluate_reconstruction
 from weldmap.reconstruct import ReconstructOptions, reconstruct
 
 
-def run_once(capture: Path, run: Path, use_priors: bool) -> dict:
+def run_once(capture: Path, run: Path, use_priors: bool, mapper: str = "incremental") -> dict:
     started = time.perf_counter()
-    folder = reconstruct(capture, run, ReconstructOptions(use_pose_priors=use_priors, overwrite=True))
+    folder = reconstruct(capture, run, ReconstructOptions(use_pose_priors=use_priors, mapper=mapper, overwrite=True))
     total = time.perf_counter() - started
     report = json.loads((folder / "reconstruction.json").read_text())
     metrics = evaluate_reconstruction(capture, run) if (capture / "gt").is_dir() else {}
@@ -39,14 +40,15 @@ def main() -> None:
         work = args.workdir or Path(tmp)
         spatial = run_once(args.capture, work / "spatial", use_priors=True)
         exhaustive = run_once(args.capture, work / "exhaustive", use_priors=False)
+        global_sfm = run_once(args.capture, work / "global", use_priors=True, mapper="global")
     keys = ["features_s", "matching_s", "mapping_s", "marker_frame_s", "total_s", "n_registered",
             "camera_center_error_mm", "camera_center_error_max_mm", "marker_fit_residual_mm",
             "mean_reprojection_error_px"]
     print(f"capture {args.capture}: {spatial['n_images']} images")
-    print(f"{'':32s} {'pose priors':>12s} {'exhaustive':>12s}")
+    print(f"{'':32s} {'pose priors':>12s} {'exhaustive':>12s} {'global SfM':>12s}")
     for key in keys:
         if key in spatial:
-            print(f"{key:32s} {spatial[key]:12.3f} {exhaustive[key]:12.3f}")
+            print(f"{key:32s} {spatial[key]:12.3f} {exhaustive[key]:12.3f} {global_sfm.get(key, float('nan')):12.3f}")
     print(f"matching speed-up of pose priors over exhaustive: {exhaustive['matching_s'] / spatial['matching_s']:.2f}x")
 
 

@@ -112,6 +112,20 @@ def map_incremental(database: Path, image_dir: Path, out_dir: Path, refine_intri
     return sorted(models.values(), key=lambda r: r.num_reg_images(), reverse=True)
 
 
+def map_global(database: Path, image_dir: Path, out_dir: Path, refine_intrinsics: bool,
+               seed: int = 0) -> list[pycolmap.Reconstruction]:
+    """Global structure from motion (rotation averaging, global positioning, bundle adjustment)."""
+    options = pycolmap.GlobalPipelineOptions()
+    options.random_seed = seed
+    ba = options.mapper.bundle_adjustment
+    ba.refine_focal_length = refine_intrinsics
+    ba.refine_principal_point = False
+    ba.refine_extra_params = refine_intrinsics
+    out_dir.mkdir(parents=True, exist_ok=True)
+    models = pycolmap.global_mapping(database, image_dir, out_dir, options=options)
+    return sorted(models.values(), key=lambda r: r.num_reg_images(), reverse=True)
+
+
 def registered_images(reconstruction: pycolmap.Reconstruction) -> dict[str, RegisteredImage]:
     out = {}
     for image in reconstruction.images.values():

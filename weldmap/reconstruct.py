@@ -15,6 +15,7 @@ import time
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -40,6 +41,8 @@ class ReconstructOptions:
     """Match each image only with its spatial neighbours when poses.json gives robot-reported poses."""
     spatial_neighbors: int = 12
     """Neighbours per image for pose-prior matching."""
+    mapper: Literal["incremental", "global"] = "incremental"
+    """COLMAP's incremental mapper, or its global one (rotation averaging and global positioning)."""
     refine_intrinsics: bool = False
     """Refine focal length and distortion in bundle adjustment (off: trust cameras.json)."""
     max_image_size: int = 3200
@@ -126,8 +129,8 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     timings["matching_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
-    models = colmap.map_incremental(database, capture.folder / "images", out / "models", options.refine_intrinsics,
-                                    options.seed)
+    mapping = colmap.map_incremental if options.mapper == "incremental" else colmap.map_global
+    models = mapping(database, capture.folder / "images", out / "models", options.refine_intrinsics, options.seed)
     timings["mapping_s"] = time.perf_counter() - started
     if not models:
         raise WeldmapError(f"COLMAP registered no images of {capture.folder}: the views share too little texture or "
@@ -167,6 +170,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
         "n_images": len(names), "n_registered": len(registered), "unregistered": missing,
         "n_models": len(models), "mean_reprojection_error_px": colmap.mean_reprojection_error_px(model),
         "n_points": int(len(xyz)), "matching": "spatial (pose priors)" if use_priors else "exhaustive",
+        "mapper": options.mapper,
         "marker_frame": {"frame": layout.frame, "scale": fit.scale, "residual_mm": fit.residual_mm,
                          "tags_used": list(fit.used), "tags_rejected": list(fit.rejected),
                          "unknown_tag_ids": list(fit.unknown_ids),

@@ -153,3 +153,14 @@ def test_no_tag_in_view_is_reported(ci_capture, ci_run, tmp_path):
     (run / "reconstruction" / "reconstruction.json").unlink()
     with pytest.raises(WeldmapError, match=r"only 0 tag.*ids \[0, 1, 2"):
         reconstruct(ci_capture, run, ReconstructOptions(markers=bad))
+
+
+@pytest.mark.slow
+def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
+    run = tmp_path / "run"
+    (run / "reconstruction").mkdir(parents=True)
+    shutil.copy(ci_run / "reconstruction" / "database.db", run / "reconstruction" / "database.db")
+    reconstruct(ci_capture, run, ReconstructOptions(mapper="global"))
+    metrics = evaluate_reconstruction(ci_capture, run)
+    assert metrics["n_registered"] == len(list((ci_capture / "images").iterdir()))
+    assert metrics["camera_center_error_mm"] <= 1.0
