@@ -29,7 +29,7 @@ from cell.ik import IKOptions
 from cell.kinematics import ArmKinematics
 from cell.reachability import ReachChecker
 from cell.render import CellRenderer, T_world_cam_of
-from cell.scene import Cell, load_cell
+from cell.scene import WELD_PREFIX, Cell, load_cell
 from cell.tour import order_views
 from cell.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
 from cell.viewpoints import View
@@ -106,18 +106,35 @@ class CaptureSession:
         # more seeds than for a single pose: a view is only usable through a branch that is
         # collision-free and joined to the safe pose by a clear path
         checker = ReachChecker(self.cell, margin_m=self.config.clearance_m, ik=IKOptions(random_seeds=30))
+        # a stereo partner keeps the view's orientation exactly, so its roll is not free
+        partner_checker = ReachChecker(self.cell, margin_m=self.config.clearance_m,
+                                       ik=IKOptions(free_roll=False, random_seeds=8))
+        baseline = self.config.strategy.stereo_baseline_m
         q_home = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
         q_ref = q_home
         reached: dict[int, np.ndarray] = {}
-        for i, view in enumerate(views):
-            result = checker.check(view.T_world_cam, q_ref, self.rng, q_safe=q_home,
+        n_planned = len(views)
+        for i in range(n_planned):
+            result = checker.check(views[i].T_world_cam, q_ref, self.rng, q_safe=q_home,
                                    path_margin_m=self.config.motion_clearance_m)
             if result.reachable:
                 reached[i] = result.q
                 q_ref = result.q
+                if baseline > 0:
+                    # the partner: the same camera moved sideways along its image x axis
+                    T_partner = checker.kin.forward(result.q).copy()
+                    T_partner[:3, 3] += baseline * T_partner[:3, 0]
+                    views.append(View(views[i].name + "_pair", T_partner))
+                    records.append(ViewRecord(views[-1].name))
+                    partner = partner_checker.check(T_partner, result.q, self.rng, q_safe=q_home,
+                                                    path_margin_m=self.config.motion_clearance_m)
+                    if partner.reachable:
+                        reached[len(views) - 1] = partner.q
+                    else:
+                        records[-1].status, records[-1].reason = "unreachable", partner.reason
             else:
                 records[i].status, records[i].reason = "unreachable", result.reason
-            self.progress("reach", i + 1, len(views))
+            self.progress("reach", i + 1, n_planned)
         if not reached:
             reasons = sorted({r.reason.split(" (")[0] for r in records})
             raise CellError(f"none of the {len(views)} views is reachable ({'; '.join(reasons)}); change the "
@@ -337,13 +354,16 @@ class CaptureSession:
 
 
 def part_bounds_workpiece(cell: Cell, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-    """Axis-aligned bounds (m) in the workpiece frame of the part's mesh geoms, the marker sheets left out."""
+    """Axis-aligned bounds (m) in the workpiece frame of the part's mesh geoms, without the marker
+    sheets and the weld beads: the dimensions of the parent parts as drawn."""
     model = cell.model
     T_wp_world = np.linalg.inv(cell.T_world_workpiece(data))
     points = []
     for g in range(model.ngeom):
         name = model.geom(g).name
-        if not name.startswith(WORKPIECE_PREFIX) or "marker" in name or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
+        own_name = name[len(WORKPIECE_PREFIX):]
+        if (not name.startswith(WORKPIECE_PREFIX) or own_name.startswith((WELD_PREFIX, "marker"))
+                or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH):
             continue
         mesh = model.geom_dataid[g]
         start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]

@@ -33,6 +33,9 @@ class StrategyConfig:
     """Seeded perturbation of orbit azimuths and elevations, deg (a hand-held photographer's)."""
     seam_prior: Path | None = None
     """Seam prior for seam_aware; default: the scene's seam_prior.json."""
+    stereo_baseline_m: float = 0.0
+    """When positive, every reached view gets a partner moved this far along the image x axis
+    with the same orientation: pairs for dense stereo. 0: no partners."""
 
     def strategy(self, scene_dir: Path) -> Orbit | Hemisphere | SeamAware:
         if self.n_views < 1:

@@ -49,7 +49,8 @@ def render(scene: Path = Path("scenes/tube_butt_joint"), out: Path = Path("recor
 def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
             scene: Path | None = None, strategy: Literal["orbit", "hemisphere", "seam_aware"] | None = None,
             n_views: int | None = None, mode: Literal["stop", "fly"] | None = None,
-            camera: Literal["realistic", "ideal"] | None = None, seed: int | None = None) -> None:
+            camera: Literal["realistic", "ideal"] | None = None, seed: int | None = None,
+            stereo_baseline_m: float | None = None) -> None:
     """Simulate a photo session and write a capture folder (images, cameras.json, poses.json, gt/).
 
     Args:
@@ -61,6 +62,7 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
         mode: stop (settle, then expose) or fly (expose while moving).
         camera: realistic (distortion, noise, JPEG) or ideal (pinhole, lossless PNG).
         seed: seeds every random choice.
+        stereo_baseline_m: add a partner view this far beside every view (pairs for dense stereo).
     """
     from cell.capture import capture as run_capture
     from cell.capture_config import CAPTURE_PRESETS
@@ -71,6 +73,8 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
         strategy_config = replace(strategy_config, name=strategy)
     if n_views is not None:
         strategy_config = replace(strategy_config, n_views=n_views)
+    if stereo_baseline_m is not None:
+        strategy_config = replace(strategy_config, stereo_baseline_m=stereo_baseline_m)
     overrides = {k: v for k, v in dict(scene=scene, mode=mode, camera=camera, seed=seed).items() if v is not None}
     config = replace(config, strategy=strategy_config, **overrides)
     with StageProgress() as progress:

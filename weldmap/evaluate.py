@@ -24,18 +24,59 @@ def _gt(capture_dir: Path) -> tuple[dict, np.ndarray]:
     return {"scene": scene, "poses": poses}, np.asarray(scene["T_world_workpiece"])
 
 
-def part_extent_m(points_m: np.ndarray, table_clearance_m: float = 0.006, percentile: float = 0.5) -> np.ndarray:
-    """(length, width, height) of what stands on the table: robust extents of the points above it.
+def _largest_cluster_above_table(points_m: np.ndarray, table_clearance_m: float) -> np.ndarray:
+    import open3d as o3d
 
-    The table is the plane z = 0 of the marker frame; the marker sheets are thinner than the
-    clearance, so only the part's points remain. Height is measured from the table up.
-    """
-    above = points_m[points_m[:, 2] > table_clearance_m]
+    above = points_m[(points_m[:, 2] > table_clearance_m) & (points_m[:, 2] < 1.0)]
     if len(above) < 20:
         raise InputFileError("fewer than 20 reconstructed points stand on the table: cannot measure the part")
-    lo = np.percentile(above, percentile, axis=0)
-    hi = np.percentile(above, 100 - percentile, axis=0)
-    return np.array([hi[0] - lo[0], hi[1] - lo[1], hi[2]])
+    if len(above) > 400_000:  # DBSCAN's cost grows quickly; a 1 in k subsample keeps the shape
+        above = above[:: len(above) // 400_000 + 1]
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(above))
+    labels = np.asarray(cloud.cluster_dbscan(eps=0.003, min_points=10))
+    return above[labels == np.bincount(labels[labels >= 0]).argmax()] if (labels >= 0).any() else above
+
+
+def part_dimensions_m(points_m: np.ndarray, plane_tolerance_m: float, table_clearance_m: float = 0.006
+                      ) -> tuple[np.ndarray, list[str]]:
+    """(length, width, height) of a box-like part standing on the table (z = 0 of the marker
+    frame), and how each was measured.
+
+    Faces are found as planes (RANSAC) in the largest cluster of points above the table: the
+    height is the top face's height, the width the distance between the two side faces, the
+    length that between the end faces. A dimension whose two faces are not both found falls
+    back to the robust extent (0.5 / 99.5 percentiles) of the cluster along that axis.
+    """
+    import open3d as o3d
+
+    part = _largest_cluster_above_table(points_m, table_clearance_m)
+    lo, hi = np.percentile(part, 0.5, axis=0), np.percentile(part, 99.5, axis=0)
+    faces: dict[int, list[float]] = {0: [], 1: [], 2: []}
+    remaining = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(part))
+    for _ in range(6):
+        if len(remaining.points) < 50:
+            break
+        (a, b, c, d), inliers = remaining.segment_plane(plane_tolerance_m, 3, 500, probability=0.9999)
+        if len(inliers) < 30:
+            break
+        normal = np.array([a, b, c])
+        axis = int(np.argmax(np.abs(normal)))
+        if abs(normal[axis]) > 0.98:  # a face square to the marker frame: its offset along that axis
+            faces[axis].append(-d / normal[axis])
+        remaining = remaining.select_by_index(inliers, invert=True)
+    dims, how = [], []
+    for axis in (0, 1):
+        offsets = sorted(faces[axis])
+        if len(offsets) >= 2 and offsets[-1] - offsets[0] > 0.5 * (hi[axis] - lo[axis]):
+            dims.append(offsets[-1] - offsets[0])
+            how.append("planes")
+        else:
+            dims.append(hi[axis] - lo[axis])
+            how.append("extent")
+    top = max(faces[2]) if faces[2] else hi[2]
+    dims.append(top)
+    how.append("plane" if faces[2] else "extent")
+    return np.array(dims), how
 
 
 def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
@@ -54,10 +95,11 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
         true_centre = T_wp_world[:3, :3] @ true_centre_world + T_wp_world[:3, 3]
         errors.append(np.linalg.norm(np.asarray(entry["T_world_cam"])[:3, 3] - true_centre))
     errors_mm = np.array(errors) * 1000
-    points = np.asarray(o3d.io.read_point_cloud(str(rec_dir / "points.ply")).points)
+    dense = rec_dir / "dense.ply"
+    points = np.asarray(o3d.io.read_point_cloud(str(dense if dense.is_file() else rec_dir / "points.ply")).points)
     bounds = truth["scene"]["part_bounds_workpiece_m"]
     true_extent = np.array(bounds["max"]) - np.array([bounds["min"][0], bounds["min"][1], 0.0])
-    measured = part_extent_m(points)
+    measured, how = part_dimensions_m(points, plane_tolerance_m=0.0015 if dense.is_file() else 0.0007)
     dimension_error_mm = (measured - true_extent) * 1000
     return {
         "n_registered": report["n_registered"],
@@ -67,4 +109,42 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
         "dimension_error_mm": float(np.abs(dimension_error_mm).max()),
         "dimension_error_per_axis_mm": dimension_error_mm.round(3).tolist(),
         "marker_fit_residual_mm": report["marker_frame"]["residual_mm"],
+        "dimension_source": "dense" if dense.is_file() else "sparse",
+        "dimension_method": how,
+        "dimensions_mm": (measured * 1000).round(3).tolist(),
+        **_depth_errors(capture_dir, rec_dir),
     }
+
+
+def _depth_errors(capture_dir: Path, rec_dir: Path) -> dict:
+    """Median and 90th-percentile depth error (mm) of the dense depth maps against gt/depth.
+
+    Estimated maps are in the undistorted pinhole geometry and the truth in the camera's
+    (distorted) pixels: each estimated pixel is looked up at its distorted position.
+    """
+    import cv2
+
+    from weldmap.camera import read_cameras_json
+    from weldmap.dense import read_depth_png
+
+    depth_dir = rec_dir / "depth"
+    maps = sorted(depth_dir.glob("*.png")) if depth_dir.is_dir() else []
+    if not maps:
+        return {}
+    cameras = read_cameras_json(rec_dir / "cameras.json")
+    errors = []
+    for path in maps:
+        camera = cameras.get(path.stem) or next(iter(cameras.values()))
+        estimate = read_depth_png(path)
+        truth_units = cv2.imread(str(Path(capture_dir) / "gt" / "depth" / path.name), cv2.IMREAD_UNCHANGED)
+        v, u = np.nonzero(np.isfinite(estimate))
+        rays = np.stack([(u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, np.ones(len(u))], 1)
+        pixels, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), camera.K, np.asarray(camera.distortion))
+        p = np.round(pixels.reshape(-1, 2)).astype(int)
+        inside = (p[:, 0] >= 0) & (p[:, 0] < camera.width_px) & (p[:, 1] >= 0) & (p[:, 1] < camera.height_px)
+        truth = truth_units[p[inside, 1], p[inside, 0]].astype(float) * 1e-4
+        known = truth > 0
+        errors.append(estimate[v[inside], u[inside]][known] - truth[known])
+    e = np.concatenate(errors) * 1000
+    return {"depth_error_median_mm": float(np.median(np.abs(e))), "depth_error_p90_mm": float(np.percentile(np.abs(e), 90)),
+            "depth_bias_mm": float(np.median(e)), "n_depth_maps": len(maps)}

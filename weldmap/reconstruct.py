@@ -23,6 +23,7 @@ import numpy as np
 from weldmap import colmap
 from weldmap.camera import PinholeCamera, write_cameras_json
 from weldmap.capture import Capture, read_capture
+from weldmap.dense import DenseOptions, backproject, choose_partner, stereo_depth, write_depth_png
 from weldmap.errors import InputFileError, WeldmapError
 from weldmap.markers import MarkerLayout
 from weldmap.metric_frame import fit_marker_frame, triangulate_tag_corners
@@ -39,7 +40,7 @@ class ReconstructOptions:
     """Marker layout file; default: the capture's markers.json."""
     use_pose_priors: bool = True
     """Match each image only with its spatial neighbours when poses.json gives robot-reported poses."""
-    spatial_neighbors: int = 12
+    spatial_neighbors: int = 8
     """Neighbours per image for pose-prior matching."""
     mapper: Literal["incremental", "global"] = "incremental"
     """COLMAP's incremental mapper, or its global one (rotation averaging and global positioning)."""
@@ -47,6 +48,8 @@ class ReconstructOptions:
     """Refine focal length and distortion in bundle adjustment (off: trust cameras.json)."""
     max_image_size: int = 3200
     """SIFT runs on images downscaled to this longest side, px."""
+    dense: bool = True
+    """Depth maps by semi-global matching for every image with a close, parallel partner view."""
     seed: int = 0
     """Seed of COLMAP's RANSAC and mapper."""
     overwrite: bool = False
@@ -166,6 +169,11 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
         "frame": layout.frame, "convention": "T_world_cam: OpenCV camera to the marker frame, metres",
         "poses": {name: {"T_world_cam": img.T_world_cam.round(10).tolist()} for name, img in in_marker.items()}},
         indent=1) + "\n")
+    dense_report = {}
+    if options.dense:
+        started = time.perf_counter()
+        dense_report = _dense(capture, in_marker, xyz, out)
+        timings["dense_s"] = time.perf_counter() - started
     report = {
         "n_images": len(names), "n_registered": len(registered), "unregistered": missing,
         "n_models": len(models), "mean_reprojection_error_px": colmap.mean_reprojection_error_px(model),
@@ -175,10 +183,52 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
                          "tags_used": list(fit.used), "tags_rejected": list(fit.rejected),
                          "unknown_tag_ids": list(fit.unknown_ids),
                          "tag_residual_mm": {str(k): v for k, v in fit.tag_residual_mm.items()}},
+        "dense": dense_report,
         "options": json.loads(json.dumps(asdict(options), default=str)), "timings": timings,
     }
     report_path.write_text(json.dumps(report, indent=1) + "\n")
     return out
+
+
+def _dense(capture: Capture, images: dict[str, colmap.RegisteredImage], sparse_xyz: np.ndarray, out: Path) -> dict:
+    """Depth maps in ``depth/`` (uint16, 0.1 mm, undistorted geometry) and their fused cloud ``dense.ply``."""
+    import open3d as o3d
+
+    options = DenseOptions()
+    depth_dir = out / "depth"
+    depth_dir.mkdir(exist_ok=True)
+    skipped: dict[str, str] = {}
+    clouds = []
+    for name, image in sorted(images.items()):
+        T_cam_world = np.linalg.inv(image.T_world_cam)
+        z = (sparse_xyz @ T_cam_world[:3, :3].T + T_cam_world[:3, 3])[:, 2]
+        z = z[z > 0]
+        if len(z) < 20:
+            skipped[name] = "too few sparse points in front of the camera"
+            continue
+        depth_range = (0.9 * float(np.percentile(z, 5)), 1.1 * float(np.percentile(z, 95)))
+        partner = choose_partner(name, images, float(np.median(z)), options)
+        if partner is None:
+            skipped[name] = "no neighbour close and parallel enough for stereo"
+            continue
+        try:
+            depth = stereo_depth(cv2.imread(str(capture.folder / "images" / name)),
+                                 cv2.imread(str(capture.folder / "images" / partner)),
+                                 image, images[partner], depth_range, options)
+        except ValueError as err:
+            skipped[name] = str(err)
+            continue
+        write_depth_png(depth, depth_dir / f"{Path(name).stem}.png")
+        clouds.append(backproject(depth, image))
+    n_points = 0
+    if clouds:
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.concatenate(clouds)))
+        cloud = cloud.voxel_down_sample(0.001)  # 1 mm: finer than the stereo noise
+        cloud, _ = cloud.remove_statistical_outlier(nb_neighbors=20, std_ratio=2.0)
+        o3d.io.write_point_cloud(str(out / "dense.ply"), cloud)
+        n_points = len(cloud.points)
+    return {"n_depth_maps": len(clouds), "skipped": skipped, "n_points": n_points,
+            "method": "OpenCV SGBM on rectified pairs"}
 
 
 def _unique_cameras(cams: dict[str, PinholeCamera]) -> dict[str, PinholeCamera]:

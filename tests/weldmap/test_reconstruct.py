@@ -164,3 +164,28 @@ def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
     metrics = evaluate_reconstruction(ci_capture, run)
     assert metrics["n_registered"] == len(list((ci_capture / "images").iterdir()))
     assert metrics["camera_center_error_mm"] <= 1.0
+
+
+@pytest.mark.slow
+def test_orbit_alone_has_no_stereo_pairs_and_says_so(ci_run):
+    dense = json.loads((ci_run / "reconstruction" / "reconstruction.json").read_text())["dense"]
+    assert dense["n_depth_maps"] == 0
+    assert dense["skipped"] and all("stereo" in reason for reason in dense["skipped"].values())
+
+
+@pytest.mark.slow
+def test_stereo_partners_give_depth_maps_close_to_the_truth(tmp_path):
+    from cell.capture import capture
+    from cell.capture_config import CAPTURE_PRESETS
+
+    preset = CAPTURE_PRESETS["ci"]
+    config = replace(preset, scene=DEFAULT_SCENE,
+                     strategy=replace(preset.strategy, n_views=8, stereo_baseline_m=0.04))
+    capture(config, tmp_path / "capture")
+    folder = reconstruct(tmp_path / "capture", tmp_path / "run")
+    dense = json.loads((folder / "reconstruction.json").read_text())["dense"]
+    assert dense["n_depth_maps"] >= 8 and (folder / "dense.ply").is_file()
+    metrics = evaluate_reconstruction(tmp_path / "capture", tmp_path / "run")
+    # 960x540 with a 40 mm baseline at about 0.4 m: 0.1 px of disparity is 0.5 mm of depth
+    assert metrics["depth_error_median_mm"] < 3.0
+    assert abs(metrics["dimension_error_per_axis_mm"][2]) < 3.0  # height of the top face above the table

@@ -1,0 +1,139 @@
+"""Dense depth on a CPU: semi-global matching on rectified pairs of neighbouring views.
+
+COLMAP's PatchMatch stereo needs CUDA, which these machines lack. Each registered image is
+paired with the neighbour whose baseline suits its scene depth and which looks the same way
+(a capture with stereo partners gives such pairs; orbits alone are too wide for SGM). The
+pair is rectified and matched with OpenCV's SGBM (left-right checked, speckles removed) and
+the disparities become a depth map of the reference image in its undistorted pinhole
+geometry (intrinsics K, no distortion).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from weldmap.colmap import RegisteredImage
+
+DEPTH_UNIT_M = 1e-4  # depth PNGs: uint16 in 0.1 mm, 0 where unknown (as the simulation's gt/depth)
+
+
+@dataclass(frozen=True)
+class DenseOptions:
+    """Stereo settings. A usable pair has a baseline between the two ratios of the scene depth
+    and optical axes within max_axis_angle_deg; matching runs at ``scale`` of full resolution."""
+
+    min_baseline_ratio: float = 0.04
+    max_baseline_ratio: float = 0.25
+    max_axis_angle_deg: float = 12.0
+    scale: float = 1.0
+    block_size: int = 5
+    uniqueness_ratio: int = 10
+    speckle_window: int = 100
+
+
+def choose_partner(ref: str, images: dict[str, RegisteredImage], scene_depth_m: float,
+                   options: DenseOptions) -> str | None:
+    """The usable neighbour closest in viewing direction, or None."""
+    T_ref = images[ref].T_world_cam
+    best, best_angle = None, np.inf
+    for name, image in images.items():
+        if name == ref:
+            continue
+        ratio = np.linalg.norm(image.T_world_cam[:3, 3] - T_ref[:3, 3]) / scene_depth_m
+        angle = np.degrees(np.arccos(np.clip(image.T_world_cam[:3, 2] @ T_ref[:3, 2], -1, 1)))
+        if options.min_baseline_ratio <= ratio <= options.max_baseline_ratio and angle <= options.max_axis_angle_deg \
+                and angle < best_angle:
+            best, best_angle = name, angle
+    return best
+
+
+def _scaled(image: RegisteredImage, scale: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """K, distortion and size of the camera at a resolution scale (pixel centres stay at integers)."""
+    K = image.camera.K.copy()
+    K[:2, :2] *= scale
+    K[:2, 2] = (K[:2, 2] + 0.5) * scale - 0.5
+    size = (int(round(image.camera.width_px * scale)), int(round(image.camera.height_px * scale)))
+    return K, np.asarray(image.camera.distortion), size
+
+
+def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
+                 depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
+    """Depth (H, W) float32 in metres of the reference view's undistorted pinhole image at full
+    resolution; NaN where unknown."""
+    s = options.scale
+    K1, D1, size = _scaled(ref, s)
+    K2, D2, _ = _scaled(other, s)
+    g1 = cv2.cvtColor(ref_img, cv2.COLOR_BGR2GRAY)
+    g2 = cv2.cvtColor(other_img, cv2.COLOR_BGR2GRAY)
+    if s != 1.0:
+        g1, g2 = (cv2.resize(g, size, interpolation=cv2.INTER_AREA) for g in (g1, g2))
+    # relative pose: the other camera from the reference camera
+    T_other_ref = np.linalg.inv(other.T_world_cam) @ ref.T_world_cam
+    R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(K1, D1, K2, D2, size, T_other_ref[:3, :3],
+                                                T_other_ref[:3, 3].reshape(3, 1), alpha=0)
+    r1 = cv2.remap(g1, *cv2.initUndistortRectifyMap(K1, D1, R1, P1, size, cv2.CV_32FC1), cv2.INTER_LINEAR)
+    r2 = cv2.remap(g2, *cv2.initUndistortRectifyMap(K2, D2, R2, P2, size, cv2.CV_32FC1), cv2.INTER_LINEAR)
+    baseline = float(np.linalg.norm(T_other_ref[:3, 3]))
+    d_lo = P1[0, 0] * baseline / depth_range_m[1]
+    d_hi = P1[0, 0] * baseline / depth_range_m[0]
+    # OpenCV rectifies side by side or one above the other; SGBM matches along rows from a
+    # left image to a right one, so turn and mirror the pair into that arrangement
+    vertical = abs(P2[1, 3]) > abs(P2[0, 3])
+    mirrored = (P2[1, 3] if vertical else P2[0, 3]) > 0  # the partner lies on the negative side
+    a, b = (r1.T, r2.T) if vertical else (r1, r2)
+    if mirrored:
+        a, b = a[:, ::-1], b[:, ::-1]
+    min_disp = max(int(np.floor(d_lo)) - 8, 0)
+    num_disp = int(np.ceil((d_hi - min_disp + 8) / 16.0)) * 16
+    if num_disp >= a.shape[1] // 2:
+        raise ValueError(f"disparity range {min_disp}-{min_disp + num_disp} px does not fit a {a.shape[1]} px wide "
+                         "rectified pair: the baseline is too wide for this scene depth")
+    sgbm = cv2.StereoSGBM_create(minDisparity=min_disp, numDisparities=num_disp, blockSize=options.block_size,
+                                 P1=8 * options.block_size**2, P2=32 * options.block_size**2, disp12MaxDiff=1,
+                                 uniquenessRatio=options.uniqueness_ratio, speckleWindowSize=options.speckle_window,
+                                 speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+    disparity = sgbm.compute(np.ascontiguousarray(a), np.ascontiguousarray(b)).astype(np.float32) / 16.0
+    valid = disparity >= min_disp
+    if mirrored:
+        disparity, valid = -disparity[:, ::-1], valid[:, ::-1]
+    if vertical:
+        disparity, valid = disparity.T, valid.T
+    # signed disparity as Q expects it -> 3D in the rectified reference frame -> reference camera
+    points = cv2.reprojectImageTo3D(np.ascontiguousarray(np.where(valid, disparity, 0.0), np.float32), Q)
+    pts = points[valid].reshape(-1, 3) @ R1  # R1 turns the camera into the rectified frame
+    z = pts[:, 2]
+    keep = (z > 0.8 * depth_range_m[0]) & (z < 1.25 * depth_range_m[1])
+    pts, z = pts[keep], z[keep]
+    # splat into the full-resolution undistorted image of the reference view, nearest surface wins
+    K = ref.camera.K
+    w, h = ref.camera.width_px, ref.camera.height_px
+    u = np.round(K[0, 0] * pts[:, 0] / z + K[0, 2]).astype(int)
+    v = np.round(K[1, 1] * pts[:, 1] / z + K[1, 2]).astype(int)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    depth = np.full((h, w), np.inf, np.float32)
+    np.minimum.at(depth, (v[inside], u[inside]), z[inside].astype(np.float32))
+    depth[~np.isfinite(depth)] = np.nan
+    return depth
+
+
+def write_depth_png(depth_m: np.ndarray, path: Path) -> None:
+    units = np.where(np.isfinite(depth_m), np.round(depth_m / DEPTH_UNIT_M), 0).clip(0, 65535).astype(np.uint16)
+    cv2.imwrite(str(path), units)
+
+
+def read_depth_png(path: Path) -> np.ndarray:
+    units = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    return np.where(units > 0, units.astype(np.float32) * DEPTH_UNIT_M, np.nan)
+
+
+def backproject(depth_m: np.ndarray, image: RegisteredImage) -> np.ndarray:
+    """World (marker frame) points (N, 3) of every known pixel of an undistorted depth map."""
+    v, u = np.nonzero(np.isfinite(depth_m))
+    z = depth_m[v, u]
+    K = image.camera.K
+    cam = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
+    return cam @ image.T_world_cam[:3, :3].T + image.T_world_cam[:3, 3]
