@@ -11,11 +11,11 @@ from typing import Literal
 import numpy as np
 import tyro
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from cell.errors import CellError
 from weldmap.errors import WeldmapError
+from weldmap.progress import StageProgress
 
 MIN_VIEWS_WITH_TAGS = 3  # views that see 4+ tags, for a metric scale with some redundancy
 
@@ -92,25 +92,6 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
         print(f"warning: only {summary['n_views_with_4_tags']} views see 4 or more AprilTags; the metric scale "
               f"needs at least {MIN_VIEWS_WITH_TAGS}: use more views, a larger radius or lower elevations",
               file=sys.stderr)
-
-
-class StageProgress:
-    """One progress bar per pipeline stage, driven by (stage, done, total) reports."""
-
-    def __enter__(self) -> StageProgress:
-        self._progress = Progress(TextColumn("{task.description:>10}"), BarColumn(), MofNCompleteColumn(),
-                                  TimeElapsedColumn(), transient=False)
-        self._progress.__enter__()
-        self._tasks: dict[str, int] = {}
-        return self
-
-    def update(self, stage: str, done: int, total: int) -> None:
-        if stage not in self._tasks:
-            self._tasks[stage] = self._progress.add_task(stage, total=total)
-        self._progress.update(self._tasks[stage], completed=done, total=total)
-
-    def __exit__(self, *exc) -> None:
-        self._progress.__exit__(*exc)
 
 
 def main(argv: list[str] | None = None) -> int:

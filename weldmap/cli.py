@@ -45,9 +45,37 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
     print(f"wrote {folder}")
 
 
+def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, init: Path | None = None,
+          pretrained_encoder: str | None = None, seed: int = 0, no_resume: bool = False) -> None:
+    """Train the weld segmenter (SegFormer-B0) on a dataset folder; checkpoints in OUT.
+
+    Args:
+        data: dataset folder with train/ and val/ (images/ and masks/ of the same names).
+        out: folder for last.safetensors, best.safetensors, their JSON cards and the log.
+        epochs: epochs in all (a resumed run continues up to this number).
+        batch_size: images per step.
+        init: start from these weights, e.g. the shipped model, to fine-tune on real photos.
+        pretrained_encoder: start from a pretrained encoder by name (cached or online).
+        seed: seeds initialisation, order and augmentation.
+        no_resume: start afresh even if OUT holds a checkpoint.
+    """
+    from weldmap.progress import StageProgress
+    from weldmap.train import TrainConfig
+    from weldmap.train import train as run_training
+
+    config = TrainConfig(data=data, out=out, epochs=epochs, batch_size=batch_size, init=init,
+                         pretrained_encoder=pretrained_encoder, seed=seed, resume=not no_resume)
+    with StageProgress() as progress:
+        log = run_training(config, progress=progress.update)
+    for entry in log["epochs"]:
+        iou = "-" if entry["val_iou"] is None else f"{entry['val_iou']:.3f}"
+        print(f"epoch {entry['epoch']:3d}  loss {entry['loss']:.4f}  val IoU {iou}  ({entry['seconds']:.0f} s)")
+    print(f"checkpoints in {out}: last.safetensors, best.safetensors")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
-        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct}, args=argv, prog="weldmap")
+        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "train": train}, args=argv, prog="weldmap")
     except WeldmapError as err:
         print(f"weldmap: error: {err}", file=sys.stderr)
         return 2

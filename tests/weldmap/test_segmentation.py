@@ -1,0 +1,143 @@
+"""The weld segmenter: dataset checks, a training run that learns, exact checkpoints, bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from weldmap.errors import InputFileError
+from weldmap.segdata import list_split, read_image, read_mask
+from weldmap.segmodel import build_model, load_checkpoint, save_checkpoint, to_tensor
+from weldmap.train import TrainConfig, iou_f1, predict_probability, train, weighted_loss
+
+
+def _sample(rng: np.random.Generator, h: int = 96, w: int = 160, weld: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Mottled grey steel with, when weld, a bright rippled band across it: a bead seen from above."""
+    base = cv2.GaussianBlur(rng.uniform(60, 140, (h, w)).astype(np.float32), (0, 0), 3)
+    img = np.repeat(base[..., None], 3, axis=2)
+    mask = np.zeros((h, w), np.uint8)
+    if weld:
+        x0 = rng.uniform(0.3, 0.7) * w
+        slope = rng.uniform(-0.4, 0.4)
+        width = rng.uniform(6, 10)
+        yy, xx = np.mgrid[0:h, 0:w]
+        centre = x0 + slope * (yy - h / 2)
+        inside = np.abs(xx - centre) < width / 2
+        mask[inside] = 255
+        ripple = 30 * np.cos(yy * 1.3)
+        img[inside] = np.stack([200 + ripple, 190 + ripple, 160 + ripple], axis=-1)[inside]
+    return np.clip(img, 0, 255).astype(np.uint8), mask
+
+
+def _dataset(root: Path, n_train: int = 8, n_val: int = 2, seed: int = 0) -> Path:
+    rng = np.random.default_rng(seed)
+    for split, n in (("train", n_train), ("val", n_val)):
+        (root / split / "images").mkdir(parents=True)
+        (root / split / "masks").mkdir(parents=True)
+        for i in range(n):
+            img, mask = _sample(rng)
+            cv2.imwrite(str(root / split / "images" / f"s{i:03d}.png"), img[..., ::-1])
+            cv2.imwrite(str(root / split / "masks" / f"s{i:03d}.png"), mask)
+    return root
+
+
+def test_short_training_lowers_the_loss_and_leaves_plain_steel_empty(tmp_path):
+    data = _dataset(tmp_path / "data")
+    samples = [(read_image(s.image), None) for s in list_split(data / "train")]
+    samples = [(rgb, read_mask(s.mask, rgb.shape[:2])) for (rgb, _), s in zip(samples, list_split(data / "train"))]
+    x = torch.cat([to_tensor(rgb) for rgb, _ in samples])
+    y = torch.from_numpy(np.stack([m for _, m in samples]).astype(np.int64))
+    torch.manual_seed(0)
+    config = TrainConfig(data=data, out=tmp_path / "run", epochs=6, batch_size=4, crop_hw=(64, 96),
+                         scale_range=(0.8, 1.0), learning_rate=2e-3, seed=0)
+    torch.manual_seed(config.seed)  # train() builds its model after the same seeding
+    with torch.no_grad():
+        before = float(weighted_loss(build_model().eval()(pixel_values=x).logits, y, config.weld_weight))
+    log = train(config)
+    model = load_checkpoint(tmp_path / "run" / "last.safetensors")
+    with torch.no_grad():
+        after = float(weighted_loss(model(pixel_values=x).logits, y, config.weld_weight))
+    assert after < 0.6 * before, (before, after, log)
+    assert log["epochs"][-1]["val_iou"] is not None and (tmp_path / "run" / "best.safetensors").is_file()
+    plain, _ = _sample(np.random.default_rng(99), weld=False)
+    assert (predict_probability(model, plain, torch.device("cpu")) > 0.5).mean() < 0.02
+
+
+def test_training_resumes_where_it_stopped(tmp_path):
+    data = _dataset(tmp_path / "data", n_train=4, n_val=1)
+    common = dict(data=data, batch_size=4, crop_hw=(64, 96), scale_range=(0.8, 1.0), seed=3)
+    straight = train(TrainConfig(out=tmp_path / "a", epochs=2, **common))
+    train(TrainConfig(out=tmp_path / "b", epochs=1, **common))
+    resumed = train(TrainConfig(out=tmp_path / "b", epochs=2, **common))
+    assert len(resumed["epochs"]) == 2
+    assert resumed["epochs"][1]["loss"] == pytest.approx(straight["epochs"][1]["loss"], rel=1e-4)
+
+
+def test_checkpoint_reload_gives_identical_logits(tmp_path):
+    torch.manual_seed(1)
+    model = build_model().eval()
+    save_checkpoint(model, tmp_path / "m.safetensors", {"note": "test"})
+    again = load_checkpoint(tmp_path / "m.safetensors")
+    x = torch.randn(1, 3, 64, 96)
+    with torch.no_grad():
+        assert torch.equal(model(pixel_values=x).logits, again(pixel_values=x).logits)
+
+
+def test_iou_and_f1_of_known_masks():
+    a = np.zeros((10, 10), bool)
+    b = np.zeros((10, 10), bool)
+    a[:, :4], b[:, 2:6] = True, True
+    assert iou_f1(a, b) == pytest.approx((20 / 60, 40 / 80))
+    assert iou_f1(np.zeros((3, 3), bool), np.zeros((3, 3), bool)) == (1.0, 1.0)
+
+
+def test_unmatched_names_are_listed(tmp_path):
+    data = _dataset(tmp_path / "data", n_train=2, n_val=0)
+    (data / "train" / "masks" / "s001.png").rename(data / "train" / "masks" / "other.png")
+    with pytest.raises(InputFileError, match=r"images without masks \['s001'\].*masks without images \['other'\]"):
+        list_split(data / "train")
+
+
+def test_mask_with_foreign_values_is_refused(tmp_path):
+    cv2.imwrite(str(tmp_path / "m.png"), np.full((40, 40), 7, np.uint8))
+    with pytest.raises(InputFileError, match=r"m\.png holds values \[7\]"):
+        read_mask(tmp_path / "m.png", (40, 40))
+
+
+def test_corrupt_and_foreign_checkpoints_are_named(tmp_path):
+    (tmp_path / "bad.safetensors").write_bytes(b"not a checkpoint")
+    with pytest.raises(InputFileError, match="bad.safetensors is not a readable"):
+        load_checkpoint(tmp_path / "bad.safetensors")
+    from safetensors.torch import save_file
+    from transformers import SegformerConfig, SegformerForSemanticSegmentation
+
+    three = SegformerForSemanticSegmentation(SegformerConfig(num_labels=3))
+    save_file({k: v.contiguous() for k, v in three.state_dict().items()}, str(tmp_path / "three.safetensors"))
+    with pytest.raises(InputFileError, match="for 3 classes"):
+        load_checkpoint(tmp_path / "three.safetensors")
+
+
+def test_tiny_image_is_refused_before_torch(tmp_path):
+    cv2.imwrite(str(tmp_path / "tiny.png"), np.zeros((8, 8, 3), np.uint8))
+    with pytest.raises(InputFileError, match="tiny.png is 8x8 px"):
+        read_image(tmp_path / "tiny.png")
+
+
+def test_train_command_writes_checkpoints_and_reports_iou(tmp_path, capsys):
+    from weldmap.cli import main
+
+    data = _dataset(tmp_path / "data", n_train=4, n_val=1)
+    # the command trains at its default crop; images must be at least that large
+    for split in ("train", "val"):
+        for path in (data / split / "images").iterdir():
+            cv2.imwrite(str(path), cv2.resize(cv2.imread(str(path)), (640, 384)))
+        for path in (data / split / "masks").iterdir():
+            cv2.imwrite(str(path), cv2.resize(cv2.imread(str(path), cv2.IMREAD_UNCHANGED), (640, 384),
+                                              interpolation=cv2.INTER_NEAREST))
+    assert main(["train", "--data", str(data), "--out", str(tmp_path / "run"), "--epochs", "1"]) == 0
+    assert "val IoU" in capsys.readouterr().out
+    assert (tmp_path / "run" / "best.safetensors").is_file() and (tmp_path / "run" / "best.json").is_file()

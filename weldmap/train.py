@@ -1,0 +1,202 @@
+"""Training the weld segmenter: augmentation, loss, validation IoU, safetensors checkpoints, resume."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+import torch.nn.functional as F
+from safetensors.torch import load_file, save_file
+
+from weldmap.segdata import Sample, list_split, read_image, read_mask
+from weldmap.segmodel import build_model, load_checkpoint, save_checkpoint, to_tensor
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training settings (a resolved copy is saved as ``train_config.json`` beside the checkpoints)."""
+
+    data: Path
+    """Dataset folder with train/ and val/ (see weldmap/segdata.py)."""
+    out: Path
+    """Folder for checkpoints and the training log."""
+    epochs: int = 20
+    batch_size: int = 4
+    crop_hw: tuple[int, int] = (288, 512)
+    """Training crop (height, width), px."""
+    scale_range: tuple[float, float] = (0.35, 0.9)
+    """Random rescale of the image before cropping: the bead must stay visible in the crop."""
+    learning_rate: float = 6e-4
+    weight_decay: float = 0.01
+    weld_weight: float = 3.0
+    """Cross-entropy weight of the weld class (beads cover a few % of an image)."""
+    seed: int = 0
+    init: Path | None = None
+    """Start from these weights (fine-tuning the shipped model); default: random init."""
+    pretrained_encoder: str | None = None
+    """Or start from a pretrained encoder by name (cached or online), e.g. nvidia/mit-b0."""
+    resume: bool = True
+    """Continue from out/last.safetensors when it exists."""
+    max_steps_per_epoch: int | None = None
+    device: str = "auto"
+    """'auto' picks CUDA when present, else the CPU."""
+
+
+def _augment(rgb: np.ndarray, mask: np.ndarray, config: TrainConfig, rng: np.random.Generator
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Random scale and crop (kept on the bead most of the time), flips, photometric jitter, blur."""
+    ch, cw = config.crop_hw
+    h, w = mask.shape
+    # never below the scale at which the crop still fits: squeezing would distort the bead
+    s = max(rng.uniform(*config.scale_range), ch / h, cw / w)
+    nh, nw = max(int(round(h * s)), ch), max(int(round(w * s)), cw)
+    rgb = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_AREA)
+    mask = cv2.resize(mask.astype(np.uint8), (nw, nh), interpolation=cv2.INTER_NEAREST).astype(bool)
+    ys, xs = np.nonzero(mask)
+    if len(ys) and rng.uniform() < 0.8:  # centre most crops near weld pixels
+        k = rng.integers(len(ys))
+        y0 = int(np.clip(ys[k] - rng.integers(ch), 0, nh - ch))
+        x0 = int(np.clip(xs[k] - rng.integers(cw), 0, nw - cw))
+    else:
+        y0, x0 = int(rng.integers(nh - ch + 1)), int(rng.integers(nw - cw + 1))
+    rgb, mask = rgb[y0:y0 + ch, x0:x0 + cw], mask[y0:y0 + ch, x0:x0 + cw]
+    if rng.uniform() < 0.5:
+        rgb, mask = rgb[:, ::-1], mask[:, ::-1]
+    if rng.uniform() < 0.5:
+        rgb, mask = rgb[::-1], mask[::-1]
+    img = rgb.astype(np.float32) / 255.0
+    img = img * rng.uniform(0.6, 1.4) + rng.uniform(-0.1, 0.1)  # exposure and offset
+    grey = img.mean(axis=2, keepdims=True)
+    img = grey + (img - grey) * rng.uniform(0.5, 1.5)  # saturation
+    img = np.clip(img, 0, 1) ** rng.uniform(0.7, 1.4)  # gamma
+    if rng.uniform() < 0.3:
+        img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.5, 1.8))
+    return (np.clip(img, 0, 1) * 255).astype(np.uint8), np.ascontiguousarray(mask)
+
+
+def _load(samples: list[Sample]) -> list[tuple[np.ndarray, np.ndarray]]:
+    data = []
+    for sample in samples:
+        rgb = read_image(sample.image)
+        data.append((rgb, read_mask(sample.mask, rgb.shape[:2])))
+    return data
+
+
+def weighted_loss(logits: torch.Tensor, labels: torch.Tensor, weld_weight: float) -> torch.Tensor:
+    """Cross-entropy on logits upsampled to the labels' size (SegFormer predicts at 1/4 resolution)."""
+    up = F.interpolate(logits, size=labels.shape[-2:], mode="bilinear", align_corners=False)
+    weight = torch.tensor([1.0, weld_weight], device=logits.device)
+    return F.cross_entropy(up, labels, weight=weight)
+
+
+@torch.no_grad()
+def predict_probability(model, rgb: np.ndarray, device: torch.device, max_side_px: int | None = None) -> np.ndarray:
+    """Weld probability (H, W) float32 at the image's resolution; inference at max_side_px if given."""
+    h, w = rgb.shape[:2]
+    img = rgb
+    if max_side_px and max(h, w) > max_side_px:
+        f = max_side_px / max(h, w)
+        img = cv2.resize(rgb, (int(round(w * f)), int(round(h * f))), interpolation=cv2.INTER_AREA)
+    logits = model(pixel_values=to_tensor(img).to(device)).logits
+    up = F.interpolate(logits, size=(h, w), mode="bilinear", align_corners=False)
+    return torch.softmax(up, dim=1)[0, 1].cpu().numpy()
+
+
+def iou_f1(predicted: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
+    """Weld-class IoU and F1 of boolean masks (1.0 when both are empty)."""
+    tp = float(np.logical_and(predicted, truth).sum())
+    fp = float(np.logical_and(predicted, ~truth).sum())
+    fn = float(np.logical_and(~predicted, truth).sum())
+    if tp + fp + fn == 0:
+        return 1.0, 1.0
+    return tp / (tp + fp + fn), 2 * tp / (2 * tp + fp + fn)
+
+
+def _optimizer_state(optimizer: torch.optim.Optimizer) -> dict[str, torch.Tensor]:
+    tensors = {}
+    for i, state in optimizer.state_dict()["state"].items():
+        for key, value in state.items():
+            tensors[f"{i}.{key}"] = torch.as_tensor(value).detach().contiguous()
+    return tensors
+
+
+def _restore_optimizer(optimizer: torch.optim.Optimizer, tensors: dict[str, torch.Tensor]) -> None:
+    state_dict = optimizer.state_dict()
+    state: dict[int, dict] = {}
+    for name, value in tensors.items():
+        i, key = name.split(".", 1)
+        state.setdefault(int(i), {})[key] = value
+    state_dict["state"] = state
+    optimizer.load_state_dict(state_dict)
+
+
+def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None = None) -> dict:
+    """Train, validating after every epoch; returns the log (also in ``out/train_log.json``)."""
+    progress = progress or (lambda stage, done, total: None)
+    device = torch.device("cuda" if config.device == "auto" and torch.cuda.is_available() else
+                          ("cpu" if config.device == "auto" else config.device))
+    torch.manual_seed(config.seed)
+    train_data = _load(list_split(Path(config.data) / "train"))
+    val_split = Path(config.data) / "val"
+    val_data = _load(list_split(val_split)) if val_split.is_dir() else []
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "train_config.json").write_text(json.dumps(asdict(config), indent=1, default=str) + "\n")
+    last = out / "last.safetensors"
+    log: dict = {"epochs": []}
+    start_epoch = 0
+    if config.resume and last.is_file():
+        model = load_checkpoint(last).train()
+        log = json.loads((out / "train_log.json").read_text())
+        start_epoch = len(log["epochs"])
+    elif config.init is not None:
+        model = load_checkpoint(config.init).train()
+    else:
+        model = build_model(config.pretrained_encoder).train()
+    model.to(device)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    if start_epoch and (out / "optimizer.safetensors").is_file():
+        _restore_optimizer(optimizer, load_file(str(out / "optimizer.safetensors")))
+    steps_per_epoch = max(len(train_data) // config.batch_size, 1)
+    if config.max_steps_per_epoch:
+        steps_per_epoch = min(steps_per_epoch, config.max_steps_per_epoch)
+    for epoch in range(start_epoch, config.epochs):
+        # every epoch has its own stream: a resumed run draws what the uninterrupted one would have
+        rng = np.random.default_rng([config.seed, epoch])
+        torch.manual_seed(config.seed * 100_003 + epoch)  # dropout and drop-path draws, per epoch too
+        order = rng.permutation(len(train_data))
+        losses = []
+        started = time.perf_counter()
+        for step in range(steps_per_epoch):
+            batch = [train_data[i] for i in order[step * config.batch_size:(step + 1) * config.batch_size]]
+            pairs = [_augment(rgb, mask, config, rng) for rgb, mask in batch]
+            x = torch.cat([to_tensor(rgb) for rgb, _ in pairs]).to(device)
+            y = torch.from_numpy(np.stack([m for _, m in pairs]).astype(np.int64)).to(device)
+            loss = weighted_loss(model(pixel_values=x).logits, y, config.weld_weight)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            losses.append(loss.item())
+            progress(f"epoch {epoch + 1}", step + 1, steps_per_epoch)
+        model.eval()
+        scores = [iou_f1(predict_probability(model, rgb, device, max(config.crop_hw) * 2) > 0.5, mask)
+                  for rgb, mask in val_data]
+        model.train()
+        entry = {"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": time.perf_counter() - started,
+                 "val_iou": float(np.mean([s[0] for s in scores])) if scores else None,
+                 "val_f1": float(np.mean([s[1] for s in scores])) if scores else None}
+        log["epochs"].append(entry)
+        card = {"config": json.loads(json.dumps(asdict(config), default=str)), "epoch": epoch + 1, **entry}
+        save_checkpoint(model, last, card)
+        save_file(_optimizer_state(optimizer), str(out / "optimizer.safetensors"))
+        best = max((e["val_iou"] or 0.0) for e in log["epochs"])
+        if entry["val_iou"] is not None and entry["val_iou"] >= best:
+            save_checkpoint(model, out / "best.safetensors", card)
+        (out / "train_log.json").write_text(json.dumps(log, indent=1) + "\n")
+    return log
