@@ -94,9 +94,34 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
               file=sys.stderr)
 
 
+def dataset(out: Path, scene: Path = Path("scenes/tube_butt_joint"), n_train: int = 400, n_val: int = 40,
+            n_test: int = 60, n_test_unseen: int = 40, width: int = 960, height: int = 540, seed: int = 0) -> None:
+    """Render a randomized weld-segmentation dataset (images and 0/255 masks per split).
+
+    Args:
+        out: dataset folder (train/, val/, test/, test_unseen/, dataset.json).
+        scene: scene folder to render.
+        n_train: training samples.
+        n_val: validation samples.
+        n_test: held-out test samples, drawn like training.
+        n_test_unseen: held-out samples from ranges training never sees (farther, coloured light).
+        width: image width.
+        height: image height.
+        seed: seeds every draw; splits use disjoint streams.
+    """
+    from cell.dataset import DatasetConfig, generate_dataset
+
+    config = DatasetConfig(scene=scene, width_px=width, height_px=height, n_train=n_train, n_val=n_val,
+                           n_test=n_test, n_test_unseen=n_test_unseen, seed=seed)
+    with StageProgress() as progress:
+        card = generate_dataset(config, out, progress=progress.update)
+    print(f"wrote {sum(card['counts'].values())} samples to {out}: {card['counts']}")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
-        tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture}, args=argv, prog="cell")
+        tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset},
+                                             args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)
         return 2

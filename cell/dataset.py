@@ -1,0 +1,198 @@
+"""Synthetic weld-segmentation data: randomized renders of a scene with exact weld masks.
+
+Each sample draws the steel's and the bead's tint and gloss, the lights (how many, where,
+what colour, how bright), clutter on the table, the camera's distance, direction and roll,
+and the lens and sensor of the realistic camera, then renders RGB and the weld mask from
+segmentation. Splits use disjoint seeds; ``test_unseen`` draws the camera distance and the
+light colour from ranges training never sees. Written in weldmap's dataset layout
+(``SPLIT/images/NAME.jpg``, ``SPLIT/masks/NAME.png`` with 0 / 255), plus ``dataset.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import cv2
+import mujoco
+import numpy as np
+
+from cell.camera_model import REALISTIC, apply_camera, encode, lens_warp, linear_light, required_padding_px, warp_nearest
+from cell.camera_tool import CameraSpec
+from cell.render import CellRenderer
+from cell.scene import Cell, load_cell
+from cell.transforms import look_at, make_T
+
+CLUTTER_PREFIX = "clutter_"
+N_CLUTTER = 6
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """Ranges of one split's draws (uniform unless said otherwise)."""
+
+    distance_m: tuple[float, float] = (0.25, 0.65)
+    elevation_deg: tuple[float, float] = (15.0, 88.0)
+    target_jitter_m: float = 0.08  # the look-at point wanders over the part by up to this
+    roll_deg: float = 180.0  # camera roll about its axis, +-
+    lights: tuple[int, int] = (1, 3)  # how many lights are on
+    light_intensity: tuple[float, float] = (0.3, 1.1)
+    light_colour_spread: float = 0.12  # per-channel deviation from white
+    steel_tint: tuple[float, float] = (0.6, 1.25)
+    steel_specular: tuple[float, float] = (0.2, 1.0)
+    bead_tint: tuple[float, float] = (0.55, 1.3)
+    bead_specular: tuple[float, float] = (0.3, 1.0)
+    clutter: tuple[int, int] = (0, N_CLUTTER)
+
+
+TRAIN = Randomization()
+# never seen in training: farther cameras and strongly coloured light
+UNSEEN = replace(TRAIN, distance_m=(0.7, 0.9), light_colour_spread=0.35)
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    scene: Path = Path("scenes/tube_butt_joint")
+    width_px: int = 960
+    height_px: int = 540
+    n_train: int = 400
+    n_val: int = 40
+    n_test: int = 60
+    n_test_unseen: int = 40
+    seed: int = 0
+
+
+def _add_clutter(spec: mujoco.MjSpec) -> None:
+    """Mocap bodies with one box each, moved, sized and coloured per sample (hidden below the floor when unused)."""
+    for k in range(N_CLUTTER):
+        body = spec.worldbody.add_body(name=f"{CLUTTER_PREFIX}{k}", mocap=True, pos=[0, 0, -1])
+        body.add_geom(name=f"{CLUTTER_PREFIX}{k}_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.02, 0.02, 0.02],
+                      contype=0, conaffinity=0, rgba=[0.5, 0.5, 0.5, 1])
+
+
+class SampleRenderer:
+    """Draws randomized scene states and renders them through the realistic camera."""
+
+    def __init__(self, config: DatasetConfig):
+        nominal = CameraSpec(config.width_px, config.height_px)
+        self.lens = REALISTIC.lens(nominal.intrinsics())
+        self.pad = required_padding_px(self.lens)
+        self.cell: Cell = load_cell(config.scene, nominal.padded(self.pad), edit=_add_clutter)
+        self.data = self.cell.make_data("park") if "park" in [self.cell.model.key(i).name for i in
+                                                              range(self.cell.model.nkey)] else self.cell.make_data()
+        self.renderer = CellRenderer(self.cell)
+        model = self.cell.model
+        # the arm and its camera are not in their own pictures: free cameras would fly into them
+        for g in range(model.ngeom):
+            if model.body(model.geom_bodyid[g]).name.startswith((self.cell.robot_prefix, "camera_tool/")):
+                model.geom_rgba[g, 3] = 0.0
+        self._defaults = {name: getattr(model, name).copy() for name in
+                          ("mat_rgba", "mat_specular", "light_diffuse", "light_specular", "light_dir", "light_pos",
+                           "light_active")}
+        names = [model.material(i).name for i in range(model.nmat)]
+        self._bead_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith("weld")]
+        self._steel_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith("tube")]
+        self._clutter = [model.body(f"{CLUTTER_PREFIX}{k}").mocapid[0] for k in range(N_CLUTTER)]
+        self._clutter_geoms = [model.geom(f"{CLUTTER_PREFIX}{k}_geom").id for k in range(N_CLUTTER)]
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def _randomize(self, r: Randomization, rng: np.random.Generator) -> np.ndarray:
+        """Set materials, lights and clutter; returns the camera pose T_world_cam."""
+        model, data = self.cell.model, self.data
+        for name, value in self._defaults.items():
+            getattr(model, name)[:] = value
+        for mats, tint, spec in ((self._steel_mats, r.steel_tint, r.steel_specular),
+                                 (self._bead_mats, r.bead_tint, r.bead_specular)):
+            for m in mats:
+                model.mat_rgba[m, :3] = np.clip(rng.uniform(*tint) * rng.uniform(0.9, 1.1, 3), 0, 1)
+                model.mat_specular[m] = rng.uniform(*spec)
+        n_on = int(rng.integers(r.lights[0], min(r.lights[1], model.nlight) + 1))
+        on = rng.permutation(model.nlight)[:n_on]
+        model.light_active[:] = 0
+        for i in on:
+            model.light_active[i] = 1
+            direction = np.array([rng.normal(0, 0.6), rng.normal(0, 0.6), -1.0])
+            model.light_dir[i] = direction / np.linalg.norm(direction)
+            colour = np.clip(1.0 + rng.normal(0, r.light_colour_spread, 3), 0.2, 1.5)
+            model.light_diffuse[i] = np.clip(rng.uniform(*r.light_intensity) * colour, 0, 1.5)
+            model.light_specular[i] = model.light_diffuse[i] * rng.uniform(0.3, 0.9)
+        T_world_wp = self.cell.T_world_workpiece(data)
+        n_clutter = int(rng.integers(r.clutter[0], r.clutter[1] + 1))
+        for k, (mocap, geom) in enumerate(zip(self._clutter, self._clutter_geoms)):
+            if k >= n_clutter:
+                data.mocap_pos[mocap] = [0, 0, -1]
+                continue
+            size = rng.uniform([0.01, 0.01, 0.005], [0.06, 0.04, 0.04])
+            model.geom_size[geom] = size
+            model.geom_rgba[geom, :3] = rng.uniform(0.05, 0.9, 3)
+            # on the table, away from the part (|y| > 0.1 m beyond the tube or past its ends)
+            x = rng.uniform(-0.5, 0.5)
+            y = rng.choice([-1, 1]) * rng.uniform(0.08, 0.35) if abs(x) < 0.25 else rng.uniform(-0.35, 0.35)
+            data.mocap_pos[mocap] = T_world_wp[:3, :3] @ np.array([x, y, size[2]]) + T_world_wp[:3, 3]
+            quat = np.zeros(4)
+            mujoco.mju_axisAngle2Quat(quat, np.array([0.0, 0.0, 1.0]), rng.uniform(0, np.pi))
+            data.mocap_quat[mocap] = quat
+        mujoco.mj_forward(model, data)
+        # camera: a direction above the table, a target on the part, a random roll
+        az = rng.uniform(0, 2 * np.pi)
+        el = np.deg2rad(rng.uniform(*r.elevation_deg))
+        target_wp = np.array([rng.uniform(-0.15, 0.15), rng.uniform(-1, 1) * r.target_jitter_m * 0.5,
+                              rng.uniform(0.0, 0.05)])
+        eye_wp = target_wp + rng.uniform(*r.distance_m) * np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el),
+                                                                     np.sin(el)])
+        target, eye = (T_world_wp[:3, :3] @ p + T_world_wp[:3, 3] for p in (target_wp, eye_wp))
+        T = look_at(eye, target, up_hint=T_world_wp[:3, 2])
+        roll = np.deg2rad(rng.uniform(-r.roll_deg, r.roll_deg))
+        c, s = np.cos(roll), np.sin(roll)
+        return T @ make_T(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]), np.zeros(3))
+
+    def sample(self, r: Randomization, rng: np.random.Generator) -> tuple[bytes, np.ndarray]:
+        """One randomized view: JPEG bytes through the realistic camera, and its weld mask (H, W) bool."""
+        T_world_cam = self._randomize(r, rng)
+        frame = self.renderer.render(self.data, T_world_cam=T_world_cam)
+        # each sample gets its own lens and sensor draw around the realistic camera
+        k1 = rng.uniform(-0.08, 0.0)
+        model = replace(REALISTIC, distortion=(k1, rng.uniform(0, 0.03), 0.0, 0.0, 0.0),
+                        defocus_sigma_px=float(rng.choice([0.0, rng.uniform(0.3, 1.2)])),
+                        exposure_jitter=0.15, white_balance_jitter=0.06, jpeg_quality=int(rng.integers(75, 96)))
+        warp = lens_warp(model.lens(self.lens), self.pad)
+        rgb = apply_camera(model, linear_light(frame.rgb), warp, rng)
+        mask = warp_nearest(frame.weld_mask.astype(np.uint8), warp).astype(bool)
+        payload, _ = encode(model, rgb)
+        return payload, mask
+
+
+def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, int, int], None] | None = None) -> dict:
+    """Write every split; samples already on disk are kept (re-running completes a dataset)."""
+    progress = progress or (lambda stage, done, total: None)
+    out = Path(out)
+    splits = {"train": (config.n_train, TRAIN, 0), "val": (config.n_val, TRAIN, 1),
+              "test": (config.n_test, TRAIN, 2), "test_unseen": (config.n_test_unseen, UNSEEN, 3)}
+    renderer = SampleRenderer(config)
+    counts = {}
+    try:
+        for split, (n, ranges, stream) in splits.items():
+            (out / split / "images").mkdir(parents=True, exist_ok=True)
+            (out / split / "masks").mkdir(parents=True, exist_ok=True)
+            for i in range(n):
+                name = f"{split}_{i:05d}"
+                image_path, mask_path = out / split / "images" / f"{name}.jpg", out / split / "masks" / f"{name}.png"
+                # disjoint streams: (seed, split, index) never repeats across splits
+                rng = np.random.default_rng([config.seed, stream, i])
+                if not (image_path.is_file() and mask_path.is_file()):
+                    payload, mask = renderer.sample(ranges, rng)
+                    image_path.write_bytes(payload)
+                    cv2.imwrite(str(mask_path), mask.astype(np.uint8) * 255)
+                progress(split, i + 1, n)
+            counts[split] = n
+    finally:
+        renderer.close()
+    card = {"config": json.loads(json.dumps(asdict(config), default=str)), "counts": counts,
+            "randomization": {"train_val_test": asdict(TRAIN), "test_unseen": asdict(UNSEEN)},
+            "layout": "SPLIT/images/NAME.jpg and SPLIT/masks/NAME.png (0 background, 255 weld)"}
+    (out / "dataset.json").write_text(json.dumps(card, indent=1) + "\n")
+    return card

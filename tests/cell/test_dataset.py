@@ -1,0 +1,61 @@
+"""Synthetic segmentation data: masks match the rendered bead, splits are disjoint and reproducible."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from cell.dataset import TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
+from cell.transforms import apply
+from cell.visibility import visible_points
+from weldmap.ground_truth import read_seam_csv
+from weldmap.segdata import list_split, read_image, read_mask
+
+from ..conftest import DEFAULT_SCENE
+
+
+@pytest.mark.slow
+def test_masks_cover_the_visible_bead_of_randomized_views():
+    renderer = SampleRenderer(DatasetConfig(scene=DEFAULT_SCENE))
+    truth = read_seam_csv(DEFAULT_SCENE / "seam.csv")
+    try:
+        coverage = []
+        for i in range(12):
+            rng = np.random.default_rng([5, i])
+            T_world_cam = renderer._randomize(TRAIN, rng)
+            frame = renderer.renderer.render(renderer.data, T_world_cam=T_world_cam)
+            points = apply(renderer.cell.T_world_workpiece(renderer.data), truth.points_m[~truth.hidden])
+            seen, px = visible_points(frame, points)
+            if seen.sum() < 50:
+                continue
+            px = px[seen]
+            coverage.append(frame.weld_mask[px[:, 1], px[:, 0]].mean())
+        # far, grazing views see the bead a couple of pixels wide, where rounding loses points
+        assert len(coverage) >= 8 and np.median(coverage) >= 0.95 and min(coverage) > 0.5, coverage
+    finally:
+        renderer.close()
+
+
+def test_unseen_ranges_lie_outside_the_training_ones():
+    assert UNSEEN.distance_m[0] > TRAIN.distance_m[1]
+    assert UNSEEN.light_colour_spread > TRAIN.light_colour_spread
+
+
+@pytest.mark.slow
+def test_dataset_is_in_the_training_layout_and_reproducible(tmp_path):
+    config = DatasetConfig(scene=DEFAULT_SCENE, width_px=320, height_px=180, n_train=3, n_val=1, n_test=1,
+                           n_test_unseen=1, seed=4)
+    generate_dataset(config, tmp_path / "a")
+    generate_dataset(config, tmp_path / "b")
+    digests = {}
+    for root in ("a", "b"):
+        for split in ("train", "val", "test", "test_unseen"):
+            for sample in list_split(tmp_path / root / split):
+                rgb = read_image(sample.image)
+                mask = read_mask(sample.mask, rgb.shape[:2])
+                assert rgb.shape == (180, 320, 3) and mask.dtype == bool
+                digests.setdefault(root, []).append(hashlib.sha256(sample.image.read_bytes()).hexdigest())
+    assert digests["a"] == digests["b"]
+    assert len(set(digests["a"])) == len(digests["a"])  # no two samples alike: disjoint streams
