@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Literal
 
 import tyro
 
@@ -45,6 +46,34 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
     print(f"wrote {folder}")
 
 
+def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["model", "oracle"] = "model",
+            weights: Path | None = None, overwrite: bool = False) -> None:
+    """Weld masks and probability maps for every image of a capture; writes OUT/masks/.
+
+    Args:
+        capture: capture folder.
+        out: run folder.
+        segmenter: model (the learned SegFormer) or oracle (the simulation's true masks, for error budgets).
+        weights: checkpoint (default: the shipped weights).
+        overwrite: recompute what already exists.
+    """
+    from weldmap.evaluate import evaluate_segmentation
+    from weldmap.progress import StageProgress
+    from weldmap.segment import SegmentOptions
+    from weldmap.segment import segment as run_stage
+
+    with StageProgress() as progress:
+        folder = run_stage(capture, out, SegmentOptions(segmenter=segmenter, weights=weights, overwrite=overwrite),
+                           progress=progress.update)
+    if (Path(capture) / "gt" / "masks").is_dir():
+        metrics_path = Path(out) / "metrics.json"
+        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+        metrics["segmentation"] = evaluate_segmentation(capture, out)
+        metrics_path.write_text(json.dumps(metrics, indent=1) + "\n")
+        print(f"against gt/: IoU {metrics['segmentation']['iou']:.3f}, F1 {metrics['segmentation']['f1']:.3f}")
+    print(f"wrote {folder}")
+
+
 def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, init: Path | None = None,
           pretrained_encoder: str | None = None, seed: int = 0, no_resume: bool = False) -> None:
     """Train the weld segmenter (SegFormer-B0) on a dataset folder; checkpoints in OUT.
@@ -75,7 +104,8 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, init: Pa
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "train": train}, args=argv, prog="weldmap")
+        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "segment": segment, "train": train},
+                                             args=argv, prog="weldmap")
     except WeldmapError as err:
         print(f"weldmap: error: {err}", file=sys.stderr)
         return 2

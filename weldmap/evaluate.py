@@ -148,3 +148,22 @@ def _depth_errors(capture_dir: Path, rec_dir: Path) -> dict:
     e = np.concatenate(errors) * 1000
     return {"depth_error_median_mm": float(np.median(np.abs(e))), "depth_error_p90_mm": float(np.percentile(np.abs(e), 90)),
             "depth_bias_mm": float(np.median(e)), "n_depth_maps": len(maps)}
+
+
+def evaluate_segmentation(capture_dir: Path, run_dir: Path) -> dict:
+    """metrics.json's ``segmentation`` block: weld-class IoU and F1 pooled over all images."""
+    import cv2
+
+    truth_dir = Path(capture_dir) / "gt" / "masks"
+    tp = fp = fn = 0
+    for predicted_path in sorted((Path(run_dir) / "masks").glob("*.png")):
+        if predicted_path.stem.endswith("_prob"):
+            continue
+        truth = cv2.imread(str(truth_dir / predicted_path.name), cv2.IMREAD_UNCHANGED) > 0
+        predicted = cv2.imread(str(predicted_path), cv2.IMREAD_UNCHANGED) > 0
+        tp += int(np.logical_and(predicted, truth).sum())
+        fp += int(np.logical_and(predicted, ~truth).sum())
+        fn += int(np.logical_and(~predicted, truth).sum())
+    if tp + fp + fn == 0:
+        return {"iou": 1.0, "f1": 1.0}
+    return {"iou": tp / (tp + fp + fn), "f1": 2 * tp / (2 * tp + fp + fn)}

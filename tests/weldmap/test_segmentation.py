@@ -141,3 +141,48 @@ def test_train_command_writes_checkpoints_and_reports_iou(tmp_path, capsys):
     assert main(["train", "--data", str(data), "--out", str(tmp_path / "run"), "--epochs", "1"]) == 0
     assert "val IoU" in capsys.readouterr().out
     assert (tmp_path / "run" / "best.safetensors").is_file() and (tmp_path / "run" / "best.json").is_file()
+
+
+def _fake_capture(root: Path, n: int = 2) -> Path:
+    rng = np.random.default_rng(0)
+    (root / "images").mkdir(parents=True)
+    (root / "gt" / "masks").mkdir(parents=True)
+    for i in range(n):
+        img, mask = _sample(rng, h=108, w=192)
+        cv2.imwrite(str(root / "images" / f"view_{i:03d}.jpg"), img[..., ::-1])
+        cv2.imwrite(str(root / "gt" / "masks" / f"view_{i:03d}.png"), mask)
+    return root
+
+
+def test_segment_stage_writes_full_resolution_masks_and_probabilities(tmp_path):
+    from weldmap.segment import SegmentOptions, segment
+
+    capture = _fake_capture(tmp_path / "capture")
+    torch.manual_seed(0)
+    save_checkpoint(build_model().eval(), tmp_path / "w.safetensors", {})
+    out = segment(capture, tmp_path / "run", SegmentOptions(weights=tmp_path / "w.safetensors"))
+    for i in range(2):
+        mask = cv2.imread(str(out / f"view_{i:03d}.png"), cv2.IMREAD_UNCHANGED)
+        prob = cv2.imread(str(out / f"view_{i:03d}_prob.png"), cv2.IMREAD_UNCHANGED)
+        assert mask.shape == prob.shape == (108, 192)
+        assert set(np.unique(mask)) <= {0, 255} and np.array_equal(mask > 0, prob > 127)
+
+
+def test_oracle_segmenter_reproduces_the_truth_and_says_it_is_an_oracle(tmp_path):
+    import json
+
+    from weldmap.evaluate import evaluate_segmentation
+    from weldmap.segment import SegmentOptions, segment
+
+    capture = _fake_capture(tmp_path / "capture")
+    out = segment(capture, tmp_path / "run", SegmentOptions(segmenter="oracle"))
+    assert evaluate_segmentation(capture, tmp_path / "run") == {"iou": 1.0, "f1": 1.0}
+    assert json.loads((out / "segment.json").read_text())["oracle"] is True
+
+
+def test_missing_weights_are_named(tmp_path):
+    from weldmap.segment import SegmentOptions, segment
+
+    capture = _fake_capture(tmp_path / "capture")
+    with pytest.raises(InputFileError, match="no segmentation weights at .*nowhere.safetensors"):
+        segment(capture, tmp_path / "run", SegmentOptions(weights=tmp_path / "nowhere.safetensors"))

@@ -1,0 +1,85 @@
+"""Segmentation stage: a weld mask and a weld probability map for every image of a capture.
+
+``segment(capture, run)`` writes ``run/masks/NAME.png`` (0 / 255, full resolution) and
+``run/masks/NAME_prob.png`` (weld probability as uint8, 0-255) and ``run/masks/segment.json``.
+The ``oracle`` segmenter copies the simulation's ground-truth masks instead: it exists for
+error-budget experiments (how good would the seam be with perfect masks) and says so in its
+output; the pipeline's default is the learned model.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Literal
+
+import cv2
+import numpy as np
+import torch
+
+from weldmap.capture import read_capture
+from weldmap.errors import InputFileError
+from weldmap.segdata import read_image
+from weldmap.segmodel import load_checkpoint
+from weldmap.train import predict_probability
+
+SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "segformer_b0_weld.safetensors"
+
+
+@dataclass(frozen=True)
+class SegmentOptions:
+    segmenter: Literal["model", "oracle"] = "model"
+    """model: the learned SegFormer; oracle: the simulation's true masks (error budgets only)."""
+    weights: Path | None = None
+    """Checkpoint to use; default: the shipped weights."""
+    inference_max_side_px: int = 960
+    """Images are segmented at this longest side and the probabilities upsampled (about 0.55 s a
+    540x960 image on 2 cores, 10 times less than at 1080x1920)."""
+    threshold: float = 0.5
+    overwrite: bool = False
+
+
+def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentOptions(),
+            progress: Callable[[str, int, int], None] | None = None) -> Path:
+    progress = progress or (lambda stage, done, total: None)
+    capture = read_capture(capture_dir)
+    out = Path(run_dir) / "masks"
+    report_path = out / "segment.json"
+    if report_path.is_file() and not options.overwrite:
+        return out
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    if options.segmenter == "oracle":
+        truth = Path(capture_dir) / "gt" / "masks"
+        if not truth.is_dir():
+            raise InputFileError(f"the oracle segmenter needs {truth}: only simulated captures have true masks")
+        for i, image in enumerate(capture.images):
+            source = truth / f"{image.stem}.png"
+            if not source.is_file():
+                raise InputFileError(f"{source} is missing for image {image.name}")
+            shutil.copy(source, out / f"{image.stem}.png")
+            shutil.copy(source, out / f"{image.stem}_prob.png")
+            progress("segment", i + 1, len(capture.images))
+    else:
+        weights = options.weights or SHIPPED_WEIGHTS
+        if not Path(weights).is_file():
+            raise InputFileError(f"no segmentation weights at {weights}: train them with `weldmap train` and pass "
+                                 "--weights, or use the oracle segmenter on simulated captures")
+        model = load_checkpoint(weights)
+        device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+        model.to(device)
+        for i, image in enumerate(capture.images):
+            probability = predict_probability(model, read_image(image), device, options.inference_max_side_px)
+            cv2.imwrite(str(out / f"{image.stem}.png"), (probability > options.threshold).astype(np.uint8) * 255)
+            cv2.imwrite(str(out / f"{image.stem}_prob.png"), np.round(probability * 255).astype(np.uint8))
+            progress("segment", i + 1, len(capture.images))
+    report = {"segmenter": options.segmenter, "n_images": len(capture.images),
+              "weights": str(options.weights or SHIPPED_WEIGHTS) if options.segmenter == "model" else None,
+              "oracle": options.segmenter == "oracle", "seconds": time.perf_counter() - started,
+              "options": json.loads(json.dumps(asdict(options), default=str))}
+    report_path.write_text(json.dumps(report, indent=1) + "\n")
+    return out
