@@ -103,6 +103,8 @@ class CaptureSession:
         return views
 
     def reach(self, views: list[View], records: list[ViewRecord]) -> dict[int, np.ndarray]:
+        """Joint angles of every reachable view, by index; stereo partners, when asked for, are
+        appended to ``views`` and ``records`` as they are planned."""
         # more seeds than for a single pose: a view is only usable through a branch that is
         # collision-free and joined to the safe pose by a clear path
         checker = ReachChecker(self.cell, margin_m=self.config.clearance_m, ik=IKOptions(random_seeds=30))

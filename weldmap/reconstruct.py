@@ -57,7 +57,7 @@ class ReconstructOptions:
 
 
 def check_images(capture: Capture) -> tuple[int, int]:
-    """Every image readable and of one size (when one camera is given for all); returns (width, height)."""
+    """Every image readable, all of one size and camera; returns (width, height)."""
     if len(capture.images) < MIN_IMAGES:
         raise InputFileError(f"{capture.folder / 'images'} has {len(capture.images)} image(s); a reconstruction "
                              f"needs at least {MIN_IMAGES} overlapping views")
@@ -67,12 +67,15 @@ def check_images(capture: Capture) -> tuple[int, int]:
         if img is None:
             raise InputFileError(f"{path} cannot be read (truncated or not an image); remove or replace it")
         sizes.setdefault((img.shape[1], img.shape[0]), []).append(path.name)
-    if len(sizes) > 1 and len(capture.cameras) <= 1:
+    if len(sizes) > 1:
         listing = "; ".join(f"{w}x{h}: {', '.join(names[:3])}{'...' if len(names) > 3 else ''}"
                             for (w, h), names in sizes.items())
-        raise InputFileError(f"images of different sizes ({listing}) but one camera: give per-image intrinsics in "
-                             "cameras.json or use images from one camera")
-    (size,) = sizes if len(sizes) == 1 else (next(iter(sizes)),)
+        raise InputFileError(f"images of different sizes ({listing}): the stage reconstructs photos of one camera; "
+                             "use images from one camera at one resolution")
+    if len(capture.cameras) > 1:
+        raise InputFileError(f"{capture.folder / 'cameras.json'} describes {len(capture.cameras)} cameras; the stage "
+                             "reconstructs photos of one camera: keep one entry")
+    (size,) = sizes
     camera = capture.camera_of(capture.images[0])
     if camera is not None and (camera.width_px, camera.height_px) != size:
         raise InputFileError(f"cameras.json describes {camera.width_px}x{camera.height_px} images but the images "

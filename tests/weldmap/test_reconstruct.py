@@ -113,13 +113,13 @@ def test_truncated_image_is_named(ci_capture, tmp_path):
 
 
 @pytest.mark.slow
-def test_images_of_different_sizes_need_per_image_intrinsics(ci_capture, tmp_path):
+def test_images_of_different_sizes_are_refused_with_their_names(ci_capture, tmp_path):
     import cv2
 
     folder = _photos(ci_capture, tmp_path, 4)
     victim = sorted((folder / "images").iterdir())[0]
     cv2.imwrite(str(victim), cv2.resize(cv2.imread(str(victim)), (480, 270)))
-    with pytest.raises(InputFileError, match="different sizes.*480x270"):
+    with pytest.raises(InputFileError, match=f"different sizes.*480x270: {victim.name}"):
         reconstruct(folder, tmp_path / "run")
 
 
