@@ -154,16 +154,13 @@ def evaluate_segmentation(capture_dir: Path, run_dir: Path) -> dict:
     """metrics.json's ``segmentation`` block: weld-class IoU and F1 pooled over all images."""
     import cv2
 
+    from weldmap.mask_scores import MaskScores
+
     truth_dir = Path(capture_dir) / "gt" / "masks"
-    tp = fp = fn = 0
+    scores = MaskScores()
     for predicted_path in sorted((Path(run_dir) / "masks").glob("*.png")):
         if predicted_path.stem.endswith("_prob"):
             continue
         truth = cv2.imread(str(truth_dir / predicted_path.name), cv2.IMREAD_UNCHANGED) > 0
-        predicted = cv2.imread(str(predicted_path), cv2.IMREAD_UNCHANGED) > 0
-        tp += int(np.logical_and(predicted, truth).sum())
-        fp += int(np.logical_and(predicted, ~truth).sum())
-        fn += int(np.logical_and(~predicted, truth).sum())
-    if tp + fp + fn == 0:
-        return {"iou": 1.0, "f1": 1.0}
-    return {"iou": tp / (tp + fp + fn), "f1": 2 * tp / (2 * tp + fp + fn)}
+        scores.add(cv2.imread(str(predicted_path), cv2.IMREAD_UNCHANGED) > 0, truth)
+    return {"iou": scores.iou, "f1": scores.f1}

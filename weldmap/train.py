@@ -14,8 +14,12 @@ import torch
 import torch.nn.functional as F
 from safetensors.torch import load_file, save_file
 
+from weldmap.mask_scores import MaskScores
 from weldmap.segdata import Sample, list_split, read_image, read_mask
 from weldmap.segmodel import build_model, load_checkpoint, save_checkpoint, to_tensor
+
+
+INFERENCE_MAX_SIDE_PX = 960  # validation and test run as the segment stage does
 
 
 @dataclass(frozen=True)
@@ -108,14 +112,13 @@ def predict_probability(model, rgb: np.ndarray, device: torch.device, max_side_p
     return torch.softmax(up, dim=1)[0, 1].cpu().numpy()
 
 
-def iou_f1(predicted: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
-    """Weld-class IoU and F1 of boolean masks (1.0 when both are empty)."""
-    tp = float(np.logical_and(predicted, truth).sum())
-    fp = float(np.logical_and(predicted, ~truth).sum())
-    fn = float(np.logical_and(~predicted, truth).sum())
-    if tp + fp + fn == 0:
-        return 1.0, 1.0
-    return tp / (tp + fp + fn), 2 * tp / (2 * tp + fp + fn)
+def pooled_scores(model, data: list[tuple[np.ndarray, np.ndarray]], device: torch.device,
+                  max_side_px: int | None) -> tuple[float, float]:
+    """Weld IoU and F1 over all pixels of all images (images without weld weigh by their false alarms)."""
+    scores = MaskScores()
+    for rgb, truth in data:
+        scores.add(predict_probability(model, rgb, device, max_side_px) > 0.5, truth)
+    return scores.iou, scores.f1
 
 
 def _optimizer_state(optimizer: torch.optim.Optimizer) -> dict[str, torch.Tensor]:
@@ -185,12 +188,10 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
             losses.append(loss.item())
             progress(f"epoch {epoch + 1}", step + 1, steps_per_epoch)
         model.eval()
-        scores = [iou_f1(predict_probability(model, rgb, device, max(config.crop_hw) * 2) > 0.5, mask)
-                  for rgb, mask in val_data]
+        val_iou, val_f1 = pooled_scores(model, val_data, device, INFERENCE_MAX_SIDE_PX) if val_data else (None, None)
         model.train()
         entry = {"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": time.perf_counter() - started,
-                 "val_iou": float(np.mean([s[0] for s in scores])) if scores else None,
-                 "val_f1": float(np.mean([s[1] for s in scores])) if scores else None}
+                 "val_iou": val_iou, "val_f1": val_f1}
         log["epochs"].append(entry)
         card = {"config": json.loads(json.dumps(asdict(config), default=str)), "epoch": epoch + 1, **entry}
         save_checkpoint(model, last, card)
@@ -199,4 +200,16 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
         if entry["val_iou"] is not None and entry["val_iou"] >= best:
             save_checkpoint(model, out / "best.safetensors", card)
         (out / "train_log.json").write_text(json.dumps(log, indent=1) + "\n")
+    # held-out splits, scored once with the best weights
+    best_path = out / "best.safetensors" if (out / "best.safetensors").is_file() else last
+    best_model = load_checkpoint(best_path).to(device)
+    for split in ("test", "test_unseen"):
+        if (Path(config.data) / split).is_dir():
+            iou, f1 = pooled_scores(best_model, _load(list_split(Path(config.data) / split)), device,
+                                    INFERENCE_MAX_SIDE_PX)
+            log[f"{split}_iou"], log[f"{split}_f1"] = iou, f1
+    card = json.loads(best_path.with_suffix(".json").read_text())
+    card.update({k: v for k, v in log.items() if k.startswith("test")})
+    best_path.with_suffix(".json").write_text(json.dumps(card, indent=1) + "\n")
+    (out / "train_log.json").write_text(json.dumps(log, indent=1) + "\n")
     return log

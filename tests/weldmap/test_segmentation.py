@@ -12,7 +12,8 @@ import torch
 from weldmap.errors import InputFileError
 from weldmap.segdata import list_split, read_image, read_mask
 from weldmap.segmodel import build_model, load_checkpoint, save_checkpoint, to_tensor
-from weldmap.train import TrainConfig, iou_f1, predict_probability, train, weighted_loss
+from weldmap.mask_scores import MaskScores
+from weldmap.train import TrainConfig, predict_probability, train, weighted_loss
 
 
 def _sample(rng: np.random.Generator, h: int = 96, w: int = 160, weld: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -63,6 +64,7 @@ def test_short_training_lowers_the_loss_and_leaves_plain_steel_empty(tmp_path):
         after = float(weighted_loss(model(pixel_values=x).logits, y, config.weld_weight))
     assert after < 0.6 * before, (before, after, log)
     assert log["epochs"][-1]["val_iou"] is not None and (tmp_path / "run" / "best.safetensors").is_file()
+    assert "test_iou" not in log  # the tiny dataset has no test split
     plain, _ = _sample(np.random.default_rng(99), weld=False)
     assert (predict_probability(model, plain, torch.device("cpu")) > 0.5).mean() < 0.02
 
@@ -91,8 +93,10 @@ def test_iou_and_f1_of_known_masks():
     a = np.zeros((10, 10), bool)
     b = np.zeros((10, 10), bool)
     a[:, :4], b[:, 2:6] = True, True
-    assert iou_f1(a, b) == pytest.approx((20 / 60, 40 / 80))
-    assert iou_f1(np.zeros((3, 3), bool), np.zeros((3, 3), bool)) == (1.0, 1.0)
+    scores = MaskScores().add(a, b)
+    assert (scores.iou, scores.f1) == pytest.approx((20 / 60, 40 / 80))
+    empty = MaskScores().add(np.zeros((3, 3), bool), np.zeros((3, 3), bool))
+    assert (empty.iou, empty.f1) == (1.0, 1.0)
 
 
 def test_unmatched_names_are_listed(tmp_path):
