@@ -1,0 +1,115 @@
+"""Centrelines stay on the bead: straight, bent into an L or a U, noisy, and on rendered masks."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from weldmap.centerline import extract_centerlines
+
+
+def _band(points: np.ndarray, width_px: int, shape=(300, 400)) -> np.ndarray:
+    mask = np.zeros(shape, np.uint8)
+    cv2.polylines(mask, [np.round(points * 16).astype(np.int32)], False, 1, width_px, cv2.LINE_8, shift=4)
+    return mask.astype(bool)
+
+
+def _distance_to_polyline(p: np.ndarray, line: np.ndarray, extend_px: float = 6.0) -> np.ndarray:
+    """Distance to the polyline, its ends extended along their direction (the drawn bead's round caps)."""
+    line = line.astype(float).copy()
+    for end, inner in ((0, 1), (-1, -2)):
+        direction = line[end] - line[inner]
+        line[end] = line[end] + extend_px * direction / np.linalg.norm(direction)
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.clip(((p[:, None] - a) * ab).sum(-1) / (ab**2).sum(-1), 0, 1)
+    closest = a + t[..., None] * ab
+    return np.linalg.norm(p[:, None] - closest, axis=-1).min(axis=1)
+
+
+def _arc_length_of(p: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Arc length along the polyline of each point's nearest position on it."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    lengths = np.linalg.norm(ab, axis=1)
+    start = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+    t = np.clip(((p[:, None] - a) * ab).sum(-1) / (ab**2).sum(-1), 0, 1)
+    d = np.linalg.norm(p[:, None] - (a + t[..., None] * ab), axis=-1)
+    k = d.argmin(axis=1)
+    return start[k] + t[np.arange(len(p)), k] * lengths[k]
+
+
+def test_straight_band_gives_its_centre_line():
+    truth = np.array([[50.0, 80.0], [350.0, 200.0]])
+    lines = extract_centerlines(_band(truth, 11))
+    assert len(lines) == 1
+    d = _distance_to_polyline(lines[0].points_px, truth)
+    assert np.median(d) < 0.3 and d.max() < 2.0
+    assert len(lines[0].points_px) > 250  # about one point per pixel of length
+
+
+@pytest.mark.parametrize("corners", [
+    np.array([[60.0, 40.0], [60.0, 240.0], [330.0, 240.0]]),               # L
+    np.array([[60.0, 40.0], [60.0, 240.0], [330.0, 240.0], [330.0, 60.0]]),  # U
+])
+def test_bent_bands_are_split_so_the_line_stays_on_the_bead(corners):
+    lines = extract_centerlines(_band(corners, 11))
+    assert len(lines) == 1
+    points = lines[0].points_px
+    d = _distance_to_polyline(points, corners)
+    assert np.percentile(d, 95) < 1.0 and d.max() < 5.0  # everywhere inside the 11 px bead
+    # ordered: the points run along the bead from one end to the other (monotone arc length),
+    # bridging each corner with one gap of a few bead widths
+    s = _arc_length_of(points, corners)
+    steps = np.diff(s) * np.sign(s[-1] - s[0])
+    assert steps.min() > -1.0 and steps.max() < 40.0
+
+
+def test_specks_are_dropped_and_probabilities_weight_the_centre():
+    truth = np.array([[40.0, 150.0], [360.0, 150.0]])
+    mask = _band(truth, 9)
+    rng = np.random.default_rng(0)
+    noisy = mask.copy()
+    for _ in range(30):
+        y, x = rng.integers(0, 300), rng.integers(0, 400)
+        noisy[y:y + 3, x:x + 3] = True
+    prob = noisy.astype(np.float32)
+    # probabilities higher on the upper half of the bead pull the centre up by a known amount
+    prob[146:150][mask[146:150]] = 1.0
+    prob[150:155][mask[150:155]] = 0.6
+    lines = extract_centerlines(prob)
+    assert len(lines) == 1
+    ys = lines[0].points_px[:, 1]
+    rows = np.nonzero(mask[:, 200])[0]
+    w = prob[rows, 200]
+    assert np.median(ys) == pytest.approx((rows * w).sum() / w.sum(), abs=0.05)
+    assert abs(np.median(ys) - rows.mean()) > 0.2  # and the weighting did move it
+
+
+# views square to the bead's width: seen obliquely across its width (e.g. from azimuth 135 deg)
+# the 2 mm crown projects 4-5 px off the middle of the bead's silhouette, which is geometry,
+# not a centreline error, and is for the multi-view lifting to resolve
+@pytest.mark.parametrize("az_deg,el_deg", [(-90, 35), (90, 55), (-90, 80)])
+def test_centerline_of_a_rendered_mask_follows_the_projected_seam(default_cell, renderer, az_deg, el_deg):
+    from cell.transforms import apply, look_at
+    from cell.visibility import visible_points
+    from weldmap.ground_truth import read_seam_csv
+
+    from ..conftest import DEFAULT_SCENE
+
+    data = default_cell.make_data("park")
+    T_world_wp = default_cell.T_world_workpiece(data)
+    target = T_world_wp[:3, 3] + [0.0, 0.0, 0.03]
+    a, e = np.deg2rad(az_deg), np.deg2rad(el_deg)
+    frame = renderer.render(data, T_world_cam=look_at(
+        target + 0.4 * np.array([np.cos(a) * np.cos(e), np.sin(a) * np.cos(e), np.sin(e)]), target))
+    truth = read_seam_csv(DEFAULT_SCENE / "seam.csv")
+    seen, _ = visible_points(frame, apply(T_world_wp, truth.points_m[~truth.hidden]))
+    points_cam = apply(np.linalg.inv(frame.T_world_cam), apply(T_world_wp, truth.points_m[~truth.hidden]))
+    seam_px = frame.intrinsics.project(points_cam[seen])
+    lines = extract_centerlines(frame.weld_mask)
+    assert len(lines) >= 1
+    found = np.concatenate([line.points_px for line in lines])
+    d = np.linalg.norm(found[:, None] - seam_px[None], axis=2).min(axis=1)
+    assert np.median(d) < 1.0 and np.percentile(d, 90) < 2.0, (np.median(d), np.percentile(d, 90))

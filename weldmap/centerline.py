@@ -1,0 +1,153 @@
+"""Seam centrelines in one image: from a weld mask (and its probabilities) to ordered 2D polylines.
+
+The paper's method per connected component: principal direction by PCA, slices across it, the
+centre of each slice. A butt weld around a rectangular tube shows as an L or a U in one image,
+where one direction per component is wrong, so components are split where their slice
+centres leave the straight line (recursively, like Douglas-Peucker), and every straight piece
+is sliced along its own direction. Slice centres are probability-weighted, so sub-pixel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CenterlineOptions:
+    """Pixel units throughout."""
+
+    min_area_px: int = 80  # smaller components are noise or spatter
+    slice_step_px: float = 1.0
+    max_deviation_px: float = 2.5  # slice centres further than this from a piece's axis split it
+    min_piece_length_px: float = 12.0
+    threshold: float = 0.5
+
+
+@dataclass(frozen=True)
+class Centerline:
+    """points_px: (N, 2) ordered (x, y) pixel positions; weight: (N,) mean probability of each slice."""
+
+    points_px: np.ndarray
+    weight: np.ndarray
+
+
+def _principal_axis(xy: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    mean = (xy * w[:, None]).sum(0) / w.sum()
+    d = xy - mean
+    cov = (d * w[:, None]).T @ d / w.sum()
+    _, vectors = np.linalg.eigh(cov)
+    return mean, vectors[:, -1]
+
+
+def _slice_centres(xy: np.ndarray, w: np.ndarray, mean: np.ndarray, axis: np.ndarray, step: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Probability-weighted centre of every slice across the axis: (centres (M, 2), along (M,), weight (M,))."""
+    t = (xy - mean) @ axis
+    bins = np.floor((t - t.min()) / step).astype(int)
+    n = bins.max() + 1
+    sw = np.bincount(bins, w, n)
+    keep = sw > 0
+    cx = np.bincount(bins, w * xy[:, 0], n)[keep] / sw[keep]
+    cy = np.bincount(bins, w * xy[:, 1], n)[keep] / sw[keep]
+    count = np.bincount(bins, None, n)[keep]
+    return np.column_stack([cx, cy]), (np.arange(n)[keep] + 0.5) * step + t.min(), sw[keep] / count
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    t = np.clip((p - a) @ ab / max(ab @ ab, 1e-12), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+def _pieces(xy: np.ndarray, w: np.ndarray, options: CenterlineOptions, min_length_px: float,
+            depth: int = 0) -> list[Centerline]:
+    """Straight pieces of one component, each sliced along its own axis; no piece shorter than
+    min_length_px (a piece not much longer than the bead is wide has no direction)."""
+    mean, axis = _principal_axis(xy, w)
+    centres, along, weight = _slice_centres(xy, w, mean, axis, options.slice_step_px)
+    normal = np.array([-axis[1], axis[0]])
+    deviation = (centres - mean) @ normal
+    length = along.max() - along.min()
+    if depth < 6 and length > 2 * min_length_px:
+        # the chord between the ends, not the axis, tells a bend from a straight piece
+        a, b = centres[0], centres[-1]
+        chord = (b - a) / max(np.linalg.norm(b - a), 1e-9)
+        off = np.abs((centres - a) @ np.array([-chord[1], chord[0]]))
+        if max(off.max(), np.abs(deviation).max()) > options.max_deviation_px:
+            k = int(np.argmax(off)) if off.max() > options.max_deviation_px else int(np.argmax(np.abs(deviation)))
+            # never cut off a stub: both legs keep at least the minimum piece length
+            margin = int(np.ceil(min_length_px / options.slice_step_px))
+            k = int(np.clip(k, margin, len(centres) - 1 - margin))
+            corner = centres[k]
+            # each pixel goes to the nearer of the two legs (ends to corner): the bisector at the
+            # corner separates the arms of an L cleanly
+            near_a = _segment_distance(xy, centres[0], corner) <= _segment_distance(xy, corner, centres[-1])
+            sides = [near_a, ~near_a]
+            out = []
+            for side in sides:
+                if side.sum() >= options.min_area_px // 4:
+                    out += _pieces(xy[side], w[side], options, min_length_px, depth + 1)
+            if out:
+                return out
+    return [Centerline(centres, weight)]
+
+
+def _trim(piece: Centerline, length_px: float) -> Centerline:
+    step = np.linalg.norm(np.diff(piece.points_px, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    keep = (s >= length_px) & (s <= s[-1] - length_px)
+    return Centerline(piece.points_px[keep], piece.weight[keep]) if keep.sum() >= 2 else piece
+
+
+def _chain(pieces: list[Centerline]) -> Centerline:
+    """Join pieces end to end into one ordered polyline, greedily by the nearest free end."""
+    pieces = list(pieces)
+    line = pieces.pop(0)
+    points, weights = [line.points_px], [line.weight]
+    while pieces:
+        head, tail = points[0][0], points[-1][-1]
+        best = None
+        for i, p in enumerate(pieces):
+            for at_tail in (True, False):
+                for flip in (False, True):
+                    end = p.points_px[-1] if flip else p.points_px[0]
+                    d = np.linalg.norm(end - (tail if at_tail else head))
+                    if best is None or d < best[0]:
+                        best = (d, i, at_tail, flip)
+        _, i, at_tail, flip = best
+        p = pieces.pop(i)
+        pts, wts = (p.points_px[::-1], p.weight[::-1]) if flip else (p.points_px, p.weight)
+        if at_tail:
+            points.append(pts)
+            weights.append(wts)
+        else:
+            points.insert(0, pts[::-1])
+            weights.insert(0, wts[::-1])
+    return Centerline(np.concatenate(points), np.concatenate(weights))
+
+
+def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = CenterlineOptions()
+                        ) -> list[Centerline]:
+    """Ordered centrelines of every weld region of a probability map (H, W) in [0, 1] (or a bool mask)."""
+    prob = probability.astype(np.float32)
+    mask = (prob > options.threshold).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    lines = []
+    for label in range(1, n):
+        if stats[label, cv2.CC_STAT_AREA] < options.min_area_px:
+            continue
+        ys, xs = np.nonzero(labels == label)
+        xy = np.column_stack([xs, ys]).astype(float)
+        # bead width from the distance transform: twice the largest distance to the background
+        width = 2.0 * float(cv2.distanceTransform((labels == label).astype(np.uint8), cv2.DIST_L2, 5).max())
+        min_length = max(options.min_piece_length_px, 2.5 * width)
+        pieces = _pieces(xy, prob[ys, xs].astype(float), options, min_length)
+        if len(pieces) > 1:
+            # where two pieces meet, the slices of each run into the other's corner block and
+            # bend off the bead: drop a bead width at both ends of every piece
+            pieces = [_trim(p, width) for p in pieces]
+        lines.append(_chain([p for p in pieces if len(p.points_px) >= 2]))
+    return lines
