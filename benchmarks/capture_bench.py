@@ -20,7 +20,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-import cell  # noqa: F401  (chooses the OpenGL backend)
+# importing any cell module chooses the OpenGL backend before MuJoCo loads
 from cell.camera_model import REALISTIC, apply_camera, encode, lens_warp, linear_light, required_padding_px
 from cell.camera_tool import CameraSpec
 from cell.reachability import ReachChecker

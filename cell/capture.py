@@ -26,7 +26,6 @@ from cell.capture_config import CaptureConfig
 from cell.errors import CellError
 from cell.hand_eye import HandEyeError
 from cell.ik import IKOptions
-from cell.kinematics import ArmKinematics
 from cell.reachability import ReachChecker
 from cell.render import CellRenderer, T_world_cam_of
 from cell.scene import WELD_PREFIX, Cell, load_cell
@@ -34,10 +33,11 @@ from cell.tour import order_views
 from cell.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
 from cell.viewpoints import View
 from weldmap.camera import write_cameras_json
-from weldmap.markers import ARUCO_DICTIONARIES, MarkerLayout
+from weldmap.dense import DEPTH_UNIT_M, write_depth_png
+from weldmap.markers import MarkerLayout
+from weldmap.tags import detect_tags, detector_for
 
 WORKPIECE_PREFIX = "workpiece/"
-DEPTH_UNIT_M = 1e-4  # gt/depth/*.png hold uint16 depth in units of 0.1 mm; 0 where nothing was hit
 CAMERA_NAME = "camera"  # the one camera of a simulated capture, as keyed in cameras.json
 
 
@@ -64,13 +64,6 @@ class Leg:
     view: int
 
 
-def _tag_detector(layout: MarkerLayout) -> cv2.aruco.ArucoDetector:
-    dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, ARUCO_DICTIONARIES[layout.family]))
-    params = cv2.aruco.DetectorParameters()
-    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-    return cv2.aruco.ArucoDetector(dictionary, params)
-
-
 class CaptureSession:
     """Runs one capture into ``out``; every stage reports through ``progress(stage, done, total)``."""
 
@@ -91,6 +84,7 @@ class CaptureSession:
                             "for scale; add a marker sheet to the scene")
         self.rng = np.random.default_rng(config.seed)
         self.limits = JointLimits.of(self.cell.robot, *self.cell.joint_limits())
+        self.q_home = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
 
     # -- planning -------------------------------------------------------------------------
 
@@ -109,10 +103,9 @@ class CaptureSession:
         # collision-free and joined to the safe pose by a clear path
         checker = ReachChecker(self.cell, margin_m=self.config.clearance_m, ik=IKOptions(random_seeds=30))
         # a stereo partner keeps the view's orientation exactly, so its roll is not free
-        partner_checker = ReachChecker(self.cell, margin_m=self.config.clearance_m,
-                                       ik=IKOptions(free_roll=False, random_seeds=8))
+        partner_ik = IKOptions(free_roll=False, random_seeds=8)
         baseline = self.config.strategy.stereo_baseline_m
-        q_home = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
+        q_home = self.q_home
         q_ref = q_home
         reached: dict[int, np.ndarray] = {}
         n_planned = len(views)
@@ -128,8 +121,8 @@ class CaptureSession:
                     T_partner[:3, 3] += baseline * T_partner[:3, 0]
                     views.append(View(views[i].name + "_pair", T_partner))
                     records.append(ViewRecord(views[-1].name))
-                    partner = partner_checker.check(T_partner, result.q, self.rng, q_safe=q_home,
-                                                    path_margin_m=self.config.motion_clearance_m)
+                    partner = checker.check(T_partner, result.q, self.rng, q_safe=q_home,
+                                            path_margin_m=self.config.motion_clearance_m, ik=partner_ik)
                     if partner.reachable:
                         reached[len(views) - 1] = partner.q
                     else:
@@ -156,7 +149,7 @@ class CaptureSession:
         return True, ""
 
     def plan_route(self, reached: dict[int, np.ndarray], records: list[ViewRecord]) -> list[Leg]:
-        q_home = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
+        q_home = self.q_home
         indices = list(reached)
         order = [indices[k] for k in order_views(q_home, np.array([reached[i] for i in indices]),
                                                  self.limits.velocity)]
@@ -235,10 +228,11 @@ class CaptureSession:
     def _simulate(self, legs: list[Leg], records: list[ViewRecord]) -> dict:
         cell = self.cell
         data = cell.make_data()
-        detector = _tag_detector(self.markers)
+        # the pipeline's own detector, so tags_seen counts what the reconstruction will find
+        detector = detector_for(self.markers.family)
         hand_eye = HandEyeError.sample(self.rng, self.config.hand_eye_translation_m,
                                        np.deg2rad(self.config.hand_eye_rotation_deg))
-        kin = ArmKinematics.from_cell(cell)
+        kin = self._checker.kin
         reported, truth = {}, {}
         worst_tracking = 0.0
 
@@ -289,9 +283,7 @@ class CaptureSession:
                 record.camera_speed_m_s = shot["speed"]
                 record.tracking_error_rad = tracking
                 worst_tracking = max(worst_tracking, tracking)
-                gray = cv2.imread(str(self.out / "images" / record.image), cv2.IMREAD_GRAYSCALE)
-                _, ids, _ = detector.detectMarkers(gray)
-                record.tags_seen = 0 if ids is None else len(ids)
+                record.tags_seen = len(detect_tags(self.out / "images" / record.image, detector).corners_px)
                 T_reported = kin.forward(shot["q"], "flange") @ hand_eye.T_flange_cam(kin, shot["q"])
                 reported[record.image] = {"T_world_cam": T_reported.round(9).tolist()}
                 truth[record.image] = {"T_world_cam": shot["T_world_cam"].round(12).tolist(), "q_rad": record.q_rad}
@@ -325,8 +317,7 @@ class CaptureSession:
         data, ext = encode(self.camera_model, rgb)
         image_name = name + ext
         (self.out / "images" / image_name).write_bytes(data)
-        depth_units = np.where(np.isfinite(depth), np.round(depth / DEPTH_UNIT_M), 0).clip(0, 65535).astype(np.uint16)
-        cv2.imwrite(str(self.out / "gt" / "depth" / f"{name}.png"), depth_units)
+        write_depth_png(depth, self.out / "gt" / "depth" / f"{name}.png")
         cv2.imwrite(str(self.out / "gt" / "masks" / f"{name}.png"), mask.astype(np.uint8) * 255)
         return image_name
 

@@ -80,8 +80,7 @@ class SampleRenderer:
         self.lens = REALISTIC.lens(nominal.intrinsics())
         self.pad = required_padding_px(self.lens)
         self.cell: Cell = load_cell(config.scene, nominal.padded(self.pad), edit=_add_clutter)
-        self.data = self.cell.make_data("park") if "park" in [self.cell.model.key(i).name for i in
-                                                              range(self.cell.model.nkey)] else self.cell.make_data()
+        self.data = self.cell.make_parked_data()
         self.renderer = CellRenderer(self.cell)
         model = self.cell.model
         # the arm and its camera are not in their own pictures: free cameras would fly into them

@@ -88,14 +88,15 @@ class ReachChecker:
         return worst, worst_pair
 
     def check(self, T_world_cam: np.ndarray, q_reference: np.ndarray, rng: np.random.Generator,
-              q_safe: np.ndarray | None = None, path_margin_m: float = 0.005) -> Reach:
+              q_safe: np.ndarray | None = None, path_margin_m: float = 0.005, ik: IKOptions | None = None) -> Reach:
         """The reachable, collision-free solution nearest q_reference, or why there is none.
 
         With q_safe, a solution also needs a clear straight joint-space path from q_safe (the
         rest-to-rest moves are straight lines in joint space), so that any view can be reached
-        through the safe pose when a direct move between two views collides.
+        through the safe pose when a direct move between two views collides. ik overrides the
+        checker's IK options for this view.
         """
-        solutions = solve_ik_all(self.kin, T_world_cam, q_reference, self.lower, self.upper, rng, self.ik)
+        solutions = solve_ik_all(self.kin, T_world_cam, q_reference, self.lower, self.upper, rng, ik or self.ik)
         if not solutions[0].success:
             return Reach(False, None, f"out of reach (IK residual {solutions[0].position_error_m * 1000:.1f} mm)")
         problems = []

@@ -99,6 +99,10 @@ class Cell:
         mujoco.mj_forward(self.model, data)
         return data
 
+    def make_parked_data(self) -> mujoco.MjData:
+        """Data with the arm out of free cameras' way: the scene's 'park' key, or home without one."""
+        return self.make_data("park" if "park" in names_of(self.model, "key") else None)
+
     def set_joints(self, data: mujoco.MjData, q: np.ndarray) -> None:
         """Put the arm at q (rad) and hold it there: qpos and servo targets, at rest."""
         data.qpos[self.qpos_indices] = q

@@ -136,14 +136,14 @@ def _depth_errors(capture_dir: Path, rec_dir: Path) -> dict:
     for path in maps:
         camera = cameras.get(path.stem) or next(iter(cameras.values()))
         estimate = read_depth_png(path)
-        truth_units = cv2.imread(str(Path(capture_dir) / "gt" / "depth" / path.name), cv2.IMREAD_UNCHANGED)
+        truth_depth = read_depth_png(Path(capture_dir) / "gt" / "depth" / path.name)
         v, u = np.nonzero(np.isfinite(estimate))
         rays = np.stack([(u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, np.ones(len(u))], 1)
         pixels, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), camera.K, np.asarray(camera.distortion))
         p = np.round(pixels.reshape(-1, 2)).astype(int)
         inside = (p[:, 0] >= 0) & (p[:, 0] < camera.width_px) & (p[:, 1] >= 0) & (p[:, 1] < camera.height_px)
-        truth = truth_units[p[inside, 1], p[inside, 0]].astype(float) * 1e-4
-        known = truth > 0
+        truth = truth_depth[p[inside, 1], p[inside, 0]].astype(float)
+        known = np.isfinite(truth)
         errors.append(estimate[v[inside], u[inside]][known] - truth[known])
     e = np.concatenate(errors) * 1000
     return {"depth_error_median_mm": float(np.median(np.abs(e))), "depth_error_p90_mm": float(np.percentile(np.abs(e), 90)),

@@ -61,8 +61,7 @@ def study(scene_dir: Path, mount: Mount, orbit: Orbit, seed: int = 0) -> LayoutR
     # a quarter of the resolution is enough to tell which seam points a view sees
     cell = load_cell(scene_dir, CameraSpec(width_px=480, height_px=270), edit=move_mount)
     checker = ReachChecker(cell)
-    data = cell.make_data("park") if "park" in [cell.model.key(i).name for i in range(cell.model.nkey)] \
-        else cell.make_data()
+    data = cell.make_parked_data()
     truth = read_seam_csv(scene_dir / "seam.csv")
     seam_world = apply(cell.T_world_workpiece(data), truth.points_m[~truth.hidden])
     views = orbit.views(cell.T_world_workpiece(data))
