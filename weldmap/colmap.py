@@ -7,7 +7,6 @@ hand out T_world_cam matrices (camera to world, 4x4) so the rest of weldmap neve
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,15 +14,7 @@ import pycolmap
 
 from weldmap.camera import PinholeCamera
 from weldmap.errors import WeldmapError
-
-
-@dataclass(frozen=True)
-class RegisteredImage:
-    """One image the mapper placed: its pose T_world_cam (4, 4) and its camera's intrinsics."""
-
-    name: str
-    T_world_cam: np.ndarray
-    camera: PinholeCamera
+from weldmap.views import RegisteredImage
 
 
 def _opencv_params(camera: PinholeCamera) -> str:

@@ -16,7 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from weldmap.colmap import RegisteredImage
+from weldmap.views import RegisteredImage
 
 DEPTH_UNIT_M = 1e-4  # depth PNGs: uint16 in 0.1 mm, 0 where unknown (as the simulation's gt/depth)
 

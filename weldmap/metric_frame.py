@@ -9,10 +9,11 @@ import cv2
 import numpy as np
 
 from weldmap import colmap
-from weldmap.colmap import RegisteredImage
 from weldmap.errors import WeldmapError
 from weldmap.markers import MarkerLayout
 from weldmap.tags import TagDetections
+from weldmap.triangulate import dlt
+from weldmap.views import RegisteredImage, undistort_px
 
 MAX_CORNER_REPROJECTION_PX = 2.0  # an observation further off than this is a misdetection
 MIN_VIEWS_PER_CORNER = 2
@@ -26,24 +27,6 @@ class TriangulatedCorner:
     point: np.ndarray
     views: tuple[str, ...]
     reprojection_px: float
-
-
-def _normalized(camera, pixels: np.ndarray) -> np.ndarray:
-    """Undistorted normalized image coordinates (N, 2) of pixels (N, 2)."""
-    return cv2.undistortPoints(pixels.reshape(-1, 1, 2).astype(np.float64), camera.K,
-                               np.asarray(camera.distortion)).reshape(-1, 2)
-
-
-def _dlt(observations: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
-    """Linear triangulation from (T_cam_world (4, 4), normalized xy (2,)) pairs."""
-    rows = []
-    for T_cam_world, xy in observations:
-        P = T_cam_world[:3, :]
-        rows.append(xy[0] * P[2] - P[0])
-        rows.append(xy[1] * P[2] - P[1])
-    _, _, vt = np.linalg.svd(np.asarray(rows))
-    X = vt[-1]
-    return X[:3] / X[3]
 
 
 def _reprojection_px(image: RegisteredImage, point: np.ndarray, pixel: np.ndarray) -> float:
@@ -70,9 +53,8 @@ def triangulate_tag_corners(detections: list[TagDetections], images: dict[str, R
     for key, obs in observed.items():
         kept = list(obs)
         while len(kept) >= MIN_VIEWS_PER_CORNER:
-            pairs = [(np.linalg.inv(images[name].T_world_cam), _normalized(images[name].camera, px[None])[0])
-                     for name, px in kept]
-            point = _dlt(pairs)
+            point = dlt(np.stack([np.linalg.inv(images[name].T_world_cam) for name, _ in kept]),
+                        np.stack([undistort_px(images[name].camera, px[None])[0] for name, px in kept]))
             errors = np.array([_reprojection_px(images[name], point, px) for name, px in kept])
             worst = int(np.argmax(errors))
             if errors[worst] <= MAX_CORNER_REPROJECTION_PX:

@@ -28,6 +28,7 @@ from weldmap.errors import InputFileError, WeldmapError
 from weldmap.markers import MarkerLayout
 from weldmap.metric_frame import fit_marker_frame, triangulate_tag_corners
 from weldmap.tags import TagDetections, detect_tags, detector_for
+from weldmap.views import RegisteredImage
 
 MIN_IMAGES = 3
 
@@ -193,7 +194,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     return out
 
 
-def _dense(capture: Capture, images: dict[str, colmap.RegisteredImage], sparse_xyz: np.ndarray, out: Path) -> dict:
+def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, out: Path) -> dict:
     """Depth maps in ``depth/`` (uint16, 0.1 mm, undistorted geometry) and their fused cloud ``dense.ply``."""
     import open3d as o3d
 

@@ -34,11 +34,15 @@ class TrainConfig:
     batch_size: int = 4
     crop_hw: tuple[int, int] = (288, 512)
     """Training crop (height, width), px."""
-    scale_range: tuple[float, float] = (0.35, 0.9)
-    """Random rescale of the image before cropping: the bead must stay visible in the crop."""
+    scale_range: tuple[float, float] = (0.55, 1.3)
+    """Random rescale of the image before cropping; it spans 1.0 because inference runs at the
+    dataset's own resolution (960 px wide), so training must see beads at that size."""
     learning_rate: float = 6e-4
     weight_decay: float = 0.01
-    weld_weight: float = 3.0
+    cosine_decay: bool = True
+    """Decay the learning rate along a half cosine to zero at the last step (resume-safe: the rate
+    is a function of the global step)."""
+    weld_weight: float = 2.0
     """Cross-entropy weight of the weld class (beads cover a few % of an image)."""
     seed: int = 0
     init: Path | None = None
@@ -181,6 +185,10 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
             pairs = [_augment(rgb, mask, config, rng) for rgb, mask in batch]
             x = torch.cat([to_tensor(rgb) for rgb, _ in pairs]).to(device)
             y = torch.from_numpy(np.stack([m for _, m in pairs]).astype(np.int64)).to(device)
+            if config.cosine_decay:
+                done = (epoch * steps_per_epoch + step) / (config.epochs * steps_per_epoch)
+                for group in optimizer.param_groups:
+                    group["lr"] = config.learning_rate * 0.5 * (1.0 + np.cos(np.pi * done))
             loss = weighted_loss(model(pixel_values=x).logits, y, config.weld_weight)
             optimizer.zero_grad()
             loss.backward()
