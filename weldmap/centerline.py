@@ -95,11 +95,29 @@ def _pieces(xy: np.ndarray, w: np.ndarray, options: CenterlineOptions, min_lengt
     return [Centerline(centres, weight)]
 
 
-def _trim(piece: Centerline, length_px: float) -> Centerline:
+def _trim(piece: Centerline, start_px: float, end_px: float) -> Centerline:
     step = np.linalg.norm(np.diff(piece.points_px, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(step)])
-    keep = (s >= length_px) & (s <= s[-1] - length_px)
+    keep = (s >= start_px) & (s <= s[-1] - end_px)
     return Centerline(piece.points_px[keep], piece.weight[keep]) if keep.sum() >= 2 else piece
+
+
+def _trim_at_bends(pieces: list[Centerline], width_px: float, min_bend_deg: float = 20.0) -> list[Centerline]:
+    """Drop a bead width at every piece end that meets another piece at a bend: there the slices
+    run into the other leg's corner block. Ends that continue a straight run are kept whole."""
+    ends = [(p.points_px[0], p.points_px[-1]) for p in pieces]
+    dirs = [(b - a) / max(np.linalg.norm(b - a), 1e-9) for a, b in ends]
+    cos_bend = np.cos(np.radians(min_bend_deg))
+    out = []
+    for i, piece in enumerate(pieces):
+        trim = [0.0, 0.0]
+        for k, end in enumerate(ends[i]):
+            for j in range(len(pieces)):
+                if j != i and min(np.linalg.norm(end - e) for e in ends[j]) < 2.5 * width_px \
+                        and abs(dirs[i] @ dirs[j]) < cos_bend:
+                    trim[k] = width_px
+        out.append(_trim(piece, *trim))
+    return out
 
 
 def _chain(pieces: list[Centerline]) -> Centerline:
@@ -148,6 +166,6 @@ def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = Ce
         if len(pieces) > 1:
             # where two pieces meet, the slices of each run into the other's corner block and
             # bend off the bead: drop a bead width at both ends of every piece
-            pieces = [_trim(p, width) for p in pieces]
+            pieces = _trim_at_bends(pieces, width)
         lines.append(_chain([p for p in pieces if len(p.points_px) >= 2]))
     return lines

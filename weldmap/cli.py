@@ -12,6 +12,13 @@ import tyro
 from weldmap.errors import WeldmapError
 
 
+def _merge_metrics(run: Path, block: str, values: dict) -> None:
+    path = Path(run) / "metrics.json"
+    metrics = json.loads(path.read_text()) if path.is_file() else {}
+    metrics[block] = values
+    path.write_text(json.dumps(metrics, indent=1) + "\n")
+
+
 def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | None = None, no_pose_priors: bool = False,
                 refine_intrinsics: bool = False, overwrite: bool = False) -> None:
     """Reconstruct a capture folder in the metric AprilTag frame; writes OUT/reconstruction/.
@@ -36,11 +43,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
           f"{report['mean_reprojection_error_px']:.2f} px, marker fit residual "
           f"{report['marker_frame']['residual_mm']:.2f} mm ({len(report['marker_frame']['tags_used'])} tags)")
     if (Path(capture) / "gt").is_dir():
-        metrics_path = Path(out) / "metrics.json"
-        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
-        metrics["reconstruction"] = evaluate_reconstruction(capture, out)
-        metrics_path.write_text(json.dumps(metrics, indent=1) + "\n")
-        m = metrics["reconstruction"]
+        m = evaluate_reconstruction(capture, out)
+        _merge_metrics(out, "reconstruction", m)
         print(f"against gt/: camera centre error {m['camera_center_error_mm']:.3f} mm mean, "
               f"{m['camera_center_error_max_mm']:.3f} mm max")
     print(f"wrote {folder}")
@@ -66,11 +70,9 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
         folder = run_stage(capture, out, SegmentOptions(segmenter=segmenter, weights=weights, overwrite=overwrite),
                            progress=progress.update)
     if (Path(capture) / "gt" / "masks").is_dir():
-        metrics_path = Path(out) / "metrics.json"
-        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
-        metrics["segmentation"] = evaluate_segmentation(capture, out)
-        metrics_path.write_text(json.dumps(metrics, indent=1) + "\n")
-        print(f"against gt/: IoU {metrics['segmentation']['iou']:.3f}, F1 {metrics['segmentation']['f1']:.3f}")
+        m = evaluate_segmentation(capture, out)
+        _merge_metrics(out, "segmentation", m)
+        print(f"against gt/: IoU {m['iou']:.3f}, F1 {m['f1']:.3f}")
     print(f"wrote {folder}")
 
 
@@ -102,9 +104,93 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, init: Pa
     print(f"checkpoints in {out}: last.safetensors, best.safetensors")
 
 
+def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
+             lifting: Literal["auto", "depth", "triangulation"] = "auto",
+             poses: Literal["estimated", "oracle"] = "estimated", depth: Literal["estimated", "oracle"] = "estimated",
+             overwrite: bool = False) -> None:
+    """Seam map from a run's reconstruction and masks; writes RUN/seam.json, RUN/seam.ply, RUN/localize/.
+
+    Args:
+        run: run folder with reconstruction/ and masks/.
+        capture: the capture folder; with gt/ the seam is evaluated (and oracle switches need it).
+        lifting: lifting that gives seam.json (both are computed and kept in localize/).
+        poses: estimated (the reconstruction's) or oracle (the simulation's, error budgets only).
+        depth: estimated (the reconstruction's depth maps) or oracle (gt/depth, error budgets only).
+        overwrite: recompute what already exists.
+    """
+    from weldmap.localize import LocalizeOptions
+    from weldmap.localize import localize as run_stage
+
+    result = run_stage(run, LocalizeOptions(lifting=lifting, poses=poses, depth=depth, capture=capture,
+                                            overwrite=overwrite))
+    report = json.loads((Path(run) / "localize" / "localize.json").read_text())
+    for method, entry in report["lifted"].items():
+        lengths = ", ".join(f"{s['length_m'] * 1000:.0f} mm{' closed' if s['closed'] else ''}" for s in entry["seams"])
+        print(f"{method:13s}: {entry['n_points']} points lifted, {entry.get('n_supported', 0)} supported by other "
+              f"views, {len(entry['seams'])} seams ({lengths or 'none'})")
+    for warning in report["warnings"]:
+        print(f"warning: {warning}")
+    if result is None:
+        print("(seam map already there; --overwrite recomputes it)")
+    if capture is not None and (Path(capture) / "gt" / "seam.csv").is_file():
+        _evaluate_seam(Path(capture), Path(run), report["chosen"])
+    print(f"wrote {Path(run) / 'seam.json'} ({report['chosen']} lifting)")
+
+
+def _evaluate_seam(capture: Path, run: Path, chosen: str) -> None:
+    from weldmap.localize import LIFTING_METHODS
+    from weldmap.seam_eval import evaluate_seam_files, plot_error_along_seam
+    from weldmap.seam_map import read_seam_json
+
+    evaluations = {m: evaluate_seam_files(capture, read_seam_json(run / "localize" / f"seam_{m}.json"))
+                   for m in LIFTING_METHODS}
+    plot_error_along_seam(evaluations, run / "seam_error.png")
+    summary = {m: {k: v for k, v in e.items() if k != "error_along_seam"} for m, e in evaluations.items()}
+    _merge_metrics(run, "seam", {**summary[chosen], "lifting": chosen, "by_lifting": summary})
+    for m, e in summary.items():
+        if e["rmse_mm"] is None:
+            print(f"against gt/ ({m}): no seam estimated")
+            continue
+        print(f"against gt/ ({m}): RMSE {e['rmse_mm']:.2f} mm, max {e['max_error_mm']:.2f} mm, completeness "
+              f"{e['completeness']:.3f}, precision {e['precision']:.3f}")
+
+
+def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["model", "oracle"] = "model",
+        weights: Path | None = None, markers: Path | None = None, overwrite: bool = False) -> None:
+    """Reconstruct, segment and localize a capture folder (simulated or real photos) into OUT.
+
+    Args:
+        capture: capture folder (images/, optionally cameras.json, poses.json, markers.json).
+        out: run folder.
+        segmenter: model (the learned SegFormer) or oracle (true masks, simulated captures only).
+        weights: segmentation checkpoint (default: the shipped weights).
+        markers: marker layout file (default: the capture's markers.json).
+        overwrite: recompute what already exists.
+    """
+    reconstruct(capture, out, markers=markers, overwrite=overwrite)
+    segment(capture, out, segmenter=segmenter, weights=weights, overwrite=overwrite)
+    localize(out, capture=capture, overwrite=overwrite)
+
+
+def budget(capture: tyro.conf.Positional[Path], run: tyro.conf.Positional[Path]) -> None:
+    """Error budget: localize again with oracle poses, depth and masks swapped in one at a time.
+
+    Args:
+        capture: the simulated capture folder (with gt/).
+        run: a run folder of that capture with reconstruction/ and masks/.
+    """
+    from weldmap.budget import budget_markdown, error_budget
+
+    table = error_budget(capture, run)
+    text = budget_markdown(table)
+    (Path(run) / "budget" / "budget.md").write_text(text)
+    print(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
-        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "segment": segment, "train": train},
+        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "segment": segment, "localize": localize, "run": run,
+                                              "budget": budget, "train": train},
                                              args=argv, prog="weldmap")
     except WeldmapError as err:
         print(f"weldmap: error: {err}", file=sys.stderr)

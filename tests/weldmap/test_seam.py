@@ -1,0 +1,238 @@
+"""Seam localization on known geometry: triangulation, both liftings, fusion, the stage and its files."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from weldmap.camera import PinholeCamera, write_cameras_json
+from weldmap.centerline import Centerline
+from weldmap.fuse import FusionOptions, fuse
+from weldmap.ground_truth import SeamTruth
+from weldmap.lift import DepthMap, LiftedPoints, lift_by_triangulation, lift_with_depth
+from weldmap.localize import LocalizeOptions, localize
+from weldmap.seam_eval import densify, evaluate_seam
+from weldmap.seam_map import SeamMap, SeamPolyline, read_seam_json, write_seam_json
+from weldmap.triangulate import triangulate
+from weldmap.views import RegisteredImage
+
+CAMERA = PinholeCamera(640, 480, 600.0, 600.0, 319.5, 239.5)
+# a U-shaped seam over a 100 x 50 mm box section: straight legs and a top, in metres
+U_SEAM = np.array([[0.0, 0.05, 0.0], [0.0, 0.05, 0.05], [0.0, -0.05, 0.05], [0.0, -0.05, 0.0]])
+
+
+def _look_at(eye: np.ndarray, target=np.array([0.0, 0.0, 0.03])) -> np.ndarray:
+    """T_world_cam of an OpenCV camera at eye looking at target (world z up)."""
+    z = (target - eye) / np.linalg.norm(target - eye)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = eye
+    return T
+
+
+def _views(n: int = 6, radius: float = 0.35) -> dict[str, RegisteredImage]:
+    views = {}
+    for k in range(n):
+        az = np.radians(-40 + 80 * k / max(n - 1, 1))  # all on the +x side, facing the seam plane x = 0
+        el = np.radians(20 if k % 2 else 40)
+        eye = radius * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)]) + [0, 0, 0.03]
+        views[f"v{k}.png"] = RegisteredImage(f"v{k}.png", _look_at(eye), CAMERA)
+    return views
+
+
+def _projected_lines(views, curve=U_SEAM, step_m=0.0005) -> dict[str, list[Centerline]]:
+    dense = densify(curve, closed=False, step_m=step_m)
+    out = {}
+    for name, view in views.items():
+        px, z = view.project_px(dense)
+        out[name] = [Centerline(px, np.ones(len(px)))]
+    return out
+
+
+def _masks(views, curve=U_SEAM, width_px=9, extra: dict | None = None) -> dict[str, np.ndarray]:
+    dense = densify(curve, closed=False, step_m=0.0005)
+    masks = {}
+    for name, view in views.items():
+        mask = np.zeros((CAMERA.height_px, CAMERA.width_px), np.uint8)
+        px, _ = view.project_px(dense)
+        cv2.polylines(mask, [np.round(px * 16).astype(np.int32)], False, 1, width_px, cv2.LINE_8, shift=4)
+        if extra and name in extra:
+            p, _ = view.project_px(extra[name])
+            for u, v in np.round(p).astype(int):
+                cv2.circle(mask, (int(u), int(v)), 6, 1, -1)
+        masks[name] = mask.astype(bool)
+    return masks
+
+
+def test_triangulation_of_exact_projections_is_exact():
+    rng = np.random.default_rng(1)
+    views = list(_views(5).values())
+    T = np.stack([np.linalg.inv(v.T_world_cam) for v in views])
+    for point in rng.uniform(-0.05, 0.05, (20, 3)):
+        cam = np.einsum("vij,j->vi", T[:, :3, :3], point) + T[:, :3, 3]
+        assert np.linalg.norm(triangulate(T, cam[:, :2] / cam[:, 2:]) - point) < 1e-9
+
+
+def test_robust_triangulation_resists_one_bad_view():
+    views = list(_views(6).values())
+    T = np.stack([np.linalg.inv(v.T_world_cam) for v in views])
+    point = np.array([0.01, -0.02, 0.04])
+    cam = np.einsum("vij,j->vi", T[:, :3, :3], point) + T[:, :3, 3]
+    xy = cam[:, :2] / cam[:, 2:]
+    xy[0] += 20 / CAMERA.fx_px  # 20 px off in one view
+    plain = np.linalg.norm(triangulate(T, xy) - point)
+    robust = np.linalg.norm(triangulate(T, xy, huber_scale=1 / CAMERA.fx_px) - point)
+    assert robust < 0.5 * plain
+
+
+def test_epipolar_triangulation_recovers_the_curve_from_its_projections():
+    views = _views()
+    lifted = lift_by_triangulation(_projected_lines(views), views)
+    truth = densify(U_SEAM, closed=False, step_m=1e-5)
+    d = np.min(np.linalg.norm(lifted.points_m[:, None] - truth[None], axis=2), axis=1)
+    assert len(lifted) > 0.5 * sum(len(line.points_px) for lines in _projected_lines(views).values()
+                                   for line in lines)
+    # exact wherever the epipolar line crosses the partners' centrelines steeply; next to a corner
+    # it can meet the wrong leg, which lands a fraction of a millimetre off
+    assert np.mean(d < 1e-6) > 0.95 and np.percentile(d, 99) < 1e-3
+    assert lifted.n_views.min() >= 3
+
+
+def test_depth_lifting_lands_on_a_known_plane():
+    view = _views(1)["v0.png"]
+    depth = np.full((CAMERA.height_px, CAMERA.width_px), 0.3)
+    lines = {"v0.png": [Centerline(np.array([[100.0, 200.0], [320.5, 240.25], [500.0, 50.0]]), np.ones(3))]}
+    lifted = lift_with_depth(lines, {"v0.png": view}, {"v0.png": DepthMap(depth, distorted=False)})
+    cam = view.to_camera(lifted.points_m)
+    assert np.allclose(cam[:, 2], 0.3, atol=1e-9)
+    px, _ = view.project_px(lifted.points_m)
+    assert np.allclose(px, lines["v0.png"][0].points_px, atol=1e-6)
+
+
+def _noisy_lifted(views, rng, outliers: np.ndarray) -> LiftedPoints:
+    truth = densify(U_SEAM, closed=False, step_m=0.001)
+    names = tuple(sorted(views))
+    chunks = [truth + rng.normal(0, 0.0002, truth.shape) for _ in names[:3]]
+    points = np.concatenate(chunks + [outliers])
+    view = np.concatenate([np.full(len(c), i) for i, c in enumerate(chunks)] + [np.zeros(len(outliers), int)])
+    return LiftedPoints(points, view, np.ones(len(points)), np.ones(len(points), int), names, "depth")
+
+
+def test_fusion_drops_a_false_weld_one_view_believes_and_keeps_the_curve():
+    rng = np.random.default_rng(0)
+    views = _views()
+    false_weld = np.column_stack([np.full(30, 0.03), np.linspace(-0.02, 0.01, 30), np.full(30, 0.05)])
+    scattered = rng.uniform(-0.06, 0.06, (15, 3))
+    lifted = _noisy_lifted(views, rng, np.vstack([false_weld, scattered]))
+    masks = _masks(views, extra={"v0.png": false_weld})  # only view 0 sees the false weld in its mask
+    seam_map, info = fuse(lifted, views, masks, {})
+    assert len(seam_map.seams) == 1
+    seam = seam_map.seams[0]
+    truth = SeamTruth(np.zeros(len(U_SEAM), int), densify(U_SEAM, False, 0.0005), np.zeros(0, bool))
+    truth = SeamTruth(np.zeros(len(truth.points_m), int), truth.points_m, np.zeros(len(truth.points_m), bool))
+    metrics = evaluate_seam(seam_map, truth)
+    # the averaging window rounds the sharp corners of the U by under a millimetre
+    assert metrics["max_error_mm"] < 1.0 and metrics["rmse_mm"] < 0.25
+    assert metrics["completeness"] > 0.97 and metrics["precision"] == 1.0
+    assert not seam.closed and seam.support_views.min() >= 2
+    assert 0.19 < seam.length_m < 0.205
+
+
+def test_a_closed_seam_is_closed():
+    loop = np.array([[0.0, 0.05, 0.0], [0.0, 0.05, 0.05], [0.0, -0.05, 0.05], [0.0, -0.05, 0.0], [0.0, 0.05, 0.0]])
+    points = densify(loop, closed=False, step_m=0.0005)
+    lifted = LiftedPoints(points, np.zeros(len(points), int), np.ones(len(points)), np.ones(len(points), int),
+                          ("v0.png",), "triangulation")
+    views = {"v0.png": RegisteredImage("v0.png", _look_at(np.array([0.4, 0.0, 0.03])), CAMERA)}
+    options = FusionOptions(min_support_views=1)
+    seam_map, _ = fuse(lifted, views, _masks(views, loop), {}, options)
+    assert len(seam_map.seams) == 1 and seam_map.seams[0].closed
+    assert seam_map.seams[0].length_m == pytest.approx(0.3, abs=0.01)
+
+
+def test_seam_metrics_of_a_shifted_and_a_partial_estimate():
+    truth_pts = densify(U_SEAM, closed=False, step_m=0.0005)
+    hidden = truth_pts[:, 2] < 0.01  # the bottom ends touch the table
+    truth = SeamTruth(np.zeros(len(truth_pts), int), truth_pts, hidden)
+    shifted = SeamMap((SeamPolyline(truth_pts + [0.001, 0, 0], False, *np.ones((3, len(truth_pts)))),), "depth")
+    m = evaluate_seam(shifted, truth)
+    assert m["rmse_mm"] == pytest.approx(1.0, abs=1e-3) and m["precision"] == 1.0 and m["completeness"] == 1.0
+    top = truth_pts[truth_pts[:, 2] > 0.049]
+    partial = evaluate_seam(SeamMap((SeamPolyline(top, False, *np.ones((3, len(top)))),), "depth"), truth)
+    visible = (~hidden).sum() * 0.0005
+    # the top and the 2 mm of each leg within the tolerance of its ends
+    assert partial["completeness"] == pytest.approx(0.104 / visible, abs=0.01)
+    assert partial["hidden_length_m"] == pytest.approx(0.02, abs=0.002)
+
+
+def test_seam_json_round_trip(tmp_path):
+    seam = SeamPolyline(U_SEAM, False, np.array([2, 3, 4, 5]), np.array([0.5, 1, 1, 0.75]), np.full(4, 1e-4))
+    write_seam_json(SeamMap((seam,), "triangulation", ("a warning",)), tmp_path / "seam.json")
+    back = read_seam_json(tmp_path / "seam.json")
+    assert back.method == "triangulation" and back.warnings == ("a warning",)
+    assert np.allclose(back.seams[0].points_m, U_SEAM) and list(back.seams[0].support_views) == [2, 3, 4, 5]
+    (tmp_path / "bad.json").write_text('{"seams": [{"points_m": 3}]}')
+    with pytest.raises(Exception, match="bad.json"):
+        read_seam_json(tmp_path / "bad.json")
+
+
+def _write_run(tmp_path, views, masks) -> None:
+    rec = tmp_path / "reconstruction"
+    rec.mkdir(parents=True)
+    write_cameras_json({"camera": CAMERA}, rec / "cameras.json")
+    poses = {name: {"T_world_cam": v.T_world_cam.tolist()} for name, v in views.items()}
+    (rec / "poses.json").write_text(json.dumps({"frame": "marker", "poses": poses}))
+    (tmp_path / "masks").mkdir()
+    for name, mask in masks.items():
+        cv2.imwrite(str(tmp_path / "masks" / name.replace(".png", ".png")), mask.astype(np.uint8) * 255)
+
+
+def test_localize_stage_writes_a_seam_map_from_poses_and_masks(tmp_path):
+    views = _views()
+    masks = _masks(views)
+    masks["unregistered.png"] = masks["v0.png"]
+    _write_run(tmp_path, views, masks)
+    result = localize(tmp_path)
+    assert result.chosen == "triangulation"  # no depth maps in this run
+    seam_map = read_seam_json(tmp_path / "seam.json")
+    truth_pts = densify(U_SEAM, closed=False, step_m=0.0005)
+    metrics = evaluate_seam(seam_map, SeamTruth(np.zeros(len(truth_pts), int), truth_pts,
+                                                np.zeros(len(truth_pts), bool)))
+    # the masks are 9 px bands drawn around the exact projection: along the straight stretches
+    # the seam is found to a fraction of a millimetre; the centrelines' corners cost the rest
+    assert metrics["median_error_mm"] < 0.3 and metrics["rmse_mm"] < 1.5
+    assert metrics["completeness"] > 0.85 and metrics["precision"] > 0.85
+    assert (tmp_path / "seam.ply").is_file()
+    assert any("unregistered.png" in w for w in result.report["warnings"])
+    assert localize(tmp_path) is None  # re-running skips the done stage
+
+
+def test_no_weld_anywhere_gives_an_empty_valid_seam_map(tmp_path):
+    views = _views(3)
+    _write_run(tmp_path, views, {n: np.zeros((CAMERA.height_px, CAMERA.width_px), bool) for n in views})
+    result = localize(tmp_path, LocalizeOptions())
+    seam_map = read_seam_json(tmp_path / "seam.json")
+    assert seam_map.seams == () and any("no weld" in w for w in seam_map.warnings)
+    assert result.report["n_views_with_weld"] == 0
+
+
+def test_a_seam_seen_by_one_view_only_is_reported(tmp_path):
+    views = _views(3)
+    masks = {n: np.zeros((CAMERA.height_px, CAMERA.width_px), bool) for n in views}
+    masks["v1.png"] = _masks(views)["v1.png"]
+    _write_run(tmp_path, views, masks)
+    localize(tmp_path)
+    seam_map = read_seam_json(tmp_path / "seam.json")
+    assert seam_map.seams == () and seam_map.warnings
+
+
+def test_oracle_switches_need_a_capture(tmp_path):
+    views = _views(3)
+    _write_run(tmp_path, views, _masks(views))
+    with pytest.raises(Exception, match="capture"):
+        localize(tmp_path, LocalizeOptions(poses="oracle"))

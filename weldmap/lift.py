@@ -1,0 +1,243 @@
+"""Lifting 2D seam centrelines to 3D points in the marker frame, two ways.
+
+- With depth (the paper's way): every centreline pixel is back-projected along its ray to the
+  depth the reconstruction (or, as an oracle, the simulation) gives at that pixel.
+- By triangulation, needing only poses and masks: a centreline point of one view and its
+  epipolar line in another view meet that view's centreline where the same stretch of bead
+  lies; each such crossing is a depth hypothesis along the first view's ray. The depth that the
+  most other views agree on is refined over all agreeing views with a robust cost.
+
+Both return :class:`LiftedPoints`, the input of fusion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from weldmap.centerline import Centerline
+from weldmap.triangulate import closest_ray_points, reprojection_residuals, triangulate
+from weldmap.views import RegisteredImage, undistort_px
+
+
+@dataclass(frozen=True)
+class LiftedPoints:
+    """3D seam points before fusion.
+
+    points_m: (N, 3) in the marker frame. view: (N,) index into ``views`` of the image whose
+    centreline gave the point. weight: (N,) the centreline's probability weight. n_views: (N,)
+    images whose observations fixed the point (1 for a depth lookup).
+    """
+
+    points_m: np.ndarray
+    view: np.ndarray
+    weight: np.ndarray
+    n_views: np.ndarray
+    views: tuple[str, ...]
+    method: str
+
+    @classmethod
+    def empty(cls, views: tuple[str, ...], method: str) -> LiftedPoints:
+        return cls(np.zeros((0, 3)), np.zeros(0, int), np.zeros(0), np.zeros(0, int), views, method)
+
+    def __len__(self) -> int:
+        return len(self.points_m)
+
+
+@dataclass(frozen=True)
+class DepthMap:
+    """Depth in metres along the camera's +z, NaN where unknown. ``distorted`` says which pixel
+    geometry it has: the camera's own (the simulation's gt/depth) or the undistorted pinhole
+    image with the same K (the reconstruction's depth maps)."""
+
+    depth_m: np.ndarray
+    distorted: bool
+
+
+def _sample_depth(depth: DepthMap, image: RegisteredImage, points_px: np.ndarray, xy_norm: np.ndarray,
+                  window_px: int) -> np.ndarray:
+    """Depth at each point: the median of the known depths in a small window (robust at the
+    bead's edges, where neighbouring pixels can belong to the surface behind)."""
+    K = image.camera.K
+    uv = points_px if depth.distorted else xy_norm * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    h, w = depth.depth_m.shape
+    r = window_px // 2
+    u0, v0 = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
+    offsets = np.arange(-r, r + 1)
+    uu = np.clip(u0[:, None, None] + offsets[None, None, :], 0, w - 1)
+    vv = np.clip(v0[:, None, None] + offsets[None, :, None], 0, h - 1)
+    window = depth.depth_m[vv, uu].reshape(len(uv), -1)
+    inside = (u0 >= 0) & (u0 < w) & (v0 >= 0) & (v0 < h)
+    out = np.full(len(uv), np.nan)
+    known = inside & np.isfinite(window).any(axis=1)
+    if known.any():
+        out[known] = np.nanmedian(window[known], axis=1)
+    return out
+
+
+def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, RegisteredImage],
+                    depths: dict[str, DepthMap], window_px: int = 3) -> LiftedPoints:
+    """Back-project every centreline point of every view that has a depth map."""
+    names = tuple(sorted(views))
+    chunks = []
+    for index, name in enumerate(names):
+        if name not in depths or not lines.get(name):
+            continue
+        image = views[name]
+        px = np.concatenate([line.points_px for line in lines[name]])
+        weight = np.concatenate([line.weight for line in lines[name]])
+        xy = undistort_px(image.camera, px)
+        z = _sample_depth(depths[name], image, px, xy, window_px)
+        keep = np.isfinite(z) & (z > 0)
+        cam = np.column_stack([xy[keep] * z[keep, None], z[keep]])
+        world = cam @ image.T_world_cam[:3, :3].T + image.T_world_cam[:3, 3]
+        chunks.append((world, np.full(len(world), index), weight[keep]))
+    if not chunks:
+        return LiftedPoints.empty(names, "depth")
+    points, view, weight = (np.concatenate(c) for c in zip(*chunks))
+    return LiftedPoints(points, view, weight, np.ones(len(points), int), names, "depth")
+
+
+@dataclass(frozen=True)
+class TriangulationOptions:
+    """Epipolar matching and consensus.
+
+    min_parallax_deg / max_parallax_deg: angle between two views' optical axes for them to be
+    partners (too small and depth is ill-conditioned, too large and they rarely see the same
+    stretch). min_crossing_deg: an epipolar line nearly along the other view's centreline
+    crosses it at an ill-defined place, so such crossings are skipped. agree_m: depth hypotheses
+    within this distance count as the same point. min_views: views (the reference included)
+    that must agree on a point.
+    """
+
+    min_parallax_deg: float = 6.0
+    max_parallax_deg: float = 75.0
+    max_partners: int = 8
+    min_crossing_deg: float = 25.0
+    agree_m: float = 0.002
+    min_views: int = 3
+    huber_px: float = 1.0
+    max_reprojection_px: float = 3.0
+    depth_range_m: tuple[float, float] = (0.05, 5.0)
+
+
+def _partners(names: tuple[str, ...], views: dict[str, RegisteredImage], ref: str,
+              options: TriangulationOptions) -> list[str]:
+    axis = views[ref].T_world_cam[:3, 2]
+    scored = []
+    for name in names:
+        if name == ref:
+            continue
+        angle = np.degrees(np.arccos(np.clip(views[name].T_world_cam[:3, 2] @ axis, -1.0, 1.0)))
+        if options.min_parallax_deg <= angle <= options.max_parallax_deg:
+            scored.append((angle, name))
+    return [name for _, name in sorted(scored)[:options.max_partners]]
+
+
+def _epipolar_crossings(xy_ref: np.ndarray, ref: RegisteredImage, pieces_other: list[np.ndarray],
+                        other: RegisteredImage, min_crossing_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where each reference point's epipolar line crosses the other view's centreline pieces
+    (normalized coordinates). Returns (reference point index (K,), crossing xy in other (K, 2))."""
+    T_other_ref = np.linalg.inv(other.T_world_cam) @ ref.T_world_cam
+    R, t = T_other_ref[:3, :3], T_other_ref[:3, 3]
+    E = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]]) @ R
+    lines = np.column_stack([xy_ref, np.ones(len(xy_ref))]) @ E.T  # (N, 3): a x + b y + c = 0 in other
+    lines /= np.linalg.norm(lines[:, :2], axis=1, keepdims=True)
+    sin_min = np.sin(np.radians(min_crossing_deg))
+    idx_out, xy_out = [], []
+    for piece in pieces_other:
+        if len(piece) < 2:
+            continue
+        d = lines @ np.column_stack([piece, np.ones(len(piece))]).T  # (N, M) signed distances
+        i, k = np.nonzero((d[:, :-1] * d[:, 1:] < 0) | (d[:, :-1] == 0))
+        if not len(i):
+            continue
+        s = d[i, k] / (d[i, k] - d[i, k + 1])
+        seg = piece[k + 1] - piece[k]
+        crossing = piece[k] + s[:, None] * seg
+        seg_dir = seg / np.maximum(np.linalg.norm(seg, axis=1, keepdims=True), 1e-15)
+        line_dir = np.column_stack([-lines[i, 1], lines[i, 0]])
+        steep = np.abs(seg_dir[:, 0] * line_dir[:, 1] - seg_dir[:, 1] * line_dir[:, 0]) >= sin_min
+        idx_out.append(i[steep])
+        xy_out.append(crossing[steep])
+    if not idx_out:
+        return np.zeros(0, int), np.zeros((0, 2))
+    return np.concatenate(idx_out), np.concatenate(xy_out)
+
+
+def lift_by_triangulation(lines: dict[str, list[Centerline]], views: dict[str, RegisteredImage],
+                          options: TriangulationOptions = TriangulationOptions()) -> LiftedPoints:
+    """Triangulate every centreline point that enough other views' centrelines agree on."""
+    names = tuple(sorted(views))
+    pieces = {name: [undistort_px(views[name].camera, line.points_px) for line in lines.get(name, [])]
+              for name in names}
+    T_cam_world = {name: np.linalg.inv(views[name].T_world_cam) for name in names}
+    huber = options.huber_px / views[names[0]].camera.fx_px if names else 1.0
+    chunks = []
+    for index, ref in enumerate(names):
+        if not pieces[ref]:
+            continue
+        xy_ref = np.concatenate(pieces[ref])
+        weight_ref = np.concatenate([line.weight for line in lines[ref]])
+        rays_ref = np.column_stack([xy_ref, np.ones(len(xy_ref))]) @ views[ref].T_world_cam[:3, :3].T
+        # hypotheses: (reference point, partner, depth along the reference ray, partner xy)
+        hyp_point, hyp_view, hyp_depth, hyp_xy = [], [], [], []
+        for partner in _partners(names, views, ref, options):
+            i, xy_other = _epipolar_crossings(xy_ref, views[ref], pieces[partner], views[partner],
+                                              options.min_crossing_deg)
+            if not len(i):
+                continue
+            rays_other = np.column_stack([xy_other, np.ones(len(xy_other))]) @ views[partner].T_world_cam[:3, :3].T
+            s_ref, s_other, _ = closest_ray_points(views[ref].center_m, rays_ref[i], views[partner].center_m,
+                                                   rays_other)
+            lo, hi = options.depth_range_m
+            ok = np.isfinite(s_ref) & (s_ref > lo) & (s_ref < hi) & (s_other > lo) & (s_other < hi)
+            hyp_point.append(i[ok])
+            hyp_view.append(np.full(int(ok.sum()), names.index(partner)))
+            hyp_depth.append(s_ref[ok])  # rays have unit z in the camera, so s is the depth z
+            hyp_xy.append(xy_other[ok])
+        if not hyp_point:
+            continue
+        point, view, depth, xy_h = (np.concatenate(a) for a in (hyp_point, hyp_view, hyp_depth, hyp_xy))
+        order = np.argsort(point, kind="stable")
+        point, view, depth, xy_h = point[order], view[order], depth[order], xy_h[order]
+        starts = np.flatnonzero(np.r_[True, point[1:] != point[:-1]])
+        ends = np.r_[starts[1:], len(point)]
+        out_points, out_weight, out_n = [], [], []
+        for a, b in zip(starts, ends):
+            if b - a < options.min_views - 1:
+                continue
+            d, v = depth[a:b], view[a:b]
+            # consensus depth: the hypothesis with the most distinct partner views near it
+            # (near a corner an epipolar line can cross a partner's centreline twice, close together;
+            # among equally supported depths the tightest cluster is the true one)
+            gap = np.abs(d[:, None] - d[None, :])
+            near = gap <= options.agree_m
+            votes = np.array([len(np.unique(v[row])) for row in near])
+            spread = np.array([sum(gap[r, near[r] & (v == p)].min() for p in np.unique(v[near[r]]))
+                               for r in range(len(d))])
+            best = int(np.lexsort((spread, -votes))[0])
+            if votes[best] < options.min_views - 1:
+                continue
+            chosen = {}
+            for k in np.flatnonzero(near[best]):  # per partner, the hypothesis closest to the consensus
+                if v[k] not in chosen or gap[best, k] < gap[best, chosen[v[k]]]:
+                    chosen[v[k]] = k
+            ks = list(chosen.values())
+            obs_T = np.stack([T_cam_world[ref]] + [T_cam_world[names[view[a + k]]] for k in ks])
+            obs_xy = np.vstack([xy_ref[point[a]]] + [xy_h[a + k] for k in ks])
+            X = triangulate(obs_T, obs_xy, huber_scale=huber)
+            residual_px = np.linalg.norm(reprojection_residuals(X, obs_T, obs_xy), axis=1) * views[ref].camera.fx_px
+            if not np.all(np.isfinite(residual_px)) or np.median(residual_px) > options.max_reprojection_px:
+                continue
+            out_points.append(X)
+            out_weight.append(weight_ref[point[a]])
+            out_n.append(1 + len(ks))
+        if out_points:
+            chunks.append((np.array(out_points), np.full(len(out_points), index), np.array(out_weight),
+                           np.array(out_n)))
+    if not chunks:
+        return LiftedPoints.empty(names, "triangulation")
+    points, view, weight, n_views = (np.concatenate(c) for c in zip(*chunks))
+    return LiftedPoints(points, view, weight, n_views, names, "triangulation")

@@ -1,0 +1,163 @@
+"""The localize stage: centrelines per mask, lifting to 3D both ways, fusion; writes the seam map.
+
+Reads a run folder's ``reconstruction/`` (poses, intrinsics, depth maps) and ``masks/`` (weld
+masks and probabilities), and writes ``seam.json`` and ``seam.ply`` with the method chosen by
+``lifting`` plus, in ``localize/``, the seam map of each lifting method, the 2D centrelines and
+``localize.json`` (counts, warnings, timings). The oracle switches swap in the simulation's
+true poses or depth, for error budgets only; they need the capture folder.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import cv2
+import numpy as np
+
+from weldmap.centerline import Centerline, CenterlineOptions, extract_centerlines
+from weldmap.dense import read_depth_png
+from weldmap.errors import InputFileError
+from weldmap.fuse import FusionOptions, fuse
+from weldmap.lift import DepthMap, TriangulationOptions, lift_by_triangulation, lift_with_depth
+from weldmap.seam_map import SeamMap, write_seam_json, write_seam_ply
+from weldmap.views import RegisteredImage, read_oracle_views, read_views
+
+LIFTING_METHODS = ("depth", "triangulation")
+
+
+@dataclass(frozen=True)
+class LocalizeOptions:
+    lifting: Literal["auto", "depth", "triangulation"] = "auto"
+    """Which lifting gives seam.json; 'auto' takes depth where the reconstruction has depth maps
+    for at least two views, else triangulation. Both are always computed and kept."""
+    poses: Literal["estimated", "oracle"] = "estimated"
+    depth: Literal["estimated", "oracle"] = "estimated"
+    capture: Path | None = None
+    """Capture folder; needed only by the oracle switches."""
+    centerline: CenterlineOptions = field(default_factory=CenterlineOptions)
+    triangulation: TriangulationOptions = field(default_factory=TriangulationOptions)
+    fusion: FusionOptions = field(default_factory=FusionOptions)
+    overwrite: bool = False
+
+
+@dataclass(frozen=True)
+class LocalizeResult:
+    seam_maps: dict[str, SeamMap]
+    chosen: str
+    report: dict
+
+
+def _read_masks(mask_dir: Path, names: list[str]) -> tuple[dict[str, np.ndarray], list[str]]:
+    """Weld probability (H, W) in [0, 1] per image (the probability map where there is one)."""
+    if not mask_dir.is_dir():
+        raise InputFileError(f"{mask_dir} does not exist: run `weldmap segment` first")
+    probabilities, missing = {}, []
+    for name in names:
+        stem = Path(name).stem
+        path = mask_dir / f"{stem}_prob.png"
+        path = path if path.is_file() else mask_dir / f"{stem}.png"
+        if not path.is_file():
+            missing.append(name)
+            continue
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if image is None or image.ndim != 2:
+            raise InputFileError(f"{path} is not a single-channel mask PNG")
+        probabilities[name] = image.astype(np.float32) / (65535.0 if image.dtype == np.uint16 else 255.0)
+    return probabilities, missing
+
+
+def _read_depths(folder: Path, views: dict[str, RegisteredImage], distorted: bool) -> dict[str, DepthMap]:
+    out = {}
+    for name in views:
+        path = folder / f"{Path(name).stem}.png"
+        if path.is_file():
+            out[name] = DepthMap(read_depth_png(path), distorted)
+    return out
+
+
+def _oracle_capture(options: LocalizeOptions) -> Path:
+    if options.capture is None or not (Path(options.capture) / "gt").is_dir():
+        raise InputFileError("oracle poses or depth need --capture pointing at a simulated capture folder (with gt/)")
+    return Path(options.capture)
+
+
+def _centerlines_doc(lines: dict[str, list[Centerline]]) -> dict:
+    return {name: [{"points_px": np.round(line.points_px, 3).tolist(), "weight": np.round(line.weight, 3).tolist()}
+                   for line in pieces] for name, pieces in lines.items()}
+
+
+def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> LocalizeResult | None:
+    """Run the stage; returns None when its outputs exist and overwrite is off."""
+    run = Path(run_dir)
+    out = run / "localize"
+    if (run / "seam.json").is_file() and (out / "localize.json").is_file() and not options.overwrite:
+        return None
+    timings: dict[str, float] = {}
+    started = time.perf_counter()
+    rec = run / "reconstruction"
+    views = read_oracle_views(_oracle_capture(options)) if options.poses == "oracle" else read_views(rec)
+    probabilities, unmasked = _read_masks(run / "masks", sorted(views))
+    warnings = []
+    if unmasked:
+        warnings.append(f"{len(unmasked)} registered images have no mask and are left out: {', '.join(unmasked)}")
+    unregistered = sorted(p.name for p in (run / "masks").glob("*.png")
+                          if not p.stem.endswith("_prob") and not any(Path(n).stem == p.stem for n in views))
+    if unregistered:
+        warnings.append(f"masks of {len(unregistered)} images the reconstruction did not register are ignored: "
+                        f"{', '.join(unregistered)}")
+    views = {n: v for n, v in views.items() if n in probabilities}
+    if options.depth == "oracle":
+        depths = _read_depths(_oracle_capture(options) / "gt" / "depth", views, distorted=True)
+    else:
+        depths = _read_depths(rec / "depth", views, distorted=False)
+    masks = {n: p > options.centerline.threshold for n, p in probabilities.items()}
+    t = time.perf_counter()
+    lines = {n: extract_centerlines(p, options.centerline) for n, p in probabilities.items()}
+    timings["centerline"] = time.perf_counter() - t
+    with_weld = [n for n, pieces in lines.items() if pieces]
+    if not with_weld:
+        warnings.append("no weld found in any image: the seam map is empty")
+    lifted = {}
+    t = time.perf_counter()
+    lifted["depth"] = lift_with_depth(lines, views, depths)
+    timings["lift_depth"] = time.perf_counter() - t
+    t = time.perf_counter()
+    lifted["triangulation"] = lift_by_triangulation(lines, views, options.triangulation)
+    timings["lift_triangulation"] = time.perf_counter() - t
+    seam_maps, fusion_info = {}, {}
+    for method in LIFTING_METHODS:
+        t = time.perf_counter()
+        seam_maps[method], fusion_info[method] = fuse(lifted[method], views, masks, depths, options.fusion)
+        timings[f"fuse_{method}"] = time.perf_counter() - t
+    chosen = options.lifting
+    if chosen == "auto":
+        chosen = "depth" if len(depths) >= 2 else "triangulation"
+    seam_map = seam_maps[chosen]
+    seam_map = SeamMap(seam_map.seams, seam_map.method, tuple(warnings) + seam_map.warnings)
+    seam_maps[chosen] = seam_map
+    for w in seam_map.warnings:
+        if w not in warnings:
+            warnings.append(w)
+    out.mkdir(parents=True, exist_ok=True)
+    for method, sm in seam_maps.items():
+        write_seam_json(sm, out / f"seam_{method}.json")
+    (out / "centerlines.json").write_text(json.dumps(_centerlines_doc(lines)) + "\n")
+    write_seam_json(seam_map, run / "seam.json")
+    write_seam_ply(seam_map, run / "seam.ply")
+    timings["total"] = time.perf_counter() - started
+    report = {
+        "chosen": chosen, "n_views": len(views), "n_views_with_weld": len(with_weld),
+        "n_depth_maps": len(depths), "poses": options.poses, "depth": options.depth,
+        "lifted": {m: {"n_points": len(lifted[m]), **{k: v for k, v in fusion_info[m].items() if k != "warnings"},
+                       "warnings": fusion_info[m].get("warnings", []),
+                       "seams": [{"n_points": len(s.points_m), "closed": s.closed, "length_m": s.length_m}
+                                 for s in seam_maps[m].seams]} for m in LIFTING_METHODS},
+        "warnings": warnings, "timings": timings,
+        "options": json.loads(json.dumps(asdict(options), default=str)),
+    }
+    (out / "localize.json").write_text(json.dumps(report, indent=1) + "\n")
+    return LocalizeResult(seam_maps, chosen, report)

@@ -1,0 +1,99 @@
+"""The seam map: fused 3D seam polylines with per-point confidence, and its files.
+
+``seam.json``::
+
+    {"frame": "marker", "units": "m", "method": "depth" | "triangulation",
+     "seams": [{"id": 0, "closed": false, "length_m": 0.21,
+                "points_m": [[x, y, z], ...],          # ordered along the seam
+                "support_views": [...],               # views whose masks agree with the point
+                "agreement": [...],                   # support_views / views that see the point
+                "spread_m": [...]}],                  # RMS distance of the raw lifted points
+     "warnings": [...]}
+
+``seam.ply`` holds the same points as vertices (with their support and agreement) and the
+polylines as edges, readable by Open3D, MeshLab and CloudCompare.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from weldmap.errors import InputFileError
+
+
+@dataclass(frozen=True)
+class SeamPolyline:
+    """One seam: points_m (N, 3) ordered, in the marker frame; per-point confidences (N,)."""
+
+    points_m: np.ndarray
+    closed: bool
+    support_views: np.ndarray
+    agreement: np.ndarray
+    spread_m: np.ndarray
+
+    @property
+    def length_m(self) -> float:
+        pts = np.vstack([self.points_m, self.points_m[:1]]) if self.closed else self.points_m
+        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+@dataclass(frozen=True)
+class SeamMap:
+    seams: tuple[SeamPolyline, ...]
+    method: str
+    warnings: tuple[str, ...] = field(default=())
+
+    @property
+    def points_m(self) -> np.ndarray:
+        return np.concatenate([s.points_m for s in self.seams]) if self.seams else np.zeros((0, 3))
+
+
+def write_seam_json(seam_map: SeamMap, path: Path) -> None:
+    doc = {"frame": "marker", "units": "m", "method": seam_map.method, "warnings": list(seam_map.warnings),
+           "seams": [{"id": i, "closed": s.closed, "length_m": s.length_m,
+                      "points_m": np.round(s.points_m, 7).tolist(),
+                      "support_views": s.support_views.astype(int).tolist(),
+                      "agreement": np.round(s.agreement, 4).tolist(),
+                      "spread_m": np.round(s.spread_m, 7).tolist()} for i, s in enumerate(seam_map.seams)]}
+    Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def read_seam_json(path: Path) -> SeamMap:
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(f"seam map {path} does not exist: run `weldmap localize` first")
+    try:
+        doc = json.loads(path.read_text())
+        seams = []
+        for entry in doc["seams"]:
+            pts = np.asarray(entry["points_m"], float).reshape(-1, 3)
+            n = len(pts)
+            seams.append(SeamPolyline(pts, bool(entry["closed"]),
+                                      np.asarray(entry.get("support_views", [0] * n), int),
+                                      np.asarray(entry.get("agreement", [1.0] * n), float),
+                                      np.asarray(entry.get("spread_m", [0.0] * n), float)))
+        return SeamMap(tuple(seams), str(doc.get("method", "unknown")), tuple(doc.get("warnings", ())))
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+        raise InputFileError(f"{path} is not a seam map ({err}); see weldmap/seam_map.py for the format") from err
+
+
+def write_seam_ply(seam_map: SeamMap, path: Path) -> None:
+    """ASCII PLY: vertices (x, y, z, support, agreement) and the polylines' edges."""
+    vertices, edges, offset = [], [], 0
+    for seam in seam_map.seams:
+        n = len(seam.points_m)
+        vertices.extend(f"{x:.7f} {y:.7f} {z:.7f} {int(s)} {a:.4f}" for (x, y, z), s, a in
+                        zip(seam.points_m, seam.support_views, seam.agreement))
+        edges.extend(f"{offset + k} {offset + k + 1}" for k in range(n - 1))
+        if seam.closed and n > 2:
+            edges.append(f"{offset + n - 1} {offset}")
+        offset += n
+    header = ["ply", "format ascii 1.0", "comment seam map, marker frame, metres",
+              f"element vertex {len(vertices)}", "property float x", "property float y", "property float z",
+              "property uchar support_views", "property float agreement",
+              f"element edge {len(edges)}", "property int vertex1", "property int vertex2", "end_header"]
+    Path(path).write_text("\n".join(header + vertices + edges) + "\n")
