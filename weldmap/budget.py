@@ -53,7 +53,7 @@ def error_budget(capture_dir: Path, run_dir: Path, options: LocalizeOptions = Lo
             _link(oracle_masks_run / "masks", folder / "masks")
         elif masks == "estimated":
             _link(run / "masks", folder / "masks")
-        localize(folder, replace(options, poses=poses, depth=depth, capture=capture))
+        localize(folder, replace(options, poses=poses, depth=depth, capture=capture, overwrite=True))
         table[name] = {}
         for method in LIFTING_METHODS:
             metrics = evaluate_seam_files(capture, read_seam_json(folder / "localize" / f"seam_{method}.json"))

@@ -24,6 +24,9 @@ class CenterlineOptions:
     max_deviation_px: float = 2.5  # slice centres further than this from a piece's axis split it
     min_piece_length_px: float = 12.0
     threshold: float = 0.5
+    min_mean_probability: float = 0.75
+    """Components the segmenter is unsure of are dropped: on the ci capture the bead's components
+    averaged 0.92-0.94, false welds (heat-tint edges beside the bead) 0.53-0.72."""
 
 
 @dataclass(frozen=True)
@@ -158,6 +161,8 @@ def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = Ce
         if stats[label, cv2.CC_STAT_AREA] < options.min_area_px:
             continue
         ys, xs = np.nonzero(labels == label)
+        if prob[ys, xs].mean() < options.min_mean_probability:
+            continue
         xy = np.column_stack([xs, ys]).astype(float)
         # bead width from the distance transform: twice the largest distance to the background
         width = 2.0 * float(cv2.distanceTransform((labels == label).astype(np.uint8), cv2.DIST_L2, 5).max())

@@ -76,9 +76,34 @@ def _sample_depth(depth: DepthMap, image: RegisteredImage, points_px: np.ndarray
     return out
 
 
+def _backproject(depth: DepthMap, image: RegisteredImage, px: np.ndarray, window_px: int) -> np.ndarray:
+    """Camera-frame points (N, 3) at distorted pixels px (N, 2); NaN where the depth is unknown."""
+    xy = undistort_px(image.camera, px)
+    z = _sample_depth(depth, image, px, xy, window_px)
+    return np.column_stack([xy * z[:, None], z])
+
+
+def _incidence_cos(depth: DepthMap, image: RegisteredImage, px: np.ndarray, cam: np.ndarray,
+                   radius_px: float, window_px: int) -> np.ndarray:
+    """|cos| of the angle between each pixel's ray and the surface normal, the normal from the
+    depth map's points radius_px to either side; 1 where the neighbourhood is unknown."""
+    du, dv = np.array([radius_px, 0.0]), np.array([0.0, radius_px])
+    a, b = (_backproject(depth, image, px + d, window_px) - _backproject(depth, image, px - d, window_px)
+            for d in (du, dv))
+    normal = np.cross(a, b)
+    cos = np.abs(np.einsum("ij,ij->i", normal, cam)) / (np.linalg.norm(normal, axis=1) * np.linalg.norm(cam, axis=1))
+    return np.where(np.isfinite(cos), cos, 1.0)
+
+
 def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, RegisteredImage],
-                    depths: dict[str, DepthMap], window_px: int = 3) -> LiftedPoints:
-    """Back-project every centreline point of every view that has a depth map."""
+                    depths: dict[str, DepthMap], window_px: int = 3, incidence_power: float = 2.0,
+                    normal_radius_px: float = 6.0) -> LiftedPoints:
+    """Back-project every centreline point of every view that has a depth map.
+
+    A view that sees the bead obliquely puts its silhouette's middle off the crown (by about
+    the crown height times the tangent of the incidence), so each point's weight is multiplied
+    by cos(incidence)**incidence_power, the incidence taken from the depth map's own normals.
+    """
     names = tuple(sorted(views))
     chunks = []
     for index, name in enumerate(names):
@@ -87,12 +112,14 @@ def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, Registe
         image = views[name]
         px = np.concatenate([line.points_px for line in lines[name]])
         weight = np.concatenate([line.weight for line in lines[name]])
-        xy = undistort_px(image.camera, px)
-        z = _sample_depth(depths[name], image, px, xy, window_px)
-        keep = np.isfinite(z) & (z > 0)
-        cam = np.column_stack([xy[keep] * z[keep, None], z[keep]])
+        cam = _backproject(depths[name], image, px, window_px)
+        keep = np.isfinite(cam[:, 2]) & (cam[:, 2] > 0)
+        px, cam, weight = px[keep], cam[keep], weight[keep]
+        if incidence_power:
+            cos = _incidence_cos(depths[name], image, px, cam, normal_radius_px, window_px)
+            weight = weight * cos**incidence_power
         world = cam @ image.T_world_cam[:3, :3].T + image.T_world_cam[:3, 3]
-        chunks.append((world, np.full(len(world), index), weight[keep]))
+        chunks.append((world, np.full(len(world), index), weight))
     if not chunks:
         return LiftedPoints.empty(names, "depth")
     points, view, weight = (np.concatenate(c) for c in zip(*chunks))
