@@ -49,9 +49,10 @@ def main(capture: Path, run: Path) -> None:
         rmse = "-" if m["rmse_mm"] is None else f"{m['rmse_mm']:.2f}"
         worst = "-" if m["max_error_mm"] is None else f"{m['max_error_mm']:.2f}"
         precision = "-" if m["precision"] is None else f"{m['precision']:.3f}"
-        lift_key = "lift_depth" if method == "depth" else "lift_triangulation"
+        lift_s = timings["lift_depth"] if method == "depth" else timings["lift_triangulation"]
+        fuse_s = timings.get(f"fuse_{method}", timings["fuse_triangulation"])
         print(f"{method:14s} {m['n_points']:7d} {rmse:>8s} {worst:>7s} {m['completeness']:9.3f} {precision:>8s} "
-              f"{timings[lift_key]:7.2f} {timings[f'fuse_{method}']:7.2f}")
+              f"{lift_s:7.2f} {fuse_s:7.2f}")
     raw = raw_mask_cost(run / "masks")
     print(f"centrelines: {timings['centerline']:.2f} s for {result.report['n_views']} masks, "
           f"{timings['centerline'] / max(raw, 1e-9):.1f}x the raw OpenCV components + distance transform "

@@ -63,11 +63,12 @@ def error_budget(capture_dir: Path, run_dir: Path, options: LocalizeOptions = Lo
 
 
 def budget_markdown(table: dict) -> str:
-    """The budget as a Markdown table: one row per variant, RMSE / completeness per lifting."""
+    """The budget as a Markdown table: one row per variant, RMSE / completeness / precision per lifting."""
     def cell(m: dict) -> str:
         return "-" if m["rmse_mm"] is None else f"{m['rmse_mm']:.2f} mm / {m['completeness']:.2f} / {m['precision']:.2f}"
 
-    lines = ["| variant | depth lifting: RMSE / completeness / precision | triangulation: RMSE / completeness / precision |",
-             "|---|---|---|"]
-    lines += [f"| {name} | {cell(row['depth'])} | {cell(row['triangulation'])} |" for name, row in table.items()]
+    methods = list(next(iter(table.values())))
+    lines = ["| variant | " + " | ".join(f"{m}: RMSE / completeness / precision" for m in methods) + " |",
+             "|---" * (len(methods) + 1) + "|"]
+    lines += [f"| {name} | " + " | ".join(cell(row[m]) for m in methods) + " |" for name, row in table.items()]
     return "\n".join(lines) + "\n"

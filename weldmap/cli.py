@@ -105,7 +105,7 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, init: Pa
 
 
 def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
-             lifting: Literal["auto", "depth", "triangulation"] = "auto",
+             lifting: Literal["auto", "depth", "triangulation", "hybrid"] = "auto",
              poses: Literal["estimated", "oracle"] = "estimated", depth: Literal["estimated", "oracle"] = "estimated",
              overwrite: bool = False) -> None:
     """Seam map from a run's reconstruction and masks; writes RUN/seam.json, RUN/seam.ply, RUN/localize/.
@@ -113,7 +113,8 @@ def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
     Args:
         run: run folder with reconstruction/ and masks/.
         capture: the capture folder; with gt/ the seam is evaluated (and oracle switches need it).
-        lifting: lifting that gives seam.json (both are computed and kept in localize/).
+        lifting: lifting that gives seam.json (all are computed and kept in localize/); hybrid takes the
+            triangulated seam's position across the bead and the depth maps' height.
         poses: estimated (the reconstruction's) or oracle (the simulation's, error budgets only).
         depth: estimated (the reconstruction's depth maps) or oracle (gt/depth, error budgets only).
         overwrite: recompute what already exists.

@@ -27,7 +27,9 @@ class LiftedPoints:
 
     points_m: (N, 3) in the marker frame. view: (N,) index into ``views`` of the image whose
     centreline gave the point. weight: (N,) the centreline's probability weight. n_views: (N,)
-    images whose observations fixed the point (1 for a depth lookup).
+    images whose observations fixed the point (1 for a depth lookup). normals: (N, 3) unit
+    surface normals facing the camera, in the marker frame, from the depth maps (NaN where
+    unknown; None for triangulated points).
     """
 
     points_m: np.ndarray
@@ -36,10 +38,12 @@ class LiftedPoints:
     n_views: np.ndarray
     views: tuple[str, ...]
     method: str
+    normals: np.ndarray | None = None
 
     @classmethod
     def empty(cls, views: tuple[str, ...], method: str) -> LiftedPoints:
-        return cls(np.zeros((0, 3)), np.zeros(0, int), np.zeros(0), np.zeros(0, int), views, method)
+        return cls(np.zeros((0, 3)), np.zeros(0, int), np.zeros(0), np.zeros(0, int), views, method,
+                   np.zeros((0, 3)) if method == "depth" else None)
 
     def __len__(self) -> int:
         return len(self.points_m)
@@ -83,16 +87,16 @@ def _backproject(depth: DepthMap, image: RegisteredImage, px: np.ndarray, window
     return np.column_stack([xy * z[:, None], z])
 
 
-def _incidence_cos(depth: DepthMap, image: RegisteredImage, px: np.ndarray, cam: np.ndarray,
-                   radius_px: float, window_px: int) -> np.ndarray:
-    """|cos| of the angle between each pixel's ray and the surface normal, the normal from the
-    depth map's points radius_px to either side; 1 where the neighbourhood is unknown."""
+def _surface_normals(depth: DepthMap, image: RegisteredImage, px: np.ndarray, radius_px: float,
+                     window_px: int) -> np.ndarray:
+    """Unit normals (N, 3) in the camera frame, facing the camera, from the depth map's points
+    radius_px to either side of each pixel; NaN where that neighbourhood is unknown."""
     du, dv = np.array([radius_px, 0.0]), np.array([0.0, radius_px])
     a, b = (_backproject(depth, image, px + d, window_px) - _backproject(depth, image, px - d, window_px)
             for d in (du, dv))
     normal = np.cross(a, b)
-    cos = np.abs(np.einsum("ij,ij->i", normal, cam)) / (np.linalg.norm(normal, axis=1) * np.linalg.norm(cam, axis=1))
-    return np.where(np.isfinite(cos), cos, 1.0)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    return np.where(normal[:, 2:3] > 0, -normal, normal)  # the camera looks down +z
 
 
 def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, RegisteredImage],
@@ -115,15 +119,15 @@ def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, Registe
         cam = _backproject(depths[name], image, px, window_px)
         keep = np.isfinite(cam[:, 2]) & (cam[:, 2] > 0)
         px, cam, weight = px[keep], cam[keep], weight[keep]
-        if incidence_power:
-            cos = _incidence_cos(depths[name], image, px, cam, normal_radius_px, window_px)
-            weight = weight * cos**incidence_power
-        world = cam @ image.T_world_cam[:3, :3].T + image.T_world_cam[:3, 3]
-        chunks.append((world, np.full(len(world), index), weight))
+        normal = _surface_normals(depths[name], image, px, normal_radius_px, window_px)
+        cos = np.abs(np.einsum("ij,ij->i", normal, cam)) / np.linalg.norm(cam, axis=1)
+        weight = weight * np.where(np.isfinite(cos), cos, 1.0) ** incidence_power
+        R, t = image.T_world_cam[:3, :3], image.T_world_cam[:3, 3]
+        chunks.append((cam @ R.T + t, np.full(len(cam), index), weight, normal @ R.T))
     if not chunks:
         return LiftedPoints.empty(names, "depth")
-    points, view, weight = (np.concatenate(c) for c in zip(*chunks))
-    return LiftedPoints(points, view, weight, np.ones(len(points), int), names, "depth")
+    points, view, weight, normals = (np.concatenate(c) for c in zip(*chunks))
+    return LiftedPoints(points, view, weight, np.ones(len(points), int), names, "depth", normals)
 
 
 @dataclass(frozen=True)

@@ -22,18 +22,20 @@ from weldmap.centerline import Centerline, CenterlineOptions, extract_centerline
 from weldmap.dense import read_depth_png
 from weldmap.errors import InputFileError
 from weldmap.fuse import FusionOptions, fuse
+from weldmap.hybrid import raise_to_surface
 from weldmap.lift import DepthMap, TriangulationOptions, lift_by_triangulation, lift_with_depth
 from weldmap.seam_map import SeamMap, write_seam_json, write_seam_ply
 from weldmap.views import RegisteredImage, read_oracle_views, read_views
 
-LIFTING_METHODS = ("depth", "triangulation")
+LIFTING_METHODS = ("depth", "triangulation", "hybrid")
 
 
 @dataclass(frozen=True)
 class LocalizeOptions:
-    lifting: Literal["auto", "depth", "triangulation"] = "auto"
-    """Which lifting gives seam.json; 'auto' takes depth where the reconstruction has depth maps
-    for at least two views, else triangulation. Both are always computed and kept."""
+    lifting: Literal["auto", "depth", "triangulation", "hybrid"] = "auto"
+    """Which lifting gives seam.json; 'auto' takes hybrid (the triangulated seam raised to the
+    depth maps' surface) where the reconstruction has depth maps for at least two views, else
+    triangulation. All are always computed and kept."""
     poses: Literal["estimated", "oracle"] = "estimated"
     depth: Literal["estimated", "oracle"] = "estimated"
     capture: Path | None = None
@@ -129,13 +131,16 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     lifted["triangulation"] = lift_by_triangulation(lines, views, options.triangulation)
     timings["lift_triangulation"] = time.perf_counter() - t
     seam_maps, fusion_info = {}, {}
-    for method in LIFTING_METHODS:
+    for method in ("depth", "triangulation"):
         t = time.perf_counter()
         seam_maps[method], fusion_info[method] = fuse(lifted[method], views, masks, depths, options.fusion)
         timings[f"fuse_{method}"] = time.perf_counter() - t
+    seam_maps["hybrid"] = raise_to_surface(seam_maps["triangulation"], lifted["depth"], options.fusion.window_m)
+    lifted["hybrid"] = lifted["triangulation"]
+    fusion_info["hybrid"] = fusion_info["triangulation"]
     chosen = options.lifting
     if chosen == "auto":
-        chosen = "depth" if len(depths) >= 2 else "triangulation"
+        chosen = "hybrid" if len(depths) >= 2 else "triangulation"
     seam_map = seam_maps[chosen]
     seam_map = SeamMap(seam_map.seams, seam_map.method, tuple(warnings) + seam_map.warnings)
     seam_maps[chosen] = seam_map

@@ -236,3 +236,23 @@ def test_oracle_switches_need_a_capture(tmp_path):
     _write_run(tmp_path, views, _masks(views))
     with pytest.raises(Exception, match="capture"):
         localize(tmp_path, LocalizeOptions(poses="oracle"))
+
+
+def test_hybrid_takes_position_from_triangulation_and_height_from_depth():
+    from weldmap.hybrid import raise_to_surface
+
+    y = np.arange(-0.05, 0.05, 0.001)
+    toe_line = np.column_stack([np.zeros_like(y), y, np.zeros_like(y)])  # where triangulation puts it
+    seam = SeamPolyline(toe_line, False, np.full(len(y), 3), np.ones(len(y)), np.zeros(len(y)))
+    rng = np.random.default_rng(0)
+    # depth-lifted points on the crown 2 mm up, scattered across the bead, only where y < 0.02
+    ys = rng.uniform(-0.05, 0.02, 2000)
+    surface = np.column_stack([rng.uniform(-0.0015, 0.0015, len(ys)), ys, np.full(len(ys), 0.002)])
+    tilted = np.tile([0.0, 0.3, 1.0], (len(ys), 1))  # normals with a component along the seam
+    lifted = LiftedPoints(surface, np.zeros(len(ys), int), np.ones(len(ys)), np.ones(len(ys), int), ("v0",), "depth",
+                          tilted / np.linalg.norm(tilted, axis=1, keepdims=True))
+    hybrid = raise_to_surface(SeamMap((seam,), "triangulation"), lifted, window_m=0.003)
+    raised = hybrid.seams[0].points_m
+    assert hybrid.method == "hybrid"
+    assert np.allclose(raised[:, 2], 0.002, atol=1e-9)  # beyond y = 0.02 the nearest known height
+    assert np.allclose(raised[:, :2], toe_line[:, :2], atol=1e-9)  # across and along: unchanged
