@@ -93,11 +93,16 @@ class CaptureConfig:
     """Seeds every random choice of the capture."""
 
 
+# Every preset shoots each view twice, 40 mm apart along the image x axis: the pairs give the
+# dense depth maps that lift the seam to the bead's surface (without them the seam map is the
+# triangulated toe-to-toe line, a crown height low; see weldmap/hybrid.py)
+STEREO_BASELINE_M = 0.04
+
 CAPTURE_PRESETS: dict[str, CaptureConfig] = {
     # small and fast: enough views for a reconstruction, at a quarter of the pixels
-    "ci": CaptureConfig(strategy=StrategyConfig(n_views=14, elevations_deg=(35.0, 60.0)), width_px=960,
-                        height_px=540),
-    "default": CaptureConfig(),
+    "ci": CaptureConfig(strategy=StrategyConfig(n_views=14, elevations_deg=(35.0, 60.0),
+                                                stereo_baseline_m=STEREO_BASELINE_M), width_px=960, height_px=540),
+    "default": CaptureConfig(strategy=StrategyConfig(stereo_baseline_m=STEREO_BASELINE_M)),
     # the paper's 68 photos from all accessible sides, at 1920x1080
     "paper": CaptureConfig(strategy=StrategyConfig(n_views=68, elevations_deg=(20.0, 40.0, 60.0, 75.0))),
 }

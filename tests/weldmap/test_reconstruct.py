@@ -167,25 +167,43 @@ def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_orbit_alone_has_no_stereo_pairs_and_says_so(ci_run):
-    dense = json.loads((ci_run / "reconstruction" / "reconstruction.json").read_text())["dense"]
-    assert dense["n_depth_maps"] == 0
-    assert dense["skipped"] and all("stereo" in reason for reason in dense["skipped"].values())
-
-
-@pytest.mark.slow
-def test_stereo_partners_give_depth_maps_close_to_the_truth(tmp_path):
+def test_orbit_alone_has_no_stereo_pairs_and_says_so(tmp_path):
     from cell.capture import capture
     from cell.capture_config import CAPTURE_PRESETS
 
     preset = CAPTURE_PRESETS["ci"]
     config = replace(preset, scene=DEFAULT_SCENE,
-                     strategy=replace(preset.strategy, n_views=8, stereo_baseline_m=0.04))
+                     strategy=replace(preset.strategy, n_views=6, elevations_deg=(45.0,), stereo_baseline_m=0.0))
     capture(config, tmp_path / "capture")
     folder = reconstruct(tmp_path / "capture", tmp_path / "run")
     dense = json.loads((folder / "reconstruction.json").read_text())["dense"]
-    assert dense["n_depth_maps"] >= 8 and (folder / "dense.ply").is_file()
-    metrics = evaluate_reconstruction(tmp_path / "capture", tmp_path / "run")
+    assert dense["n_depth_maps"] == 0
+    assert dense["skipped"] and all("stereo" in reason for reason in dense["skipped"].values())
+
+
+@pytest.mark.slow
+def test_stereo_partners_give_depth_maps_close_to_the_truth(ci_capture, ci_run):
+    dense = json.loads((ci_run / "reconstruction" / "reconstruction.json").read_text())["dense"]
+    assert dense["n_depth_maps"] >= 16 and (ci_run / "reconstruction" / "dense.ply").is_file()
+    metrics = evaluate_reconstruction(ci_capture, ci_run)
     # 960x540 with a 40 mm baseline at about 0.4 m: 0.1 px of disparity is 0.5 mm of depth
     assert metrics["depth_error_median_mm"] < 3.0
     assert abs(metrics["dimension_error_per_axis_mm"][2]) < 3.0  # height of the top face above the table
+
+
+@pytest.mark.slow
+def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_path):
+    """Estimated poses and depth, the simulation's masks: what reconstruction and lifting cost."""
+    import shutil
+
+    from weldmap.localize import localize
+    from weldmap.seam_eval import evaluate_seam_files
+    from weldmap.segment import SegmentOptions, segment
+
+    run = tmp_path / "run"
+    shutil.copytree(ci_run / "reconstruction", run / "reconstruction")
+    segment(ci_capture, run, SegmentOptions(segmenter="oracle"))
+    result = localize(run)
+    assert result.chosen == "hybrid"
+    metrics = evaluate_seam_files(ci_capture, result.seam_maps["hybrid"])
+    assert metrics["rmse_mm"] < 1.0 and metrics["completeness"] > 0.95 and metrics["precision"] > 0.95
