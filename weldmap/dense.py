@@ -24,13 +24,18 @@ DEPTH_UNIT_M = 1e-4  # depth PNGs: uint16 in 0.1 mm, 0 where unknown (as the sim
 @dataclass(frozen=True)
 class DenseOptions:
     """Stereo settings. A usable pair has a baseline between the two ratios of the scene depth
-    and optical axes within max_axis_angle_deg; matching runs at ``scale`` of full resolution."""
+    and optical axes within max_axis_angle_deg. Matching runs at ``scale`` of full resolution;
+    None upsamples images narrower than min_match_width_px to that width, because SGBM's
+    smallest blocks and its smoothness flatten a bead only 15 px wide (on the ci capture,
+    matching 960 px images at twice their size with 3 px blocks took the seam's height error
+    from -0.47 to -0.06 mm and its RMSE from 0.87 to 0.55 mm)."""
 
     min_baseline_ratio: float = 0.04
     max_baseline_ratio: float = 0.25
     max_axis_angle_deg: float = 12.0
-    scale: float = 1.0
-    block_size: int = 5
+    scale: float | None = None
+    min_match_width_px: int = 1920
+    block_size: int = 3
     uniqueness_ratio: int = 10
     speckle_window: int = 100
 
@@ -64,13 +69,14 @@ def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
                  depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
     """Depth (H, W) float32 in metres of the reference view's undistorted pinhole image at full
     resolution; NaN where unknown."""
-    s = options.scale
+    s = options.scale or max(1.0, options.min_match_width_px / ref.camera.width_px)
     K1, D1, size = _scaled(ref, s)
     K2, D2, _ = _scaled(other, s)
     g1 = cv2.cvtColor(ref_img, cv2.COLOR_BGR2GRAY)
     g2 = cv2.cvtColor(other_img, cv2.COLOR_BGR2GRAY)
     if s != 1.0:
-        g1, g2 = (cv2.resize(g, size, interpolation=cv2.INTER_AREA) for g in (g1, g2))
+        interpolation = cv2.INTER_CUBIC if s > 1.0 else cv2.INTER_AREA
+        g1, g2 = (cv2.resize(g, size, interpolation=interpolation) for g in (g1, g2))
     # relative pose: the other camera from the reference camera
     T_other_ref = np.linalg.inv(other.T_world_cam) @ ref.T_world_cam
     R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(K1, D1, K2, D2, size, T_other_ref[:3, :3],
