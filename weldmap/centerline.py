@@ -24,6 +24,8 @@ class CenterlineOptions:
     max_deviation_px: float = 2.5  # slice centres further than this from a piece's axis split it
     min_piece_length_px: float = 12.0
     threshold: float = 0.5
+    min_elongation: float = 3.0
+    """Components shorter than this many widths are blobs, not beads."""
     min_mean_probability: float = 0.75
     """Components the segmenter is unsure of are dropped: on the ci capture the bead's components
     averaged 0.92-0.94, false welds (heat-tint edges beside the bead) 0.53-0.72."""
@@ -166,11 +168,15 @@ def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = Ce
         xy = np.column_stack([xs, ys]).astype(float)
         # bead width from the distance transform: twice the largest distance to the background
         width = 2.0 * float(cv2.distanceTransform((labels == label).astype(np.uint8), cv2.DIST_L2, 5).max())
+        # a bead is long and thin; a blob (spatter, a reflection) is about as long as it is wide
+        length = np.sqrt(12.0 * np.linalg.eigvalsh(np.cov(xy.T))[-1])  # of a band with this spread
+        if length < options.min_elongation * width:
+            continue
         min_length = max(options.min_piece_length_px, 2.5 * width)
         pieces = _pieces(xy, prob[ys, xs].astype(float), options, min_length)
         if len(pieces) > 1:
-            # where two pieces meet, the slices of each run into the other's corner block and
-            # bend off the bead: drop a bead width at both ends of every piece
+            # where two pieces meet at a bend, the slices of each run into the other's corner
+            # block and bend off the bead: drop a bead width at those ends
             pieces = _trim_at_bends(pieces, width)
         lines.append(_chain([p for p in pieces if len(p.points_px) >= 2]))
     return lines

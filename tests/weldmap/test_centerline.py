@@ -66,6 +66,18 @@ def test_bent_bands_are_split_so_the_line_stays_on_the_bead(corners):
     assert steps.min() > -1.0 and steps.max() < 40.0
 
 
+def test_curved_band_with_a_spurious_blob_gives_the_arc_alone():
+    t = np.linspace(np.radians(200), np.radians(340), 400)
+    centre, radius = np.array([200.0, 60.0]), 170.0
+    arc = centre + radius * np.column_stack([np.cos(t), -np.sin(t)])
+    mask = _band(arc, 11)
+    cv2.circle(mask.view(np.uint8), (80, 60), 14, 1, -1)  # a round blob: spatter, a reflection
+    lines = extract_centerlines(mask)
+    assert len(lines) == 1
+    d = np.abs(np.linalg.norm(lines[0].points_px - centre, axis=1) - radius)
+    assert np.median(d) < 0.5 and np.percentile(d, 95) < 1.5  # straight pieces along a curve
+
+
 def test_specks_are_dropped_and_probabilities_weight_the_centre():
     truth = np.array([[40.0, 150.0], [360.0, 150.0]])
     mask = _band(truth, 9)
