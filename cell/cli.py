@@ -94,13 +94,14 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
               file=sys.stderr)
 
 
-def dataset(out: Path, scene: Path = Path("scenes/tube_butt_joint"), n_train: int = 400, n_val: int = 40,
+def dataset(out: Path, scenes: tuple[Path, ...] = (Path("scenes/tube_butt_joint"), Path("scenes/t_joint_fillet"),
+                                                    Path("scenes/lap_joint")), n_train: int = 400, n_val: int = 40,
             n_test: int = 60, n_test_unseen: int = 40, width: int = 960, height: int = 540, seed: int = 0) -> None:
     """Render a randomized weld-segmentation dataset (images and 0/255 masks per split).
 
     Args:
         out: dataset folder (train/, val/, test/, test_unseen/, dataset.json).
-        scene: scene folder to render.
+        scenes: scene folders to render; every sample picks one.
         n_train: training samples.
         n_val: validation samples.
         n_test: held-out test samples, drawn like training.
@@ -111,7 +112,7 @@ def dataset(out: Path, scene: Path = Path("scenes/tube_butt_joint"), n_train: in
     """
     from cell.dataset import DatasetConfig, generate_dataset
 
-    config = DatasetConfig(scene=scene, width_px=width, height_px=height, n_train=n_train, n_val=n_val,
+    config = DatasetConfig(scenes=tuple(scenes), width_px=width, height_px=height, n_train=n_train, n_val=n_val,
                            n_test=n_test, n_test_unseen=n_test_unseen, seed=seed)
     with StageProgress() as progress:
         card = generate_dataset(config, out, progress=progress.update)

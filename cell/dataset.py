@@ -1,10 +1,11 @@
 """Synthetic weld-segmentation data: randomized renders of a scene with exact weld masks.
 
-Each sample draws the steel's and the bead's tint and gloss, the lights (how many, where,
-what colour, how bright), clutter on the table, the camera's distance, direction and roll,
-and the lens and sensor of the realistic camera, then renders RGB and the weld mask from
-segmentation. Splits use disjoint seeds; ``test_unseen`` draws the camera distance and the
-light colour from ranges training never sees. Written in weldmap's dataset layout
+Each sample draws one of the scenes (several workpiece shapes, so the model learns welds
+and not one part), the steel's and the bead's tint and gloss, the lights (how many, where,
+what colour, how bright), clutter on the table, the camera's distance, direction and roll
+(aimed near a random point of the seam), and the lens and sensor of the realistic camera,
+then renders RGB and the weld mask from segmentation. Splits use disjoint seeds;
+``test_unseen`` draws the camera distance and the light colour from ranges training never sees. Written in weldmap's dataset layout
 (``SPLIT/images/NAME.jpg``, ``SPLIT/masks/NAME.png`` with 0 / 255), plus ``dataset.json``.
 """
 
@@ -24,6 +25,7 @@ from cell.camera_tool import CameraSpec
 from cell.render import CellRenderer
 from cell.scene import Cell, load_cell
 from cell.transforms import look_at, make_T
+from weldmap.ground_truth import read_seam_csv
 
 CLUTTER_PREFIX = "clutter_"
 N_CLUTTER = 6
@@ -52,9 +54,13 @@ TRAIN = Randomization()
 UNSEEN = replace(TRAIN, distance_m=(0.7, 0.9), light_colour_spread=0.35)
 
 
+SCENES = (Path("scenes/tube_butt_joint"), Path("scenes/t_joint_fillet"), Path("scenes/lap_joint"))
+
+
 @dataclass(frozen=True)
 class DatasetConfig:
-    scene: Path = Path("scenes/tube_butt_joint")
+    scenes: tuple[Path, ...] = SCENES
+    """Scene folders; every sample picks one at random."""
     width_px: int = 960
     height_px: int = 540
     n_train: int = 400
@@ -75,11 +81,13 @@ def _add_clutter(spec: mujoco.MjSpec) -> None:
 class SampleRenderer:
     """Draws randomized scene states and renders them through the realistic camera."""
 
-    def __init__(self, config: DatasetConfig):
-        nominal = CameraSpec(config.width_px, config.height_px)
+    def __init__(self, scene: Path, width_px: int, height_px: int):
+        nominal = CameraSpec(width_px, height_px)
         self.lens = REALISTIC.lens(nominal.intrinsics())
         self.pad = required_padding_px(self.lens)
-        self.cell: Cell = load_cell(config.scene, nominal.padded(self.pad), edit=_add_clutter)
+        self.cell: Cell = load_cell(scene, nominal.padded(self.pad), edit=_add_clutter)
+        truth = read_seam_csv(Path(scene) / "seam.csv")
+        self.seam_wp = truth.points_m[~truth.hidden]
         self.data = self.cell.make_parked_data()
         self.renderer = CellRenderer(self.cell)
         model = self.cell.model
@@ -92,9 +100,25 @@ class SampleRenderer:
                            "light_active")}
         names = [model.material(i).name for i in range(model.nmat)]
         self._bead_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith("weld")]
-        self._steel_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith("tube")]
+        self._steel_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith(("tube", "plate"))]
         self._clutter = [model.body(f"{CLUTTER_PREFIX}{k}").mocapid[0] for k in range(N_CLUTTER)]
         self._clutter_geoms = [model.geom(f"{CLUTTER_PREFIX}{k}_geom").id for k in range(N_CLUTTER)]
+        self.part_half_extent_m = self._part_half_extent()
+
+    def _part_half_extent(self) -> np.ndarray:
+        """Half extents (x, y) in the workpiece frame of the part's geoms (marker sheets excluded)."""
+        model, data = self.cell.model, self.data
+        T_wp_world = np.linalg.inv(self.cell.T_world_workpiece(data))
+        corners = []
+        for g in range(model.ngeom):
+            name = model.geom(g).name
+            if not name.startswith("workpiece/") or "marker_sheet" in name:
+                continue
+            centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+            box = centre + half * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+            world = box @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+            corners.append(world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
+        return np.abs(np.concatenate(corners)[:, :2]).max(axis=0)
 
     def close(self) -> None:
         self.renderer.close()
@@ -128,19 +152,20 @@ class SampleRenderer:
             size = rng.uniform([0.01, 0.01, 0.005], [0.06, 0.04, 0.04])
             model.geom_size[geom] = size
             model.geom_rgba[geom, :3] = rng.uniform(0.05, 0.9, 3)
-            # on the table, away from the part (|y| > 0.1 m beyond the tube or past its ends)
+            # on the table, beside the part or past its ends
+            hx, hy = self.part_half_extent_m + 0.02
             x = rng.uniform(-0.5, 0.5)
-            y = rng.choice([-1, 1]) * rng.uniform(0.08, 0.35) if abs(x) < 0.25 else rng.uniform(-0.35, 0.35)
+            y = rng.choice([-1, 1]) * rng.uniform(hy, max(hy + 0.05, 0.35)) if abs(x) < hx else rng.uniform(-0.35, 0.35)
             data.mocap_pos[mocap] = T_world_wp[:3, :3] @ np.array([x, y, size[2]]) + T_world_wp[:3, 3]
             quat = np.zeros(4)
             mujoco.mju_axisAngle2Quat(quat, np.array([0.0, 0.0, 1.0]), rng.uniform(0, np.pi))
             data.mocap_quat[mocap] = quat
         mujoco.mj_forward(model, data)
-        # camera: a direction above the table, a target on the part, a random roll
+        # camera: a direction above the table, a target near the seam, a random roll
         az = rng.uniform(0, 2 * np.pi)
         el = np.deg2rad(rng.uniform(*r.elevation_deg))
-        target_wp = np.array([rng.uniform(-0.15, 0.15), rng.uniform(-1, 1) * r.target_jitter_m * 0.5,
-                              rng.uniform(0.0, 0.05)])
+        target_wp = self.seam_wp[rng.integers(len(self.seam_wp))] + rng.uniform(-1, 1, 3) * r.target_jitter_m * \
+            np.array([1.0, 0.5, 0.25])
         eye_wp = target_wp + rng.uniform(*r.distance_m) * np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el),
                                                                      np.sin(el)])
         target, eye = (T_world_wp[:3, :3] @ p + T_world_wp[:3, 3] for p in (target_wp, eye_wp))
@@ -171,7 +196,7 @@ def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, 
     out = Path(out)
     splits = {"train": (config.n_train, TRAIN, 0), "val": (config.n_val, TRAIN, 1),
               "test": (config.n_test, TRAIN, 2), "test_unseen": (config.n_test_unseen, UNSEEN, 3)}
-    renderer = SampleRenderer(config)
+    renderers = [SampleRenderer(scene, config.width_px, config.height_px) for scene in config.scenes]
     counts = {}
     try:
         for split, (n, ranges, stream) in splits.items():
@@ -183,13 +208,15 @@ def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, 
                 # disjoint streams: (seed, split, index) never repeats across splits
                 rng = np.random.default_rng([config.seed, stream, i])
                 if not (image_path.is_file() and mask_path.is_file()):
+                    renderer = renderers[int(rng.integers(len(renderers)))]
                     payload, mask = renderer.sample(ranges, rng)
                     image_path.write_bytes(payload)
                     cv2.imwrite(str(mask_path), mask.astype(np.uint8) * 255)
                 progress(split, i + 1, n)
             counts[split] = n
     finally:
-        renderer.close()
+        for renderer in renderers:
+            renderer.close()
     card = {"config": json.loads(json.dumps(asdict(config), default=str)), "counts": counts,
             "randomization": {"train_val_test": asdict(TRAIN), "test_unseen": asdict(UNSEEN)},
             "layout": "SPLIT/images/NAME.jpg and SPLIT/masks/NAME.png (0 background, 255 weld)"}

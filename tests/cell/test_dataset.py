@@ -7,19 +7,20 @@ import hashlib
 import numpy as np
 import pytest
 
-from cell.dataset import TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
+from cell.dataset import SCENES, TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
 from cell.transforms import apply
 from cell.visibility import visible_points
 from weldmap.ground_truth import read_seam_csv
 from weldmap.segdata import list_split, read_image, read_mask
 
-from ..conftest import DEFAULT_SCENE
+from ..conftest import REPO
 
 
 @pytest.mark.slow
-def test_masks_cover_the_visible_bead_of_randomized_views():
-    renderer = SampleRenderer(DatasetConfig(scene=DEFAULT_SCENE))
-    truth = read_seam_csv(DEFAULT_SCENE / "seam.csv")
+@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.name)
+def test_masks_cover_the_visible_bead_of_randomized_views(scene):
+    renderer = SampleRenderer(REPO / scene, 960, 540)
+    truth = read_seam_csv(REPO / scene / "seam.csv")
     try:
         coverage = []
         for i in range(12):
@@ -45,8 +46,8 @@ def test_unseen_ranges_lie_outside_the_training_ones():
 
 @pytest.mark.slow
 def test_dataset_is_in_the_training_layout_and_reproducible(tmp_path):
-    config = DatasetConfig(scene=DEFAULT_SCENE, width_px=320, height_px=180, n_train=3, n_val=1, n_test=1,
-                           n_test_unseen=1, seed=4)
+    config = DatasetConfig(scenes=tuple(REPO / p for p in SCENES), width_px=320, height_px=180, n_train=3,
+                           n_val=1, n_test=1, n_test_unseen=1, seed=4)
     generate_dataset(config, tmp_path / "a")
     generate_dataset(config, tmp_path / "b")
     digests = {}
