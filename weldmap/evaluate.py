@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from weldmap.errors import InputFileError
+from weldmap.ground_truth import read_seam_csv
 
 
 def _gt(capture_dir: Path) -> tuple[dict, np.ndarray]:
@@ -24,58 +25,57 @@ def _gt(capture_dir: Path) -> tuple[dict, np.ndarray]:
     return {"scene": scene, "poses": poses}, np.asarray(scene["T_world_workpiece"])
 
 
-def _largest_cluster_above_table(points_m: np.ndarray, table_clearance_m: float) -> np.ndarray:
-    import open3d as o3d
-
-    above = points_m[(points_m[:, 2] > table_clearance_m) & (points_m[:, 2] < 1.0)]
-    if len(above) < 20:
-        raise InputFileError("fewer than 20 reconstructed points stand on the table: cannot measure the part")
-    if len(above) > 400_000:  # DBSCAN's cost grows quickly; a 1 in k subsample keeps the shape
-        above = above[:: len(above) // 400_000 + 1]
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(above))
-    labels = np.asarray(cloud.cluster_dbscan(eps=0.003, min_points=10))
-    return above[labels == np.bincount(labels[labels >= 0]).argmax()] if (labels >= 0).any() else above
+FACE_MARGIN_M = 0.01  # face points are taken this far inside the face's edges (corner radii, chamfers)
+FACE_SLAB_M = 0.005  # and within this distance of the true face: the reconstruction's noise is well inside
+MIN_FACE_POINTS = 50
 
 
-def part_dimensions_m(points_m: np.ndarray, plane_tolerance_m: float, table_clearance_m: float = 0.006
-                      ) -> tuple[np.ndarray, list[str]]:
-    """(length, width, height) of a box-like part standing on the table (z = 0 of the marker
-    frame), and how each was measured.
+def face_positions_m(points_m: np.ndarray, box_min_m: np.ndarray, box_max_m: np.ndarray,
+                     exclude_m: np.ndarray | None = None, exclude_radius_m: float = 0.008) -> dict[str, float]:
+    """Where the reconstruction puts each face of a box-like part, by the median of its points.
 
-    Faces are found as planes (RANSAC) in the largest cluster of points above the table: the
-    height is the top face's height, the width the distance between the two side faces, the
-    length that between the end faces. A dimension whose two faces are not both found falls
-    back to the robust extent (0.5 / 99.5 percentiles) of the cluster along that axis.
+    The part's true box (from gt/) only says which reconstructed points belong to which face:
+    points within FACE_SLAB_M of a face and FACE_MARGIN_M inside its edges, away from the
+    weld (exclude_m). The faces' positions come from the reconstruction alone. A face with
+    fewer than MIN_FACE_POINTS points is left out.
     """
-    import open3d as o3d
+    from scipy.spatial import cKDTree
 
-    part = _largest_cluster_above_table(points_m, table_clearance_m)
-    lo, hi = np.percentile(part, 0.5, axis=0), np.percentile(part, 99.5, axis=0)
-    faces: dict[int, list[float]] = {0: [], 1: [], 2: []}
-    remaining = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(part))
-    for _ in range(6):
-        if len(remaining.points) < 50:
-            break
-        (a, b, c, d), inliers = remaining.segment_plane(plane_tolerance_m, 3, 500, probability=0.9999)
-        if len(inliers) < 30:
-            break
-        normal = np.array([a, b, c])
-        axis = int(np.argmax(np.abs(normal)))
-        if abs(normal[axis]) > 0.98:  # a face square to the marker frame: its offset along that axis
-            faces[axis].append(-d / normal[axis])
-        remaining = remaining.select_by_index(inliers, invert=True)
+    pts = points_m
+    if exclude_m is not None and len(exclude_m):
+        pts = pts[cKDTree(exclude_m).query(pts)[0] > exclude_radius_m]
+    inner_lo, inner_hi = box_min_m + FACE_MARGIN_M, box_max_m - FACE_MARGIN_M
+    out = {}
+    for axis, label in enumerate("xyz"):
+        others = [a for a in range(3) if a != axis]
+        inside = np.all((pts[:, others] > inner_lo[others]) & (pts[:, others] < inner_hi[others]), axis=1)
+        for side, value in (("min", box_min_m[axis]), ("max", box_max_m[axis])):
+            near = inside & (np.abs(pts[:, axis] - value) < FACE_SLAB_M)
+            if near.sum() >= MIN_FACE_POINTS:
+                out[f"{label}{side}"] = float(np.median(pts[near, axis]))
+    return out
+
+
+def part_dimensions_m(points_m: np.ndarray, box_min_m: np.ndarray, box_max_m: np.ndarray,
+                      exclude_m: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
+    """(length, width, height) of a part standing on the table (z = 0 of the marker frame) from
+    its reconstructed faces, and how each was measured: between two opposite faces, or (for
+    length and width, e.g. open tube ends) the robust extent of the top face's points."""
+    faces = face_positions_m(points_m, box_min_m, box_max_m, exclude_m)
     dims, how = [], []
-    for axis in (0, 1):
-        offsets = sorted(faces[axis])
-        if len(offsets) >= 2 and offsets[-1] - offsets[0] > 0.5 * (hi[axis] - lo[axis]):
-            dims.append(offsets[-1] - offsets[0])
-            how.append("planes")
-        else:
-            dims.append(hi[axis] - lo[axis])
-            how.append("extent")
-    top = max(faces[2]) if faces[2] else hi[2]
-    dims.append(top)
-    how.append("plane" if faces[2] else "extent")
+    for axis, label in ((0, "x"), (1, "y")):
+        if f"{label}min" in faces and f"{label}max" in faces:
+            dims.append(faces[f"{label}max"] - faces[f"{label}min"])
+            how.append("faces")
+            continue
+        top = points_m[(np.abs(points_m[:, 2] - box_max_m[2]) < FACE_SLAB_M) &
+                       np.all(np.abs(points_m[:, :2] - 0.5 * (box_min_m[:2] + box_max_m[:2])) <
+                              0.5 * (box_max_m[:2] - box_min_m[:2]) + FACE_SLAB_M, axis=1)]
+        lo, hi = np.percentile(top[:, axis], [0.2, 99.8]) if len(top) else (np.nan, np.nan)
+        dims.append(hi - lo)
+        how.append("top-face extent")
+    dims.append(faces.get("zmax", np.nan))
+    how.append("top face")
     return np.array(dims), how
 
 
@@ -98,8 +98,11 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
     dense = rec_dir / "dense.ply"
     points = np.asarray(o3d.io.read_point_cloud(str(dense if dense.is_file() else rec_dir / "points.ply")).points)
     bounds = truth["scene"]["part_bounds_workpiece_m"]
-    true_extent = np.array(bounds["max"]) - np.array([bounds["min"][0], bounds["min"][1], 0.0])
-    measured, how = part_dimensions_m(points, plane_tolerance_m=0.0015 if dense.is_file() else 0.0007)
+    box_min, box_max = np.array(bounds["min"]), np.array(bounds["max"])
+    true_extent = box_max - np.array([box_min[0], box_min[1], 0.0])
+    seam_file = Path(capture_dir) / "gt" / "seam.csv"
+    seam = read_seam_csv(seam_file).points_m if seam_file.is_file() else None
+    measured, how = part_dimensions_m(points, box_min, box_max, exclude_m=seam)
     dimension_error_mm = (measured - true_extent) * 1000
     return {
         "n_registered": report["n_registered"],
