@@ -1,0 +1,126 @@
+"""A laser line scanner (laser profiler) simulated by ray casting in MuJoCo.
+
+A laser fan leaves the scanner's origin in its x-z plane and draws a line across the part; a
+camera beside the laser, at the triangulation angle along the scanner's y axis, sees the line.
+A profile point exists only where the laser ray hits a surface, the camera sees that spot (no
+other surface in between), the surface is inside the measuring range, and the incidence is not
+grazing; its depth gets the sensor's noise. Occlusion and incidence therefore matter as on a
+real profiler.
+
+Scanner frame (OpenCV-like): z along the middle laser ray towards the part, x along the line,
+y towards the camera side. Defaults are those of a 50 mm class industrial profiler (public
+datasheets of e.g. Micro-Epsilon scanCONTROL 30x0-50 and Keyence LJ-X8080 list standoffs of
+70-100 mm, measuring ranges of 40-50 mm, 35-50 mm lines, 1024-3200 points per profile, profile
+rates of a few hundred Hz to 10 kHz and z repeatability of a few micrometres).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from cell.errors import CellError
+
+RAY_GROUPS = np.array([1, 1, 1, 0, 0, 0], np.uint8)  # visual groups only: collision proxies (group 3) are not surfaces
+
+
+@dataclass(frozen=True)
+class ScannerSpec:
+    """Laser profiler geometry and performance; metres, seconds, degrees."""
+
+    standoff_m: float = 0.100
+    """From the scanner origin to the middle of the measuring range, along z."""
+    range_m: float = 0.050
+    """Measuring range (depth of field) around the standoff: +-25 mm by default."""
+    line_length_m: float = 0.050
+    """Length of the laser line at the standoff."""
+    points_per_profile: int = 1280
+    profile_rate_hz: float = 1000.0
+    noise_m: float = 1e-5
+    """Standard deviation of a point's depth."""
+    triangulation_angle_deg: float = 30.0
+    """Angle between the laser's middle ray and the camera's view of the standoff point."""
+    max_incidence_deg: float = 80.0
+    """Beyond this angle between the surface normal and the laser ray, no light returns."""
+
+    def __post_init__(self) -> None:
+        if not self.standoff_m > 0.5 * self.range_m > 0:
+            raise CellError(f"scanner standoff {self.standoff_m} m must exceed half the measuring range "
+                            f"({self.range_m} m) and both must be positive: the range would start behind the scanner")
+        if self.line_length_m <= 0 or self.points_per_profile < 2 or self.profile_rate_hz <= 0:
+            raise CellError("scanner line length and profile rate must be positive, with at least 2 points per profile")
+        if not 0 < self.triangulation_angle_deg < 80:
+            raise CellError(f"triangulation angle {self.triangulation_angle_deg} deg must lie in (0, 80)")
+
+    @property
+    def near_m(self) -> float:
+        return self.standoff_m - 0.5 * self.range_m
+
+    @property
+    def far_m(self) -> float:
+        return self.standoff_m + 0.5 * self.range_m
+
+    def ray_directions(self) -> np.ndarray:
+        """(P, 3) unit laser rays in the scanner frame, evenly spaced along the line at the standoff."""
+        x = np.linspace(-0.5 * self.line_length_m, 0.5 * self.line_length_m, self.points_per_profile)
+        rays = np.column_stack([x, np.zeros_like(x), np.full_like(x, self.standoff_m)])
+        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+    def camera_position(self) -> np.ndarray:
+        """The profiler camera's centre in the scanner frame."""
+        return np.array([0.0, self.standoff_m * np.tan(np.radians(self.triangulation_angle_deg)), 0.0])
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One profile. points_scanner_m: (P, 3) in the scanner frame, NaN where no point;
+    points_world_m: the same in the world frame; valid: (P,) bool; geom: (P,) hit geom ids (-1)."""
+
+    points_scanner_m: np.ndarray
+    points_world_m: np.ndarray
+    valid: np.ndarray
+    geom: np.ndarray
+
+
+def scan_profile(model: mujoco.MjModel, data: mujoco.MjData, T_world_scanner: np.ndarray, spec: ScannerSpec,
+                 rng: np.random.Generator | None = None, exclude_body: int = -1) -> Profile:
+    """Ray-cast one profile from the scanner at T_world_scanner (4, 4).
+
+    exclude_body: a body the rays ignore (the scanner's own housing). The noise is drawn from
+    rng; None gives the noiseless profile.
+    """
+    R, origin = T_world_scanner[:3, :3], T_world_scanner[:3, 3]
+    rays_world = spec.ray_directions() @ R.T
+    n = len(rays_world)
+    geom = np.full(n, -1, np.int32)
+    dist = np.full(n, -1.0)
+    normal = np.zeros((n, 3))
+    mujoco.mj_multiRay(model, data, origin, rays_world.ravel(), RAY_GROUPS, 1, exclude_body, geom, dist,
+                       normal.ravel(), n, spec.far_m / np.cos(np.arctan(0.5 * spec.line_length_m / spec.standoff_m)))
+    normal = normal.reshape(n, 3)
+    hit = (geom >= 0) & (dist > 0)
+    points_world = origin + dist[:, None] * rays_world
+    depth = (points_world - origin) @ R[:, 2]
+    valid = hit & (depth >= spec.near_m) & (depth <= spec.far_m)
+    cos_incidence = -np.einsum("ij,ij->i", normal, rays_world)
+    valid &= cos_incidence >= np.cos(np.radians(spec.max_incidence_deg))
+    # the camera must see the lit spot: nothing between it and the point
+    camera = origin + R @ spec.camera_position()
+    if valid.any():
+        to_points = points_world[valid] - camera
+        span = np.linalg.norm(to_points, axis=1)
+        cam_geom = np.full(len(span), -1, np.int32)
+        cam_dist = np.full(len(span), -1.0)
+        mujoco.mj_multiRay(model, data, camera, (to_points / span[:, None]).ravel(), RAY_GROUPS, 1, exclude_body,
+                           cam_geom, cam_dist, None, len(span), float(span.max()) + 1e-3)
+        blocked = (cam_geom >= 0) & (cam_dist < span - 1e-4)
+        idx = np.flatnonzero(valid)
+        valid[idx[blocked]] = False
+    if rng is not None:
+        dist = dist + rng.normal(0.0, spec.noise_m, n) / np.maximum(rays_world @ R[:, 2], 1e-9)
+        points_world = origin + dist[:, None] * rays_world
+    points_world = np.where(valid[:, None], points_world, np.nan)
+    points_scanner = (points_world - origin) @ R
+    return Profile(points_scanner, points_world, valid, np.where(valid, geom, -1))
