@@ -119,9 +119,39 @@ def dataset(out: Path, scenes: tuple[Path, ...] = (Path("scenes/tube_butt_joint"
     print(f"wrote {sum(card['counts'].values())} samples to {out}: {card['counts']}")
 
 
+def validate_scan(path: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_joint"),
+                  standoff_m: float = 0.100, range_m: float = 0.050, line_length_m: float = 0.050,
+                  points_per_profile: int = 1280, seed: int = 0) -> None:
+    """Check a scan path (scan_path.json, from weldmap plan-scan or elsewhere) against a scene's true seam.
+
+    The scanner is placed at every pose (the robot parked) and ray-casts its profiles; the
+    coverage is the share of the scene's visible seam that passed through the laser line.
+
+    Args:
+        path: scan_path.json with poses T_marker_scanner in the marker (workpiece) frame.
+        scene: scene folder whose seam.csv is the truth.
+        standoff_m: scanner standoff.
+        range_m: measuring range around the standoff.
+        line_length_m: laser line length at the standoff.
+        points_per_profile: points per profile.
+        seed: seeds the sensor noise.
+    """
+    from cell.scan_validation import validate_scan as run_validation
+    from cell.scanner import ScannerSpec
+    from cell.scene import load_cell
+    from weldmap.scanplan import read_scan_path
+
+    spec = ScannerSpec(standoff_m=standoff_m, range_m=range_m, line_length_m=line_length_m,
+                       points_per_profile=points_per_profile)
+    result = run_validation(load_cell(scene), scene, read_scan_path(path), spec, rng=np.random.default_rng(seed))
+    print(f"{result.n_profiles} profiles ({result.n_empty_profiles} empty), {len(result.points_workpiece_m)} points; "
+          f"coverage of the visible seam {result.coverage:.3f}")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
-        tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset},
+        tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset,
+                                              "validate-scan": validate_scan},
                                              args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)

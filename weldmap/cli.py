@@ -173,6 +173,31 @@ def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["mode
     localize(out, capture=capture, overwrite=overwrite)
 
 
+def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = 0.100, line_length_m: float = 0.050,
+              speed_m_s: float = 0.02, tilt_deg: float = 0.0) -> None:
+    """Scanner poses along the run's seam map; writes RUN/scan_path.json and RUN/scan_path.csv.
+
+    Args:
+        run: run folder with seam.json.
+        standoff_m: scanner standoff (the seam at the middle of the measuring range).
+        line_length_m: laser line length at the standoff.
+        speed_m_s: constant scan speed along the seam.
+        tilt_deg: tilt of the laser about the seam's direction, away from the surface normal.
+    """
+    from weldmap.scanplan import ScanPlanOptions, write_scan_path
+    from weldmap.scanplan import plan_scan as run_planner
+    from weldmap.seam_map import read_seam_json
+
+    plan = run_planner(read_seam_json(Path(run) / "seam.json"),
+                       ScanPlanOptions(standoff_m=standoff_m, line_length_m=line_length_m, speed_m_s=speed_m_s,
+                                       tilt_deg=tilt_deg))
+    write_scan_path(plan, Path(run) / "scan_path.json", Path(run) / "scan_path.csv")
+    for warning in plan.warnings:
+        print(f"warning: {warning}")
+    print(f"{len(plan.segments)} segments, {sum(len(s.poses) for s in plan.segments)} poses, "
+          f"{plan.duration_s:.1f} s of scanning; wrote {Path(run) / 'scan_path.json'} and scan_path.csv")
+
+
 def budget(capture: tyro.conf.Positional[Path], run: tyro.conf.Positional[Path]) -> None:
     """Error budget: localize again with oracle poses, depth and masks swapped in one at a time.
 
@@ -191,7 +216,7 @@ def budget(capture: tyro.conf.Positional[Path], run: tyro.conf.Positional[Path])
 def main(argv: list[str] | None = None) -> int:
     try:
         tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "segment": segment, "localize": localize, "run": run,
-                                              "budget": budget, "train": train},
+                                              "budget": budget, "plan-scan": plan_scan, "train": train},
                                              args=argv, prog="weldmap")
     except WeldmapError as err:
         print(f"weldmap: error: {err}", file=sys.stderr)

@@ -71,5 +71,5 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, window_m: float, s
         height, normal = _fill(height, known), _fill(normal, known)
         height = median_filter(height, size=smooth_samples, mode="wrap" if seam.closed else "nearest")
         seams.append(SeamPolyline(P + height[:, None] * normal, seam.closed, seam.support_views, seam.agreement,
-                                  seam.spread_m))
+                                  seam.spread_m, normal))
     return SeamMap(tuple(seams), "hybrid", tuple(warnings))

@@ -7,7 +7,8 @@
                 "points_m": [[x, y, z], ...],          # ordered along the seam
                 "support_views": [...],               # views whose masks agree with the point
                 "agreement": [...],                   # support_views / views that see the point
-                "spread_m": [...]}],                  # RMS distance of the raw lifted points
+                "spread_m": [...],                    # RMS distance of the raw lifted points
+                "normals": [[nx, ny, nz], ...]}],     # surface normal at each point (optional)
      "warnings": [...]}
 
 ``seam.ply`` holds the same points as vertices (with their support and agreement) and the
@@ -27,13 +28,15 @@ from weldmap.errors import InputFileError
 
 @dataclass(frozen=True)
 class SeamPolyline:
-    """One seam: points_m (N, 3) ordered, in the marker frame; per-point confidences (N,)."""
+    """One seam: points_m (N, 3) ordered, in the marker frame; per-point confidences (N,);
+    normals (N, 3): unit surface normals facing away from the part, where the depth maps gave them."""
 
     points_m: np.ndarray
     closed: bool
     support_views: np.ndarray
     agreement: np.ndarray
     spread_m: np.ndarray
+    normals: np.ndarray | None = None
 
     @property
     def length_m(self) -> float:
@@ -58,7 +61,9 @@ def write_seam_json(seam_map: SeamMap, path: Path) -> None:
                       "points_m": np.round(s.points_m, 7).tolist(),
                       "support_views": s.support_views.astype(int).tolist(),
                       "agreement": np.round(s.agreement, 4).tolist(),
-                      "spread_m": np.round(s.spread_m, 7).tolist()} for i, s in enumerate(seam_map.seams)]}
+                      "spread_m": np.round(s.spread_m, 7).tolist(),
+                      **({"normals": np.round(s.normals, 6).tolist()} if s.normals is not None else {})}
+                     for i, s in enumerate(seam_map.seams)]}
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
 
 
@@ -75,7 +80,8 @@ def read_seam_json(path: Path) -> SeamMap:
             seams.append(SeamPolyline(pts, bool(entry["closed"]),
                                       np.asarray(entry.get("support_views", [0] * n), int),
                                       np.asarray(entry.get("agreement", [1.0] * n), float),
-                                      np.asarray(entry.get("spread_m", [0.0] * n), float)))
+                                      np.asarray(entry.get("spread_m", [0.0] * n), float),
+                                      np.asarray(entry["normals"], float).reshape(-1, 3) if "normals" in entry else None))
         return SeamMap(tuple(seams), str(doc.get("method", "unknown")), tuple(doc.get("warnings", ())))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
         raise InputFileError(f"{path} is not a seam map ({err}); see weldmap/seam_map.py for the format") from err

@@ -1,0 +1,87 @@
+"""Scan poses put the line across the seam at the standoff, and the files round-trip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from weldmap.errors import InputFileError
+from weldmap.scanplan import ScanPlanOptions, plan_scan, read_scan_path, write_scan_path
+from weldmap.seam_map import SeamMap, SeamPolyline
+
+
+def _arc_seam(normals: bool = True) -> SeamMap:
+    t = np.linspace(0, np.pi / 2, 200)
+    points = np.column_stack([0.1 * np.cos(t), 0.1 * np.sin(t), np.full_like(t, 0.02)])  # a quarter circle
+    n = len(points)
+    up = np.tile([0.0, 0.0, 1.0], (n, 1)) if normals else None
+    return SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 2e-4), up),), "hybrid")
+
+
+def test_every_pose_has_the_seam_at_the_standoff_in_the_middle_of_the_line():
+    options = ScanPlanOptions(spacing_m=0.002, run_out_m=0.0)
+    plan = plan_scan(_arc_seam(), options)
+    (segment,) = plan.segments
+    seam = _arc_seam().seams[0].points_m
+    for T in segment.poses[::10]:
+        R, origin = T[:3, :3], T[:3, 3]
+        assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
+        target = origin + options.standoff_m * R[:, 2]
+        assert np.min(np.linalg.norm(seam - target, axis=1)) < 4e-4  # on the seam: within half its 0.8 mm vertex spacing
+        assert np.allclose(R[:, 2], [0, 0, -1], atol=1e-9)  # looking down the normal
+        tangent = np.array([-target[1], target[0], 0.0])  # of the circle about z
+        assert abs(R[:, 0] @ tangent) < 2e-2 * np.linalg.norm(tangent)  # the line across the seam (1 deg)
+    # constant speed: time is arc length over speed
+    assert np.allclose(np.diff(segment.time_s), options.spacing_m / options.speed_m_s)
+    assert plan.duration_s == pytest.approx(0.1 * np.pi / 2 / options.speed_m_s, rel=0.01)
+    assert segment.approach[2, 3] == pytest.approx(segment.poses[0, 2, 3] + options.approach_m)
+
+
+def test_open_seams_are_scanned_a_run_out_beyond_their_ends():
+    options = ScanPlanOptions(spacing_m=0.001, run_out_m=0.008)
+    (segment,) = plan_scan(_arc_seam(), options).segments
+    start = segment.poses[0, :3, 3] + options.standoff_m * segment.poses[0, :3, 2]
+    assert np.allclose(start, [0.1, -0.008, 0.02], atol=1e-4)  # 8 mm before the seam's start, along its tangent
+    assert segment.arc_m[-1] == pytest.approx(0.1 * np.pi / 2 + 0.016, abs=0.002)
+
+
+def test_a_seam_without_normals_is_scanned_from_above_with_a_warning():
+    plan = plan_scan(_arc_seam(normals=False))
+    assert any("normals" in w for w in plan.warnings)
+    assert np.allclose(plan.segments[0].poses[:, :3, 2], [0, 0, -1], atol=1e-9)
+
+
+def test_a_line_too_short_for_the_bead_and_uncertainty_is_reported():
+    plan = plan_scan(_arc_seam(), ScanPlanOptions(line_length_m=0.01))
+    assert any("too short" in w for w in plan.warnings) and (plan.segments[0].lateral_margin_m < 0).all()
+
+
+def test_no_seams_is_refused_and_files_round_trip(tmp_path):
+    with pytest.raises(InputFileError, match="no seams"):
+        plan_scan(SeamMap((), "hybrid"))
+    plan = plan_scan(_arc_seam())
+    write_scan_path(plan, tmp_path / "scan_path.json", tmp_path / "scan_path.csv")
+    (poses,) = read_scan_path(tmp_path / "scan_path.json")
+    assert np.allclose(poses, plan.segments[0].poses, atol=1e-6)
+    rows = (tmp_path / "scan_path.csv").read_text().splitlines()
+    assert rows[0] == "segment,kind,time_s,x_m,y_m,z_m,qx,qy,qz,qw" and len(rows) == len(poses) + 3
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(InputFileError, match="bad.json"):
+        read_scan_path(tmp_path / "bad.json")
+
+
+def test_the_profiler_camera_stays_above_the_line_over_a_u_shaped_seam():
+    # up one wall, across the top, down the other: the camera (scanner +y) must never look from below
+    z = np.linspace(0.0, 0.05, 51)
+    y = np.linspace(0.05, -0.05, 101)
+    points = np.vstack([np.column_stack([np.zeros(51), np.full(51, 0.05), z]),
+                        np.column_stack([np.zeros(101), y, np.full(101, 0.05)])[1:],
+                        np.column_stack([np.zeros(51), np.full(51, -0.05), z[::-1]])[1:]])
+    normals = np.vstack([np.tile([0, 1.0, 0], (51, 1)), np.tile([0, 0, 1.0], (100, 1)), np.tile([0, -1.0, 0], (50, 1))])
+    n = len(points)
+    seam = SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 2e-4), normals),), "hybrid")
+    plan = plan_scan(seam, ScanPlanOptions(run_out_m=0.0))
+    assert len(plan.segments) == 2 and any("2 passes" in w for w in plan.warnings)
+    for segment in plan.segments:
+        assert (segment.poses[:, 2, 1] > -0.3).all()  # scanner y (towards its camera) never points down
+        assert np.allclose(np.linalg.det(segment.poses[:, :3, :3]), 1.0)

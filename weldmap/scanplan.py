@@ -1,0 +1,198 @@
+"""Scan path planning: laser-scanner poses along every seam of a seam map, robot-agnostic.
+
+Each pose puts the laser line across the seam, centred on it, with the seam at the middle of
+the measuring range (the standoff) and the laser looking along the surface normal (tilted
+about the seam's direction by ``tilt_deg`` when asked). The poses follow the seam at a
+constant scan speed, a pose every ``spacing_m``; an approach and a retract pose lie
+``approach_m`` out along the normal before the first and after the last. The line must reach
+past the bead and its toes on both sides by the seam's localization uncertainty; where it
+cannot, the stretch is listed. Scanner frame: z along the middle laser ray, x along the line,
+y = z x x (the side of the profiler's camera). Poses are T_marker_scanner (scanner to marker
+frame), metres.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from weldmap.errors import InputFileError
+from weldmap.seam_map import SeamMap
+
+UP = np.array([0.0, 0.0, 1.0])  # the marker frame's z: the table's normal, where a seam has no normals
+
+
+@dataclass(frozen=True)
+class ScanPlanOptions:
+    standoff_m: float = 0.100
+    line_length_m: float = 0.050
+    speed_m_s: float = 0.02
+    spacing_m: float = 0.001
+    approach_m: float = 0.05
+    tilt_deg: float = 0.0
+    bead_half_width_m: float = 0.006
+    """Half the width to cover across the seam: the bead and its toes."""
+    uncertainty_sigmas: float = 3.0
+    """The line is widened by this many times each point's localization spread."""
+    min_uncertainty_m: float = 0.0005
+    run_out_m: float = 0.008
+    """An open seam's pass starts and ends this far beyond its ends along its direction: where
+    localization stopped short (a seam fading into a corner or towards the table), the scan
+    still reaches the end."""
+
+
+@dataclass(frozen=True)
+class ScanSegment:
+    """Poses along one seam: T_marker_scanner (K, 4, 4), time_s (K,) from the segment's first
+    scanning pose, arc_m (K,) along the seam; approach and retract poses (4, 4)."""
+
+    seam_id: int
+    poses: np.ndarray
+    time_s: np.ndarray
+    arc_m: np.ndarray
+    approach: np.ndarray
+    retract: np.ndarray
+    lateral_margin_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class ScanPlan:
+    segments: tuple[ScanSegment, ...]
+    options: ScanPlanOptions
+    warnings: tuple[str, ...]
+
+    @property
+    def duration_s(self) -> float:
+        return float(sum(s.time_s[-1] for s in self.segments if len(s.time_s)))
+
+
+def _frames(points: np.ndarray, normals: np.ndarray, closed: bool, tilt_rad: float) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) scanner to marker: x across the seam, z against the normal."""
+    tangent = np.gradient(np.vstack([points[-1:], points, points[:1]]) if closed else points, axis=0)
+    tangent = tangent[1:-1] if closed else tangent
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+    n = normals - np.einsum("ij,ij->i", normals, tangent)[:, None] * tangent  # square to the seam
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    if tilt_rad:
+        n = Rotation.from_rotvec(tilt_rad * tangent).apply(n)
+    z = -n
+    x = np.cross(n, tangent)
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=2)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / max(float(np.linalg.norm(v)), 1e-12)
+
+
+def _camera_sides(y_axes: np.ndarray, steep: float = 0.3) -> np.ndarray:
+    """+1 where the scanner keeps its camera side, -1 where it turns half round to keep the
+    camera above the line; changes only where the seam clearly rises or falls (hysteresis)."""
+    side = np.ones(len(y_axes), int)
+    current = 1
+    for k, rise in enumerate(y_axes @ UP):
+        if abs(rise) > steep:
+            current = 1 if rise > 0 else -1
+        side[k] = current
+    return side
+
+
+def _resample(points: np.ndarray, closed: bool, spacing_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points every spacing_m along a polyline: (positions (K, 3), arc (K,), source segment index (K,))."""
+    pts = np.vstack([points, points[:1]]) if closed else points
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    arc = np.r_[0.0, np.cumsum(seg)]
+    s = np.arange(0.0, arc[-1] + 1e-12, spacing_m)
+    idx = np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(seg) - 1)
+    f = ((s - arc[idx]) / np.maximum(seg[idx], 1e-12))[:, None]
+    return pts[idx] * (1 - f) + pts[idx + 1] * f, s, idx
+
+
+def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions()) -> ScanPlan:
+    """Scanner poses along every seam of the map."""
+    warnings = []
+    if not seam_map.seams:
+        raise InputFileError("the seam map has no seams: nothing to scan (localize found no weld; see its warnings)")
+    segments = []
+    for seam_id, seam in enumerate(seam_map.seams):
+        if len(seam.points_m) < 2:
+            warnings.append(f"seam {seam_id} has fewer than 2 points: skipped")
+            continue
+        normals = seam.normals
+        if normals is None or not np.isfinite(normals).all():
+            warnings.append(f"seam {seam_id} has no surface normals (no depth maps): the scanner looks down the "
+                            "marker frame's z")
+            normals = np.tile(UP, (len(seam.points_m), 1))
+        polyline = seam.points_m
+        if not seam.closed and options.run_out_m > 0:
+            head = polyline[0] - options.run_out_m * _unit(polyline[min(3, len(polyline) - 1)] - polyline[0])
+            tail = polyline[-1] + options.run_out_m * _unit(polyline[-1] - polyline[max(-4, -len(polyline))])
+            polyline = np.vstack([head, polyline, tail])
+            normals = np.vstack([normals[:1], normals, normals[-1:]])
+        points, arc, idx = _resample(polyline, seam.closed, options.spacing_m)
+        normals_k = normals[np.clip(idx, 0, len(normals) - 1)]
+        R = _frames(points, normals_k, seam.closed, np.radians(options.tilt_deg))
+        # the profiler's camera sits along +-y, i.e. ahead of or behind the line; keep it on the
+        # upper side (where a seam runs down a wall, a camera below would look through the
+        # table) by turning the scanner half round, and start a new pass where that flips
+        side = _camera_sides(R[:, :, 1])
+        R[side < 0] *= np.array([-1.0, -1.0, 1.0])  # half round about z: x and y reversed
+        poses = np.tile(np.eye(4), (len(points), 1, 1))
+        poses[:, :3, :3] = R
+        poses[:, :3, 3] = points - options.standoff_m * R[:, :, 2]  # the seam at the standoff, along z
+        source = np.clip(idx - (0 if seam.closed or options.run_out_m <= 0 else 1), 0, len(seam.spread_m) - 1)
+        spread = np.maximum(seam.spread_m[source], options.min_uncertainty_m)
+        margin = 0.5 * options.line_length_m - options.bead_half_width_m - options.uncertainty_sigmas * spread
+        short = margin < 0
+        if short.any():
+            warnings.append(f"seam {seam_id}: over {short.mean() * 100:.0f}% of its length the line is too short "
+                            "to reach past the bead and the localization uncertainty; those stretches need a "
+                            "second pass or a longer line")
+        cuts = np.flatnonzero(np.diff(side) != 0) + 1
+        if len(cuts):
+            warnings.append(f"seam {seam_id} is scanned in {len(cuts) + 1} passes: the profiler's camera changes "
+                            "side where the seam turns from rising to falling")
+        for part in np.split(np.arange(len(points)), cuts):
+            approach, retract = poses[part[0]].copy(), poses[part[-1]].copy()
+            approach[:3, 3] += options.approach_m * -R[part[0], :, 2]
+            retract[:3, 3] += options.approach_m * -R[part[-1], :, 2]
+            a = arc[part] - arc[part[0]]
+            segments.append(ScanSegment(seam_id, poses[part], a / options.speed_m_s, arc[part], approach, retract,
+                                        margin[part]))
+    return ScanPlan(tuple(segments), options, tuple(warnings))
+
+
+def write_scan_path(plan: ScanPlan, json_path: Path, csv_path: Path) -> None:
+    """``scan_path.json`` (poses as matrices, with the options) and ``scan_path.csv`` (one row per
+    pose: segment, kind, time, position, quaternion xyzw), both in the marker frame."""
+    doc = {"frame": "marker", "units": "m, s", "convention": "T_marker_scanner: scanner (z along the laser, x "
+           "along the line) to the marker frame", "options": asdict(plan.options), "warnings": list(plan.warnings),
+           "duration_s": plan.duration_s, "segments": []}
+    rows = ["segment,kind,time_s,x_m,y_m,z_m,qx,qy,qz,qw"]
+    for k, seg in enumerate(plan.segments):
+        doc["segments"].append({"seam_id": seg.seam_id, "approach": seg.approach.round(7).tolist(),
+                                "retract": seg.retract.round(7).tolist(), "time_s": seg.time_s.round(5).tolist(),
+                                "arc_m": seg.arc_m.round(6).tolist(), "poses": seg.poses.round(7).tolist()})
+        entries = [("approach", 0.0, seg.approach)] + [("scan", t, T) for t, T in zip(seg.time_s, seg.poses)] + \
+            [("retract", float(seg.time_s[-1]), seg.retract)]
+        for kind, t, T in entries:
+            q = Rotation.from_matrix(T[:3, :3]).as_quat()
+            rows.append(f"{k},{kind},{t:.5f},{T[0, 3]:.7f},{T[1, 3]:.7f},{T[2, 3]:.7f},"
+                        f"{q[0]:.7f},{q[1]:.7f},{q[2]:.7f},{q[3]:.7f}")
+    Path(json_path).write_text(json.dumps(doc) + "\n")
+    Path(csv_path).write_text("\n".join(rows) + "\n")
+
+
+def read_scan_path(path: Path) -> list[np.ndarray]:
+    """The scanning poses (K, 4, 4) of every segment of a ``scan_path.json``."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(f"scan path {path} does not exist: run `weldmap plan-scan` first")
+    try:
+        return [np.asarray(seg["poses"], float).reshape(-1, 4, 4) for seg in json.loads(path.read_text())["segments"]]
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+        raise InputFileError(f"{path} is not a scan path ({err}); see weldmap/scanplan.py for the format") from err
