@@ -14,12 +14,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import numpy as np
 from scipy.spatial import cKDTree
 
 from cell.scanner import ScannerSpec, scan_profile
 from cell.scene import Cell
 from weldmap.ground_truth import read_seam_csv
+from weldmap.profiles import refine_seam
+from weldmap.seam_eval import densify
 
 
 @dataclass(frozen=True)
@@ -32,6 +35,9 @@ class ScanValidation:
     n_profiles: int
     n_empty_profiles: int
     points_workpiece_m: np.ndarray
+    refined_seam_m: np.ndarray
+    """(K, 3) the bead's seam point found in every profile, workpiece frame."""
+    refined_rmse_mm: float | None
 
 
 def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec: ScannerSpec,
@@ -40,7 +46,7 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
     data = cell.make_parked_data()
     T_world_wp = cell.T_world_workpiece(data)
     T_wp_world = np.linalg.inv(T_world_wp)
-    clouds, empty, n = [], 0, 0
+    clouds, profiles, empty, n = [], [], 0, 0
     for poses in segments:
         for T_marker_scanner in poses:
             profile = scan_profile(cell.model, data, T_world_wp @ T_marker_scanner, spec, rng)
@@ -50,8 +56,38 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
                 continue
             p = profile.points_world_m[profile.valid]
             clouds.append(p @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
+            profiles.append((profile.points_scanner_m, T_marker_scanner))
     points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     visible = truth.points_m[~truth.hidden]
     covered = cKDTree(points).query(visible)[0] <= tolerance_m if len(points) else np.zeros(len(visible), bool)
-    return ScanValidation(float(covered.mean()) if len(covered) else 0.0, covered, n, empty, points)
+    refined = refine_seam(profiles)
+    rmse = None
+    if len(refined):
+        dense = np.concatenate([densify(truth.seam(k), closed=False) for k in np.unique(truth.seam_id)])
+        rmse = float(np.sqrt(np.mean(cKDTree(dense).query(refined)[0] ** 2)) * 1000)
+    return ScanValidation(float(covered.mean()) if len(covered) else 0.0, covered, n, empty, points, refined, rmse)
+
+
+def full_scan_effort(cell: Cell, spec: ScannerSpec, speed_m_s: float, overlap: float = 0.1) -> tuple[float, float]:
+    """(area m^2, time s) of a raster scan of the whole part with the same scanner: every face a
+    scanner can reach (not facing the table, not inside a tube), in swaths of the line length
+    overlapping by ``overlap``, at the same speed; turnarounds not counted, so a lower bound."""
+    model, data = cell.model, cell.make_parked_data()
+    up = cell.T_world_workpiece(data)[:3, 2]
+    area = 0.0
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or not name.startswith("workpiece/") or \
+                any(k in name for k in ("marker_sheet", "weld", "inner", "collision")):
+            continue
+        m = model.geom_dataid[g]
+        verts = model.mesh_vert[model.mesh_vertadr[m]:model.mesh_vertadr[m] + model.mesh_vertnum[m]]
+        faces = model.mesh_face[model.mesh_faceadr[m]:model.mesh_faceadr[m] + model.mesh_facenum[m]]
+        a, b, c = (verts[faces[:, i]] for i in range(3))
+        # mesh vertices are in the geom's frame (MuJoCo may have turned a mesh to its principal axes)
+        cross = np.cross(b - a, c - a) @ data.geom_xmat[g].reshape(3, 3).T
+        facing_table = cross @ up / np.maximum(np.linalg.norm(cross, axis=1), 1e-15) < -0.7
+        area += 0.5 * float(np.linalg.norm(cross[~facing_table], axis=1).sum())
+    swath = spec.line_length_m * (1.0 - overlap)
+    return area, area / swath / speed_m_s

@@ -34,7 +34,7 @@ def test_ci_capture_is_a_readable_capture_folder(ci_capture):
     cap = read_capture(ci_capture)
     summary = json.loads((ci_capture / "capture.json").read_text())
     assert len(cap.images) == summary["n_views_captured"] >= 10
-    assert summary["n_views_planned"] == 14
+    assert 14 < summary["n_views_planned"] <= 28  # 14 orbit views, the reached ones with their stereo partners
     camera = cap.camera_of(cap.images[0])
     assert (camera.width_px, camera.height_px) == (960, 540) and any(camera.distortion)
     for image in cap.images:

@@ -1,0 +1,62 @@
+"""The bead's middle in laser profiles of butt and fillet welds, with noise and ripples."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from weldmap.profiles import find_bead, refine_seam
+
+
+def _profile(z_of_x, noise_m=1e-5, seed=0, standoff=0.1) -> np.ndarray:
+    x = np.linspace(-0.025, 0.025, 1280)
+    depth = standoff - z_of_x(x) + np.random.default_rng(seed).normal(0, noise_m, len(x))
+    return np.column_stack([x, np.zeros_like(x), depth])
+
+
+def _butt(centre_m=0.0008, crown_m=0.002, half_width_m=0.004, ripple_m=0.0):
+    def z(x):
+        xi = (x - centre_m) / half_width_m
+        inside = np.clip(1 - xi**2, 0, None)
+        # a ripple that is not symmetric about the middle moves the highest point off it
+        return crown_m * inside**0.6 + ripple_m * inside * np.cos(40 * xi + 1.0) + 0.001 * x
+    return z
+
+
+@pytest.mark.parametrize("ripple_m", [0.0, 0.00012])
+def test_butt_weld_middle_is_found_within_a_few_hundredths_of_a_millimetre(ripple_m):
+    bead = find_bead(_profile(_butt(ripple_m=ripple_m)))
+    assert bead is not None
+    assert bead.crown_scanner_m[0] == pytest.approx(0.0008, abs=6e-5 if ripple_m else 2e-5)
+    assert 0.0018 < bead.height_m < 0.0022
+    assert bead.toes_x_m[0] == pytest.approx(0.0008 - 0.004, abs=3e-4)
+    assert bead.toes_x_m[1] == pytest.approx(0.0008 + 0.004, abs=3e-4)
+
+
+def test_fillet_face_middle_is_found_between_two_plates():
+    # a 90 degree inside corner seen along its bisector: the plates are z = |x| (z towards the
+    # scanner); a bead with 6 mm legs fills it, its face the chord between the toes at
+    # (+-a, a), a = 6 mm / sqrt(2), bulging 0.8 mm
+    a = 0.006 / np.sqrt(2)
+
+    def z(x):
+        face = np.where(np.abs(x) < a, a + 0.0008 * np.clip(1 - (x / a) ** 2, 0, None) ** 0.6, -np.inf)
+        return np.maximum(np.abs(x), face)
+
+    bead = find_bead(_profile(z, noise_m=1e-5))
+    assert bead is not None and abs(bead.crown_scanner_m[0]) < 3e-5
+    assert bead.crown_scanner_m[2] == pytest.approx(0.1 - a - 0.0008, abs=3e-5)
+
+
+def test_flat_steel_and_one_sided_profiles_have_no_bead():
+    assert find_bead(_profile(lambda x: 0.001 * x)) is None
+    half = _profile(_butt())
+    half[half[:, 0] > 0.005] = np.nan  # the line runs off an edge on one side
+    assert find_bead(half) is None
+
+
+def test_refined_seam_is_in_the_marker_frame():
+    T = np.eye(4)
+    T[:3, 3] = [0.1, 0.2, 0.3]
+    (point,) = refine_seam([(_profile(_butt(), noise_m=0.0), T)])
+    assert np.allclose(point, [0.1 + 0.0008, 0.2, 0.3 + 0.1 - 0.002 - 0.001 * 0.0008], atol=2e-5)

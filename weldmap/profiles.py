@@ -1,0 +1,91 @@
+"""The bead in laser profiles, and the refined seam built from it.
+
+A profile is a line of points across the seam in the scanner frame (x along the line, z the
+depth). Either side of the bead the parent surfaces are fitted as lines (robustly, beyond
+``side_m`` from the line's middle, where the plan put the seam); each point's height is its
+distance above the lower of the two (towards the scanner). The seam point is the bead's
+middle: the height-weighted centre of the part of the bead standing above a third of its
+peak height (on a rippled bead the highest point wanders by a millimetre between ripples, the
+centre of the cross-section does not). For a butt weld that is the crown line; for a fillet,
+where the two lines are the two plates, the middle of the bead's face.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class BeadInProfile:
+    """crown_scanner_m: (3,) the seam point in the scanner frame; height_m: its height above
+    the parent surfaces; toes_x_m: (2,) where the height falls below toe_height_m either side."""
+
+    crown_scanner_m: np.ndarray
+    height_m: float
+    toes_x_m: np.ndarray
+
+
+def _robust_line(x: np.ndarray, z: np.ndarray, iterations: int = 3) -> np.ndarray | None:
+    """(slope, intercept) of z(x), refitted on the points within 3 MADs of the previous fit."""
+    keep = np.ones(len(x), bool)
+    coef = None
+    for _ in range(iterations):
+        if keep.sum() < 5:
+            return coef
+        coef = np.polyfit(x[keep], z[keep], 1)
+        r = z - np.polyval(coef, x)
+        mad = np.median(np.abs(r[keep])) + 1e-7
+        keep = np.abs(r) < 3 * 1.4826 * mad
+    return coef
+
+
+def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m: float = 0.0002,
+              min_height_m: float = 0.0003) -> BeadInProfile | None:
+    """The bead of one profile ((P, 3), NaN rows for missing points), or None when there is no
+    surface on both sides or nothing stands out of it."""
+    p = points_scanner_m[np.all(np.isfinite(points_scanner_m), axis=1)]
+    if len(p) < 20:
+        return None
+    x, z = p[:, 0], p[:, 2]
+    left, right = _robust_line(x[x < -side_m], z[x < -side_m]), _robust_line(x[x > side_m], z[x > side_m])
+    if left is None or right is None:
+        return None
+    # height towards the scanner (smaller depth) above each side's line, measured square to it
+    h_left = (np.polyval(left, x) - z) / np.sqrt(1 + left[0] ** 2)
+    h_right = (np.polyval(right, x) - z) / np.sqrt(1 + right[0] ** 2)
+    height = np.minimum(h_left, h_right)
+    middle = np.abs(x) < side_m
+    if not middle.any() or height[middle].max() < min_height_m:
+        return None
+    order = np.argsort(x)
+    x, z, height, p = x[order], z[order], height[order], p[order]
+    middle = np.abs(x) < side_m
+    k = np.flatnonzero(middle)[np.argmax(height[middle])]
+    # the contiguous run of samples around the peak standing above a third of its height
+    above = height > height[k] / 3.0
+    lo, hi = k, k
+    while lo > 0 and above[lo - 1]:
+        lo -= 1
+    while hi < len(x) - 1 and above[hi + 1]:
+        hi += 1
+    w = height[lo:hi + 1]
+    x_peak = float((x[lo:hi + 1] * w).sum() / w.sum())
+    crown = np.array([x_peak, np.interp(x_peak, x, p[:, 1]), np.interp(x_peak, x, z)])
+    # the toes: the first samples out from the peak that are back down on the parent surface
+    below = np.flatnonzero(height < toe_height_m)
+    left, right = below[below < k], below[below > k]
+    toes = np.array([x[left[-1]] if len(left) else np.nan, x[right[0]] if len(right) else np.nan])
+    return BeadInProfile(crown, float(np.interp(x_peak, x, height)), toes)
+
+
+def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
+    pairs in scanning order; profiles without a bead are skipped."""
+    out = []
+    for points_scanner, T in profiles:
+        bead = find_bead(points_scanner)
+        if bead is not None:
+            out.append(T[:3, :3] @ bead.crown_scanner_m + T[:3, 3])
+    return np.array(out).reshape(-1, 3)
