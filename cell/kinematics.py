@@ -13,6 +13,7 @@ import pinocchio as pin
 from cell.camera_tool import OPTICAL_SITE, attach_camera_tool
 from cell.errors import NameNotFoundError
 from cell.names import id_of
+from cell.scanner_tool import SCANNER_SITE, attach_scanner_tool
 from cell.scene import Cell
 from cell.transforms import make_T
 
@@ -21,6 +22,8 @@ def _arm_with_tool_mjcf(cell: Cell) -> str:
     """MJCF text of the robot alone with the cell's camera tool attached, in the robot's base frame."""
     spec = mujoco.MjSpec.from_file(str(cell.robot.mjcf))
     attach_camera_tool(spec, cell.robot.flange_site, cell.camera, where=str(cell.robot.mjcf))
+    if cell.scanner is not None:
+        attach_scanner_tool(spec, cell.robot.flange_site, cell.scanner, where=str(cell.robot.mjcf))
     spec.compile()
     return spec.to_xml()
 
@@ -48,6 +51,8 @@ class ArmKinematics:
         data = model.createData()
         q_indices = np.array([model.joints[model.getJointId(j)].idx_q for j in cell.robot.joints])
         frames = {"flange": cell.robot.flange_site, "camera": OPTICAL_SITE}
+        if cell.scanner is not None:
+            frames["scanner"] = SCANNER_SITE
         frame_ids = {}
         for key, name in frames.items():
             if not model.existFrame(name):

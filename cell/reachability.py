@@ -11,7 +11,7 @@ from cell.ik import IKOptions, solve_ik_all
 from cell.kinematics import ArmKinematics
 from cell.scene import Cell
 
-TOOL_BODY_PREFIX = "camera_tool/"
+TOOL_BODY_PREFIXES = ("camera_tool/", "scanner_tool/")  # the tools on the flange move with the arm
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class ReachChecker:
         self.data = mujoco.MjData(cell.model)
         model = cell.model
         # moving parts of the arm and tool; the base is welded to the world and never moves
-        own = {i for i in range(model.nbody) if model.body(i).name.startswith((cell.robot_prefix, TOOL_BODY_PREFIX))
+        own = {i for i in range(model.nbody) if model.body(i).name.startswith((cell.robot_prefix, *TOOL_BODY_PREFIXES))
                and model.body_weldid[i] != 0}
         collides = [i for i in range(model.ngeom) if model.geom_contype[i] or model.geom_conaffinity[i]]
         excluded = {frozenset((int(s >> 16), int(s & 0xFFFF))) for s in model.exclude_signature}

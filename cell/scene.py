@@ -13,6 +13,8 @@ from cell.camera_tool import CAMERA_NAME, OPTICAL_SITE, CameraSpec, add_free_cam
 from cell.errors import SceneError
 from cell.names import id_of, names_of
 from cell.robot import ROBOTS_DIR, RobotDescription
+from cell.scanner import ScannerSpec
+from cell.scanner_tool import attach_scanner_tool
 
 SCENE_FILES = ("scene.xml", "workpiece.xml", "seam.csv", "markers.json")
 ROBOT_TEXT = "cell/robot"  # <custom><text name="cell/robot" data="FOLDER"/> names the robot under robots/
@@ -52,6 +54,8 @@ class Cell:
     robot: RobotDescription
     camera: CameraSpec
     robot_prefix: str
+    scanner: ScannerSpec | None = None
+    """The laser scanner on the flange beside the camera, when the cell carries one."""
     qpos_indices: np.ndarray = field(init=False)
     dof_indices: np.ndarray = field(init=False)
     actuator_ids: np.ndarray = field(init=False)
@@ -152,8 +156,9 @@ def _load_spec(path: Path) -> mujoco.MjSpec:
 
 
 def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec(),
-              edit: Callable[[mujoco.MjSpec], None] | None = None) -> Cell:
-    """Compile the scene with its robot, the camera tool on the flange and a free world camera.
+              edit: Callable[[mujoco.MjSpec], None] | None = None, scanner: ScannerSpec | None = None) -> Cell:
+    """Compile the scene with its robot, the camera tool on the flange and a free world camera;
+    with ``scanner``, the laser scanner tool beside the camera as well.
 
     edit, if given, changes the scene's spec before anything is attached (e.g. moves the
     robot's mount frame for a layout study).
@@ -166,6 +171,8 @@ def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec(),
     robot = _robot_of(spec, scene_xml)
     prefix = robot.name + "/"  # scene.xml attaches the robot with its name as prefix
     attach_camera_tool(spec, prefix + robot.flange_site, camera, where=str(scene_xml))
+    if scanner is not None:
+        attach_scanner_tool(spec, prefix + robot.flange_site, scanner, where=str(scene_xml))
     add_free_camera(spec, camera)
     # the offscreen buffer must hold the camera's image
     spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, camera.width_px)
@@ -174,4 +181,5 @@ def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec(),
         model = spec.compile()
     except ValueError as err:
         raise SceneError(f"{scene_xml} does not compile with the camera tool attached: {err}") from err
-    return Cell(scene_dir=scene_dir, spec=spec, model=model, robot=robot, camera=camera, robot_prefix=prefix)
+    return Cell(scene_dir=scene_dir, spec=spec, model=model, robot=robot, camera=camera, robot_prefix=prefix,
+                scanner=scanner)

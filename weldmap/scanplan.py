@@ -42,7 +42,13 @@ class ScanPlanOptions:
     run_out_m: float = 0.008
     """An open seam's pass starts and ends this far beyond its ends along its direction: where
     localization stopped short (a seam fading into a corner or towards the table), the scan
-    still reaches the end."""
+    still reaches the end. Never below ``min_target_height_m`` above the table."""
+    min_target_height_m: float = 0.002
+    scanner_height_m: float = 0.06
+    """The scanner's origin stays this high above the table (the marker frame's z = 0): where
+    looking along the normal would put it lower (a seam low on a wall), the laser is tilted
+    about the seam's direction towards the table's normal, up to max_tilt_deg."""
+    max_tilt_deg: float = 60.0
 
 
 @dataclass(frozen=True)
@@ -83,6 +89,47 @@ def _frames(points: np.ndarray, normals: np.ndarray, closed: bool, tilt_rad: flo
     x = np.cross(n, tangent)
     y = np.cross(z, x)
     return np.stack([x, y, z], axis=2)
+
+
+def _run_out(end: np.ndarray, inner: np.ndarray, options: ScanPlanOptions) -> np.ndarray:
+    """The point run_out_m beyond a seam's end along its direction, stopped above the table."""
+    direction = _unit(end - inner)
+    length = options.run_out_m
+    if direction[2] < 0:  # heading down: stop min_target_height_m above the table
+        length = min(length, max(end[2] - options.min_target_height_m, 0.0) / -direction[2])
+    return end + length * direction
+
+
+def _keep_above_table(points: np.ndarray, R: np.ndarray, options: ScanPlanOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Tilt each frame about its x (the line: the laser then looks along the seam, as onto a
+    seam running down a wall) or its y (the seam's direction: it looks across, as onto a seam
+    along a wall), whichever needs the smaller angle, until the scanner origin, standoff_m back
+    along the laser through the seam point, is scanner_height_m above the table; (frames, tilted)."""
+    R = R.copy()
+    tilted = np.zeros(len(R), bool)
+    angles = np.radians(np.arange(2.0, options.max_tilt_deg + 1e-9, 2.0))
+    for k in range(len(R)):
+        def turned(axis: int, angle: float) -> np.ndarray:
+            return Rotation.from_rotvec(angle * R[k][:, axis]).as_matrix() @ R[k]
+
+        def height(Rk: np.ndarray) -> float:
+            return float(points[k, 2] - options.standoff_m * Rk[2, 2])
+
+        if height(R[k]) >= options.scanner_height_m:
+            continue
+        best = None
+        for angle in angles:  # smallest tilt first, either axis, either sense
+            for axis in (0, 1):
+                for signed in (angle, -angle):
+                    if best is None and height(turned(axis, signed)) >= options.scanner_height_m:
+                        best = turned(axis, signed)
+            if best is not None:
+                break
+        if best is None:
+            best = max((turned(a, sg * angles[-1]) for a in (0, 1) for sg in (1, -1)), key=height)
+        R[k] = best
+        tilted[k] = True
+    return R, tilted
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -129,13 +176,18 @@ def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions()) -
             normals = np.tile(UP, (len(seam.points_m), 1))
         polyline = seam.points_m
         if not seam.closed and options.run_out_m > 0:
-            head = polyline[0] - options.run_out_m * _unit(polyline[min(3, len(polyline) - 1)] - polyline[0])
-            tail = polyline[-1] + options.run_out_m * _unit(polyline[-1] - polyline[max(-4, -len(polyline))])
+            head = _run_out(polyline[0], polyline[min(3, len(polyline) - 1)], options)
+            tail = _run_out(polyline[-1], polyline[max(-4, -len(polyline))], options)
             polyline = np.vstack([head, polyline, tail])
             normals = np.vstack([normals[:1], normals, normals[-1:]])
         points, arc, idx = _resample(polyline, seam.closed, options.spacing_m)
         normals_k = normals[np.clip(idx, 0, len(normals) - 1)]
         R = _frames(points, normals_k, seam.closed, np.radians(options.tilt_deg))
+        R, tilted = _keep_above_table(points, R, options)
+        if tilted.any():
+            warnings.append(f"seam {seam_id}: over {tilted.mean() * 100:.0f}% of its length the laser is tilted "
+                            f"towards the table's normal to keep the scanner {options.scanner_height_m * 1000:.0f} mm "
+                            "above the table")
         # the profiler's camera sits along +-y, i.e. ahead of or behind the line; keep it on the
         # upper side (where a seam runs down a wall, a camera below would look through the
         # table) by turning the scanner half round, and start a new pass where that flips

@@ -81,3 +81,27 @@ def test_a_wall_that_hides_the_line_from_the_camera_leaves_no_points():
 def test_impossible_scanner_specs_are_refused(bad):
     with pytest.raises(CellError):
         ScannerSpec(**bad)
+
+
+def test_scanner_tool_frame_agrees_between_mujoco_and_pinocchio():
+    from cell.kinematics import ArmKinematics
+    from cell.scanner_tool import SCANNER_SITE
+    from cell.scene import load_cell
+
+    from ..conftest import DEFAULT_SCENE
+
+    cell = load_cell(DEFAULT_SCENE, scanner=SPEC)
+    kin = ArmKinematics.from_cell(cell)
+    data = cell.make_data()
+    rng = np.random.default_rng(3)
+    lower, upper = cell.joint_limits()
+    for _ in range(5):
+        q = rng.uniform(lower, upper)
+        data.qpos[cell.qpos_indices] = q
+        mujoco.mj_kinematics(cell.model, data)
+        T = kin.forward(q, "scanner")
+        site = data.site(SCANNER_SITE)
+        assert np.allclose(T[:3, 3], site.xpos, atol=1e-9) and np.allclose(T[:3, :3], site.xmat.reshape(3, 3), atol=1e-9)
+    # the scanner looks where the flange points, its line square to the camera bracket's arm
+    flange = kin.forward(q, "flange")
+    assert np.allclose(T[:3, 2], flange[:3, 2], atol=1e-9) and np.allclose(T[:3, 0], flange[:3, 1], atol=1e-9)

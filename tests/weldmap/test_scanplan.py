@@ -85,3 +85,21 @@ def test_the_profiler_camera_stays_above_the_line_over_a_u_shaped_seam():
     for segment in plan.segments:
         assert (segment.poses[:, 2, 1] > -0.3).all()  # scanner y (towards its camera) never points down
         assert np.allclose(np.linalg.det(segment.poses[:, :3, :3]), 1.0)
+
+
+def test_a_seam_low_on_a_wall_is_scanned_from_above_the_table():
+    # a vertical seam on a wall facing +y, from 3 mm to 50 mm above the table
+    z = np.linspace(0.003, 0.05, 48)
+    points = np.column_stack([np.zeros_like(z), np.full_like(z, 0.05), z])
+    n = len(points)
+    seam = SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 2e-4),
+                                 np.tile([0.0, 1.0, 0.0], (n, 1))),), "hybrid")
+    options = ScanPlanOptions(scanner_height_m=0.06, run_out_m=0.008)
+    plan = plan_scan(seam, options)
+    assert any("tilted" in w for w in plan.warnings)
+    for segment in plan.segments:
+        origins = segment.poses[:, :3, 3]
+        targets = origins + options.standoff_m * segment.poses[:, :3, 2]
+        assert (origins[:, 2] >= options.scanner_height_m - 1e-9).all()
+        assert targets[:, 2].min() >= options.min_target_height_m - 1e-9  # the run-out stops above the table
+        assert np.abs(targets[:, 1] - 0.05).max() < 1e-9  # still aimed at the seam on the wall
