@@ -80,12 +80,17 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     return BeadInProfile(crown, float(np.interp(x_peak, x, height)), toes)
 
 
-def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
-    pairs in scanning order; profiles without a bead are skipped."""
-    out = []
-    for points_scanner, T in profiles:
-        bead = find_bead(points_scanner)
-        if bead is not None:
-            out.append(T[:3, :3] @ bead.crown_scanner_m + T[:3, 3])
+    pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
+    (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it:
+    there the line crossed something else (a corner, the table) along with the bead."""
+    beads = [(find_bead(points_scanner), T) for points_scanner, T in profiles]
+    beads = [(b, T) for b, T in beads if b is not None]
+    if not beads:
+        return np.zeros((0, 3))
+    widths = np.array([b.toes_x_m[1] - b.toes_x_m[0] for b, _ in beads])
+    typical = np.nanmedian(widths) if np.isfinite(widths).any() else np.nan
+    out = [T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for (b, T), w in zip(beads, widths)
+           if not np.isfinite(typical) or (np.isfinite(w) and abs(w - typical) <= width_tolerance * typical)]
     return np.array(out).reshape(-1, 3)

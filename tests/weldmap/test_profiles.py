@@ -60,3 +60,11 @@ def test_refined_seam_is_in_the_marker_frame():
     T[:3, 3] = [0.1, 0.2, 0.3]
     (point,) = refine_seam([(_profile(_butt(), noise_m=0.0), T)])
     assert np.allclose(point, [0.1 + 0.0008, 0.2, 0.3 + 0.1 - 0.002 - 0.001 * 0.0008], atol=2e-5)
+
+
+def test_a_profile_whose_bead_is_far_wider_than_the_others_is_left_out():
+    T = np.eye(4)
+    normal = [(_profile(_butt(), seed=k), T) for k in range(5)]
+    odd = (_profile(_butt(half_width_m=0.006, centre_m=-0.002), seed=9), T)  # 12 mm toe to toe, not 8
+    refined = refine_seam(normal + [odd])
+    assert len(refined) == 5 and np.allclose(refined[:, 0], 0.0008, atol=3e-5)
