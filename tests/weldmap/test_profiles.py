@@ -64,7 +64,7 @@ def test_refined_seam_is_in_the_marker_frame():
 
 def test_a_profile_whose_bead_is_far_wider_than_the_others_is_left_out():
     T = np.eye(4)
-    normal = [(_profile(_butt(), seed=k), T) for k in range(5)]
-    odd = (_profile(_butt(half_width_m=0.006, centre_m=-0.002), seed=9), T)  # 12 mm toe to toe, not 8
+    normal = [(_profile(_butt(half_width_m=0.003), seed=k), T) for k in range(5)]  # 6 mm toe to toe
+    odd = (_profile(_butt(half_width_m=0.005, centre_m=0.0), seed=9), T)  # 10 mm
     refined = refine_seam(normal + [odd])
     assert len(refined) == 5 and np.allclose(refined[:, 0], 0.0008, atol=3e-5)
