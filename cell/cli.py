@@ -161,10 +161,43 @@ def validate_scan(path: tyro.conf.Positional[Path], scene: Path = Path("scenes/t
           f"same scanner and speed: effort ratio {duration / full_s:.3f}")
 
 
+def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_joint"),
+                    out: Path | None = None) -> None:
+    """Write a URScript program (movej/movel) that runs a scan path on the scene's UR robot.
+
+    Args:
+        path: scan_path.json (poses in the marker frame, which is the scene's workpiece frame).
+        scene: scene folder: where the robot's base is against the workpiece.
+        out: script file (default: scan_path.script beside the path).
+    """
+    from cell.kinematics import ArmKinematics
+    from cell.scanner import ScannerSpec
+    from cell.scene import load_cell
+    from cell.urscript import check_urscript, scan_program
+
+    doc = json.loads(Path(path).read_text())
+    cell = load_cell(scene, scanner=ScannerSpec())
+    kin = ArmKinematics.from_cell(cell)
+    data = cell.make_data()
+    q = data.qpos[cell.qpos_indices].copy()
+    T_flange_scanner = np.linalg.inv(kin.forward(q, "flange")) @ kin.forward(q, "scanner")
+    T_base_marker = np.linalg.inv(kin.T_world_base) @ cell.T_world_workpiece(data)
+    passes = [(np.asarray(seg["approach"]), np.asarray(seg["poses"]).reshape(-1, 4, 4), np.asarray(seg["retract"]))
+              for seg in doc["segments"]]
+    text = scan_program(passes, T_base_marker, T_flange_scanner, float(doc["options"]["speed_m_s"]))
+    problems = check_urscript(text)
+    if problems:
+        raise CellError("the generated URScript fails its check: " + "; ".join(problems[:5]))
+    target = out or Path(path).with_name("scan_path.script")
+    target.write_text(text)
+    print(f"wrote {target}: {len(passes)} passes, {sum(len(p[1]) for p in passes)} movel poses; not yet checked "
+          "against the robot's reach (run the scan in the twin for that)")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset,
-                                              "validate-scan": validate_scan},
+                                              "validate-scan": validate_scan, "export-urscript": export_urscript},
                                              args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)
