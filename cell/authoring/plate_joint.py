@@ -22,15 +22,14 @@ from typing import Literal
 
 import mujoco
 import numpy as np
-from PIL import Image
 from scipy import ndimage
 
 from cell import textures
+from cell.authoring.part_builder import PartBuilder
 from cell.authoring.table import TableTopSpec, write_table_top
 from cell.authoring.tube_butt_joint import write_seam_csv
-from cell.markers import MarkerSheet, sheet_mesh
-from cell.meshio import TexturedMesh, grid_faces, write_obj
-from weldmap.markers import MarkerLayout
+from cell.markers import MarkerSheet
+from cell.meshio import TexturedMesh, grid_faces
 
 
 @dataclass(frozen=True)
@@ -239,42 +238,24 @@ def write_seam_prior(spec: PlateJointSpec, fillets: list[Fillet], path: Path, sp
 def generate(spec: PlateJointSpec, out_dir: Path) -> None:
     """Write the part files of the scene folder ``out_dir``."""
     rng = np.random.default_rng(spec.seed)
-    assets = out_dir / "assets"
-    assets.mkdir(parents=True, exist_ok=True)
     plates, fillets = layout(spec)
     beads = [build_fillet(spec, f, rng) for f in fillets]
     toes = [np.concatenate([b.surface_m[:, 0], b.surface_m[:, -1]]) for b in beads]
 
-    ws = mujoco.MjSpec()
-    ws.modelname = spec.kind
-    ws.compiler.degree = False
-    ws.meshdir = "assets"
-    ws.texturedir = "assets"
-    body = ws.worldbody.add_body(name="workpiece")
-
-    def add_textured_geom(name: str, mesh: TexturedMesh, image: np.ndarray, specular: float, shininess: float,
-                          closed: bool) -> None:
-        write_obj(mesh, assets / f"{name}.obj")
-        Image.fromarray(image).save(assets / f"{name}.png", optimize=True)
-        mesh_spec = ws.add_mesh(name=name, file=f"{name}.obj")
-        if not closed:
-            mesh_spec.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
-        ws.add_texture(name=name, type=mujoco.mjtTexture.mjTEXTURE_2D, file=f"{name}.png")
-        mat = ws.add_material(name=name, specular=specular, shininess=shininess)
-        mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
-        geom = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, material=name)
-        geom.contype = geom.conaffinity = 0
+    part = PartBuilder(spec.kind, out_dir)
 
     for plate in plates:
         for face, (mesh, origin, u, v) in plate_faces(plate).items():
             # faces resting on the table are never seen: a quarter of the texels is plenty
             density = spec.plate_texels_per_m / (4 if face == "bottom" else 1)
             image = face_texture(origin, u, v, toes, spec, rng, density)
-            add_textured_geom(f"{plate.name}_{face}", mesh, image, specular=0.7, shininess=0.45, closed=False)
+            part.add_textured_geom(f"{plate.name}_{face}", mesh, image, specular=0.7, shininess=0.45, collide=False,
+                                   closed=False)
         # collisions against one box per plate (the textured quads are visual only)
         centre = [0.5 * (a + b) for a, b in (plate.x_m, plate.y_m, plate.z_m)]
         half = [0.5 * (b - a) for a, b in (plate.x_m, plate.y_m, plate.z_m)]
-        box = body.add_geom(name=f"{plate.name}_collision", type=mujoco.mjtGeom.mjGEOM_BOX, pos=centre, size=half)
+        box = part.body.add_geom(name=f"{plate.name}_collision", type=mujoco.mjtGeom.mjGEOM_BOX, pos=centre,
+                                 size=half)
         box.group = 3
         box.rgba = [0.5, 0.5, 0.5, 0.0]
 
@@ -284,26 +265,18 @@ def generate(spec: PlateJointSpec, out_dir: Path) -> None:
         cols = int(len(bead.crown_m) * spec.seam_spacing_m * spec.bead_texels_per_m)
         rows_tex = int(spec.leg_m * 1.6 * spec.bead_texels_per_m)
         phase_img = ndimage.zoom(phase, (rows_tex / phase.shape[0], cols / phase.shape[1]), order=1)
-        add_textured_geom(f"weld_bead_{k}", fillet_mesh(bead), np.flipud(textures.weld_bead(phase_img.shape, rng,
-                                                                                           phase_img)),
-                          specular=1.0, shininess=0.8, closed=True)
+        part.add_textured_geom(f"weld_bead_{k}", fillet_mesh(bead),
+                               np.flipud(textures.weld_bead(phase_img.shape, rng, phase_img)), specular=1.0,
+                               shininess=0.8, collide=False)
         rows.append(np.column_stack([np.full(len(bead.crown_m), k), bead.crown_m, np.zeros(len(bead.crown_m))]))
 
-    tags: list = []
     y_lo, y_hi = min(p.y_m[0] for p in plates), max(p.y_m[1] for p in plates)
-    for label, y_side, sign, first_id in (("a", y_lo, -1.0, 0), ("b", y_hi, 1.0, 15)):
-        centre_y = y_side + sign * (0.5 * MarkerSheet("probe", 0).size_m[1] + spec.sheet_gap_m)
-        sheet = MarkerSheet(name=f"marker_sheet_{label}", first_id=first_id, center_m=(0.0, centre_y),
-                            seed=spec.seed + first_id)
-        add_textured_geom(sheet.name, sheet_mesh(sheet), sheet.image(), specular=0.1, shininess=0.1, closed=True)
-        tags.extend(sheet.tags())
-    MarkerLayout(family="tag36h11", frame="workpiece", tags=tuple(tags)).to_json(out_dir / "markers.json")
+    half_sheet = 0.5 * MarkerSheet("probe", 0).size_m[1]
+    part.add_marker_sheets((y_lo - half_sheet - spec.sheet_gap_m, y_hi + half_sheet + spec.sheet_gap_m), spec.seed)
 
     write_seam_csv(np.concatenate(rows), out_dir / "seam.csv")
     write_seam_prior(spec, fillets, out_dir / "seam_prior.json")
-    ws.modelfiledir = str(out_dir.resolve())
-    ws.compile()  # fails here, not in a later user's scene, if a generated part is broken
-    (out_dir / "workpiece.xml").write_text(ws.to_xml())
+    part.write()
 
 
 def main() -> None:

@@ -15,17 +15,14 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
 import numpy as np
-from PIL import Image
 from scipy import ndimage
 
 from cell import textures
-from cell.markers import MarkerSheet, sheet_mesh
-from cell.meshio import TexturedMesh, grid_faces, write_obj
+from cell.authoring.part_builder import PartBuilder
 from cell.authoring.rounded_rectangle import RoundedRectangle
 from cell.authoring.table import TableTopSpec, write_table_top
-from weldmap.markers import MarkerLayout
+from cell.meshio import TexturedMesh, grid_faces
 
 
 @dataclass(frozen=True)
@@ -241,8 +238,6 @@ def write_seam_prior(contour: RoundedRectangle, center_z_m: float, path: Path, s
 def generate(spec: TubeButtJointSpec, out_dir: Path) -> None:
     """Write the part files of the scene folder ``out_dir``."""
     rng = np.random.default_rng(spec.seed)
-    assets = out_dir / "assets"
-    assets.mkdir(parents=True, exist_ok=True)
     contour = RoundedRectangle(0.5 * spec.tube_width_m, 0.5 * spec.tube_height_m, spec.corner_radius_m)
 
     # the tube rests on its bottom bead: a first pass about the axis tells how far the bead reaches down
@@ -250,34 +245,16 @@ def generate(spec: TubeButtJointSpec, out_dir: Path) -> None:
     center_z = -float(probe.surface_m[..., 2].min())
     bead = build_bead(spec, contour, center_z, np.random.default_rng(spec.seed))
 
-    ws = mujoco.MjSpec()
-    ws.modelname = "tube_butt_joint"
-    ws.compiler.degree = False
-    ws.meshdir = "assets"
-    ws.texturedir = "assets"
-    body = ws.worldbody.add_body(name="workpiece")
-
-    def add_textured_geom(name: str, mesh: TexturedMesh, image: np.ndarray, specular: float,
-                          shininess: float, collide: bool, closed: bool = True) -> None:
-        write_obj(mesh, assets / f"{name}.obj")
-        Image.fromarray(image).save(assets / f"{name}.png", optimize=True)
-        mesh_spec = ws.add_mesh(name=name, file=f"{name}.obj")
-        if not closed:
-            mesh_spec.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
-        ws.add_texture(name=name, type=mujoco.mjtTexture.mjTEXTURE_2D, file=f"{name}.png")
-        mat = ws.add_material(name=name, specular=specular, shininess=shininess)
-        mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
-        geom = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, material=name)
-        geom.contype = geom.conaffinity = 1 if collide else 0
+    part = PartBuilder("tube_butt_joint", out_dir)
 
     half = spec.section_length_m
     for label, x0, x1 in (("a", -half, 0.0), ("b", 0.0, half)):
         meshes = tube_mesh(contour, spec.wall_m, x0, x1, center_z)
         images = tube_textures(contour, spec, joint_at_x1=(label == "a"), rng=rng)
-        for part, mesh in meshes.items():
+        for face, mesh in meshes.items():
             # mill scale is a dull oxide but still throws broad highlights; bare patches are in the texture
-            add_textured_geom(f"tube_{label}_{part}", mesh, images[part], specular=0.7, shininess=0.45,
-                              collide=part == "outer", closed=False)
+            part.add_textured_geom(f"tube_{label}_{face}", mesh, images[face], specular=0.7, shininess=0.45,
+                                   collide=face == "outer", closed=False)
 
     n_s, n_u = bead.across_m.shape
     phase_tex = np.concatenate([bead.ripple_phase, bead.ripple_phase[:1]]).T  # rows across, columns along
@@ -286,23 +263,14 @@ def generate(spec: TubeButtJointSpec, out_dir: Path) -> None:
     phase_img = ndimage.zoom(phase_tex, (rows_tex / phase_tex.shape[0], cols / phase_tex.shape[1]), order=1)
     bead_img = textures.weld_bead(phase_img.shape, rng, phase_img)
     # weld metal is bright and specular: the reflections that make real weld segmentation hard
-    add_textured_geom("weld_bead", bead_mesh(bead), np.flipud(bead_img), specular=1.0, shininess=0.8,
-                      collide=False)
+    part.add_textured_geom("weld_bead", bead_mesh(bead), np.flipud(bead_img), specular=1.0, shininess=0.8,
+                           collide=False)
 
-    tags: list = []
-    for label, sign, first_id in (("a", -1.0, 0), ("b", 1.0, 15)):
-        sheet = MarkerSheet(name=f"marker_sheet_{label}", first_id=first_id,
-                            center_m=(0.0, sign * spec.sheet_offset_y_m), seed=spec.seed + first_id)
-        add_textured_geom(sheet.name, sheet_mesh(sheet), sheet.image(), specular=0.1, shininess=0.1,
-                          collide=True)
-        tags.extend(sheet.tags())
-    MarkerLayout(family="tag36h11", frame="workpiece", tags=tuple(tags)).to_json(out_dir / "markers.json")
+    part.add_marker_sheets((-spec.sheet_offset_y_m, spec.sheet_offset_y_m), spec.seed)
 
     write_seam_csv(seam_table(bead), out_dir / "seam.csv")
     write_seam_prior(contour, center_z, out_dir / "seam_prior.json")
-    ws.modelfiledir = str(out_dir.resolve())
-    ws.compile()  # fails here, not in a later user's scene, if a generated part is broken
-    (out_dir / "workpiece.xml").write_text(ws.to_xml())
+    part.write()
 
 
 def main() -> None:

@@ -70,8 +70,8 @@
       <geom name="plate_web_collision" size="0.15 0.004 0.035" pos="0 0 0.043" type="box" group="3" rgba="0.5 0.5 0.5 0"/>
       <geom name="weld_bead_0" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" material="weld_bead_0" mesh="weld_bead_0"/>
       <geom name="weld_bead_1" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" material="weld_bead_1" mesh="weld_bead_1"/>
-      <geom name="marker_sheet_a" pos="0 1.63758e-15 -1.19262e-18" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" material="marker_sheet_a" mesh="marker_sheet_a"/>
-      <geom name="marker_sheet_b" pos="0 -1.63758e-15 -1.19262e-18" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" material="marker_sheet_b" mesh="marker_sheet_b"/>
+      <geom name="marker_sheet_a" pos="0 1.63758e-15 -1.19262e-18" quat="1 0 0 0" type="mesh" material="marker_sheet_a" mesh="marker_sheet_a"/>
+      <geom name="marker_sheet_b" pos="0 -1.63758e-15 -1.19262e-18" quat="1 0 0 0" type="mesh" material="marker_sheet_b" mesh="marker_sheet_b"/>
     </body>
   </worldbody>
 </mujoco>
