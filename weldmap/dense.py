@@ -36,6 +36,9 @@ class DenseOptions:
     scale: float | None = None
     min_match_width_px: int = 1920
     block_size: int = 3
+    edge_jump_ratio: float = 0.02
+    edge_band_px: int = 4
+    """The fused cloud leaves out pixels this close to a depth jump of more than edge_jump_ratio."""
     uniqueness_ratio: int = 10
     speckle_window: int = 100
 
@@ -124,6 +127,20 @@ def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
     np.minimum.at(depth, (v[inside], u[inside]), z[inside].astype(np.float32))
     depth[~np.isfinite(depth)] = np.nan
     return depth
+
+
+def drop_depth_edges(depth: np.ndarray, jump_ratio: float, band_px: int) -> np.ndarray:
+    """Unknown within band_px of a depth jump larger than jump_ratio of the depth: block matching
+    fattens the nearer surface across such an edge (on the ci capture the tube's length came
+    out 3 mm long from the fused cloud, 0.9 mm with a 4 px band). The depth maps the seam is
+    lifted with keep their edges (the band cost the seam 0.2 mm there); the fused cloud drops them."""
+    filled = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+    kernel = np.ones((3, 3), np.uint8)
+    local_max = cv2.dilate(filled, kernel)
+    local_min = cv2.erode(np.where(np.isfinite(depth), depth, np.inf).astype(np.float32), kernel)
+    jump = np.isfinite(local_min) & (local_max - local_min > jump_ratio * np.where(np.isfinite(depth), depth, 1.0))
+    near = cv2.dilate(jump.astype(np.uint8), np.ones((2 * band_px + 1,) * 2, np.uint8)) > 0
+    return np.where(near, np.nan, depth)
 
 
 def write_depth_png(depth_m: np.ndarray, path: Path) -> None:

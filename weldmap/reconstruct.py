@@ -23,7 +23,7 @@ import numpy as np
 from weldmap import colmap
 from weldmap.camera import PinholeCamera, write_cameras_json
 from weldmap.capture import Capture, read_capture
-from weldmap.dense import DenseOptions, backproject, choose_partner, stereo_depth, write_depth_png
+from weldmap.dense import DenseOptions, backproject, choose_partner, drop_depth_edges, stereo_depth, write_depth_png
 from weldmap.errors import InputFileError, WeldmapError
 from weldmap.markers import MarkerLayout
 from weldmap.metric_frame import fit_marker_frame, triangulate_tag_corners
@@ -223,7 +223,7 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
             skipped[name] = str(err)
             continue
         write_depth_png(depth, depth_dir / f"{Path(name).stem}.png")
-        clouds.append(backproject(depth, image))
+        clouds.append(backproject(drop_depth_edges(depth, options.edge_jump_ratio, options.edge_band_px), image))
     n_points = 0
     if clouds:
         cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.concatenate(clouds)))

@@ -207,3 +207,20 @@ def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_
     assert result.chosen == "hybrid"
     metrics = evaluate_seam_files(ci_capture, result.seam_maps["hybrid"])
     assert metrics["rmse_mm"] < 1.0 and metrics["completeness"] > 0.95 and metrics["precision"] > 0.95
+
+
+@pytest.mark.slow
+def test_ci_seam_from_the_shipped_segmenter_is_within_a_millimetre(ci_capture, ci_run, tmp_path):
+    """The pipeline as it runs: estimated poses and depth, masks from the shipped weights."""
+    import shutil
+
+    from weldmap.localize import localize
+    from weldmap.seam_eval import evaluate_seam_files
+    from weldmap.segment import segment
+
+    run = tmp_path / "run"
+    shutil.copytree(ci_run / "reconstruction", run / "reconstruction")
+    segment(ci_capture, run)
+    result = localize(run)
+    metrics = evaluate_seam_files(ci_capture, result.seam_maps[result.chosen])
+    assert metrics["rmse_mm"] <= 1.0 and metrics["completeness"] >= 0.95 and metrics["precision"] >= 0.95
