@@ -141,6 +141,10 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     chosen = options.lifting
     if chosen == "auto":
         chosen = "hybrid" if len(depths) >= 2 else "triangulation"
+        if chosen == "triangulation" and with_weld:
+            warnings.append("no depth maps: the seam map is the triangulated line between the bead's toes, about "
+                            "a crown height below its crown; capture stereo partners (cell capture "
+                            "--stereo-baseline-m) or give depth to lift it onto the bead")
     seam_map = seam_maps[chosen]
     seam_map = SeamMap(seam_map.seams, seam_map.method, tuple(warnings) + seam_map.warnings)
     seam_maps[chosen] = seam_map
