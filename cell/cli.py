@@ -194,10 +194,48 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes
           "against the robot's reach (run the scan in the twin for that)")
 
 
+def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", scene: Path | None = None,
+            seed: int | None = None) -> None:
+    """Run an episode: capture, reconstruct, segment, localize, plan the scan, check it, evaluate.
+
+    Re-running into the same folder resumes it (finished stages are skipped).
+
+    Args:
+        out: run folder (capture/, reconstruction/, masks/, seam.json, scan_path.*, metrics.json, ...).
+        preset: ci, default or paper (the capture presets).
+        scene: scene folder (default: the preset's).
+        seed: seeds the capture and the scanner noise.
+    """
+    from cell.episode import EpisodeConfig, run_episode
+
+    config = EpisodeConfig.from_preset(preset, scene=scene, seed=seed)
+    metrics = run_episode(config, out, progress=lambda stage: print(f"[{stage}]", flush=True))
+    table = Table(title=f"episode {out} ({preset})")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    rows = [("views captured / planned", f"{metrics['n_views_captured']} / {metrics['n_views_planned']}"),
+            ("camera centre error", f"{metrics['reconstruction']['camera_center_error_mm']:.2f} mm"),
+            ("segmentation IoU", f"{metrics['segmentation']['iou']:.3f}"),
+            ("seam RMSE", "-" if metrics["seam"]["rmse_mm"] is None else f"{metrics['seam']['rmse_mm']:.2f} mm"),
+            ("seam completeness / precision", f"{metrics['seam']['completeness']:.3f} / "
+             f"{metrics['seam']['precision'] or 0:.3f}"),
+            ("scan coverage", f"{metrics['scan']['coverage']:.3f}"),
+            ("refined seam RMSE", "-" if metrics["scan"]["refined_rmse_mm"] is None
+             else f"{metrics['scan']['refined_rmse_mm']:.3f} mm"),
+            ("scan effort vs full raster", f"{metrics['scan']['effort_ratio_vs_full_scan']:.3f}"),
+            ("total wall time", f"{metrics['stage_wall_s']['total']:.0f} s")]
+    for name, value in rows:
+        table.add_row(name, value)
+    Console().print(table)
+    print(f"wrote {Path(out) / 'metrics.json'}; the scan figures are the scanner's at the planned poses "
+          "(robot execution not simulated)")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset,
-                                              "validate-scan": validate_scan, "export-urscript": export_urscript},
+                                              "validate-scan": validate_scan, "export-urscript": export_urscript,
+                                              "episode": episode},
                                              args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)
