@@ -65,7 +65,9 @@ def error_budget(capture_dir: Path, run_dir: Path, options: LocalizeOptions = Lo
 def budget_markdown(table: dict) -> str:
     """The budget as a Markdown table: one row per variant, RMSE / completeness / precision per lifting."""
     def cell(m: dict) -> str:
-        return "-" if m["rmse_mm"] is None else f"{m['rmse_mm']:.2f} mm / {m['completeness']:.2f} / {m['precision']:.2f}"
+        if m["rmse_mm"] is None:
+            return "-"
+        return f"{m['rmse_mm']:.2f} mm / {m['completeness']:.2f} / {m['precision']:.2f}"
 
     methods = list(next(iter(table.values())))
     lines = ["| variant | " + " | ".join(f"{m}: RMSE / completeness / precision" for m in methods) + " |",

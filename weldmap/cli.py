@@ -215,8 +215,8 @@ def budget(capture: tyro.conf.Positional[Path], run: tyro.conf.Positional[Path])
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "segment": segment, "localize": localize, "run": run,
-                                              "budget": budget, "plan-scan": plan_scan, "train": train},
+        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "segment": segment, "localize": localize,
+                                              "run": run, "budget": budget, "plan-scan": plan_scan, "train": train},
                                              args=argv, prog="weldmap")
     except WeldmapError as err:
         print(f"weldmap: error: {err}", file=sys.stderr)

@@ -81,7 +81,8 @@ def read_seam_json(path: Path) -> SeamMap:
                                       np.asarray(entry.get("support_views", [0] * n), int),
                                       np.asarray(entry.get("agreement", [1.0] * n), float),
                                       np.asarray(entry.get("spread_m", [0.0] * n), float),
-                                      np.asarray(entry["normals"], float).reshape(-1, 3) if "normals" in entry else None))
+                                      np.asarray(entry["normals"], float).reshape(-1, 3) if "normals" in entry
+                                      else None))
         return SeamMap(tuple(seams), str(doc.get("method", "unknown")), tuple(doc.get("warnings", ())))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
         raise InputFileError(f"{path} is not a seam map ({err}); see weldmap/seam_map.py for the format") from err

@@ -101,7 +101,8 @@ def test_scanner_tool_frame_agrees_between_mujoco_and_pinocchio():
         mujoco.mj_kinematics(cell.model, data)
         T = kin.forward(q, "scanner")
         site = data.site(SCANNER_SITE)
-        assert np.allclose(T[:3, 3], site.xpos, atol=1e-9) and np.allclose(T[:3, :3], site.xmat.reshape(3, 3), atol=1e-9)
+        assert np.allclose(T[:3, 3], site.xpos, atol=1e-9)
+        assert np.allclose(T[:3, :3], site.xmat.reshape(3, 3), atol=1e-9)
     # the scanner looks where the flange points, its line square to the camera bracket's arm
     flange = kin.forward(q, "flange")
     assert np.allclose(T[:3, 2], flange[:3, 2], atol=1e-9) and np.allclose(T[:3, 0], flange[:3, 1], atol=1e-9)

@@ -27,7 +27,8 @@ def test_every_pose_has_the_seam_at_the_standoff_in_the_middle_of_the_line():
         R, origin = T[:3, :3], T[:3, 3]
         assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
         target = origin + options.standoff_m * R[:, 2]
-        assert np.min(np.linalg.norm(seam - target, axis=1)) < 4e-4  # on the seam: within half its 0.8 mm vertex spacing
+        # on the seam: within half its 0.8 mm vertex spacing
+        assert np.min(np.linalg.norm(seam - target, axis=1)) < 4e-4
         assert np.allclose(R[:, 2], [0, 0, -1], atol=1e-9)  # looking down the normal
         tangent = np.array([-target[1], target[0], 0.0])  # of the circle about z
         assert abs(R[:, 0] @ tangent) < 2e-2 * np.linalg.norm(tangent)  # the line across the seam (1 deg)
