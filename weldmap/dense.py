@@ -46,13 +46,13 @@ class DenseOptions:
 def choose_partner(ref: str, images: dict[str, RegisteredImage], scene_depth_m: float,
                    options: DenseOptions) -> str | None:
     """The usable neighbour closest in viewing direction, or None."""
-    T_ref = images[ref].T_world_cam
+    reference = images[ref]
     best, best_angle = None, np.inf
     for name, image in images.items():
         if name == ref:
             continue
-        ratio = np.linalg.norm(image.T_world_cam[:3, 3] - T_ref[:3, 3]) / scene_depth_m
-        angle = np.degrees(np.arccos(np.clip(image.T_world_cam[:3, 2] @ T_ref[:3, 2], -1, 1)))
+        ratio = np.linalg.norm(image.center_m - reference.center_m) / scene_depth_m
+        angle = image.axis_angle_deg(reference)
         if options.min_baseline_ratio <= ratio <= options.max_baseline_ratio and angle <= options.max_axis_angle_deg \
                 and angle < best_angle:
             best, best_angle = name, angle

@@ -22,7 +22,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree, shortest_path
 from scipy.spatial import cKDTree
 
-from weldmap.lift import DepthMap, LiftedPoints
+from weldmap.lift import DepthMap, LiftedPoints, sample_depth
 from weldmap.seam_map import SeamMap, SeamPolyline
 from weldmap.views import RegisteredImage, undistort_px
 
@@ -47,21 +47,6 @@ class FusionOptions:
     closed_gap_m: float = 0.01
 
 
-def _depth_at(depth: DepthMap, image: RegisteredImage, px: np.ndarray) -> np.ndarray:
-    """Depth at distorted pixel positions px (N, 2), looked up in the map's own geometry."""
-    if depth.distorted:
-        uv = px
-    else:
-        K = image.camera.K
-        uv = undistort_px(image.camera, px) * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
-    h, w = depth.depth_m.shape
-    u, v = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
-    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    out = np.full(len(px), np.nan)
-    out[inside] = depth.depth_m[v[inside], u[inside]]
-    return out
-
-
 def multiview_support(points_m: np.ndarray, views: dict[str, RegisteredImage], masks: dict[str, np.ndarray],
                       depths: dict[str, DepthMap], options: FusionOptions) -> tuple[np.ndarray, np.ndarray]:
     """(support, seeing) per point: views whose (dilated) mask covers it, and views that see it."""
@@ -77,7 +62,8 @@ def multiview_support(points_m: np.ndarray, views: dict[str, RegisteredImage], m
         u, v = np.round(px[:, 0]), np.round(px[:, 1])
         sees = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
         if name in depths:
-            d = _depth_at(depths[name], image, np.where(sees[:, None], px, 0.0))
+            px_seen = np.where(sees[:, None], px, 0.0)
+            d = sample_depth(depths[name], image, px_seen, undistort_px(image.camera, px_seen))
             sees &= ~(np.isfinite(d) & (z > d + options.occlusion_tolerance_m))
         idx = np.flatnonzero(sees)
         seeing[idx] += 1

@@ -51,13 +51,14 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, window_m: float, s
                 continue
             near = np.asarray(near)
             offset = points[near] - P[k]
-            near = near[np.abs(offset @ tangent[k]) <= 0.5 * window_m]
+            in_window = np.abs(offset @ tangent[k]) <= 0.5 * window_m
+            near, offset = near[in_window], offset[in_window]
             if len(near) < 3:
                 continue
             n = normals[near].mean(axis=0)
             n -= (n @ tangent[k]) * tangent[k]  # a surface normal is across the seam's direction
             n /= np.linalg.norm(n)
-            h = (points[near] - P[k]) @ n
+            h = offset @ n
             order = np.argsort(h)
             cum = np.cumsum(weight[near][order])
             height[k] = h[order][np.searchsorted(cum, 0.5 * cum[-1])]  # weighted median

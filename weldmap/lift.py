@@ -59,10 +59,11 @@ class DepthMap:
     distorted: bool
 
 
-def _sample_depth(depth: DepthMap, image: RegisteredImage, points_px: np.ndarray, xy_norm: np.ndarray,
-                  window_px: int) -> np.ndarray:
-    """Depth at each point: the median of the known depths in a small window (robust at the
-    bead's edges, where neighbouring pixels can belong to the surface behind)."""
+def sample_depth(depth: DepthMap, image: RegisteredImage, points_px: np.ndarray, xy_norm: np.ndarray,
+                 window_px: int = 1) -> np.ndarray:
+    """Depth at distorted pixels points_px (N, 2) whose normalized coordinates are xy_norm, looked
+    up in the map's own geometry: the median of the known depths in a window_px window (robust
+    at the bead's edges, where neighbouring pixels can belong to the surface behind)."""
     K = image.camera.K
     uv = points_px if depth.distorted else xy_norm * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
     h, w = depth.depth_m.shape
@@ -83,7 +84,7 @@ def _sample_depth(depth: DepthMap, image: RegisteredImage, points_px: np.ndarray
 def _backproject(depth: DepthMap, image: RegisteredImage, px: np.ndarray, window_px: int) -> np.ndarray:
     """Camera-frame points (N, 3) at distorted pixels px (N, 2); NaN where the depth is unknown."""
     xy = undistort_px(image.camera, px)
-    z = _sample_depth(depth, image, px, xy, window_px)
+    z = sample_depth(depth, image, px, xy, window_px)
     return np.column_stack([xy * z[:, None], z])
 
 
@@ -155,12 +156,11 @@ class TriangulationOptions:
 
 def _partners(names: tuple[str, ...], views: dict[str, RegisteredImage], ref: str,
               options: TriangulationOptions) -> list[str]:
-    axis = views[ref].T_world_cam[:3, 2]
     scored = []
     for name in names:
         if name == ref:
             continue
-        angle = np.degrees(np.arccos(np.clip(views[name].T_world_cam[:3, 2] @ axis, -1.0, 1.0)))
+        angle = views[name].axis_angle_deg(views[ref])
         if options.min_parallax_deg <= angle <= options.max_parallax_deg:
             scored.append((angle, name))
     return [name for _, name in sorted(scored)[:options.max_partners]]

@@ -30,6 +30,10 @@ class RegisteredImage:
     def center_m(self) -> np.ndarray:
         return self.T_world_cam[:3, 3]
 
+    def axis_angle_deg(self, other: RegisteredImage) -> float:
+        """Angle between this view's optical axis and another's."""
+        return float(np.degrees(np.arccos(np.clip(self.T_world_cam[:3, 2] @ other.T_world_cam[:3, 2], -1.0, 1.0))))
+
     def to_camera(self, points_world_m: np.ndarray) -> np.ndarray:
         """(N, 3) points in this camera's frame."""
         R, t = self.T_world_cam[:3, :3], self.T_world_cam[:3, 3]
