@@ -28,7 +28,7 @@ from cell.hand_eye import HandEyeError
 from cell.ik import IKOptions
 from cell.reachability import ReachChecker
 from cell.render import CellRenderer, T_world_cam_of
-from cell.scene import WELD_PREFIX, Cell, load_cell
+from cell.scene import Cell, load_cell
 from cell.tour import order_views
 from cell.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
 from cell.viewpoints import View
@@ -37,7 +37,6 @@ from weldmap.dense import DEPTH_UNIT_M, write_depth_png
 from weldmap.markers import MarkerLayout
 from weldmap.tags import detect_tags, detector_for
 
-WORKPIECE_PREFIX = "workpiece/"
 CAMERA_NAME = "camera"  # the one camera of a simulated capture, as keyed in cameras.json
 
 
@@ -326,7 +325,7 @@ class CaptureSession:
         shutil.copy(scene / "seam.csv", self.out / "gt" / "seam.csv")
         shutil.copy(scene / "markers.json", self.out / "gt" / "markers.json")
         T_world_wp = self.cell.T_world_workpiece(data)
-        lo, hi = part_bounds_workpiece(self.cell, data)
+        lo, hi = self.cell.part_bounds_workpiece(data)
         (self.out / "gt" / "scene.json").write_text(json.dumps({
             "T_world_workpiece": T_world_wp.round(12).tolist(),
             "part_bounds_workpiece_m": {"min": lo.round(9).tolist(), "max": hi.round(9).tolist()},
@@ -344,27 +343,6 @@ class CaptureSession:
             "wall_time_s": time.time() - started,
             "views": [asdict(r) for r in records],
         }
-
-
-def part_bounds_workpiece(cell: Cell, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-    """Axis-aligned bounds (m) in the workpiece frame of the part's mesh geoms, without the marker
-    sheets and the weld beads: the dimensions of the parent parts as drawn."""
-    model = cell.model
-    T_wp_world = np.linalg.inv(cell.T_world_workpiece(data))
-    points = []
-    for g in range(model.ngeom):
-        name = model.geom(g).name
-        own_name = name[len(WORKPIECE_PREFIX):]
-        if (not name.startswith(WORKPIECE_PREFIX) or own_name.startswith((WELD_PREFIX, "marker"))
-                or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH):
-            continue
-        mesh = model.geom_dataid[g]
-        start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-        local = model.mesh_vert[start:start + count]
-        world = local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
-        points.append(world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
-    stacked = np.concatenate(points)
-    return stacked.min(axis=0), stacked.max(axis=0)
 
 
 def capture(config: CaptureConfig, out: Path, progress: Callable[[str, int, int], None] | None = None) -> dict:

@@ -5,7 +5,8 @@ and not one part), the steel's and the bead's tint and gloss, the lights (how ma
 what colour, how bright), clutter on the table, the camera's distance, direction and roll
 (aimed near a random point of the seam), and the lens and sensor of the realistic camera,
 then renders RGB and the weld mask from segmentation. Splits use disjoint seeds;
-``test_unseen`` draws the camera distance and the light colour from ranges training never sees. Written in weldmap's dataset layout
+``test_unseen`` draws the camera distance and the light colour from ranges training never
+sees. Written in weldmap's dataset layout
 (``SPLIT/images/NAME.jpg``, ``SPLIT/masks/NAME.png`` with 0 / 255), plus ``dataset.json``.
 """
 
@@ -103,22 +104,8 @@ class SampleRenderer:
         self._steel_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith(("tube", "plate"))]
         self._clutter = [model.body(f"{CLUTTER_PREFIX}{k}").mocapid[0] for k in range(N_CLUTTER)]
         self._clutter_geoms = [model.geom(f"{CLUTTER_PREFIX}{k}_geom").id for k in range(N_CLUTTER)]
-        self.part_half_extent_m = self._part_half_extent()
-
-    def _part_half_extent(self) -> np.ndarray:
-        """Half extents (x, y) in the workpiece frame of the part's geoms (marker sheets excluded)."""
-        model, data = self.cell.model, self.data
-        T_wp_world = np.linalg.inv(self.cell.T_world_workpiece(data))
-        corners = []
-        for g in range(model.ngeom):
-            name = model.geom(g).name
-            if not name.startswith("workpiece/") or "marker_sheet" in name:
-                continue
-            centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
-            box = centre + half * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-            world = box @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
-            corners.append(world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
-        return np.abs(np.concatenate(corners)[:, :2]).max(axis=0)
+        lo, hi = self.cell.part_bounds_workpiece(self.data)
+        self.part_half_extent_m = np.maximum(np.abs(lo), np.abs(hi))[:2]  # (x, y), marker sheets excluded
 
     def close(self) -> None:
         self.renderer.close()

@@ -10,20 +10,18 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from cell.camera_tool import OPTICAL_SITE, attach_camera_tool
+from cell.camera_tool import OPTICAL_SITE
 from cell.errors import NameNotFoundError
 from cell.names import id_of
-from cell.scanner_tool import SCANNER_SITE, attach_scanner_tool
-from cell.scene import Cell
+from cell.scanner_tool import SCANNER_SITE
+from cell.scene import Cell, attach_tools
 from cell.transforms import make_T
 
 
 def _arm_with_tool_mjcf(cell: Cell) -> str:
-    """MJCF text of the robot alone with the cell's camera tool attached, in the robot's base frame."""
+    """MJCF text of the robot alone with the cell's tools attached, in the robot's base frame."""
     spec = mujoco.MjSpec.from_file(str(cell.robot.mjcf))
-    attach_camera_tool(spec, cell.robot.flange_site, cell.camera, where=str(cell.robot.mjcf))
-    if cell.scanner is not None:
-        attach_scanner_tool(spec, cell.robot.flange_site, cell.scanner, where=str(cell.robot.mjcf))
+    attach_tools(spec, cell.robot.flange_site, cell.camera, cell.scanner, where=str(cell.robot.mjcf))
     spec.compile()
     return spec.to_xml()
 

@@ -18,6 +18,7 @@ from cell.scanner_tool import attach_scanner_tool
 
 SCENE_FILES = ("scene.xml", "workpiece.xml", "seam.csv", "markers.json")
 ROBOT_TEXT = "cell/robot"  # <custom><text name="cell/robot" data="FOLDER"/> names the robot under robots/
+WORKPIECE_PREFIX = "workpiece/"  # scene.xml attaches workpiece.xml with this prefix
 WORKPIECE_BODY = "workpiece/workpiece"  # scene.xml attaches workpiece.xml's body 'workpiece' with prefix 'workpiece/'
 WELD_PREFIX = "weld"  # every weld bead geom's own name starts with this
 
@@ -147,12 +148,41 @@ class Cell:
         T[:3, 3] = body.xpos
         return T
 
+    def part_bounds_workpiece(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds (m) in the workpiece frame of the part's mesh geoms, without the
+        marker sheets and the weld beads: the dimensions of the parent parts as drawn."""
+        model = self.model
+        T_wp_world = np.linalg.inv(self.T_world_workpiece(data))
+        points = []
+        for g in range(model.ngeom):
+            name = model.geom(g).name
+            own_name = name[len(WORKPIECE_PREFIX):]
+            if (not name.startswith(WORKPIECE_PREFIX) or own_name.startswith((WELD_PREFIX, "marker"))
+                    or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH):
+                continue
+            mesh = model.geom_dataid[g]
+            start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+            local = model.mesh_vert[start:start + count]
+            world = local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+            points.append(world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
+        stacked = np.concatenate(points)
+        return stacked.min(axis=0), stacked.max(axis=0)
+
 
 def _load_spec(path: Path) -> mujoco.MjSpec:
     try:
         return mujoco.MjSpec.from_file(str(path))
     except ValueError as err:
         raise SceneError(f"{path} does not compile: {err}") from err
+
+
+def attach_tools(spec: mujoco.MjSpec, flange_site: str, camera: CameraSpec, scanner: ScannerSpec | None,
+                 where: str) -> None:
+    """The flange's tools: the camera, and the laser scanner beside it when there is one. The
+    cell and its Pinocchio model (the arm alone) both carry them through here."""
+    attach_camera_tool(spec, flange_site, camera, where=where)
+    if scanner is not None:
+        attach_scanner_tool(spec, flange_site, scanner, where=where)
 
 
 def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec(),
@@ -170,9 +200,7 @@ def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec(),
         edit(spec)
     robot = _robot_of(spec, scene_xml)
     prefix = robot.name + "/"  # scene.xml attaches the robot with its name as prefix
-    attach_camera_tool(spec, prefix + robot.flange_site, camera, where=str(scene_xml))
-    if scanner is not None:
-        attach_scanner_tool(spec, prefix + robot.flange_site, scanner, where=str(scene_xml))
+    attach_tools(spec, prefix + robot.flange_site, camera, scanner, where=str(scene_xml))
     add_free_camera(spec, camera)
     # the offscreen buffer must hold the camera's image
     spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, camera.width_px)
