@@ -137,28 +137,21 @@ def validate_scan(path: tyro.conf.Positional[Path], scene: Path = Path("scenes/t
         points_per_profile: points per profile.
         seed: seeds the sensor noise.
     """
-    from cell.scan_validation import full_scan_effort
-    from cell.scan_validation import validate_scan as run_validation
+    from cell.scan_validation import scan_report
     from cell.scanner import ScannerSpec
     from cell.scene import load_cell
-    from weldmap.scanplan import read_scan_path
 
     spec = ScannerSpec(standoff_m=standoff_m, range_m=range_m, line_length_m=line_length_m,
                        points_per_profile=points_per_profile)
-    cell = load_cell(scene)
-    segments = read_scan_path(path)
-    result = run_validation(cell, scene, segments, spec, rng=np.random.default_rng(seed))
+    result, scan = scan_report(load_cell(scene), scene, path, spec, rng=np.random.default_rng(seed))
     print(f"{result.n_profiles} profiles ({result.n_empty_profiles} empty), {len(result.points_workpiece_m)} points; "
           f"coverage of the visible seam {result.coverage:.3f}")
     if result.refined_rmse_mm is not None:
         print(f"refined seam: {len(result.refined_seam_m)} bead points, RMSE {result.refined_rmse_mm:.3f} mm "
               "against the scene's seam")
-    doc = json.loads(Path(path).read_text())
-    speed = float(doc.get("options", {}).get("speed_m_s", 0.02))
-    duration = sum(len(p) for p in segments) * float(doc.get("options", {}).get("spacing_m", 0.001)) / speed
-    area, full_s = full_scan_effort(cell, spec, speed)
-    print(f"scan {duration:.1f} s against {full_s:.0f} s for a raster of the part's {area * 1e4:.0f} cm^2 with the "
-          f"same scanner and speed: effort ratio {duration / full_s:.3f}")
+    print(f"scan {scan['duration_s']:.1f} s against {scan['full_scan_s']:.0f} s for a raster of the part's "
+          f"{scan['full_scan_area_m2'] * 1e4:.0f} cm^2 with the same scanner and speed: effort ratio "
+          f"{scan['effort_ratio_vs_full_scan']:.3f}")
 
 
 def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_joint"),

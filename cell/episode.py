@@ -48,25 +48,17 @@ def _stage_capture(config: EpisodeConfig, run: Path) -> None:
 
 
 def _stage_scan(config: EpisodeConfig, run: Path) -> dict:
-    from cell.scan_validation import full_scan_effort, validate_scan
+    from cell.scan_validation import scan_report
     from cell.scanner import ScannerSpec
     from cell.scene import load_cell
-    from weldmap.scanplan import read_scan_path
 
     path = run / "scan.json"
     if path.is_file():
         return json.loads(path.read_text())
     spec = ScannerSpec()
-    cell = load_cell(config.capture.scene, scanner=spec)
-    doc = json.loads((run / "scan_path.json").read_text())
-    segments = read_scan_path(run / "scan_path.json")
-    result = validate_scan(cell, config.capture.scene, segments, spec, rng=np.random.default_rng(config.seed))
-    duration = float(doc["duration_s"])
-    area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
-    scan = {"coverage": result.coverage, "refined_rmse_mm": result.refined_rmse_mm, "duration_s": duration,
-            "effort_ratio_vs_full_scan": duration / full_s, "full_scan_s": full_s, "full_scan_area_m2": area,
-            "n_profiles": result.n_profiles, "n_empty_profiles": result.n_empty_profiles,
-            "executed_by": "the scanner placed at every planned pose, robot parked (robot execution not simulated)"}
+    result, scan = scan_report(load_cell(config.capture.scene, scanner=spec), config.capture.scene,
+                               run / "scan_path.json", spec, rng=np.random.default_rng(config.seed))
+    scan["executed_by"] = "the scanner placed at every planned pose, robot parked (robot execution not simulated)"
     path.write_text(json.dumps(scan, indent=1) + "\n")
     np.savetxt(run / "refined_seam.csv", result.refined_seam_m, delimiter=",", header="x_m,y_m,z_m", comments="")
     return scan

@@ -11,6 +11,7 @@ are checked when the scan is executed.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +23,8 @@ from cell.scanner import ScannerSpec, scan_profile
 from cell.scene import Cell
 from weldmap.ground_truth import read_seam_csv
 from weldmap.profiles import refine_seam
-from weldmap.seam_eval import densify
+from weldmap.scanplan import read_scan_path
+from weldmap.seam_eval import rmse_to_truth_mm
 
 
 @dataclass(frozen=True)
@@ -62,11 +64,21 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
     visible = truth.points_m[~truth.hidden]
     covered = cKDTree(points).query(visible)[0] <= tolerance_m if len(points) else np.zeros(len(visible), bool)
     refined = refine_seam(profiles)
-    rmse = None
-    if len(refined):
-        dense = np.concatenate([densify(truth.seam(k), closed=False) for k in np.unique(truth.seam_id)])
-        rmse = float(np.sqrt(np.mean(cKDTree(dense).query(refined)[0] ** 2)) * 1000)
-    return ScanValidation(float(covered.mean()) if len(covered) else 0.0, covered, n, empty, points, refined, rmse)
+    return ScanValidation(float(covered.mean()) if len(covered) else 0.0, covered, n, empty, points, refined,
+                          rmse_to_truth_mm(refined, truth))
+
+
+def scan_report(cell: Cell, scene_dir: Path, scan_path: Path, spec: ScannerSpec,
+                rng: np.random.Generator | None = None) -> tuple[ScanValidation, dict]:
+    """A scan_path.json validated in the scene, with metrics.json's ``scan`` figures: coverage,
+    refined RMSE, the plan's duration and its effort against a full raster of the part."""
+    doc = json.loads(Path(scan_path).read_text())
+    result = validate_scan(cell, scene_dir, read_scan_path(scan_path), spec, rng=rng)
+    duration = float(doc["duration_s"])
+    area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
+    return result, {"coverage": result.coverage, "refined_rmse_mm": result.refined_rmse_mm, "duration_s": duration,
+                    "effort_ratio_vs_full_scan": duration / full_s, "full_scan_s": full_s, "full_scan_area_m2": area,
+                    "n_profiles": result.n_profiles, "n_empty_profiles": result.n_empty_profiles}
 
 
 def full_scan_effort(cell: Cell, spec: ScannerSpec, speed_m_s: float, overlap: float = 0.1) -> tuple[float, float]:
