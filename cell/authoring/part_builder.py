@@ -2,7 +2,7 @@
 
 Every part generator writes the same kind of ``workpiece.xml``: one body ``workpiece`` whose
 geoms are textured meshes under ``assets/`` (each with its own texture, so nothing repeats),
-two marker sheets, and the file compiled once before it is written.
+two marker sheets, and the file compiled once before it is written; and a ``seam.csv``.
 """
 
 from __future__ import annotations
@@ -16,6 +16,13 @@ from PIL import Image
 from cell.markers import MarkerSheet, sheet_mesh
 from cell.meshio import TexturedMesh, write_obj
 from weldmap.markers import MarkerLayout
+
+
+def write_seam_csv(rows: np.ndarray, path: Path) -> None:
+    """The scene's ``seam.csv`` from rows (seam_id, x, y, z, touches_table), metres, workpiece frame."""
+    lines = ["seam_id,x,y,z,touches_table"]
+    lines += [f"{int(r[0])},{r[1]:.7f},{r[2]:.7f},{r[3]:.7f},{int(r[4])}" for r in rows]
+    path.write_text("\n".join(lines) + "\n")
 
 
 class PartBuilder:

@@ -25,9 +25,8 @@ import numpy as np
 from scipy import ndimage
 
 from cell import textures
-from cell.authoring.part_builder import PartBuilder
+from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.table import TableTopSpec, write_table_top
-from cell.authoring.tube_butt_joint import write_seam_csv
 from cell.markers import MarkerSheet
 from cell.meshio import TexturedMesh, grid_faces
 

@@ -19,7 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from cell import textures
-from cell.authoring.part_builder import PartBuilder
+from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.rounded_rectangle import RoundedRectangle
 from cell.authoring.table import TableTopSpec, write_table_top
 from cell.meshio import TexturedMesh, grid_faces
@@ -216,12 +216,6 @@ def seam_table(bead: Bead) -> np.ndarray:
     touches = bead.normal[:, 2] < -0.5  # on the bottom face and the lower halves of its corner arcs
     n = len(bead.s_m)
     return np.column_stack([np.zeros(n), bead.crown_m, touches.astype(float)])
-
-
-def write_seam_csv(rows: np.ndarray, path: Path) -> None:
-    lines = ["seam_id,x,y,z,touches_table"]
-    lines += [f"{int(r[0])},{r[1]:.7f},{r[2]:.7f},{r[3]:.7f},{int(r[4])}" for r in rows]
-    path.write_text("\n".join(lines) + "\n")
 
 
 def write_seam_prior(contour: RoundedRectangle, center_z_m: float, path: Path, spacing_m: float = 0.002) -> None:
