@@ -173,7 +173,7 @@ def test_orbit_alone_has_no_stereo_pairs_and_says_so(tmp_path):
 
     preset = CAPTURE_PRESETS["ci"]
     config = replace(preset, scene=DEFAULT_SCENE,
-                     strategy=replace(preset.strategy, n_views=6, elevations_deg=(45.0,), stereo_baseline_m=0.0))
+                     strategy=replace(preset.strategy, n_views=10, elevations_deg=(45.0,), stereo_baseline_m=0.0))
     capture(config, tmp_path / "capture")
     folder = reconstruct(tmp_path / "capture", tmp_path / "run")
     dense = json.loads((folder / "reconstruction.json").read_text())["dense"]
