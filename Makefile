@@ -27,7 +27,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 episode: $(STAMP)
-	$(VENV)/bin/cell render --scene scenes/tube_butt_joint --out recordings/render
+	$(VENV)/bin/cell episode --preset default --out recordings/default
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q

@@ -46,6 +46,18 @@ class CameraModel:
     def is_ideal(self) -> bool:
         return self == IDEAL
 
+    def with_noise_scale(self, scale: float) -> CameraModel:
+        """The same camera with its sensor noise (shot and read, relative to the signal) times
+        ``scale``: a smaller or noisier sensor. 0 removes the noise."""
+        if scale < 0:
+            raise ValueError(f"noise scale {scale} must be >= 0")
+        if scale == 0:
+            return replace(self, full_well_electrons=np.inf, read_noise_electrons=0.0)
+        # shot noise relative to the signal goes as 1/sqrt(full well); read noise relative to it
+        # as read/full well
+        return replace(self, full_well_electrons=self.full_well_electrons / scale**2,
+                       read_noise_electrons=self.read_noise_electrons / scale)
+
     def lens(self, pinhole: PinholeCamera) -> PinholeCamera:
         """The nominal camera with this lens's distortion: what cameras.json describes."""
         return replace(pinhole, distortion=tuple(float(k) for k in self.distortion))

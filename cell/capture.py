@@ -26,6 +26,7 @@ from cell.capture_config import CaptureConfig
 from cell.errors import CellError
 from cell.hand_eye import HandEyeError
 from cell.ik import IKOptions
+from cell.joint_log import JOINT_LOG_PERIOD_S, JointStates, write_joint_states
 from cell.reachability import ReachChecker
 from cell.render import CellRenderer, T_world_cam_of
 from cell.scene import Cell, load_cell
@@ -71,6 +72,8 @@ class CaptureSession:
         self.config, self.out = config, Path(out)
         self.progress = progress or (lambda stage, done, total: None)
         self.camera_model = CAMERA_PRESETS[config.camera]
+        if config.noise_scale != 1.0 and not self.camera_model.is_ideal:
+            self.camera_model = self.camera_model.with_noise_scale(config.noise_scale)
         nominal = CameraSpec(config.width_px, config.height_px, config.hfov_deg)
         self.lens = self.camera_model.lens(nominal.intrinsics())
         pad = required_padding_px(self.lens) if not self.camera_model.is_ideal else 0
@@ -234,9 +237,19 @@ class CaptureSession:
         kin = self._checker.kin
         reported, truth = {}, {}
         worst_tracking = 0.0
+        # the joint states as the robot's controller would log them, for recordings and replays
+        log_every = max(int(round(JOINT_LOG_PERIOD_S / cell.model.opt.timestep)), 1)
+        joint_log: list[np.ndarray] = []
+
+        def log_joints() -> None:
+            joint_log.append(np.concatenate([[data.time], data.qpos[cell.qpos_indices], data.qvel[cell.dof_indices]]))
 
         def step() -> None:
             mujoco.mj_step(cell.model, data)
+            if data.time >= len(joint_log) * log_every * cell.model.opt.timestep - 1e-9:
+                log_joints()
+
+        log_joints()
 
         with CellRenderer(cell) as renderer:
             period = cell.model.opt.timestep
@@ -295,6 +308,10 @@ class CaptureSession:
         (self.out / "gt" / "poses.json").write_text(json.dumps({"frame": "world", "convention": convention,
                                                                 "poses": truth}, indent=1) + "\n")
         write_cameras_json({CAMERA_NAME: self.lens}, self.out / "cameras.json")
+        n_joints = len(cell.qpos_indices)
+        log = np.array(joint_log).reshape(-1, 1 + 2 * n_joints)
+        write_joint_states(JointStates(tuple(cell.robot.joints), log[:, 0], log[:, 1:1 + n_joints],
+                                       log[:, 1 + n_joints:]), self.out / "joint_states.csv")
         # the printed marker layout is something the user knows, as they made the sheets
         self.markers.to_json(self.out / "markers.json")
         self._write_ground_truth(data)

@@ -71,6 +71,8 @@ class CaptureConfig:
     """Horizontal field of view, deg."""
     camera: Literal["realistic", "ideal"] = "realistic"
     """Camera imperfections: realistic (distortion, noise, JPEG) or ideal (pinhole, lossless)."""
+    noise_scale: float = 1.0
+    """Sensor noise (shot and read) relative to the chosen camera's: 2 doubles it."""
     mode: Literal["stop", "fly"] = "stop"
     """stop: settle, then expose; fly: expose while passing the view, with motion blur."""
     blur_subframes: int = 5

@@ -188,21 +188,27 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes
 
 
 def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", scene: Path | None = None,
-            seed: int | None = None) -> None:
+            strategy: Literal["orbit", "hemisphere", "seam_aware"] | None = None, seed: int | None = None,
+            error_budget: bool = True) -> None:
     """Run an episode: capture, reconstruct, segment, localize, plan the scan, check it, evaluate.
 
-    Re-running into the same folder resumes it (finished stages are skipped).
+    Writes config.json, metrics.json, report.md and episode.rrd into OUT; re-running into the
+    same folder resumes it (finished stages are skipped).
 
     Args:
         out: run folder (capture/, reconstruction/, masks/, seam.json, scan_path.*, metrics.json, ...).
         preset: ci, default or paper (the capture presets).
         scene: scene folder (default: the preset's).
+        strategy: view planning strategy (default: the preset's).
         seed: seeds the capture and the scanner noise.
+        error_budget: also localize with oracle poses, depth and masks for the report's error budget.
     """
     from cell.episode import EpisodeConfig, run_episode
 
-    config = EpisodeConfig.from_preset(preset, scene=scene, seed=seed)
-    metrics = run_episode(config, out, progress=lambda stage: print(f"[{stage}]", flush=True))
+    config = EpisodeConfig.from_preset(preset, scene=scene, seed=seed, strategy=strategy, error_budget=error_budget)
+    with Console().status("episode") as status:
+        metrics = run_episode(config, out, progress=lambda stage: (status.update(f"[bold]{stage}[/bold]"),
+                                                                   print(f"[{stage}]", flush=True)))
     table = Table(title=f"episode {out} ({preset})")
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -220,15 +226,78 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
     for name, value in rows:
         table.add_row(name, value)
     Console().print(table)
-    print(f"wrote {Path(out) / 'metrics.json'}; the scan figures are the scanner's at the planned poses "
-          "(robot execution not simulated)")
+    print(f"wrote {Path(out) / 'metrics.json'}, {Path(out) / 'report.md'} and {Path(out) / 'episode.rrd'} "
+          f"(`cell view {out}`); the scan figures are the scanner's at the planned poses (robot execution not "
+          "simulated)")
+
+
+def view(run: tyro.conf.Positional[Path], web: bool = False, port: int = 9090) -> None:
+    """Open an episode's recording (RUN/episode.rrd, or an .rrd file) in the rerun viewer.
+
+    Without a display (no DISPLAY or WAYLAND_DISPLAY), or with --web, rerun's web viewer is
+    served on localhost instead; the command says which, and where.
+
+    Args:
+        run: run folder or .rrd file.
+        web: serve the web viewer even where a display exists.
+        port: the web viewer's port.
+    """
+    from cell.viewing import open_recording
+
+    open_recording(run, web=web, port=port)
+
+
+def sweep(grid: Path, out: Path, address: str | None = None, workers: int | None = None) -> None:
+    """Run every episode of a grid (TOML or JSON; see cell/sweep_grid.py) as Ray tasks.
+
+    Without --address a local Ray instance is started with one worker per core (or --workers);
+    with it the sweep joins that cluster. Re-running skips finished episodes and retries
+    failed ones. Writes OUT/episodes/<id>/, OUT/results.parquet and OUT/results.csv.
+
+    Args:
+        grid: the grid file.
+        out: sweep folder.
+        address: a Ray cluster ("auto", "host:port", "ray://host:port").
+        workers: episodes at once on the local instance.
+    """
+    from rich.live import Live
+
+    from cell.sweep import SweepOptions, run_sweep
+    from cell.sweep_grid import SweepGrid
+
+    parsed = SweepGrid.from_file(grid)  # every error in the grid is found before Ray starts
+
+    def line(counts: dict) -> str:
+        return (f"{counts['done']} done, {counts['running']} running, {counts['queued']} queued, "
+                f"{counts['failed']} failed, {counts['skipped']} already finished (of {counts['total']})")
+
+    with Live("starting", refresh_per_second=2) as live:
+        rows = run_sweep(parsed, out, SweepOptions(address=address, workers=workers),
+                         progress=lambda counts: live.update(line(counts)))
+    failed = [r for r in rows if r["status"] != "done"]
+    print(f"wrote {Path(out) / 'results.parquet'} and results.csv: {len(rows)} episodes, {len(failed)} failed"
+          + "".join(f"\n  {r['episode']}: {r['error']}" for r in failed))
+
+
+def sweep_report(out: tyro.conf.Positional[Path], target_rmse_mm: float = 1.0) -> None:
+    """Plots and a Markdown summary of a sweep (OUT/sweep_report.md), naming the fastest
+    settings that meet the target seam accuracy on every seed.
+
+    Args:
+        out: sweep folder of `cell sweep`.
+        target_rmse_mm: the seam accuracy asked for.
+    """
+    from cell.sweep_report import write_sweep_report
+
+    print(f"wrote {write_sweep_report(out, target_rmse_mm)}")
 
 
 def main(argv: list[str] | None = None) -> int:
     try:
         tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset,
                                               "validate-scan": validate_scan, "export-urscript": export_urscript,
-                                              "episode": episode},
+                                              "episode": episode, "view": view, "sweep": sweep,
+                                              "sweep-report": sweep_report},
                                              args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)

@@ -1,8 +1,10 @@
 """One episode: capture, reconstruct, segment, localize, plan the scan, check it, evaluate.
 
 Every stage writes into the run folder and is skipped when its output is already there, so
-re-running an episode into the same folder resumes it. ``metrics.json`` gathers the keys of
-DESIGN.md; ``config.json`` is the resolved configuration.
+re-running an episode into the same folder resumes it (a folder holding another episode's
+``config.json`` is refused). ``metrics.json`` gathers the keys of DESIGN.md; when a stage
+fails it names the stage and the error, and everything produced before stays. After the
+stages: the error budget (oracle variants, evaluation only), ``report.md`` and ``episode.rrd``.
 
 The scan stage places the simulated laser scanner at every planned pose with the robot parked
 (``cell.scan_validation``): coverage, refined seam and effort are the scanner's; the robot's
@@ -20,8 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from cell.capture_config import CAPTURE_PRESETS, CaptureConfig
+from cell.errors import CellError
 
 STAGES = ("capture", "reconstruct", "segment", "localize", "scan_plan", "scan")
+STRATEGIES = ("orbit", "hemisphere", "seam_aware")
 
 
 @dataclass(frozen=True)
@@ -29,15 +33,27 @@ class EpisodeConfig:
     capture: CaptureConfig
     preset: str
     seed: int = 0
+    error_budget: bool = True
+    """Evaluate the error budget (the localization re-run with oracle poses, depth and masks)."""
 
     @classmethod
-    def from_preset(cls, preset: str, scene: Path | None = None, seed: int | None = None) -> EpisodeConfig:
+    def from_preset(cls, preset: str, scene: Path | None = None, seed: int | None = None,
+                    strategy: str | None = None, error_budget: bool = True) -> EpisodeConfig:
+        if preset not in CAPTURE_PRESETS:
+            raise CellError(f"unknown preset {preset!r}: choose one of {', '.join(CAPTURE_PRESETS)}")
         config = CAPTURE_PRESETS[preset]
         if scene is not None:
             config = replace(config, scene=scene)
         if seed is not None:
             config = replace(config, seed=seed)
-        return cls(capture=config, preset=preset, seed=config.seed)
+        if strategy is not None:
+            if strategy not in STRATEGIES:
+                raise CellError(f"unknown strategy {strategy!r}: choose one of {', '.join(STRATEGIES)}")
+            config = replace(config, strategy=replace(config.strategy, name=strategy))
+        return cls(capture=config, preset=preset, seed=config.seed, error_budget=error_budget)
+
+    def to_json(self) -> dict:
+        return json.loads(json.dumps(asdict(self), default=str))
 
 
 def _stage_capture(config: EpisodeConfig, run: Path) -> None:
@@ -59,30 +75,44 @@ def _stage_scan(config: EpisodeConfig, run: Path) -> dict:
     result, scan = scan_report(load_cell(config.capture.scene, scanner=spec), config.capture.scene,
                                run / "scan_path.json", spec, rng=np.random.default_rng(config.seed))
     scan["executed_by"] = "the scanner placed at every planned pose, robot parked (robot execution not simulated)"
+    np.savez_compressed(run / "scan_profiles.npz", points_workpiece_m=result.points_workpiece_m.astype(np.float32),
+                        profile_of_point=result.profile_of_point.astype(np.int32),
+                        poses_marker_scanner=result.poses_marker_scanner)
     path.write_text(json.dumps(scan, indent=1) + "\n")
     np.savetxt(run / "refined_seam.csv", result.refined_seam_m, delimiter=",", header="x_m,y_m,z_m", comments="")
     return scan
 
 
-def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None] | None = None) -> dict:
-    """Run (or resume) the episode into ``run``; returns metrics.json's content."""
-    from weldmap.evaluate import evaluate_reconstruction, evaluate_segmentation
-    from weldmap.localize import LocalizeOptions, localize
-    from weldmap.reconstruct import reconstruct
-    from weldmap.scanplan import plan_scan, write_scan_path
-    from weldmap.seam_eval import evaluate_seam_files
-    from weldmap.seam_map import read_seam_json
-    from weldmap.segment import segment
+def _check_run_folder(config: EpisodeConfig, run: Path) -> None:
+    from cell.scene import check_scene_folder
 
+    check_scene_folder(config.capture.scene)  # a broken scene is refused before anything is written
+    stored_path = run / "config.json"
+    if stored_path.is_file():
+        stored = json.loads(stored_path.read_text())
+        if stored != config.to_json():
+            differ = sorted(k for k in set(stored) | set(config.to_json()) if stored.get(k) != config.to_json().get(k))
+            raise CellError(f"{run} holds another episode (its config.json differs in {', '.join(differ)}): "
+                            "choose a new --out, or delete the folder to start over")
+    run.mkdir(parents=True, exist_ok=True)
+    stored_path.write_text(json.dumps(config.to_json(), indent=1) + "\n")
+
+
+def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None] | None = None) -> dict:
+    """Run (or resume) the episode into ``run``; returns metrics.json's content.
+
+    A failing stage leaves what was produced, writes metrics.json with ``failed_stage`` and
+    ``error`` (and a report saying so), and raises again.
+    """
     progress = progress or (lambda stage: None)
     run = Path(run)
-    run.mkdir(parents=True, exist_ok=True)
-    (run / "config.json").write_text(json.dumps(json.loads(json.dumps(asdict(config), default=str)), indent=1) + "\n")
-    capture_dir = run / "capture"
+    _check_run_folder(config, run)
     times_path = run / "stage_wall_s.json"
     wall = json.loads(times_path.read_text()) if times_path.is_file() else {}
+    current = ["setup"]
 
     def timed(stage: str, fn: Callable[[], object]) -> object:
+        current[0] = stage
         progress(stage)
         started = time.perf_counter()
         out = fn()
@@ -91,6 +121,30 @@ def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None
             times_path.write_text(json.dumps(wall, indent=1) + "\n")
         return out
 
+    try:
+        metrics, seam = _run_stages(config, run, timed, wall)
+    except Exception as err:
+        from cell.report import write_report
+
+        failed = {"failed_stage": current[0], "error": f"{type(err).__name__}: {err}",
+                  "stage_wall_s": {**{stage: wall.get(stage) for stage in STAGES}, "total": sum(wall.values())}}
+        (run / "metrics.json").write_text(json.dumps(failed, indent=1) + "\n")
+        write_report(run)
+        raise
+    _finish(config, run, metrics, seam, progress)
+    return metrics
+
+
+def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -> tuple[dict, dict]:
+    from weldmap.evaluate import evaluate_reconstruction, evaluate_segmentation
+    from weldmap.localize import LocalizeOptions, localize
+    from weldmap.reconstruct import reconstruct
+    from weldmap.scanplan import plan_scan, write_scan_path
+    from weldmap.seam_eval import evaluate_seam_files
+    from weldmap.seam_map import read_seam_json
+    from weldmap.segment import segment
+
+    capture_dir = run / "capture"
     timed("capture", lambda: _stage_capture(config, run))
     timed("reconstruct", lambda: reconstruct(capture_dir, run))
     timed("segment", lambda: segment(capture_dir, run))
@@ -108,13 +162,31 @@ def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None
     metrics = {
         "n_views_planned": summary["n_views_planned"], "n_views_captured": summary["n_views_captured"],
         "acquisition_time_s": summary["acquisition_time_s"],
+        # the calibration error this capture drew (its poses.json carries it), for sweeps over it
+        "hand_eye_error_mm": summary["hand_eye_error"]["translation_mm"],
         "reconstruction": {k: reconstruction[k] for k in ("n_registered", "mean_reprojection_error_px",
                                                            "camera_center_error_mm", "dimension_error_mm")},
         "segmentation": evaluate_segmentation(capture_dir, run),
         "seam": {k: seam[k] for k in ("rmse_mm", "max_error_mm", "completeness", "precision")},
         "scan": {k: scan[k] for k in ("coverage", "refined_rmse_mm", "duration_s", "effort_ratio_vs_full_scan",
-                                      "executed_by")},
+                                      "full_scan_s", "executed_by")},
         "stage_wall_s": {**{stage: wall.get(stage) for stage in STAGES}, "total": sum(wall.values())},
     }
     (run / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
-    return metrics
+    return metrics, seam
+
+
+def _finish(config: EpisodeConfig, run: Path, metrics: dict, seam: dict, progress: Callable[[str], None]) -> None:
+    """The evaluation's artefacts: the error budget, report.md and episode.rrd."""
+    from cell.recording import write_recording
+    from cell.report import write_report
+    from weldmap.budget import error_budget
+
+    if config.error_budget and not (run / "budget" / "budget.json").is_file():
+        progress("error budget")
+        error_budget(run / "capture", run)
+    progress("report")
+    write_report(run, seam)
+    if not (run / "episode.rrd").is_file():
+        progress("recording")
+        write_recording(run, config.capture.scene)

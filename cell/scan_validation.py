@@ -30,7 +30,8 @@ from weldmap.seam_eval import rmse_to_truth_mm
 @dataclass(frozen=True)
 class ScanValidation:
     """coverage: share of the visible true seam seen; covered: (N,) per visible true point;
-    points_workpiece_m: every profile point (M, 3) in the workpiece (marker) frame."""
+    points_workpiece_m: every profile point (M, 3) in the workpiece (marker) frame, from the pose
+    ``profile_of_point`` (M,) of ``poses_marker_scanner`` (n_profiles, 4, 4)."""
 
     coverage: float
     covered: np.ndarray
@@ -40,6 +41,8 @@ class ScanValidation:
     refined_seam_m: np.ndarray
     """(K, 3) the bead's seam point found in every profile, workpiece frame."""
     refined_rmse_mm: float | None
+    profile_of_point: np.ndarray
+    poses_marker_scanner: np.ndarray
 
 
 def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec: ScannerSpec,
@@ -48,24 +51,25 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
     data = cell.make_parked_data()
     T_world_wp = cell.T_world_workpiece(data)
     T_wp_world = np.linalg.inv(T_world_wp)
-    clouds, profiles, empty, n = [], [], 0, 0
-    for poses in segments:
-        for T_marker_scanner in poses:
-            profile = scan_profile(cell.model, data, T_world_wp @ T_marker_scanner, spec, rng)
-            n += 1
-            if not profile.valid.any():
-                empty += 1
-                continue
-            p = profile.points_world_m[profile.valid]
-            clouds.append(p @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
-            profiles.append((profile.points_scanner_m, T_marker_scanner))
+    clouds, owners, profiles, empty = [], [], [], 0
+    poses_all = np.concatenate(segments) if segments else np.zeros((0, 4, 4))
+    for n, T_marker_scanner in enumerate(poses_all):
+        profile = scan_profile(cell.model, data, T_world_wp @ T_marker_scanner, spec, rng)
+        if not profile.valid.any():
+            empty += 1
+            continue
+        p = profile.points_world_m[profile.valid]
+        clouds.append(p @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
+        owners.append(np.full(len(p), n))
+        profiles.append((profile.points_scanner_m, T_marker_scanner))
     points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     visible = truth.points_m[~truth.hidden]
     covered = cKDTree(points).query(visible)[0] <= tolerance_m if len(points) else np.zeros(len(visible), bool)
     refined = refine_seam(profiles)
-    return ScanValidation(float(covered.mean()) if len(covered) else 0.0, covered, n, empty, points, refined,
-                          rmse_to_truth_mm(refined, truth))
+    return ScanValidation(float(covered.mean()) if len(covered) else 0.0, covered, len(poses_all), empty, points,
+                          refined, rmse_to_truth_mm(refined, truth),
+                          np.concatenate(owners) if owners else np.zeros(0, int), poses_all)
 
 
 def scan_report(cell: Cell, scene_dir: Path, scan_path: Path, spec: ScannerSpec,

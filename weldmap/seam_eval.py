@@ -48,12 +48,18 @@ def _truth_curves(truth: SeamTruth) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return np.concatenate(points), np.concatenate(hidden), np.concatenate(arc)
 
 
+def distance_to_truth_m(points_m: np.ndarray, truth: SeamTruth) -> np.ndarray:
+    """Distance (N,) of every point to the true seam curves (closed where the truth closes)."""
+    if not len(points_m):
+        return np.zeros(0)
+    return cKDTree(_truth_curves(truth)[0]).query(points_m)[0]
+
+
 def rmse_to_truth_mm(points_m: np.ndarray, truth: SeamTruth) -> float | None:
-    """RMS distance (mm) of points to the true seam curves (closed where the truth closes); None
-    for no points."""
+    """RMS distance (mm) of points to the true seam curves; None for no points."""
     if not len(points_m):
         return None
-    return float(np.sqrt(np.mean(cKDTree(_truth_curves(truth)[0]).query(points_m)[0] ** 2)) * 1000)
+    return float(np.sqrt(np.mean(distance_to_truth_m(points_m, truth) ** 2)) * 1000)
 
 
 def evaluate_seam(seam_map: SeamMap, truth: SeamTruth, tolerance_m: float = 0.002) -> dict:

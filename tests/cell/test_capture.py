@@ -15,6 +15,7 @@ from cell.capture import DEPTH_UNIT_M, CaptureSession, ViewRecord, capture
 from cell.capture_config import CAPTURE_PRESETS, StrategyConfig
 from cell.cli import main
 from cell.errors import CellError
+from cell.joint_log import JOINT_LOG_PERIOD_S, read_joint_states
 from cell.trajectory import check_limits
 from cell.transforms import invert, rotation_angle_rad
 from weldmap.capture import read_capture
@@ -66,6 +67,31 @@ def test_reported_poses_are_off_by_the_hand_eye_error_only(ci_capture):
     assert np.ptp(errors_mm) < 0.05 and np.ptp(errors_deg) < 0.01
     assert np.mean(errors_mm) == pytest.approx(summary["hand_eye_error"]["translation_mm"], abs=0.05)
     assert 0.05 < np.mean(errors_mm) < 5.0
+
+
+@pytest.mark.slow
+def test_the_joint_log_follows_the_views_and_is_consistent_with_its_velocities(ci_capture):
+    states = read_joint_states(ci_capture / "joint_states.csv")
+    summary = json.loads((ci_capture / "capture.json").read_text())
+    assert states.joints == ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
+                             "wrist_3_joint")
+    assert np.allclose(np.diff(states.t_s), JOINT_LOG_PERIOD_S, atol=1e-6)
+    assert states.t_s[-1] == pytest.approx(summary["acquisition_time_s"], abs=JOINT_LOG_PERIOD_S)
+    # integrating the logged velocities gives the logged positions (both from one simulation)
+    integrated = states.q_rad[0] + np.cumsum(0.5 * (states.qd_rad_s[1:] + states.qd_rad_s[:-1]), axis=0) * \
+        np.diff(states.t_s)[:, None]
+    assert np.abs(integrated - states.q_rad[1:]).max() < 0.01
+    # every view was taken at a logged pose
+    for view in summary["views"]:
+        if view["status"] == "captured":
+            k = np.argmin(np.abs(states.t_s - view["exposure_time_s"]))
+            assert np.abs(states.q_rad[k] - view["q_rad"]).max() < 0.01
+
+
+def test_a_joint_log_with_other_columns_is_refused(tmp_path):
+    (tmp_path / "joint_states.csv").write_text("time,a,b\n0,1,2\n")
+    with pytest.raises(CellError, match="expected the columns t_s"):
+        read_joint_states(tmp_path / "joint_states.csv")
 
 
 @pytest.mark.slow

@@ -1,21 +1,35 @@
-"""A ci episode runs end to end, meets the seam figures, and resumes without redoing its stages."""
+"""A ci episode runs end to end, meets the seam figures, resumes without redoing its stages, and
+leaves a report and a rerun recording that rerun's own tools read back; bad input is refused."""
 
 from __future__ import annotations
 
 import json
+import re
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
 from cell.episode import STAGES, EpisodeConfig, run_episode
+from cell.errors import CellError
 
 from ..conftest import DEFAULT_SCENE
 
+RERUN = str(Path(sys.executable).parent / "rerun")
+
+
+@pytest.fixture(scope="module")
+def ci_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("episode") / "run"
+    config = EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE)
+    return config, run, run_episode(config, run)
+
 
 @pytest.mark.slow
-def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(tmp_path):
-    config = EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE)
-    metrics = run_episode(config, tmp_path / "run")
+def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_run):
+    config, run, metrics = ci_run
     for key in ("n_views_planned", "n_views_captured", "acquisition_time_s", "reconstruction", "segmentation",
                 "seam", "scan", "stage_wall_s"):
         assert key in metrics
@@ -23,9 +37,71 @@ def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(tmp_path):
     assert metrics["seam"]["rmse_mm"] <= 1.0
     assert metrics["seam"]["completeness"] >= 0.95 and metrics["seam"]["precision"] >= 0.95
     assert metrics["scan"]["coverage"] >= 0.95 and metrics["scan"]["effort_ratio_vs_full_scan"] < 0.2
-    assert json.loads((tmp_path / "run" / "config.json").read_text())["preset"] == "ci"
+    assert json.loads((run / "config.json").read_text())["preset"] == "ci"
     # resuming skips every stage: only the evaluation runs again, with the same result
     started = time.perf_counter()
-    again = run_episode(config, tmp_path / "run")
+    again = run_episode(config, run)
     assert time.perf_counter() - started < 0.5 * metrics["stage_wall_s"]["total"]
     assert again["seam"] == metrics["seam"] and again["stage_wall_s"] == metrics["stage_wall_s"]
+
+
+@pytest.mark.slow
+def test_the_recording_verifies_and_holds_the_seams_cameras_and_scan_path(ci_run):
+    _, run, _ = ci_run
+    rrd = run / "episode.rrd"
+    verify = subprocess.run([RERUN, "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr
+    printed = subprocess.run([RERUN, "rrd", "print", str(rrd)], capture_output=True, text=True, check=True).stdout
+    entities: dict[str, str] = {}  # entity path: the columns of all its chunks
+    for match in re.finditer(r" - (/\S+) - data columns: \[(.*)\]", printed):
+        entities[match.group(1)] = entities.get(match.group(1), "") + " " + match.group(2)
+    root = "/world/table/workpiece"
+    assert "LineStrips3D" in entities[f"{root}/weldmap/seam/0"] and "Points3D" in entities[f"{root}/weldmap/seam/0/error"]
+    assert "LineStrips3D" in entities[f"{root}/truth/seam"]
+    assert "LineStrips3D" in entities[f"{root}/weldmap/scan/path"]
+    cameras = {p for p in entities if re.fullmatch(rf"{root}/weldmap/cameras/view_\d+", p)}
+    n_registered = json.loads((run / "metrics.json").read_text())["reconstruction"]["n_registered"]
+    assert len(cameras) == n_registered
+    assert any("Pinhole" in entities[p] for p in cameras)
+    # the robot moves along the capture: its wrist carries a transform over time, the joints are series
+    assert any(p.endswith("/wrist_3_link") for p in entities)
+    assert any(p.startswith("/robot/joints/position/") for p in entities)
+
+
+@pytest.mark.slow
+def test_the_report_sets_the_run_against_the_paper_with_its_plots(ci_run):
+    _, run, metrics = ci_run
+    report = (run / "report.md").read_text()
+    assert f"{metrics['seam']['rmse_mm']:.2f} mm | 4.2 mm" in report
+    assert "## Error budget" in report and "oracle_depth" in report
+    for png in ("seam_error.png", "stage_times.png"):
+        assert (run / png).stat().st_size > 1000 and f"({png})" in report
+
+
+def test_an_unknown_preset_or_strategy_is_refused():
+    with pytest.raises(CellError, match="unknown preset 'fast'"):
+        EpisodeConfig.from_preset("fast")
+    with pytest.raises(CellError, match="unknown strategy 'spiral'"):
+        EpisodeConfig.from_preset("ci", strategy="spiral")
+
+
+def test_a_folder_of_another_episode_is_refused(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps(EpisodeConfig.from_preset("ci", seed=1).to_json()))
+    with pytest.raises(CellError, match=r"holds another episode .*capture.*seed"):
+        run_episode(EpisodeConfig.from_preset("ci", seed=2), run)
+
+
+def test_a_failing_stage_is_named_in_metrics_and_keeps_what_was_made(tmp_path):
+    run = tmp_path / "run"
+    config = EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE)
+    # a capture that claims to be finished but holds no images: the reconstruction must fail
+    (run / "capture" / "images").mkdir(parents=True)
+    (run / "capture" / "capture.json").write_text("{}")
+    with pytest.raises(Exception):
+        run_episode(config, run)
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["failed_stage"] == "reconstruct" and metrics["error"]
+    assert (run / "capture" / "capture.json").is_file() and (run / "config.json").is_file()
+    assert "failed in stage `reconstruct`" in (run / "report.md").read_text()

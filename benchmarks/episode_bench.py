@@ -1,0 +1,110 @@
+"""Episode stage times against each stage's own library run bare on the same input.
+
+Runs (or resumes) the ci and default episodes into WORKDIR, then measures on each episode's
+own capture:
+- capture vs raw ``mujoco.Renderer``: one RGB frame per captured view at the captured joint
+  positions and the capture's resolution (no depth, segmentation, lens, noise, motion, JPEG);
+- reconstruct vs pycolmap's own pipeline run directly: ``extract_features``,
+  ``match_exhaustive`` and ``incremental_mapping`` with their defaults on the same images (no
+  pose priors, tags, metric frame or dense stereo);
+- segment vs the bare SegFormer forward pass on every image at the stage's inference size.
+The ratio stage / raw is the overhead (or, for reconstruct, what the extra steps cost).
+
+Run: ``MUJOCO_GL=egl python benchmarks/episode_bench.py [--workdir DIR] [--presets ci default]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import mujoco
+import numpy as np
+
+from cell.episode import EpisodeConfig, run_episode
+from cell.scene import load_cell
+
+
+def raw_render_s(run: Path, scene: Path) -> float:
+    capture = json.loads((run / "capture" / "capture.json").read_text())
+    width, height = capture["config"]["width_px"], capture["config"]["height_px"]
+    cell = load_cell(scene)
+    data = cell.make_data()
+    q_views = [v["q_rad"] for v in capture["views"] if v["status"] == "captured"]
+    with mujoco.Renderer(cell.model, height, width) as renderer:
+        started = time.perf_counter()
+        for q in q_views:
+            cell.set_joints(data, np.asarray(q))
+            mujoco.mj_forward(cell.model, data)
+            renderer.update_scene(data, camera=cell.camera_name)
+            renderer.render()
+        return time.perf_counter() - started
+
+
+def raw_sfm_s(run: Path) -> float:
+    import pycolmap
+
+    with tempfile.TemporaryDirectory() as tmp:
+        database, images = Path(tmp) / "database.db", run / "capture" / "images"
+        started = time.perf_counter()
+        pycolmap.extract_features(database, images, device=pycolmap.Device.cpu)
+        pycolmap.match_exhaustive(database, device=pycolmap.Device.cpu)
+        pycolmap.incremental_mapping(database, images, Path(tmp))
+        return time.perf_counter() - started
+
+
+def raw_segmentation_s(run: Path) -> float:
+    import torch
+
+    from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
+    from weldmap.segmodel import load_checkpoint, to_tensor
+
+    model = load_checkpoint(SHIPPED_WEIGHTS).eval()
+    max_side = SegmentOptions().inference_max_side_px
+    total = 0.0
+    for path in sorted((run / "capture" / "images").iterdir()):
+        rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+        scale = min(1.0, max_side / max(rgb.shape[:2]))
+        small = cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        x = to_tensor(small)
+        started = time.perf_counter()
+        with torch.no_grad():
+            model(pixel_values=x)
+        total += time.perf_counter() - started
+    return total
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workdir", type=Path, default=Path("recordings/bench"))
+    parser.add_argument("--presets", nargs="+", default=["ci", "default"])
+    args = parser.parse_args()
+    rows = []
+    for preset in args.presets:
+        config = EpisodeConfig.from_preset(preset)
+        run = args.workdir / preset
+        started = time.perf_counter()
+        metrics = run_episode(config, run)
+        wall = metrics["stage_wall_s"]
+        raw = {"capture": raw_render_s(run, config.capture.scene), "reconstruct": raw_sfm_s(run),
+               "segment": raw_segmentation_s(run)}
+        rows.append((preset, metrics["n_views_captured"], wall, raw, time.perf_counter() - started))
+    print(f"{'preset':8s} {'stage':12s} {'stage s':>9s} {'raw s':>9s} {'ratio':>7s}  raw = the library alone")
+    names = {"capture": "mujoco.Renderer RGB only", "reconstruct": "pycolmap extract+match+map",
+             "segment": "SegFormer forward"}
+    for preset, n_views, wall, raw, _ in rows:
+        for stage, seconds in wall.items():
+            if stage in raw:
+                print(f"{preset:8s} {stage:12s} {seconds:9.1f} {raw[stage]:9.1f} {seconds / raw[stage]:7.2f}  "
+                      f"{names[stage]}")
+            else:
+                print(f"{preset:8s} {stage:12s} {seconds:9.1f}")
+        print(f"{preset:8s} {n_views} views")
+
+
+if __name__ == "__main__":
+    main()

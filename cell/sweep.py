@@ -1,0 +1,167 @@
+"""Sweeps: every cell of a grid is one episode, run as a Ray task, locally or on a cluster.
+
+Ray tasks rather than Ray Tune trials: the grid is fixed in advance (no search algorithm, no
+early stopping), every episode writes its own folder, and a task's retries on a lost worker
+are what fault tolerance needs; Tune's trial bookkeeping would duplicate the run folders.
+
+Each task supervises its episode in a child process, so a timeout kills exactly that
+episode, and a crash inside it (a segfaulting library) is recorded instead of taking the
+worker down. A worker lost mid-way (its process or node dies) is retried by Ray up to
+``max_retries`` times. The driver writes ``sweep_status.json`` into every episode folder as
+results arrive; ``results.parquet`` / ``results.csv`` are built from the folders, so a re-run
+skips finished episodes and retries failed ones.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cell.episode import EpisodeConfig
+from cell.errors import CellError
+from cell.sweep_grid import SweepGrid, episode_id
+from cell.sweep_results import STATUS_FILE, write_results
+
+FAULTS = ("crash_worker", "raise", "hang")
+"""Fault injection, for tests of the sweep itself: the task's worker process dies (Ray retries it,
+then gives up), the episode raises, or it never finishes (the timeout ends it)."""
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    address: str | None = None
+    """Ray cluster to join ("auto", "host:port", "ray://host:port"); None starts a local instance."""
+    workers: int | None = None
+    """Episodes at once on a local instance (default: one per CPU core)."""
+    max_retries: int = 2
+    """Retries of a task whose worker was lost."""
+    faults: dict[str, str] = field(default_factory=dict)
+    """episode id: one of FAULTS."""
+
+
+def _run_child(config: EpisodeConfig, run: str, fault: str | None) -> None:
+    from cell.episode import run_episode
+
+    if fault == "raise":
+        raise RuntimeError("injected fault")
+    if fault == "hang":
+        time.sleep(1e6)
+    run_episode(config, Path(run))
+
+
+def run_supervised(config: EpisodeConfig, run: str, timeout_s: float, fault: str | None = None) -> dict:
+    """The episode in a child process with a time limit; returns its status record."""
+    if fault == "crash_worker":
+        os._exit(17)  # the Ray worker itself dies: a lost worker
+    started = time.perf_counter()
+    child = multiprocessing.get_context("spawn").Process(target=_run_child, args=(config, run, fault), daemon=True)
+    child.start()
+    child.join(timeout_s)
+    wall = time.perf_counter() - started
+    if child.is_alive():
+        child.kill()
+        child.join()
+        return {"status": "timeout", "error": f"no result within {timeout_s:.0f} s; the episode was stopped",
+                "wall_s": wall}
+    if child.exitcode != 0:
+        metrics_path = Path(run) / "metrics.json"
+        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+        error = metrics.get("error") or f"the episode's process ended with exit code {child.exitcode}"
+        stage = metrics.get("failed_stage")
+        return {"status": "failed", "error": f"{stage}: {error}" if stage else error, "wall_s": wall}
+    return {"status": "done", "error": "", "wall_s": wall}
+
+
+def is_finished(run: Path, config: EpisodeConfig) -> bool:
+    metrics, stored = run / "metrics.json", run / "config.json"
+    if not (metrics.is_file() and stored.is_file()):
+        return False
+    return "failed_stage" not in json.loads(metrics.read_text()) and json.loads(stored.read_text()) == config.to_json()
+
+
+def _check_address(address: str) -> None:
+    if address == "auto":
+        return
+    host_port = address.split("://", 1)[-1].rsplit("/", 1)[0]
+    host, _, port = host_port.rpartition(":")
+    if not host or not port.isdigit():
+        raise CellError(f"cluster address {address!r} is not host:port (or ray://host:port, or auto)")
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as err:
+        raise CellError(f"the Ray cluster at {address} does not answer ({err}); is `ray start --head` running "
+                        "there, and the port open?") from err
+
+
+def _start_ray(options: SweepOptions) -> None:
+    import ray
+
+    env = {"env_vars": {k: v for k, v in os.environ.items() if k in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}}
+    if options.address is not None:
+        _check_address(options.address)
+        ray.init(address=options.address, runtime_env=env, log_to_driver=False)
+    else:
+        ray.init(num_cpus=options.workers or os.cpu_count(), include_dashboard=False, runtime_env=env,
+                 log_to_driver=False)
+
+
+def run_sweep(grid: SweepGrid, out: Path, options: SweepOptions = SweepOptions(),
+              progress: Callable[[dict], None] | None = None) -> list[dict]:
+    """Run every unfinished episode of the grid; returns the results table's rows."""
+    import ray
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "grid.json").write_text(json.dumps({"preset": grid.preset, "timeout_s": grid.timeout_s,
+                                               "error_budget": grid.error_budget,
+                                               "axes": {k: list(v) for k, v in grid.axes}}, indent=1, default=str)
+                                   + "\n")
+    cells = {episode_id(cell): cell for cell in grid.cells()}
+    unknown_faults = sorted(set(options.faults) - set(cells)) + sorted(set(options.faults.values()) - set(FAULTS))
+    if unknown_faults:
+        raise CellError(f"fault injection names no episode or fault of this grid: {', '.join(unknown_faults)}")
+    todo = {name: grid.episode_config(cell) for name, cell in cells.items()
+            if not is_finished(out / "episodes" / name, grid.episode_config(cell))}
+    counts = {"total": len(cells), "skipped": len(cells) - len(todo), "done": 0, "failed": 0, "running": 0,
+              "queued": len(todo)}
+    report = progress or (lambda counts: None)
+    if todo:
+        _start_ray(options)
+        slots = max(int(ray.cluster_resources().get("CPU", 1)), 1)
+
+        def update(n_pending: int) -> None:
+            counts["running"] = min(n_pending, slots)
+            counts["queued"] = n_pending - counts["running"]
+            report(dict(counts))
+
+        try:
+            task = ray.remote(num_cpus=1, max_retries=options.max_retries, retry_exceptions=False)(run_supervised)
+            pending = {task.remote(config, str(out / "episodes" / name), grid.timeout_s, options.faults.get(name)): name
+                       for name, config in todo.items()}
+            update(len(pending))
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=2.0)
+                for ref in ready:
+                    name = pending.pop(ref)
+                    try:
+                        status = ray.get(ref)
+                    except (ray.exceptions.WorkerCrashedError, ray.exceptions.RayTaskError,
+                            ray.exceptions.NodeDiedError) as err:
+                        status = {"status": "failed", "error": f"worker lost ({options.max_retries} retries): "
+                                  f"{type(err).__name__}", "wall_s": None}
+                    folder = out / "episodes" / name
+                    folder.mkdir(parents=True, exist_ok=True)
+                    (folder / STATUS_FILE).write_text(json.dumps({**status, "cell": cells[name]}, default=str) + "\n")
+                    counts["done" if status["status"] == "done" else "failed"] += 1
+                    update(len(pending))
+        finally:
+            ray.shutdown()
+    else:
+        report(dict(counts))
+    return write_results(out, cells)

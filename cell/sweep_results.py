@@ -1,0 +1,53 @@
+"""A sweep's results table, built from its episode folders: one row per grid cell with the
+cell's settings, its status, and the episode's metrics flattened (``seam.rmse_mm``, ...)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from cell.errors import CellError
+
+STATUS_FILE = "sweep_status.json"
+
+
+def _flatten(prefix: str, value: object, row: dict) -> None:
+    if isinstance(value, dict):
+        for key, sub in value.items():
+            _flatten(f"{prefix}.{key}" if prefix else key, sub, row)
+    elif isinstance(value, list):
+        row[prefix] = json.dumps(value)
+    else:
+        row[prefix] = value
+
+
+def episode_row(folder: Path, name: str, cell: dict) -> dict:
+    row: dict = {"episode": name, **{f"grid.{k}": v for k, v in cell.items()}}
+    status = json.loads((folder / STATUS_FILE).read_text()) if (folder / STATUS_FILE).is_file() else {}
+    metrics = json.loads((folder / "metrics.json").read_text()) if (folder / "metrics.json").is_file() else {}
+    finished = bool(metrics) and "failed_stage" not in metrics
+    row["status"] = "done" if finished else status.get("status", "not run")
+    row["error"] = "" if finished else status.get("error", metrics.get("error", ""))
+    row["wall_s"] = status.get("wall_s")
+    if finished:
+        _flatten("", metrics, row)
+    return row
+
+
+def write_results(out: Path, cells: dict[str, dict]) -> list[dict]:
+    import pandas as pd
+
+    rows = [episode_row(Path(out) / "episodes" / name, name, cell) for name, cell in cells.items()]
+    table = pd.DataFrame(rows)
+    table.to_csv(Path(out) / "results.csv", index=False)
+    table.to_parquet(Path(out) / "results.parquet", index=False)
+    return rows
+
+
+def read_results(out: Path):
+    import pandas as pd
+
+    path = Path(out) / "results.parquet"
+    if not path.is_file():
+        raise CellError(f"{path} does not exist: run `cell sweep --out {out}` first")
+    return pd.read_parquet(path)
