@@ -16,7 +16,7 @@ from cell.sweep_report import pareto_front, write_sweep_report
 
 from ..conftest import DEFAULT_SCENE
 
-GRID = {"preset": "ci", "timeout_s": 1200, "axes": {"scene": [str(DEFAULT_SCENE)], "noise_scale": [1.0, 2.0],
+GRID = {"preset": "ci", "timeout_s": 1200, "axes": {"scene": [str(DEFAULT_SCENE)], "n_views": [10], "noise_scale": [1.0, 2.0],
                                                     "seed": [0, 1]}}
 
 
