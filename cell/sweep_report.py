@@ -28,6 +28,11 @@ def _plt():
     return plt
 
 
+def _value(v: object) -> str:
+    """A grid value as written in the grid (pandas turns integer columns with gaps into floats)."""
+    return str(int(v)) if isinstance(v, float) and v.is_integer() else str(v)
+
+
 def _settings_columns(table) -> list[str]:
     return [c for c in table.columns if c.startswith("grid.") and c != "grid.seed"]
 
@@ -126,17 +131,17 @@ def write_sweep_report(out: Path, target_rmse_mm: float = 1.0) -> Path:
         if meeting.empty:
             best = summary.sort_values("rmse_worst_mm").iloc[0]
             lines += [f"No settings met it on every seed; the closest worst case is {best['rmse_worst_mm']:.2f} mm ("
-                      + ", ".join(f"{k[5:]} {best[k]}" for k in keys) + ").", ""]
+                      + ", ".join(f"{k[5:]} {_value(best[k])}" for k in keys) + ").", ""]
         else:
             best = meeting.iloc[0]
-            lines += ["The fastest settings whose worst seed meets it: " + ", ".join(f"{k[5:]} {best[k]}" for k in keys)
+            lines += ["The fastest settings whose worst seed meets it: " + ", ".join(f"{k[5:]} {_value(best[k])}" for k in keys)
                       + f" (acquisition {best['acquisition_s']:.1f} s, RMSE mean {best['rmse_mean_mm']:.2f} mm, "
                       f"worst {best['rmse_worst_mm']:.2f} mm over {int(best['seeds'])} seed(s)).", ""]
         lines += ["## All settings (seeds pooled)", "",
                   "| " + " | ".join(k[5:] for k in keys) + " | seeds | RMSE mean | worst | acquisition s | coverage |",
                   "|---" * (len(keys) + 5) + "|"]
         for _, row in summary.iterrows():
-            lines.append("| " + " | ".join(str(row[k]) for k in keys) + f" | {int(row['seeds'])} | "
+            lines.append("| " + " | ".join(_value(row[k]) for k in keys) + f" | {int(row['seeds'])} | "
                          f"{row['rmse_mean_mm']:.2f} | {row['rmse_worst_mm']:.2f} | {row['acquisition_s']:.1f} | "
                          f"{row['coverage']:.3f} |")
         lines.append("")
