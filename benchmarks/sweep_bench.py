@@ -17,7 +17,7 @@ from pathlib import Path
 from cell.sweep import SweepOptions, run_sweep
 from cell.sweep_grid import SweepGrid
 
-GRID = {"preset": "ci", "axes": {"n_views": [10], "noise_scale": [1.0, 2.0], "seed": [0, 1]}}
+GRID = {"preset": "ci", "scan_execution": "placed", "axes": {"n_views": [10], "noise_scale": [1.0, 2.0], "seed": [0, 1]}}
 
 
 def timed_sweep(out: Path, workers: int) -> tuple[float, int]:

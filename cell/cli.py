@@ -189,7 +189,7 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes
 
 def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", scene: Path | None = None,
             strategy: Literal["orbit", "hemisphere", "seam_aware"] | None = None, seed: int | None = None,
-            error_budget: bool = True) -> None:
+            error_budget: bool = True, scan_execution: Literal["robot", "placed"] = "placed") -> None:
     """Run an episode: capture, reconstruct, segment, localize, plan the scan, check it, evaluate.
 
     Writes config.json, metrics.json, report.md and episode.rrd into OUT; re-running into the
@@ -202,16 +202,20 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
         strategy: view planning strategy (default: the preset's).
         seed: seeds the capture and the scanner noise.
         error_budget: also localize with oracle poses, depth and masks for the report's error budget.
+        scan_execution: placed (the scanner alone at every planned pose, robot parked) or robot
+            (the simulated robot runs the scan, as `cell scan`; not yet reliable on every path).
     """
     from cell.episode import EpisodeConfig, run_episode
 
-    config = EpisodeConfig.from_preset(preset, scene=scene, seed=seed, strategy=strategy, error_budget=error_budget)
+    config = EpisodeConfig.from_preset(preset, scene=scene, seed=seed, strategy=strategy, error_budget=error_budget,
+                                       scan_execution=scan_execution)
     with Console().status("episode") as status:
         metrics = run_episode(config, out, progress=lambda stage: (status.update(f"[bold]{stage}[/bold]"),
                                                                    print(f"[{stage}]", flush=True)))
     table = Table(title=f"episode {out} ({preset})")
     table.add_column("metric")
     table.add_column("value", justify="right")
+    scan = metrics["scan"]
     rows = [("views captured / planned", f"{metrics['n_views_captured']} / {metrics['n_views_planned']}"),
             ("camera centre error", f"{metrics['reconstruction']['camera_center_error_mm']:.2f} mm"),
             ("segmentation IoU", f"{metrics['segmentation']['iou']:.3f}"),
@@ -222,13 +226,40 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
             ("refined seam RMSE", "-" if metrics["scan"]["refined_rmse_mm"] is None
              else f"{metrics['scan']['refined_rmse_mm']:.3f} mm"),
             ("scan effort vs full raster", f"{metrics['scan']['effort_ratio_vs_full_scan']:.3f}"),
+            ("scan collision-free / within joint limits",
+             f"{not scan['collision']} / {scan['within_joint_limits']}" if "collision" in scan else "robot parked"),
             ("total wall time", f"{metrics['stage_wall_s']['total']:.0f} s")]
     for name, value in rows:
         table.add_row(name, value)
     Console().print(table)
     print(f"wrote {Path(out) / 'metrics.json'}, {Path(out) / 'report.md'} and {Path(out) / 'episode.rrd'} "
-          f"(`cell view {out}`); the scan figures are the scanner's at the planned poses (robot execution not "
-          "simulated)")
+          f"(`cell view {out}`); scan executed by {metrics['scan']['executed_by']}")
+
+
+def scan(run: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_joint"), seed: int = 0,
+         max_segments: int | None = None) -> None:
+    """Execute RUN/scan_path.json on the simulated robot: IK along every pass on one branch
+    (varied where the plan has no clear solution, split where needed, all reported),
+    collision-free transitions (OMPL RRT-Connect), ruckig timing, MuJoCo servos, and laser
+    profiles from where the arm really holds the scanner. Writes RUN/scan_execution/.
+
+    Args:
+        run: run folder with scan_path.json (from `weldmap plan-scan` or an episode).
+        scene: the scene the path is for.
+        seed: seeds IK restarts, the planner and the scanner noise.
+        max_segments: only the first segments of the path.
+    """
+    from cell.scan_run import run_scan
+
+    report = run_scan(run, scene, seed=seed, max_segments=max_segments)
+    for issue in report["issues"]:
+        print(f"  {issue}")
+    print(f"coverage {report['coverage']:.3f}, refined seam RMSE "
+          f"{report['refined_rmse_mm'] if report['refined_rmse_mm'] is None else round(report['refined_rmse_mm'], 3)} mm, "
+          f"scanning {report['scan_time_s']:.1f} s of {report['duration_s']:.1f} s, effort ratio "
+          f"{report['effort_ratio_vs_full_scan']:.3f}, smallest clearance {report['min_clearance_mm']:.1f} mm "
+          f"({report['min_clearance_pair']}), within joint limits: {report['within_joint_limits']}; "
+          f"wrote {Path(run) / 'scan_execution'}")
 
 
 def view(run: tyro.conf.Positional[Path], web: bool = False, port: int = 9090) -> None:
@@ -296,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset,
                                               "validate-scan": validate_scan, "export-urscript": export_urscript,
-                                              "episode": episode, "view": view, "sweep": sweep,
+                                              "episode": episode, "scan": scan, "view": view, "sweep": sweep,
                                               "sweep-report": sweep_report},
                                              args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:

@@ -6,9 +6,9 @@ re-running an episode into the same folder resumes it (a folder holding another 
 fails it names the stage and the error, and everything produced before stays. After the
 stages: the error budget (oracle variants, evaluation only), ``report.md`` and ``episode.rrd``.
 
-The scan stage places the simulated laser scanner at every planned pose with the robot parked
-(``cell.scan_validation``): coverage, refined seam and effort are the scanner's; the robot's
-execution of the path is not simulated yet, which ``metrics.json`` says (``scan.executed_by``).
+The scan stage places the simulated scanner at every planned pose with the robot parked
+(``cell.scan_validation``), or, with ``scan_execution="robot"``, has the simulated robot execute
+the path (``cell.scan_run``); ``metrics.json`` says which (``scan.executed_by``).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from cell.errors import CellError
 
 STAGES = ("capture", "reconstruct", "segment", "localize", "scan_plan", "scan")
 STRATEGIES = ("orbit", "hemisphere", "seam_aware")
+SCAN_EXECUTIONS = ("robot", "placed")
 
 
 @dataclass(frozen=True)
@@ -35,10 +36,16 @@ class EpisodeConfig:
     seed: int = 0
     error_budget: bool = True
     """Evaluate the error budget (the localization re-run with oracle poses, depth and masks)."""
+    scan_execution: str = "placed"
+    """placed: the scanner is put at every planned pose with the robot parked
+    (cell.scan_validation), a check of the path alone; robot: the simulated robot executes the
+    scan (cell.scan_run). Placed is the default while the robot's execution still depends on
+    its random restarts: on the tube it sometimes finds no clear transition and collides."""
 
     @classmethod
     def from_preset(cls, preset: str, scene: Path | None = None, seed: int | None = None,
-                    strategy: str | None = None, error_budget: bool = True) -> EpisodeConfig:
+                    strategy: str | None = None, error_budget: bool = True,
+                    scan_execution: str = "placed") -> EpisodeConfig:
         if preset not in CAPTURE_PRESETS:
             raise CellError(f"unknown preset {preset!r}: choose one of {', '.join(CAPTURE_PRESETS)}")
         config = CAPTURE_PRESETS[preset]
@@ -50,7 +57,10 @@ class EpisodeConfig:
             if strategy not in STRATEGIES:
                 raise CellError(f"unknown strategy {strategy!r}: choose one of {', '.join(STRATEGIES)}")
             config = replace(config, strategy=replace(config.strategy, name=strategy))
-        return cls(capture=config, preset=preset, seed=config.seed, error_budget=error_budget)
+        if scan_execution not in SCAN_EXECUTIONS:
+            raise CellError(f"unknown scan execution {scan_execution!r}: choose one of {', '.join(SCAN_EXECUTIONS)}")
+        return cls(capture=config, preset=preset, seed=config.seed, error_budget=error_budget,
+                   scan_execution=scan_execution)
 
     def to_json(self) -> dict:
         return json.loads(json.dumps(asdict(self), default=str))
@@ -64,22 +74,35 @@ def _stage_capture(config: EpisodeConfig, run: Path) -> None:
 
 
 def _stage_scan(config: EpisodeConfig, run: Path) -> dict:
+    path = run / "scan.json"
+    if path.is_file():
+        return json.loads(path.read_text())
+    if config.scan_execution == "robot":
+        from cell.scan_run import run_scan
+
+        executed = run_scan(run, config.capture.scene, seed=config.seed)
+        scan = {**executed, "duration_s": executed["scan_time_s"]}
+    else:
+        scan = _placed_scan(config, run)
+    path.write_text(json.dumps(scan, indent=1) + "\n")
+    return scan
+
+
+def _placed_scan(config: EpisodeConfig, run: Path) -> dict:
     from cell.scan_validation import scan_report
     from cell.scanner import ScannerSpec
     from cell.scene import load_cell
 
-    path = run / "scan.json"
-    if path.is_file():
-        return json.loads(path.read_text())
     spec = ScannerSpec()
     result, scan = scan_report(load_cell(config.capture.scene, scanner=spec), config.capture.scene,
                                run / "scan_path.json", spec, rng=np.random.default_rng(config.seed))
-    scan["executed_by"] = "the scanner placed at every planned pose, robot parked (robot execution not simulated)"
-    np.savez_compressed(run / "scan_profiles.npz", points_workpiece_m=result.points_workpiece_m.astype(np.float32),
+    scan["executed_by"] = "the scanner placed at every planned pose, robot parked (not executed by the robot)"
+    out = run / "scan_execution"
+    out.mkdir(exist_ok=True)
+    np.savez_compressed(out / "scan_profiles.npz", points_workpiece_m=result.points_workpiece_m.astype(np.float32),
                         profile_of_point=result.profile_of_point.astype(np.int32),
                         poses_marker_scanner=result.poses_marker_scanner)
-    path.write_text(json.dumps(scan, indent=1) + "\n")
-    np.savetxt(run / "refined_seam.csv", result.refined_seam_m, delimiter=",", header="x_m,y_m,z_m", comments="")
+    np.savetxt(out / "refined_seam.csv", result.refined_seam_m, delimiter=",", header="x_m,y_m,z_m", comments="")
     return scan
 
 
@@ -169,7 +192,8 @@ def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -
         "segmentation": evaluate_segmentation(capture_dir, run),
         "seam": {k: seam[k] for k in ("rmse_mm", "max_error_mm", "completeness", "precision")},
         "scan": {k: scan[k] for k in ("coverage", "refined_rmse_mm", "duration_s", "effort_ratio_vs_full_scan",
-                                      "full_scan_s", "executed_by")},
+                                      "full_scan_s", "executed_by", "collision", "within_joint_limits",
+                                      "min_clearance_mm") if k in scan},
         "stage_wall_s": {**{stage: wall.get(stage) for stage in STAGES}, "total": sum(wall.values())},
     }
     (run / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")

@@ -1,8 +1,8 @@
 """An episode's rerun recording (``episode.rrd``), written from its run folder.
 
 Everything on one timeline, ``sim_time``: the robot moves along the capture's joint log, each
-view appears at its exposure, then the scanner runs along the planned path (placed at every
-pose, as the scan stage simulates it). Entity paths mirror the frame tree: the cell's bodies
+view appears at its exposure, then along the scan's joint trajectory with the scanner's
+profiles (or, for a scan checked with the robot parked, the scanner alone at every pose). Entity paths mirror the frame tree: the cell's bodies
 under ``world``, and the pipeline's results (in the marker frame it estimates) below the
 workpiece body, next to the true seam:
 
@@ -41,6 +41,7 @@ ERROR_COLOUR_RANGE_MM = 2.0  # the colour map spans 0 (blue) to this seam error 
 MASK_BGRA = (30, 60, 255, 140)
 DENSE_VOXEL_M = 0.002
 MAX_PROFILE_POINTS = 400  # per logged profile: enough to see the bead's shape
+MAX_LOGGED_PROFILES = 800  # evenly through the scan: the viewer shows one at a time anyway
 
 
 def _pose(T: np.ndarray) -> rr.Transform3D:
@@ -157,24 +158,26 @@ def _log_scan(rec: rr.RecordingStream, run: Path, root: str, t0_s: float, spec: 
                                                            [[0, 0, 0], [half, 0, spec.standoff_m]],
                                                            [[-half, 0, spec.standoff_m], [half, 0, spec.standoff_m]]],
                                                           colors=[(255, 0, 0)], radii=0.0002), static=True)
-    profiles_file = run / "scan_profiles.npz"
-    if profiles_file.is_file():
-        stored = np.load(profiles_file)
+    scan_dir = run / "scan_execution"
+    if (scan_dir / "scan_profiles.npz").is_file():
+        stored = np.load(scan_dir / "scan_profiles.npz")
         poses, points, owner = stored["poses_marker_scanner"], stored["points_workpiece_m"], stored["profile_of_point"]
+        times = stored["profile_times_s"] if "profile_times_s" in stored else None
     else:
-        poses, points, owner = np.concatenate(segments), np.zeros((0, 3)), np.zeros(0, int)
-    step_s = float(doc["duration_s"]) / max(len(poses), 1)  # constant speed along the path
+        poses, points, owner, times = np.concatenate(segments), np.zeros((0, 3)), np.zeros(0, int), None
+    if times is None:  # the scanner placed pose by pose: at the plan's constant speed
+        times = np.arange(len(poses)) * float(doc["duration_s"]) / max(len(poses), 1)
     order = np.argsort(owner, kind="stable")
     starts = np.searchsorted(owner[order], np.arange(len(poses) + 1))
-    for n, T in enumerate(poses):
-        rec.set_time(TIMELINE, duration=t0_s + n * step_s)
-        rec.log(f"{root}/scan/scanner", _pose(T))
+    for n in np.unique(np.linspace(0, len(poses) - 1, min(len(poses), MAX_LOGGED_PROFILES)).astype(int)):
+        rec.set_time(TIMELINE, duration=t0_s + float(times[n]))
+        rec.log(f"{root}/scan/scanner", _pose(poses[n]))
         profile = points[order[starts[n]:starts[n + 1]]]
         if len(profile) > MAX_PROFILE_POINTS:
             profile = profile[np.linspace(0, len(profile) - 1, MAX_PROFILE_POINTS).astype(int)]
         rec.log(f"{root}/scan/profile", rr.Points3D(profile, colors=[(255, 40, 40)], radii=0.0002))
-    if (run / "refined_seam.csv").is_file():
-        refined = np.loadtxt(run / "refined_seam.csv", delimiter=",", skiprows=1, ndmin=2)
+    if (scan_dir / "refined_seam.csv").is_file():
+        refined = np.loadtxt(scan_dir / "refined_seam.csv", delimiter=",", skiprows=1, ndmin=2)
         rec.log(f"{root}/scan/refined_seam", rr.Points3D(refined, colors=[(255, 0, 255)], radii=0.0003), static=True)
 
 
@@ -216,7 +219,11 @@ def write_recording(run: Path, scene_dir: Path, out: Path | None = None) -> Path
     first_view = _log_views(rec, run, root)
     _log_reconstruction(rec, run, root)
     _log_seams(rec, run, root, truth_root)
-    _log_scan(rec, run, root, t_end + 1.0, spec)
+    t_scan = t_end + 1.0
+    if (run / "scan_execution" / "joint_trajectory.csv").is_file():  # the robot ran the scan
+        log_robot_motion(rec, cell, entities, read_joint_states(run / "scan_execution" / "joint_trajectory.csv"),
+                         TIMELINE, t_offset_s=t_scan)
+    _log_scan(rec, run, root, t_scan, spec)
     if (run / "metrics.json").is_file():
         rec.log("metrics", rr.TextDocument(_metrics_markdown(json.loads((run / "metrics.json").read_text())),
                                            media_type=rr.MediaType.MARKDOWN), static=True)

@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 
 from cell.scanner import ScannerSpec, scan_profile
 from cell.scene import Cell
-from weldmap.ground_truth import read_seam_csv
+from weldmap.ground_truth import SeamTruth, read_seam_csv
 from weldmap.profiles import refine_seam
 from weldmap.scanplan import read_scan_path
 from weldmap.seam_eval import rmse_to_truth_mm
@@ -45,6 +45,16 @@ class ScanValidation:
     poses_marker_scanner: np.ndarray
 
 
+def seam_coverage(points_workpiece_m: np.ndarray, truth: SeamTruth, tolerance_m: float = 0.0008
+                  ) -> tuple[float, np.ndarray]:
+    """Share of the visible true seam with a profile point within tolerance_m, and the per-point flags."""
+    visible = truth.points_m[~truth.hidden]
+    if not len(points_workpiece_m):
+        return 0.0, np.zeros(len(visible), bool)
+    covered = cKDTree(points_workpiece_m).query(visible)[0] <= tolerance_m
+    return (float(covered.mean()) if len(covered) else 0.0), covered
+
+
 def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec: ScannerSpec,
                   tolerance_m: float = 0.0008, rng: np.random.Generator | None = None) -> ScanValidation:
     """Profiles at every pose T_marker_scanner of every segment (K, 4, 4), against the scene's seam."""
@@ -64,11 +74,9 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
         profiles.append((profile.points_scanner_m, T_marker_scanner))
     points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
-    visible = truth.points_m[~truth.hidden]
-    covered = cKDTree(points).query(visible)[0] <= tolerance_m if len(points) else np.zeros(len(visible), bool)
+    coverage, covered = seam_coverage(points, truth, tolerance_m)
     refined = refine_seam(profiles)
-    return ScanValidation(float(covered.mean()) if len(covered) else 0.0, covered, len(poses_all), empty, points,
-                          refined, rmse_to_truth_mm(refined, truth),
+    return ScanValidation(coverage, covered, len(poses_all), empty, points, refined, rmse_to_truth_mm(refined, truth),
                           np.concatenate(owners) if owners else np.zeros(0, int), poses_all)
 
 

@@ -119,7 +119,7 @@ def run_sweep(grid: SweepGrid, out: Path, options: SweepOptions = SweepOptions()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "grid.json").write_text(json.dumps({"preset": grid.preset, "timeout_s": grid.timeout_s,
-                                               "error_budget": grid.error_budget,
+                                               "error_budget": grid.error_budget, "scan_execution": grid.scan_execution,
                                                "axes": {k: list(v) for k, v in grid.axes}}, indent=1, default=str)
                                    + "\n")
     cells = {episode_id(cell): cell for cell in grid.cells()}

@@ -3,6 +3,7 @@
     preset = "ci"            # the preset every episode starts from
     timeout_s = 1800         # per episode
     error_budget = false     # the oracle re-runs of the localization, per episode
+    scan_execution = "placed" # or "robot": the simulated robot runs the scan
 
     [axes]                   # every combination of these is one episode
     strategy = ["orbit", "hemisphere"]
@@ -31,7 +32,7 @@ from cell.errors import CellError
 
 AXES = ("scene", "strategy", "n_views", "mode", "noise_scale", "hand_eye_translation_mm", "hand_eye_rotation_deg",
         "seed")
-TOP_LEVEL = ("preset", "timeout_s", "error_budget", "axes")
+TOP_LEVEL = ("preset", "timeout_s", "error_budget", "scan_execution", "axes")
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,7 @@ class SweepGrid:
     """(name, values) in the order given."""
     timeout_s: float = 1800.0
     error_budget: bool = False
+    scan_execution: str = "placed"
 
     @classmethod
     def from_dict(cls, doc: dict, where: str = "grid") -> SweepGrid:
@@ -57,7 +59,8 @@ class SweepGrid:
             if not isinstance(values, list) or not values:
                 raise CellError(f"{where}: axis {name} is {values!r}; give a non-empty list of values")
         grid = cls(preset=str(doc.get("preset", "ci")), axes=tuple((k, tuple(v)) for k, v in axes.items()),
-                   timeout_s=float(doc.get("timeout_s", 1800.0)), error_budget=bool(doc.get("error_budget", False)))
+                   timeout_s=float(doc.get("timeout_s", 1800.0)), error_budget=bool(doc.get("error_budget", False)),
+                   scan_execution=str(doc.get("scan_execution", "placed")))
         if grid.timeout_s <= 0:
             raise CellError(f"{where}: timeout_s {grid.timeout_s} must be positive")
         for cell in grid.cells():  # every combination must make a valid episode before any runs
@@ -83,7 +86,8 @@ class SweepGrid:
         try:
             config = EpisodeConfig.from_preset(self.preset, scene=Path(cell["scene"]) if "scene" in cell else None,
                                                seed=int(cell["seed"]) if "seed" in cell else None,
-                                               strategy=cell.get("strategy"), error_budget=self.error_budget)
+                                               strategy=cell.get("strategy"), error_budget=self.error_budget,
+                                               scan_execution=self.scan_execution)
             capture, strategy = config.capture, config.capture.strategy
             if "n_views" in cell:
                 strategy = replace(strategy, n_views=int(cell["n_views"]))

@@ -36,7 +36,9 @@ def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_run):
     assert set(STAGES) | {"total"} == set(metrics["stage_wall_s"])
     assert metrics["seam"]["rmse_mm"] <= 1.0
     assert metrics["seam"]["completeness"] >= 0.95 and metrics["seam"]["precision"] >= 0.95
-    assert metrics["scan"]["coverage"] >= 0.95 and metrics["scan"]["effort_ratio_vs_full_scan"] < 0.2
+    scan = metrics["scan"]
+    assert scan["executed_by"].startswith("the scanner placed")
+    assert scan["coverage"] >= 0.99 and scan["effort_ratio_vs_full_scan"] < 0.2
     assert json.loads((run / "config.json").read_text())["preset"] == "ci"
     # resuming skips every stage: only the evaluation runs again, with the same result
     started = time.perf_counter()

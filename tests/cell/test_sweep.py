@@ -16,8 +16,9 @@ from cell.sweep_report import pareto_front, write_sweep_report
 
 from ..conftest import DEFAULT_SCENE
 
-GRID = {"preset": "ci", "timeout_s": 1200, "axes": {"scene": [str(DEFAULT_SCENE)], "n_views": [10], "noise_scale": [1.0, 2.0],
-                                                    "seed": [0, 1]}}
+# the scanner placed at the planned poses: a sweep over acquisition settings need not wait for the robot's scan
+GRID = {"preset": "ci", "timeout_s": 1200, "scan_execution": "placed",
+        "axes": {"scene": [str(DEFAULT_SCENE)], "n_views": [10], "noise_scale": [1.0, 2.0], "seed": [0, 1]}}
 
 
 @pytest.fixture(scope="module")

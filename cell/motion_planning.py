@@ -1,0 +1,103 @@
+"""Collision-free joint-space motions between two configurations, with OMPL's RRT-Connect.
+
+The straight joint-space line is tried first (ruckig's phase-synchronized rest-to-rest motions
+follow it); where it passes too close to the cell, RRT-Connect searches the arm's joint box
+for a path whose every state keeps ``clearance_m`` from the cell (the reach checker's
+``mj_geomDistance`` between collision geoms), OMPL shortens it, and each of its straight pieces
+is verified again at the checker's own step before it is timed with ruckig.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cell.errors import CellError
+from cell.reachability import ReachChecker
+from cell.trajectory import JointLimits, JointTrajectory, plan_motion
+
+
+@dataclass(frozen=True)
+class MotionPlanningOptions:
+    clearance_m: float = 0.005
+    """Smallest distance from the arm and tools to the cell along the motion."""
+    time_limit_s: float = 10.0
+    """Search time of RRT-Connect (the pieces are then shortened and verified)."""
+    step_rad: float = 0.02
+    """Joint-space step at which a path's states are checked."""
+    seed: int = 0
+    """OMPL's sampler is seeded once per process, by the first planning call."""
+
+
+_seeded: list[int] = []
+
+
+class NoClearPath(CellError):
+    """No collision-free motion was found within the time limit."""
+
+
+def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
+               options: MotionPlanningOptions) -> np.ndarray | None:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_WARN)
+    if not _seeded:
+        # OMPL seeds once per process (later calls go on with the same sequence); it refuses 0
+        ou.RNG.setSeed(options.seed + 1)
+        _seeded.append(options.seed)
+    dof = len(q_a)
+    space = ob.RealVectorStateSpace(dof)
+    bounds = ob.RealVectorBounds(dof)
+    for j in range(dof):
+        bounds.setLow(j, float(checker.lower[j]))
+        bounds.setHigh(j, float(checker.upper[j]))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    # a Python bool: the bindings reject numpy's
+    setup.setStateValidityChecker(lambda s: bool(checker.clearance(np.array([s[j] for j in range(dof)]))[0]
+                                                 > options.clearance_m))
+    info = setup.getSpaceInformation()
+    info.setStateValidityCheckingResolution(options.step_rad / space.getMaximumExtent())
+    start, goal = space.allocState(), space.allocState()
+    for j in range(dof):
+        start[j], goal[j] = float(q_a[j]), float(q_b[j])
+    setup.setStartAndGoalStates(start, goal)
+    setup.setPlanner(og.RRTConnect(info))
+    solved = setup.solve(options.time_limit_s)
+    if not solved or not setup.haveExactSolutionPath():
+        return None
+    setup.simplifySolution()
+    path = setup.getSolutionPath()
+    return np.array([[path.getState(i)[j] for j in range(dof)] for i in range(path.getStateCount())])
+
+
+def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
+                    options: MotionPlanningOptions = MotionPlanningOptions()) -> np.ndarray:
+    """Waypoints (n, dof) from q_a to q_b whose straight pieces all keep the clearance."""
+    for q, what in ((q_a, "start"), (q_b, "goal")):
+        distance, pair = checker.clearance(q)
+        if distance <= options.clearance_m:
+            raise NoClearPath(f"the {what} configuration is {distance * 1000:.1f} mm from the cell ({pair}), "
+                              f"within the {options.clearance_m * 1000:.0f} mm clearance")
+    if checker.path_clearance(q_a, q_b, options.step_rad)[0] > options.clearance_m:
+        return np.array([q_a, q_b])
+    waypoints = _ompl_path(checker, q_a, q_b, options)
+    if waypoints is None:
+        raise NoClearPath(f"no motion keeping {options.clearance_m * 1000:.0f} mm from the cell found in "
+                          f"{options.time_limit_s:.0f} s of search")
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        distance, pair = checker.path_clearance(a, b, options.step_rad)
+        if distance <= options.clearance_m:
+            raise NoClearPath(f"the planned motion passes {distance * 1000:.1f} mm from the cell ({pair})")
+    return waypoints
+
+
+def timed_motion(waypoints: np.ndarray, limits: JointLimits) -> JointTrajectory:
+    """Rest-to-rest ruckig motions through the waypoints (each on its straight joint-space line)."""
+    trajectory = plan_motion(waypoints[0], waypoints[1], limits)
+    for a, b in zip(waypoints[1:-1], waypoints[2:]):
+        trajectory = trajectory.then(plan_motion(a, b, limits))
+    return trajectory

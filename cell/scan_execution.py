@@ -1,0 +1,289 @@
+"""Executing a scan path on the simulated robot, with the laser scanner profiling along the way.
+
+Every pose of a pass is solved by inverse kinematics for the scanner frame (the line's
+direction fixed, so no free roll), the first from several seeds and each next one from its
+predecessor, which keeps the arm on one branch; a joint step larger than ``max_joint_step_rad``
+between neighbouring poses (a wrist flip) or a pose without a solution ends the pass there and
+the rest is solved afresh, and both are reported. The pass is timed at the plan's constant
+speed (slowed, and reported, where a joint would exceed its velocity limit), interpolated with
+a cubic spline, and joined to the others and to the home pose by ruckig motions through the
+approach and retract poses, around the cell where the straight joint-space line is not clear
+(``cell.motion_planning``). MuJoCo then simulates the servos along the whole trajectory; every
+``profile_every_steps`` simulation steps of a pass, the scanner ray-casts a profile from where
+the simulated arm actually holds it (the pose its joint encoders report).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation
+
+from cell.ik import IKOptions, solve_from, solve_ik_all
+from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path, timed_motion
+from cell.reachability import ReachChecker
+from cell.scanner import scan_profile
+from cell.scanner_tool import SCANNER_BODY
+from cell.scene import Cell
+from cell.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits, plan_motion
+
+
+@dataclass(frozen=True)
+class ScanExecutionOptions:
+    max_joint_step_rad: float = 0.35
+    """Largest joint step between neighbouring poses on one branch: a wrist flip or a change of
+    elbow moves a joint by far more (around pi); the plan's poses turn quickly about the seam
+    where it runs near the table, which takes steps of 0.1 rad and more."""
+    clearance_m: float = 0.003
+    """The arm and tools must keep this distance from the cell during the whole scan."""
+    profile_every_steps: int = 2
+    """Profiles every this many 2 ms simulation steps while scanning (250 Hz by default)."""
+    check_every_steps: int = 10
+    side_tilts_deg: tuple[float, ...] = (20.0, -20.0, 35.0, -35.0)
+    lead_tilts_deg: tuple[float, ...] = (20.0, -20.0, 35.0, -35.0)
+    """Where the planned pose has no clear IK solution (a seam right below the base of an
+    overhead arm lies inside the cylinder its wrist cannot enter; a tool would touch the table),
+    the poses are turned about the laser and tilted about the seam and along it by these angles
+    (see :class:`Variant`), and the stretch is reported."""
+    seed: int = 0
+    """Seeds the IK restarts and the motion planner."""
+
+
+@dataclass
+class ExecutedScan:
+    """What the simulated scan did. profiles: (points_scanner (P, 3), T_marker_scanner) in time order."""
+
+    trajectory: JointTrajectory
+    scanning: np.ndarray  # (T,) bool: samples that belong to a pass
+    profiles: list = field(default_factory=list)
+    profile_times_s: list = field(default_factory=list)
+    """Simulated time of every profile, from the trajectory's start."""
+    issues: list = field(default_factory=list)
+    min_clearance_m: float = np.inf
+    clearance_pair: str = ""
+    max_tracking_error_rad: float = 0.0
+    within_limits: bool = True
+    scan_time_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A change of a planned pose that keeps the laser line across the seam at the standoff:
+    turned half a turn about the laser (the line reversed, the tools on the other side), tilted
+    about the seam's direction (the bead seen from one side) and about the line (leading or
+    lagging along the seam), all through the seam point."""
+
+    flip: bool = False
+    side_deg: float = 0.0
+    lead_deg: float = 0.0
+
+    def __str__(self) -> str:
+        parts = (["turned half a turn about the laser"] if self.flip else []) + \
+            ([f"tilted {self.side_deg:+.0f} deg about the seam"] if self.side_deg else []) + \
+            ([f"leading {self.lead_deg:+.0f} deg along it"] if self.lead_deg else [])
+        return ", ".join(parts) or "as planned"
+
+
+def varied(T_world_scanner: np.ndarray, standoff_m: float, variant: Variant) -> np.ndarray:
+    if variant == Variant():
+        return T_world_scanner
+    seam_point = T_world_scanner[:3, 3] + standoff_m * T_world_scanner[:3, 2]
+    turn = Rotation.from_euler("ZYX", [180.0 if variant.flip else 0.0, variant.side_deg, variant.lead_deg],
+                               degrees=True).as_matrix()
+    R = T_world_scanner[:3, :3] @ turn  # about the scanner's own axes
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, seam_point - standoff_m * R[:, 2]
+    return T
+
+
+def _variants(options: ScanExecutionOptions) -> list[Variant]:
+    """As planned first, then by growing departure from the plan."""
+    all_ = [Variant(flip, side, lead) for side in (0.0, *options.side_tilts_deg)
+            for lead in (0.0, *options.lead_tilts_deg) for flip in (False, True)]
+    return sorted(all_, key=lambda v: abs(v.side_deg) + abs(v.lead_deg) + 5.0 * v.flip)
+
+
+def _continue(checker: ReachChecker, targets: np.ndarray, k: int, q0: np.ndarray, variant: Variant,
+              options: ScanExecutionOptions, standoff_m: float, ik: IKOptions) -> np.ndarray:
+    """Joint positions (n, dof) for poses k, k+1, ... as long as each follows from the previous
+    one on the same branch and keeps the clearance."""
+    qs = [q0]
+    for j in range(k + 1, len(targets)):
+        r = solve_from(checker.kin, varied(targets[j], standoff_m, variant), qs[-1], checker.lower, checker.upper, ik)
+        if not r.success or np.abs(r.q - qs[-1]).max() > options.max_joint_step_rad or \
+                checker.clearance(r.q)[0] <= options.clearance_m:
+            break
+        qs.append(r.q)
+    return np.array(qs)
+
+
+def _solve_pass(checker: ReachChecker, targets: np.ndarray, q_start: np.ndarray, options: ScanExecutionOptions,
+                standoff_m: float, rng: np.random.Generator) -> list[tuple[int, int, np.ndarray | None, Variant]]:
+    """(first, last, q (n, dof), variant) runs of consecutive poses on one branch each, q None
+    where no variant has a collision-free solution. At the start of a run every variant with a
+    clear solution is followed as far as it goes, and the one that goes furthest is kept."""
+    ik = IKOptions(frame="scanner", free_roll=False)
+    runs, k = [], 0
+    variants = _variants(options)
+    while k < len(targets):
+        best: tuple[np.ndarray, Variant] | None = None
+        for variant in variants:
+            solutions = [r for r in solve_ik_all(checker.kin, varied(targets[k], standoff_m, variant), q_start,
+                                                 checker.lower, checker.upper, rng, ik)
+                         if r.success and checker.clearance(r.q)[0] > options.clearance_m]
+            for solution in solutions[:2]:
+                qs = _continue(checker, targets, k, solution.q, variant, options, standoff_m, ik)
+                if best is None or len(qs) > len(best[0]):
+                    best = (qs, variant)
+            if best is not None and k + len(best[0]) == len(targets):
+                break  # the rest of the pass on one branch: nothing can do better
+        if best is None:
+            runs.append((k, k, None, Variant()))
+            k += 1
+            continue
+        qs, variant = best
+        runs.append((k, k + len(qs) - 1, qs, variant))
+        q_start, k = qs[-1], k + len(qs)
+    return runs
+
+
+BACK_OFF_M = 0.03
+
+
+def _backed_off(T: np.ndarray, distance_m: float) -> np.ndarray:
+    out = T.copy()
+    out[:3, 3] -= distance_m * T[:3, 2]
+    return out
+
+
+def _solve_near(checker: ReachChecker, T: np.ndarray, q_near: np.ndarray, ik: IKOptions,
+                options: ScanExecutionOptions) -> np.ndarray:
+    """The configuration for T reached from q_near, or q_near itself where none is clear."""
+    r = solve_from(checker.kin, T, q_near, checker.lower, checker.upper, ik)
+    if r.success and np.abs(r.q - q_near).max() < 0.5 and checker.clearance(r.q)[0] > options.clearance_m:
+        return r.q
+    return q_near
+
+
+def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits: JointLimits,
+                options: ScanExecutionOptions, issues: list[str], what: str) -> JointTrajectory:
+    """A collision-free motion from rest at q_a to rest at q_b (straight if clear, else searched)."""
+    planning = MotionPlanningOptions(clearance_m=options.clearance_m, seed=options.seed)
+    try:
+        waypoints = plan_clear_path(checker, q_a, q_b, planning)
+    except NoClearPath as err:
+        issues.append(f"{what}: {err}; moving straight anyway")
+        waypoints = np.array([q_a, q_b])
+    return timed_motion(waypoints, limits)
+
+
+def _timed_pass(q: np.ndarray, t: np.ndarray, limits: JointLimits) -> tuple[JointTrajectory, float]:
+    """The pass sampled every simulation step by a cubic spline through the poses, slowed down
+    uniformly where needed so that no joint exceeds 90% of its velocity limit; (trajectory, slowdown)."""
+    if len(q) < 2:
+        z = np.zeros((1, q.shape[1]))
+        return JointTrajectory(np.zeros(1), q[:1], z, z), 1.0
+    speed = np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
+    slowdown = max(1.0, float((speed / (0.9 * limits.velocity)).max()))
+    t = (t - t[0]) * slowdown
+    spline = CubicSpline(t, q, bc_type="clamped")  # at rest at both ends: ruckig joins rest to rest
+    ts = np.arange(0.0, t[-1] + 1e-12, SAMPLE_PERIOD_S)
+    if ts[-1] < t[-1]:
+        ts = np.append(ts, t[-1])
+    return JointTrajectory(ts, spline(ts), spline(ts, 1), spline(ts, 2)), slowdown
+
+
+def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions = ScanExecutionOptions(),
+                 rng: np.random.Generator | None = None) -> ExecutedScan:
+    """Plan and simulate the scan. segments: dicts with 'poses' (K, 4, 4), 'time_s' (K,), 'approach'
+    and 'retract' (4, 4), all T_marker_scanner in the workpiece (marker) frame."""
+    if cell.scanner is None:
+        raise ValueError("the cell carries no scanner: load it with load_cell(..., scanner=ScannerSpec())")
+    rng = rng or np.random.default_rng(0)
+    checker = ReachChecker(cell, margin_m=0.05)
+    limits = JointLimits.of(cell.robot, checker.lower, checker.upper)
+    data = cell.make_data()
+    T_world_wp = cell.T_world_workpiece(data)
+    q_home = data.qpos[cell.qpos_indices].copy()
+    issues: list[str] = []
+    pieces: list[tuple[JointTrajectory, bool]] = []
+    q_now = q_home
+    ik = IKOptions(frame="scanner", free_roll=False)
+    for s, seg in enumerate(segments):
+        targets = np.einsum("ij,kjl->kil", T_world_wp, np.asarray(seg["poses"]))
+        n_poses = len(targets)
+        for first, last, q, variant in _solve_pass(checker, targets, q_now, options, cell.scanner.standoff_m, rng):
+            if q is None:
+                issues.append(f"segment {s}, pose {first}: no collision-free IK solution, skipped")
+                continue
+            if variant != Variant():
+                issues.append(f"segment {s}, poses {first}-{last}: {variant} to reach them")
+            if first > 0:
+                issues.append(f"segment {s}: the pass is split before pose {first} (a new branch or variant)")
+            standoff = cell.scanner.standoff_m
+            # in and out along the laser: the segment's own approach and retract at its ends, a
+            # 30 mm back-off where a split pass stops and starts again
+            enter = varied(T_world_wp @ np.asarray(seg["approach"]), standoff + 0.05, variant) if first == 0 else \
+                _backed_off(varied(targets[first], standoff, variant), BACK_OFF_M)
+            leave = varied(T_world_wp @ np.asarray(seg["retract"]), standoff + 0.05, variant) \
+                if last == n_poses - 1 else _backed_off(varied(targets[last], standoff, variant), BACK_OFF_M)
+            q_enter = _solve_near(checker, enter, q[0], ik, options)
+            q_leave = _solve_near(checker, leave, q[-1], ik, options)
+            pieces.append((_transition(checker, q_now, q_enter, limits, options, issues,
+                                       f"segment {s}, to the approach of pose {first}"), False))
+            if q_enter is not q[0]:
+                pieces.append((_transition(checker, q_enter, q[0], limits, options, issues,
+                                           f"segment {s}, approaching pose {first}"), False))
+            times = np.asarray(seg["time_s"])[first:last + 1]
+            timed, slowdown = _timed_pass(q, times, limits)
+            if slowdown > 1.0:
+                issues.append(f"segment {s}, poses {first}-{last}: scanned {slowdown:.2f} times slower than planned "
+                              "to keep the joints within their velocity limits")
+            pieces.append((timed, True))
+            if q_leave is not q[-1]:
+                pieces.append((_transition(checker, q[-1], q_leave, limits, options, issues,
+                                           f"segment {s}, retracting after pose {last}"), False))
+            q_now = q_leave
+    pieces.append((_transition(checker, q_now, q_home, limits, options, issues, "back home"), False))
+    trajectory, scanning = pieces[0][0], np.full(len(pieces[0][0].t_s), pieces[0][1])
+    for piece, is_scan in pieces[1:]:
+        trajectory = trajectory.then(piece)
+        scanning = np.concatenate([scanning, np.full(len(piece.t_s) - 1, is_scan)])
+    result = ExecutedScan(trajectory, scanning, issues=issues)
+    result.within_limits = check_limits(trajectory, limits).within(1e-3)
+    _simulate(cell, checker, trajectory, scanning, options, rng, result)
+    return result
+
+
+def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning: np.ndarray,
+              options: ScanExecutionOptions, rng: np.random.Generator, result: ExecutedScan) -> None:
+    model = cell.model
+    data = cell.make_data()
+    data.qpos[cell.qpos_indices] = traj.q[0]
+    mujoco.mj_forward(model, data)
+    T_wp_world = np.linalg.inv(cell.T_world_workpiece(data))
+    site = model.site("scanner_tool/laser").id
+    scanner_body = model.body(SCANNER_BODY).id
+    scan_steps = 0
+    for k in range(len(traj.t_s) - 1):
+        cell.command(data, traj.q[k], traj.qd[k], traj.qdd[k])
+        mujoco.mj_step(model, data)
+        q = data.qpos[cell.qpos_indices]
+        result.max_tracking_error_rad = max(result.max_tracking_error_rad, float(np.abs(q - traj.q[k + 1]).max()))
+        if k % options.check_every_steps == 0:
+            distance, pair = checker.clearance(q.copy())
+            if distance < result.min_clearance_m:
+                result.min_clearance_m, result.clearance_pair = distance, pair
+        if scanning[k + 1]:
+            scan_steps += 1
+            if scan_steps % options.profile_every_steps == 0:
+                T_world_scanner = np.eye(4)
+                T_world_scanner[:3, :3] = data.site_xmat[site].reshape(3, 3)
+                T_world_scanner[:3, 3] = data.site_xpos[site]
+                profile = scan_profile(model, data, T_world_scanner, cell.scanner, rng, exclude_body=scanner_body)
+                result.profiles.append((profile.points_scanner_m, T_wp_world @ T_world_scanner))
+                result.profile_times_s.append(float(data.time))
+    result.scan_time_s = scan_steps * model.opt.timestep

@@ -1,0 +1,86 @@
+"""The scan executed by the simulated robot: collision-free transitions around obstacles, and
+a stretch of the true seam scanned without touching the cell, within the joint limits."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path
+from cell.scan_run import run_scan
+from weldmap.ground_truth import read_seam_csv
+from weldmap.scanplan import plan_scan, write_scan_path
+from weldmap.seam_map import SeamMap, SeamPolyline
+
+from ..conftest import DEFAULT_SCENE
+
+
+class WallChecker:
+    """A 2-joint 'arm' in [-1, 1]^2 with a wall at |x| < 0.2, y < 0.8: the straight line from
+    (-0.5, 0) to (0.5, 0) runs through it, the way round goes over its top."""
+
+    lower, upper = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+
+    def clearance(self, q: np.ndarray) -> tuple[float, str]:
+        dx, dy = abs(q[0]) - 0.2, q[1] - 0.8
+        outside = np.hypot(max(dx, 0.0), max(dy, 0.0))
+        return (outside if (dx > 0 or dy > 0) else max(dx, dy)), "wall"
+
+    def path_clearance(self, a: np.ndarray, b: np.ndarray, max_step_rad: float = 0.03) -> tuple[float, str]:
+        n = max(int(np.ceil(np.abs(b - a).max() / max_step_rad)), 1)
+        return min(self.clearance(a + s * (b - a))[0] for s in np.linspace(0, 1, n + 1)), "wall"
+
+
+def test_the_planner_goes_round_an_obstacle_the_straight_line_crosses():
+    checker = WallChecker()
+    a, b = np.array([-0.5, 0.0]), np.array([0.5, 0.0])
+    assert checker.path_clearance(a, b)[0] < 0
+    waypoints = plan_clear_path(checker, a, b, MotionPlanningOptions(clearance_m=0.02, step_rad=0.01))
+    assert np.allclose(waypoints[0], a) and np.allclose(waypoints[-1], b) and len(waypoints) >= 3
+    for p, q in zip(waypoints[:-1], waypoints[1:]):
+        assert checker.path_clearance(p, q, 0.005)[0] > 0.02 - 0.005  # the checked step leaves a little slack
+    assert waypoints[:, 1].max() > 0.8  # over the wall's top
+
+
+def test_a_start_inside_the_obstacle_is_refused():
+    with pytest.raises(NoClearPath, match="start configuration"):
+        plan_clear_path(WallChecker(), np.array([0.0, 0.0]), np.array([0.5, 0.0]))
+
+
+@pytest.mark.slow
+def test_a_stretch_of_the_true_seam_is_scanned_by_the_robot_without_collision(tmp_path):
+    truth = read_seam_csv(DEFAULT_SCENE / "seam.csv")
+    points = truth.seam(0)
+    # the butt joint's seam is a circle round the tube: its normals point away from the circle's centre
+    centre = points.mean(axis=0)
+    axis = np.linalg.svd(points - centre)[2][2]
+    radial = (points - centre) - np.outer((points - centre) @ axis, axis)
+    normals = radial / np.linalg.norm(radial, axis=1, keepdims=True)
+    n = len(points)
+    seam = SeamMap((SeamPolyline(points, True, np.full(n, 4), np.ones(n), np.full(n, 3e-4), normals),), "truth")
+    plan = plan_scan(seam)
+    # the first 40 poses of the first pass, retracting 50 mm back along the laser from the last
+    first = plan.segments[0]
+    retract = first.poses[39].copy()
+    retract[:3, 3] -= 0.05 * retract[:3, 2]
+    short = replace(first, poses=first.poses[:40], time_s=first.time_s[:40], arc_m=first.arc_m[:40], retract=retract,
+                    lateral_margin_m=first.lateral_margin_m[:40])
+    write_scan_path(replace(plan, segments=(short,)), tmp_path / "scan_path.json", tmp_path / "scan_path.csv")
+    report = run_scan(tmp_path, DEFAULT_SCENE, max_segments=1)
+    assert not report["collision"] and report["min_clearance_mm"] > 0 and report["within_joint_limits"]
+    assert report["max_tracking_error_rad"] < 0.02 and report["n_profiles"] > 100
+    # the stretch under the passes is covered: profile points within 0.8 mm of the true seam there
+    scanned = np.load(tmp_path / "scan_execution" / "scan_profiles.npz")["points_workpiece_m"]
+    stretch = truth.seam(0)[np.linalg.norm(truth.seam(0)[:, None] - (first.poses[5:35, :3, 3] + 0.1 *
+                                                                     first.poses[5:35, :3, 2])[None], axis=2).min(1)
+                            < 0.002]
+    from scipy.spatial import cKDTree
+
+    assert len(stretch) > 10
+    assert np.mean(cKDTree(scanned).query(stretch)[0] <= 0.0008) >= 0.99
+    exported = np.loadtxt(tmp_path / "scan_execution" / "joint_trajectory.csv", delimiter=",", skiprows=1)
+    assert exported.shape[1] == 13 and np.all(np.diff(exported[:, 0]) > 0)
+    assert json.loads((tmp_path / "scan_execution" / "executed_scan.json").read_text())["segments_executed"] == 1
