@@ -22,10 +22,19 @@ from cell.trajectory import JointLimits, JointTrajectory, plan_motion
 class MotionPlanningOptions:
     clearance_m: float = 0.005
     """Smallest distance from the arm and tools to the cell along the motion."""
-    time_limit_s: float = 10.0
-    """Search time of RRT-Connect (the pieces are then shortened and verified)."""
+    time_limit_s: float = 30.0
+    """Search time of RRT-Connect per attempt (the pieces are then shortened and verified)."""
     step_rad: float = 0.02
-    """Joint-space step at which a path's states are checked."""
+    """Joint-space step at which the final pieces are verified."""
+    search_step_rad: float = 0.05
+    """Coarser step of the search's own edge checks: each check costs a forward kinematics and
+    every geom distance (about 0.2 ms), so a fine step leaves too few edges explored."""
+    range_rad: float = 1.0
+    """Longest edge the search adds at once."""
+    attempts: int = 3
+    """Searches before giving up, when a found path fails the fine verification."""
+    search_margin_m: float = 0.003
+    """Added to the clearance during the search, so that the pieces pass the fine check."""
     seed: int = 0
     """OMPL's sampler is seeded once per process, by the first planning call."""
 
@@ -57,15 +66,17 @@ def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
     # a Python bool: the bindings reject numpy's
-    setup.setStateValidityChecker(lambda s: bool(checker.clearance(np.array([s[j] for j in range(dof)]))[0]
-                                                 > options.clearance_m))
+    needed = options.clearance_m + options.search_margin_m
+    setup.setStateValidityChecker(lambda s: bool(checker.clearance(np.array([s[j] for j in range(dof)]))[0] > needed))
     info = setup.getSpaceInformation()
-    info.setStateValidityCheckingResolution(options.step_rad / space.getMaximumExtent())
+    info.setStateValidityCheckingResolution(options.search_step_rad / space.getMaximumExtent())
     start, goal = space.allocState(), space.allocState()
     for j in range(dof):
         start[j], goal[j] = float(q_a[j]), float(q_b[j])
     setup.setStartAndGoalStates(start, goal)
-    setup.setPlanner(og.RRTConnect(info))
+    planner = og.RRTConnect(info)
+    planner.setRange(options.range_rad)
+    setup.setPlanner(planner)
     solved = setup.solve(options.time_limit_s)
     if not solved or not setup.haveExactSolutionPath():
         return None
@@ -84,15 +95,18 @@ def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
                               f"within the {options.clearance_m * 1000:.0f} mm clearance")
     if checker.path_clearance(q_a, q_b, options.step_rad)[0] > options.clearance_m:
         return np.array([q_a, q_b])
-    waypoints = _ompl_path(checker, q_a, q_b, options)
-    if waypoints is None:
-        raise NoClearPath(f"no motion keeping {options.clearance_m * 1000:.0f} mm from the cell found in "
-                          f"{options.time_limit_s:.0f} s of search")
-    for a, b in zip(waypoints[:-1], waypoints[1:]):
-        distance, pair = checker.path_clearance(a, b, options.step_rad)
-        if distance <= options.clearance_m:
-            raise NoClearPath(f"the planned motion passes {distance * 1000:.1f} mm from the cell ({pair})")
-    return waypoints
+    worst = ""
+    for _ in range(options.attempts):
+        waypoints = _ompl_path(checker, q_a, q_b, options)
+        if waypoints is None:
+            continue
+        clearances = [checker.path_clearance(a, b, options.step_rad) for a, b in zip(waypoints[:-1], waypoints[1:])]
+        distance, pair = min(clearances)
+        if distance > options.clearance_m:
+            return waypoints
+        worst = f"; the last found passed {distance * 1000:.1f} mm from the cell ({pair}) between its checks"
+    raise NoClearPath(f"no motion keeping {options.clearance_m * 1000:.0f} mm from the cell found in "
+                      f"{options.attempts} searches of {options.time_limit_s:.0f} s{worst}")
 
 
 def timed_motion(waypoints: np.ndarray, limits: JointLimits) -> JointTrajectory:

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
+from cell.errors import CellError
 from cell.ik import IKOptions, solve_from, solve_ik_all
 from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path, timed_motion
 from cell.reachability import ReachChecker
@@ -169,15 +170,15 @@ def _solve_near(checker: ReachChecker, T: np.ndarray, q_near: np.ndarray, ik: IK
 
 
 def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits: JointLimits,
-                options: ScanExecutionOptions, issues: list[str], what: str) -> JointTrajectory:
-    """A collision-free motion from rest at q_a to rest at q_b (straight if clear, else searched)."""
+                options: ScanExecutionOptions, issues: list[str], what: str) -> JointTrajectory | None:
+    """A collision-free motion from rest at q_a to rest at q_b (straight if clear, else
+    searched), or None, reported, where none was found: the arm never moves through the cell."""
     planning = MotionPlanningOptions(clearance_m=options.clearance_m, seed=options.seed)
     try:
-        waypoints = plan_clear_path(checker, q_a, q_b, planning)
+        return timed_motion(plan_clear_path(checker, q_a, q_b, planning), limits)
     except NoClearPath as err:
-        issues.append(f"{what}: {err}; moving straight anyway")
-        waypoints = np.array([q_a, q_b])
-    return timed_motion(waypoints, limits)
+        issues.append(f"{what}: {err}")
+        return None
 
 
 def _timed_pass(q: np.ndarray, t: np.ndarray, limits: JointLimits) -> tuple[JointTrajectory, float]:
@@ -232,22 +233,39 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
                 if last == n_poses - 1 else _backed_off(varied(targets[last], standoff, variant), BACK_OFF_M)
             q_enter = _solve_near(checker, enter, q[0], ik, options)
             q_leave = _solve_near(checker, leave, q[-1], ik, options)
-            pieces.append((_transition(checker, q_now, q_enter, limits, options, issues,
-                                       f"segment {s}, to the approach of pose {first}"), False))
+            moves = [_transition(checker, q_now, q_enter, limits, options, issues,
+                                 f"segment {s}, to the approach of pose {first}")]
             if q_enter is not q[0]:
-                pieces.append((_transition(checker, q_enter, q[0], limits, options, issues,
-                                           f"segment {s}, approaching pose {first}"), False))
+                moves.append(_transition(checker, q_enter, q[0], limits, options, issues,
+                                         f"segment {s}, approaching pose {first}"))
+            exit_move = _transition(checker, q[-1], q_leave, limits, options, issues,
+                                    f"segment {s}, retracting after pose {last}") if q_leave is not q[-1] else None
+            if any(m is None for m in moves) or (q_leave is not q[-1] and exit_move is None):
+                issues.append(f"segment {s}, poses {first}-{last}: not scanned (no clear way in or out)")
+                continue
+            pieces.extend((m, False) for m in moves)
             times = np.asarray(seg["time_s"])[first:last + 1]
             timed, slowdown = _timed_pass(q, times, limits)
             if slowdown > 1.0:
                 issues.append(f"segment {s}, poses {first}-{last}: scanned {slowdown:.2f} times slower than planned "
                               "to keep the joints within their velocity limits")
+            # the spline between the poses is checked too: it may bow towards the cell
+            between = min(checker.clearance(qk)[0] for qk in timed.q[::options.check_every_steps])
+            if between <= 0:
+                issues.append(f"segment {s}, poses {first}-{last}: not scanned (the timed pass touches the cell)")
+                pieces = pieces[:-len(moves)]
+                continue
+            if between < options.clearance_m:
+                issues.append(f"segment {s}, poses {first}-{last}: the pass comes {between * 1000:.1f} mm from the cell")
             pieces.append((timed, True))
-            if q_leave is not q[-1]:
-                pieces.append((_transition(checker, q[-1], q_leave, limits, options, issues,
-                                           f"segment {s}, retracting after pose {last}"), False))
+            if exit_move is not None:
+                pieces.append((exit_move, False))
             q_now = q_leave
-    pieces.append((_transition(checker, q_now, q_home, limits, options, issues, "back home"), False))
+    home = _transition(checker, q_now, q_home, limits, options, issues, "back home")
+    if home is not None:
+        pieces.append((home, False))
+    if not pieces:
+        raise CellError("no pass of the scan path could be executed: " + "; ".join(issues[-3:]))
     trajectory, scanning = pieces[0][0], np.full(len(pieces[0][0].t_s), pieces[0][1])
     for piece, is_scan in pieces[1:]:
         trajectory = trajectory.then(piece)
