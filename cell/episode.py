@@ -40,7 +40,8 @@ class EpisodeConfig:
     """placed: the scanner is put at every planned pose with the robot parked
     (cell.scan_validation), a check of the path alone; robot: the simulated robot executes the
     scan (cell.scan_run). Placed is the default while the robot's execution still depends on
-    its random restarts: on the tube it sometimes finds no clear transition and collides."""
+    its random restarts: on the tube it sometimes finds no clear way into a pass and leaves the
+    pass out (coverage 0.98 instead of 1.0), and its refined seam is off by 0.6 mm."""
 
     @classmethod
     def from_preset(cls, preset: str, scene: Path | None = None, seed: int | None = None,

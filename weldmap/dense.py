@@ -98,7 +98,9 @@ def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
         a, b = a[:, ::-1], b[:, ::-1]
     min_disp = max(int(np.floor(d_lo)) - 8, 0)
     num_disp = int(np.ceil((d_hi - min_disp + 8) / 16.0)) * 16
-    if num_disp >= a.shape[1] // 2:
+    # SGBM needs the whole search window inside the image (a window past its edge makes OpenCV
+    # compute a negative buffer size)
+    if num_disp >= a.shape[1] // 2 or min_disp + num_disp >= a.shape[1] - options.block_size:
         raise ValueError(f"disparity range {min_disp}-{min_disp + num_disp} px does not fit a {a.shape[1]} px wide "
                          "rectified pair: the baseline is too wide for this scene depth")
     sgbm = cv2.StereoSGBM_create(minDisparity=min_disp, numDisparities=num_disp, blockSize=options.block_size,

@@ -4,8 +4,8 @@ A profile is a line of points across the seam in the scanner frame (x along the 
 depth). Either side of the bead the parent surfaces are fitted as lines (robustly, beyond
 ``side_m`` from the line's middle, where the plan put the seam); each point's height is its
 distance above the lower of the two (towards the scanner). The seam point is the bead's
-middle: the height-weighted centre of the part of the bead standing above a third of its
-peak height (on a rippled bead the highest point wanders by a millimetre between ripples, the
+middle: the height-weighted centre, along the parent surfaces' mean direction, of the part of
+the bead standing above a third of its peak height (on a rippled bead the highest point wanders by a millimetre between ripples, the
 centre of the cross-section does not). For a butt weld that is the crown line; for a fillet,
 where the two lines are the two plates, the middle of the bead's face.
 """
@@ -59,8 +59,15 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     middle = np.abs(x) < side_m
     if not middle.any() or height[middle].max() < min_height_m:
         return None
-    order = np.argsort(x)
-    x, z, height, p = x[order], z[order], height[order], p[order]
+    # positions along the parent surfaces' mean direction, not along the line: seen at an angle
+    # (the scanner tilted about the seam) the bead's cross-section is turned in the profile, and
+    # a centre taken along the line would lean towards the scanner by its height times the tilt
+    directions = [np.array([1.0, c[0]]) / np.hypot(1.0, c[0]) for c in (left, right)]
+    along = directions[0] + directions[1]
+    along /= np.linalg.norm(along)
+    s = x * along[0] + z * along[1]
+    order = np.argsort(s)
+    x, s, height, p = x[order], s[order], height[order], p[order]
     middle = np.abs(x) < side_m
     k = np.flatnonzero(middle)[np.argmax(height[middle])]
     # the contiguous run of samples around the peak standing above a third of its height
@@ -71,13 +78,13 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     while hi < len(x) - 1 and above[hi + 1]:
         hi += 1
     w = height[lo:hi + 1]
-    x_peak = float((x[lo:hi + 1] * w).sum() / w.sum())
-    crown = np.array([x_peak, np.interp(x_peak, x, p[:, 1]), np.interp(x_peak, x, z)])
+    s_peak = float((s[lo:hi + 1] * w).sum() / w.sum())
+    crown = np.array([np.interp(s_peak, s, p[:, i]) for i in range(3)])
     # the toes: the first samples out from the peak that are back down on the parent surface
     below = np.flatnonzero(height < toe_height_m)
     left, right = below[below < k], below[below > k]
     toes = np.array([x[left[-1]] if len(left) else np.nan, x[right[0]] if len(right) else np.nan])
-    return BeadInProfile(crown, float(np.interp(x_peak, x, height)), toes)
+    return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes)
 
 
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5) -> np.ndarray:
