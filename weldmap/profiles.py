@@ -77,8 +77,14 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
         lo -= 1
     while hi < len(x) - 1 and above[hi + 1]:
         hi += 1
-    w = height[lo:hi + 1]
-    s_peak = float((s[lo:hi + 1] * w).sum() / w.sum())
+    # each sample weighs its height times the stretch of surface it stands for: the laser's rays
+    # are evenly spaced along the line, so on a tilted view the flank facing the scanner holds
+    # more samples than the far one, and a plain mean over samples leans towards it
+    run = s[lo:hi + 1]
+    w = height[lo:hi + 1] * (np.gradient(run) if len(run) > 1 else np.ones(1))
+    if w.sum() <= 0:
+        return None
+    s_peak = float((run * w).sum() / w.sum())
     crown = np.array([np.interp(s_peak, s, p[:, i]) for i in range(3)])
     # the toes: the first samples out from the peak that are back down on the parent surface
     below = np.flatnonzero(height < toe_height_m)
