@@ -106,4 +106,29 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     typical = np.nanmedian(widths) if np.isfinite(widths).any() else np.nan
     out = [T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for (b, T), w in zip(beads, widths)
            if not np.isfinite(typical) or (np.isfinite(w) and abs(w - typical) <= width_tolerance * typical)]
-    return np.array(out).reshape(-1, 3)
+    return drop_off_curve(np.array(out).reshape(-1, 3))
+
+
+def drop_off_curve(points_m: np.ndarray, half_window: int = 5, max_offset_m: float = 0.0003,
+                   max_gap_m: float = 0.005) -> np.ndarray:
+    """The points (in scanning order) that lie within max_offset_m of a quadratic through their
+    neighbours (half_window either side, the point itself left out). A profile that grazes the
+    part low on its side, or catches the table, gives a bead point off the seam that its
+    neighbours do not follow; a seam is smooth at the scale of a few profiles. Runs are split
+    where consecutive points are more than max_gap_m apart (a new pass)."""
+    n = len(points_m)
+    if n < 2 * half_window + 1:
+        return points_m
+    keep = np.ones(n, bool)
+    breaks = np.flatnonzero(np.linalg.norm(np.diff(points_m, axis=0), axis=1) > max_gap_m) + 1
+    for run in np.split(np.arange(n), breaks):
+        if len(run) < 2 * half_window + 1:
+            continue
+        for i in range(len(run)):
+            lo, hi = max(0, i - half_window), min(len(run), i + half_window + 1)
+            others = [j for j in range(lo, hi) if j != i]
+            t = np.array(others, float) - i
+            fit = np.polyfit(t, points_m[run[others]], 2)  # one quadratic per coordinate, at t = 0
+            if np.linalg.norm(points_m[run[i]] - fit[2]) > max_offset_m:
+                keep[run[i]] = False
+    return points_m[keep]

@@ -68,3 +68,17 @@ def test_a_profile_whose_bead_is_far_wider_than_the_others_is_left_out():
     odd = (_profile(_butt(half_width_m=0.005, centre_m=0.0), seed=9), T)  # 10 mm
     refined = refine_seam(normal + [odd])
     assert len(refined) == 5 and np.allclose(refined[:, 0], 0.0008, atol=3e-5)
+
+
+def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
+    from weldmap.profiles import drop_off_curve
+
+    angle = np.linspace(0.0, np.pi, 120)  # a 52 mm radius half circle, 1.4 mm apart, two passes
+    arc = np.column_stack([np.zeros_like(angle), 0.052 * np.cos(angle), 0.052 * np.sin(angle)])
+    second = arc[:40] + [0.0, 0.0, -0.2]  # a second pass far away: its own run
+    points = np.vstack([arc, second])
+    noisy = points + np.random.default_rng(0).normal(0, 2e-5, points.shape)
+    noisy[[10, 77]] += [0.0008, 0.0, 0.0]  # two profiles that caught something else, 0.8 mm off
+    kept = drop_off_curve(noisy)
+    assert len(kept) == len(points) - 2
+    assert not any((np.linalg.norm(kept - noisy[i], axis=1) < 1e-12).any() for i in (10, 77))
