@@ -151,10 +151,11 @@ def run_sweep(grid: SweepGrid, out: Path, options: SweepOptions = SweepOptions()
                     name = pending.pop(ref)
                     try:
                         status = ray.get(ref)
-                    except (ray.exceptions.WorkerCrashedError, ray.exceptions.RayTaskError,
-                            ray.exceptions.NodeDiedError) as err:
+                    except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as err:
                         status = {"status": "failed", "error": f"worker lost ({options.max_retries} retries): "
                                   f"{type(err).__name__}", "wall_s": None}
+                    except ray.exceptions.RayTaskError as err:  # the supervisor itself raised
+                        status = {"status": "failed", "error": f"the task raised {err.cause!r}", "wall_s": None}
                     folder = out / "episodes" / name
                     folder.mkdir(parents=True, exist_ok=True)
                     (folder / STATUS_FILE).write_text(json.dumps({**status, "cell": cells[name]}, default=str) + "\n")
