@@ -222,10 +222,9 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
             ("seam RMSE", "-" if metrics["seam"]["rmse_mm"] is None else f"{metrics['seam']['rmse_mm']:.2f} mm"),
             ("seam completeness / precision", f"{metrics['seam']['completeness']:.3f} / "
              f"{metrics['seam']['precision'] or 0:.3f}"),
-            ("scan coverage", f"{metrics['scan']['coverage']:.3f}"),
-            ("refined seam RMSE", "-" if metrics["scan"]["refined_rmse_mm"] is None
-             else f"{metrics['scan']['refined_rmse_mm']:.3f} mm"),
-            ("scan effort vs full raster", f"{metrics['scan']['effort_ratio_vs_full_scan']:.3f}"),
+            ("scan coverage", f"{scan['coverage']:.3f}"),
+            ("refined seam RMSE", "-" if scan["refined_rmse_mm"] is None else f"{scan['refined_rmse_mm']:.3f} mm"),
+            ("scan effort vs full raster", f"{scan['effort_ratio_vs_full_scan']:.3f}"),
             ("scan collision-free / within joint limits",
              f"{not scan['collision']} / {scan['within_joint_limits']}" if "collision" in scan else "robot parked"),
             ("total wall time", f"{metrics['stage_wall_s']['total']:.0f} s")]
@@ -233,7 +232,7 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
         table.add_row(name, value)
     Console().print(table)
     print(f"wrote {Path(out) / 'metrics.json'}, {Path(out) / 'report.md'} and {Path(out) / 'episode.rrd'} "
-          f"(`cell view {out}`); scan executed by {metrics['scan']['executed_by']}")
+          f"(`cell view {out}`); scan executed by {scan['executed_by']}")
 
 
 def scan(run: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_joint"), seed: int = 0,

@@ -90,7 +90,7 @@ def _stage_scan(config: EpisodeConfig, run: Path) -> dict:
 
 
 def _placed_scan(config: EpisodeConfig, run: Path) -> dict:
-    from cell.scan_validation import scan_report
+    from cell.scan_validation import scan_report, write_scan_outputs
     from cell.scanner import ScannerSpec
     from cell.scene import load_cell
 
@@ -98,28 +98,41 @@ def _placed_scan(config: EpisodeConfig, run: Path) -> dict:
     result, scan = scan_report(load_cell(config.capture.scene, scanner=spec), config.capture.scene,
                                run / "scan_path.json", spec, rng=np.random.default_rng(config.seed))
     scan["executed_by"] = "the scanner placed at every planned pose, robot parked (not executed by the robot)"
-    out = run / "scan_execution"
-    out.mkdir(exist_ok=True)
-    np.savez_compressed(out / "scan_profiles.npz", points_workpiece_m=result.points_workpiece_m.astype(np.float32),
-                        profile_of_point=result.profile_of_point.astype(np.int32),
-                        poses_marker_scanner=result.poses_marker_scanner)
-    np.savetxt(out / "refined_seam.csv", result.refined_seam_m, delimiter=",", header="x_m,y_m,z_m", comments="")
+    write_scan_outputs(run / "scan_execution", result.points_workpiece_m, result.profile_of_point,
+                       result.poses_marker_scanner, result.refined_seam_m)
     return scan
+
+
+def flatten_metrics(doc: dict, prefix: str = "") -> dict:
+    """Nested metrics as one level of dotted keys (``seam.rmse_mm``); lists stay values."""
+    flat = {}
+    for key, value in doc.items():
+        name = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict):
+            flat.update(flatten_metrics(value, name))
+        else:
+            flat[name] = value
+    return flat
+
+
+def _stage_times(wall: dict) -> dict:
+    """metrics.json's ``stage_wall_s``: every stage (None where it has not run) and the total."""
+    return {**{stage: wall.get(stage) for stage in STAGES}, "total": sum(wall.values())}
 
 
 def _check_run_folder(config: EpisodeConfig, run: Path) -> None:
     from cell.scene import check_scene_folder
 
     check_scene_folder(config.capture.scene)  # a broken scene is refused before anything is written
-    stored_path = run / "config.json"
+    stored_path, wanted = run / "config.json", config.to_json()
     if stored_path.is_file():
         stored = json.loads(stored_path.read_text())
-        if stored != config.to_json():
-            differ = sorted(k for k in set(stored) | set(config.to_json()) if stored.get(k) != config.to_json().get(k))
+        if stored != wanted:
+            differ = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
             raise CellError(f"{run} holds another episode (its config.json differs in {', '.join(differ)}): "
                             "choose a new --out, or delete the folder to start over")
     run.mkdir(parents=True, exist_ok=True)
-    stored_path.write_text(json.dumps(config.to_json(), indent=1) + "\n")
+    stored_path.write_text(json.dumps(wanted, indent=1) + "\n")
 
 
 def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None] | None = None) -> dict:
@@ -150,8 +163,7 @@ def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None
     except Exception as err:
         from cell.report import write_report
 
-        failed = {"failed_stage": current[0], "error": f"{type(err).__name__}: {err}",
-                  "stage_wall_s": {**{stage: wall.get(stage) for stage in STAGES}, "total": sum(wall.values())}}
+        failed = {"failed_stage": current[0], "error": f"{type(err).__name__}: {err}", "stage_wall_s": _stage_times(wall)}
         (run / "metrics.json").write_text(json.dumps(failed, indent=1) + "\n")
         write_report(run)
         raise
@@ -195,7 +207,7 @@ def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -
         "scan": {k: scan[k] for k in ("coverage", "refined_rmse_mm", "duration_s", "effort_ratio_vs_full_scan",
                                       "full_scan_s", "executed_by", "collision", "within_joint_limits",
                                       "min_clearance_mm") if k in scan},
-        "stage_wall_s": {**{stage: wall.get(stage) for stage in STAGES}, "total": sum(wall.values())},
+        "stage_wall_s": _stage_times(wall),
     }
     (run / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
     return metrics, seam

@@ -25,6 +25,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from cell.episode import flatten_metrics
 from cell.errors import CellError
 from cell.joint_log import read_joint_states
 from cell.rerun_cell import CellEntities, log_cell, log_robot_motion
@@ -182,16 +183,8 @@ def _log_scan(rec: rr.RecordingStream, run: Path, root: str, t0_s: float, spec: 
 
 
 def _metrics_markdown(metrics: dict) -> str:
-    rows = []
-
-    def walk(prefix: str, value: object) -> None:
-        if isinstance(value, dict):
-            for key, sub in value.items():
-                walk(f"{prefix}.{key}" if prefix else key, sub)
-        else:
-            rows.append(f"| {prefix} | {value:.4g} |" if isinstance(value, float) else f"| {prefix} | {value} |")
-
-    walk("", metrics)
+    rows = [f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
+            for k, v in flatten_metrics(metrics).items()]
     return "| metric | value |\n|---|---|\n" + "\n".join(rows)
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cell.plots import saved_figure
 from weldmap.budget import budget_markdown
 
 PAPER = {"n_views": 68, "seam_rmse_mm": 4.2}
@@ -27,19 +28,9 @@ def _fmt(value: object, unit: str = "", digits: int = 3) -> str:
 
 
 def _plot_stage_times(stage_wall_s: dict, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     stages = [(k, v) for k, v in stage_wall_s.items() if k != "total" and v is not None]
-    fig, ax = plt.subplots(figsize=(7, 2.8), dpi=110)
-    ax.barh([k for k, _ in stages][::-1], [v for _, v in stages][::-1], color="#3b7dd8")
-    ax.set_xlabel("wall time [s]")
-    ax.grid(axis="x", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    with saved_figure(path, "wall time [s]", size_in=(7, 2.8), grid_axis="x") as ax:
+        ax.barh([k for k, _ in stages][::-1], [v for _, v in stages][::-1], color="#3b7dd8")
 
 
 def _metrics_table(metrics: dict) -> list[str]:

@@ -27,7 +27,7 @@ from cell.ik import IKOptions, solve_from, solve_ik_all
 from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path, timed_motion
 from cell.reachability import ReachChecker
 from cell.scanner import scan_profile
-from cell.scanner_tool import SCANNER_BODY
+from cell.scanner_tool import SCANNER_BODY, SCANNER_SITE
 from cell.scene import Cell
 from cell.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits, plan_motion
 
@@ -243,20 +243,19 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
             if any(m is None for m in moves) or (q_leave is not q[-1] and exit_move is None):
                 issues.append(f"segment {s}, poses {first}-{last}: not scanned (no clear way in or out)")
                 continue
-            pieces.extend((m, False) for m in moves)
             times = np.asarray(seg["time_s"])[first:last + 1]
             timed, slowdown = _timed_pass(q, times, limits)
-            if slowdown > 1.0:
-                issues.append(f"segment {s}, poses {first}-{last}: scanned {slowdown:.2f} times slower than planned "
-                              "to keep the joints within their velocity limits")
             # the spline between the poses is checked too: it may bow towards the cell
             between = min(checker.clearance(qk)[0] for qk in timed.q[::options.check_every_steps])
             if between <= 0:
                 issues.append(f"segment {s}, poses {first}-{last}: not scanned (the timed pass touches the cell)")
-                pieces = pieces[:-len(moves)]
                 continue
+            if slowdown > 1.0:
+                issues.append(f"segment {s}, poses {first}-{last}: scanned {slowdown:.2f} times slower than planned "
+                              "to keep the joints within their velocity limits")
             if between < options.clearance_m:
                 issues.append(f"segment {s}, poses {first}-{last}: the pass comes {between * 1000:.1f} mm from the cell")
+            pieces.extend((m, False) for m in moves)
             pieces.append((timed, True))
             if exit_move is not None:
                 pieces.append((exit_move, False))
@@ -283,7 +282,7 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning
     data.qpos[cell.qpos_indices] = traj.q[0]
     mujoco.mj_forward(model, data)
     T_wp_world = np.linalg.inv(cell.T_world_workpiece(data))
-    site = model.site("scanner_tool/laser").id
+    site = model.site(SCANNER_SITE).id
     scanner_body = model.body(SCANNER_BODY).id
     scan_steps = 0
     for k in range(len(traj.t_s) - 1):

@@ -20,7 +20,7 @@ import numpy as np
 from cell.errors import CellError
 from cell.joint_log import JointStates, write_joint_states
 from cell.scan_execution import ScanExecutionOptions, execute_scan
-from cell.scan_validation import full_scan_effort, seam_coverage
+from cell.scan_validation import full_scan_effort, seam_coverage, write_scan_outputs
 from cell.scanner import ScannerSpec
 from cell.scene import load_cell
 from weldmap.ground_truth import read_seam_csv
@@ -50,14 +50,10 @@ def run_scan(run: Path, scene_dir: Path, seed: int = 0, spec: ScannerSpec = Scan
     refined = refine_seam(result.profiles)
     area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
     out = run / "scan_execution"
-    out.mkdir(exist_ok=True)
+    write_scan_outputs(out, points, owner, np.array([T for _, T in result.profiles]).reshape(-1, 4, 4), refined,
+                       np.asarray(result.profile_times_s))
     traj = result.trajectory
     write_joint_states(JointStates(tuple(cell.robot.joints), traj.t_s, traj.q, traj.qd), out / "joint_trajectory.csv")
-    np.savetxt(out / "refined_seam.csv", refined, delimiter=",", header="x_m,y_m,z_m", comments="")
-    np.savez_compressed(out / "scan_profiles.npz", points_workpiece_m=points.astype(np.float32),
-                        profile_of_point=owner.astype(np.int32),
-                        poses_marker_scanner=np.array([T for _, T in result.profiles]).reshape(-1, 4, 4),
-                        profile_times_s=np.asarray(result.profile_times_s))
     report = {"executed_by": "the simulated robot (MuJoCo servos along the planned joint trajectory)",
               "coverage": coverage, "refined_rmse_mm": rmse_to_truth_mm(refined, truth),
               "scan_time_s": result.scan_time_s, "duration_s": float(traj.duration_s),

@@ -55,6 +55,21 @@ def seam_coverage(points_workpiece_m: np.ndarray, truth: SeamTruth, tolerance_m:
     return (float(covered.mean()) if len(covered) else 0.0), covered
 
 
+def write_scan_outputs(out: Path, points_workpiece_m: np.ndarray, profile_of_point: np.ndarray,
+                       poses_marker_scanner: np.ndarray, refined_seam_m: np.ndarray,
+                       profile_times_s: np.ndarray | None = None) -> None:
+    """``out/scan_profiles.npz`` (every profile point in the workpiece frame, the profile it
+    belongs to, each profile's scanner pose and, for a timed scan, its time) and
+    ``out/refined_seam.csv``: what a recording replays, whoever held the scanner."""
+    out.mkdir(parents=True, exist_ok=True)
+    arrays = {"points_workpiece_m": points_workpiece_m.astype(np.float32),
+              "profile_of_point": profile_of_point.astype(np.int32), "poses_marker_scanner": poses_marker_scanner}
+    if profile_times_s is not None:
+        arrays["profile_times_s"] = np.asarray(profile_times_s)
+    np.savez_compressed(out / "scan_profiles.npz", **arrays)
+    np.savetxt(out / "refined_seam.csv", refined_seam_m, delimiter=",", header="x_m,y_m,z_m", comments="")
+
+
 def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec: ScannerSpec,
                   tolerance_m: float = 0.0008, rng: np.random.Generator | None = None) -> ScanValidation:
     """Profiles at every pose T_marker_scanner of every segment (K, 4, 4), against the scene's seam."""

@@ -13,19 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from cell.plots import saved_figure
 from cell.sweep_results import read_results
 
 RMSE = "seam.rmse_mm"
 TIME = "acquisition_time_s"
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _value(v: object) -> str:
@@ -64,40 +56,24 @@ def _plot_rmse_vs_views(table, path: Path) -> bool:
     """Against the views captured (what the reconstruction had), whether or not the grid varies them."""
     if table.empty or table[RMSE].isna().all():
         return False
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4), dpi=110)
     strategies = table["grid.strategy"] if "grid.strategy" in table else None
-    for strategy in (sorted(strategies.dropna().unique()) if strategies is not None else [None]):
-        rows = table if strategy is None else table[strategies == strategy]
-        stats = rows.groupby("n_views_captured")[RMSE].agg(["mean", "min", "max"]).sort_index()
-        ax.errorbar(stats.index, stats["mean"], yerr=[stats["mean"] - stats["min"], stats["max"] - stats["mean"]],
-                    marker="o", capsize=3, label=strategy or "preset's strategy")
-    ax.set_xlabel("views captured")
-    ax.set_ylabel("seam RMSE [mm] (mean, seeds' range)")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    with saved_figure(path, "views captured", "seam RMSE [mm] (mean, seeds' range)", legend=True) as ax:
+        for strategy in (sorted(strategies.dropna().unique()) if strategies is not None else [None]):
+            rows = table if strategy is None else table[strategies == strategy]
+            stats = rows.groupby("n_views_captured")[RMSE].agg(["mean", "min", "max"]).sort_index()
+            ax.errorbar(stats.index, stats["mean"], yerr=[stats["mean"] - stats["min"], stats["max"] - stats["mean"]],
+                        marker="o", capsize=3, label=strategy or "preset's strategy")
     return True
 
 
 def _plot_pareto(summary, path: Path) -> bool:
     if summary.empty:
         return False
-    plt = _plt()
     t, e = summary["acquisition_s"].to_numpy(float), summary["rmse_mean_mm"].to_numpy(float)
     front = pareto_front(t, e)
-    fig, ax = plt.subplots(figsize=(6.5, 4), dpi=110)
-    ax.plot(t, e, "o", color="#9aa", label="settings (mean over seeds)")
-    ax.plot(t[front], e[front], "o-", color="#d33", label="Pareto front")
-    ax.set_xlabel("acquisition time [s]")
-    ax.set_ylabel("seam RMSE [mm]")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    with saved_figure(path, "acquisition time [s]", "seam RMSE [mm]", legend=True) as ax:
+        ax.plot(t, e, "o", color="#9aa", label="settings (mean over seeds)")
+        ax.plot(t[front], e[front], "o-", color="#d33", label="Pareto front")
     return True
 
 
@@ -105,15 +81,9 @@ def _plot_coverage_vs_hand_eye(table, path: Path) -> bool:
     """Against the error each capture actually drew (capture.json), so any grid gives a spread."""
     if table.empty or "scan.coverage" not in table:
         return False
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4), dpi=110)
-    ax.plot(table["hand_eye_error_mm"], table["scan.coverage"], "o")
-    ax.set_xlabel("hand-eye translation error of the capture [mm]")
-    ax.set_ylabel("scan coverage of the visible seam")
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    with saved_figure(path, "hand-eye translation error of the capture [mm]",
+                      "scan coverage of the visible seam") as ax:
+        ax.plot(table["hand_eye_error_mm"], table["scan.coverage"], "o")
     return True
 
 

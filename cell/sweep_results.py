@@ -6,19 +6,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from cell.episode import flatten_metrics
 from cell.errors import CellError
 
 STATUS_FILE = "sweep_status.json"
-
-
-def _flatten(prefix: str, value: object, row: dict) -> None:
-    if isinstance(value, dict):
-        for key, sub in value.items():
-            _flatten(f"{prefix}.{key}" if prefix else key, sub, row)
-    elif isinstance(value, list):
-        row[prefix] = json.dumps(value)
-    else:
-        row[prefix] = value
 
 
 def episode_row(folder: Path, name: str, cell: dict) -> dict:
@@ -29,8 +20,8 @@ def episode_row(folder: Path, name: str, cell: dict) -> dict:
     row["status"] = "done" if finished else status.get("status", "not run")
     row["error"] = "" if finished else status.get("error", metrics.get("error", ""))
     row["wall_s"] = status.get("wall_s")
-    if finished:
-        _flatten("", metrics, row)
+    if finished:  # lists (per-axis errors) as JSON text: a table cell holds one value
+        row.update({k: json.dumps(v) if isinstance(v, list) else v for k, v in flatten_metrics(metrics).items()})
     return row
 
 
