@@ -17,9 +17,15 @@ from weldmap.errors import WeldmapError
 from weldmap.views import RegisteredImage
 
 
+# COLMAP puts the centre of the top-left pixel at (0.5, 0.5), OpenCV (and weldmap) at (0, 0):
+# principal points cross this boundary shifted by half a pixel
+COLMAP_PIXEL_OFFSET = 0.5
+
+
 def _opencv_params(camera: PinholeCamera) -> str:
     k1, k2, p1, p2 = (list(camera.distortion) + [0.0] * 4)[:4]
-    return ",".join(f"{v:.12g}" for v in (camera.fx_px, camera.fy_px, camera.cx_px, camera.cy_px, k1, k2, p1, p2))
+    cx, cy = camera.cx_px + COLMAP_PIXEL_OFFSET, camera.cy_px + COLMAP_PIXEL_OFFSET
+    return ",".join(f"{v:.12g}" for v in (camera.fx_px, camera.fy_px, cx, cy, k1, k2, p1, p2))
 
 
 def extract_sift(database: Path, image_dir: Path, image_names: list[str], camera: PinholeCamera | None,
@@ -134,9 +140,13 @@ def registered_images(reconstruction: pycolmap.Reconstruction) -> dict[str, Regi
 
 
 def _camera_params(cam: pycolmap.Camera) -> list[float]:
-    """(fx, fy, cx, cy, k1, k2, p1, p2, k3) of a COLMAP camera, whatever its model."""
-    p = list(cam.params)
+    """(fx, fy, cx, cy, k1, k2, p1, p2, k3) of a COLMAP camera, whatever its model, with the
+    principal point in OpenCV's pixel convention."""
     model = cam.model.name
+    p = list(cam.params)
+    centre = (2, 3) if model in ("OPENCV", "PINHOLE") else (1, 2)
+    for i in centre:
+        p[i] -= COLMAP_PIXEL_OFFSET
     if model == "OPENCV":
         return p[:4] + p[4:8] + [0.0]
     if model == "PINHOLE":

@@ -39,6 +39,8 @@ class DenseOptions:
     edge_jump_ratio: float = 0.02
     edge_band_px: int = 4
     """The fused cloud leaves out pixels this close to a depth jump of more than edge_jump_ratio."""
+    front_tolerance_ratio: float = 0.01
+    """Points within this ratio of a pixel's nearest one are averaged into its depth."""
     uniqueness_ratio: int = 10
     speckle_window: int = 100
 
@@ -119,16 +121,32 @@ def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
     z = pts[:, 2]
     keep = (z > 0.8 * depth_range_m[0]) & (z < 1.25 * depth_range_m[1])
     pts, z = pts[keep], z[keep]
-    # splat into the full-resolution undistorted image of the reference view, nearest surface wins
-    K = ref.camera.K
-    w, h = ref.camera.width_px, ref.camera.height_px
-    u = np.round(K[0, 0] * pts[:, 0] / z + K[0, 2]).astype(int)
-    v = np.round(K[1, 1] * pts[:, 1] / z + K[1, 2]).astype(int)
-    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    depth = np.full((h, w), np.inf, np.float32)
-    np.minimum.at(depth, (v[inside], u[inside]), z[inside].astype(np.float32))
-    depth[~np.isfinite(depth)] = np.nan
-    return depth
+    return splat_depth(pts, ref.camera.K, (ref.camera.height_px, ref.camera.width_px), options.front_tolerance_ratio)
+
+
+def splat_depth(points_cam_m: np.ndarray, K: np.ndarray, shape_hw: tuple[int, int],
+                front_tolerance_ratio: float) -> np.ndarray:
+    """Depth (H, W) of camera-frame points splatted into a pinhole image, NaN where none falls.
+
+    Each pixel takes the mean depth of the points in it that lie within front_tolerance_ratio
+    of its nearest one: the nearest surface wins at an occlusion, but on a slanted surface the
+    points spread evenly over the pixel, so their mean is the depth at its centre, where the
+    nearest alone is half a pixel's depth change too near (on the ci capture that pushed the
+    tube's sides 0.5 mm outwards, towards the cameras)."""
+    h, w = shape_hw
+    z = points_cam_m[:, 2]
+    u = np.round(K[0, 0] * points_cam_m[:, 0] / z + K[0, 2]).astype(int)
+    v = np.round(K[1, 1] * points_cam_m[:, 1] / z + K[1, 2]).astype(int)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h) & (z > 0)
+    pixel, z = v[inside] * w + u[inside], z[inside]
+    nearest = np.full(h * w, np.inf)
+    np.minimum.at(nearest, pixel, z)
+    front = z <= nearest[pixel] * (1.0 + front_tolerance_ratio)
+    total = np.bincount(pixel[front], weights=z[front], minlength=h * w)
+    count = np.bincount(pixel[front], minlength=h * w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        depth = np.where(count > 0, total / count, np.nan)
+    return depth.reshape(h, w).astype(np.float32)
 
 
 def drop_depth_edges(depth: np.ndarray, jump_ratio: float, band_px: int) -> np.ndarray:
