@@ -56,26 +56,37 @@ def face_positions_m(points_m: np.ndarray, box_min_m: np.ndarray, box_max_m: np.
     return out
 
 
-def part_dimensions_m(points_m: np.ndarray, box_min_m: np.ndarray, box_max_m: np.ndarray,
+def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, box_max_m: np.ndarray,
                       exclude_m: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
     """(length, width, height) of a part standing on the table (z = 0 of the marker frame) from
     its reconstructed faces, and how each was measured: between two opposite faces, or (for
-    length and width, e.g. open tube ends) the robust extent of the top face's points."""
-    faces = face_positions_m(points_m, box_min_m, box_max_m, exclude_m)
+    length and width, e.g. open tube ends) the robust extent of the top face's points.
+
+    clouds_m holds the reconstruction's clouds in order of preference (the sparse SfM points,
+    triangulated over every view that sees them, then the dense stereo cloud): each face is
+    taken from the first cloud with enough points on it, the top face's extent from the last."""
+    faces: dict[str, float] = {}
+    source: dict[str, str] = {}
+    for name, points in clouds_m.items():
+        for face, value in face_positions_m(points, box_min_m, box_max_m, exclude_m).items():
+            if face not in faces:
+                faces[face], source[face] = value, name
+    fill_name, fill = list(clouds_m.items())[-1]
     dims, how = [], []
     for axis, label in ((0, "x"), (1, "y")):
-        if f"{label}min" in faces and f"{label}max" in faces:
-            dims.append(faces[f"{label}max"] - faces[f"{label}min"])
-            how.append("faces")
+        lo_face, hi_face = f"{label}min", f"{label}max"
+        if lo_face in faces and hi_face in faces:
+            dims.append(faces[hi_face] - faces[lo_face])
+            how.append(f"faces ({source[lo_face]}, {source[hi_face]})")
             continue
-        top = points_m[(np.abs(points_m[:, 2] - box_max_m[2]) < FACE_SLAB_M) &
-                       np.all(np.abs(points_m[:, :2] - 0.5 * (box_min_m[:2] + box_max_m[:2])) <
-                              0.5 * (box_max_m[:2] - box_min_m[:2]) + FACE_SLAB_M, axis=1)]
+        top = fill[(np.abs(fill[:, 2] - box_max_m[2]) < FACE_SLAB_M) &
+                   np.all(np.abs(fill[:, :2] - 0.5 * (box_min_m[:2] + box_max_m[:2])) <
+                          0.5 * (box_max_m[:2] - box_min_m[:2]) + FACE_SLAB_M, axis=1)]
         lo, hi = np.percentile(top[:, axis], [0.2, 99.8]) if len(top) else (np.nan, np.nan)
         dims.append(hi - lo)
-        how.append("top-face extent")
+        how.append(f"top-face extent ({fill_name})")
     dims.append(faces.get("zmax", np.nan))
-    how.append("top face")
+    how.append(f"top face ({source.get('zmax', 'none')})")
     return np.array(dims), how
 
 
@@ -96,13 +107,14 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
         errors.append(np.linalg.norm(np.asarray(entry["T_world_cam"])[:3, 3] - true_centre))
     errors_mm = np.array(errors) * 1000
     dense = rec_dir / "dense.ply"
-    points = np.asarray(o3d.io.read_point_cloud(str(dense if dense.is_file() else rec_dir / "points.ply")).points)
+    clouds = {name: np.asarray(o3d.io.read_point_cloud(str(path)).points)
+              for name, path in (("sparse", rec_dir / "points.ply"), ("dense", dense)) if path.is_file()}
     bounds = truth["scene"]["part_bounds_workpiece_m"]
     box_min, box_max = np.array(bounds["min"]), np.array(bounds["max"])
     true_extent = box_max - np.array([box_min[0], box_min[1], 0.0])
     seam_file = Path(capture_dir) / "gt" / "seam.csv"
     seam = read_seam_csv(seam_file).points_m if seam_file.is_file() else None
-    measured, how = part_dimensions_m(points, box_min, box_max, exclude_m=seam)
+    measured, how = part_dimensions_m(clouds, box_min, box_max, exclude_m=seam)
     dimension_error_mm = (measured - true_extent) * 1000
     return {
         "n_registered": report["n_registered"],
@@ -112,7 +124,6 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
         "dimension_error_mm": float(np.abs(dimension_error_mm).max()),
         "dimension_error_per_axis_mm": dimension_error_mm.round(3).tolist(),
         "marker_fit_residual_mm": report["marker_frame"]["residual_mm"],
-        "dimension_source": "dense" if dense.is_file() else "sparse",
         "dimension_method": how,
         "dimensions_mm": (measured * 1000).round(3).tolist(),
         **_depth_errors(capture_dir, rec_dir),

@@ -88,11 +88,12 @@ def _backproject(depth: DepthMap, image: RegisteredImage, px: np.ndarray, window
     return np.column_stack([xy * z[:, None], z])
 
 
-def _surface_normals(depth: DepthMap, image: RegisteredImage, px: np.ndarray, radius_px: float,
+def _surface_normals(depth: DepthMap, image: RegisteredImage, px: np.ndarray, radius_px: np.ndarray,
                      window_px: int) -> np.ndarray:
     """Unit normals (N, 3) in the camera frame, facing the camera, from the depth map's points
-    radius_px to either side of each pixel; NaN where that neighbourhood is unknown."""
-    du, dv = np.array([radius_px, 0.0]), np.array([0.0, radius_px])
+    radius_px (N,) to either side of each pixel; NaN where that neighbourhood is unknown."""
+    r = np.asarray(radius_px, float)[:, None]
+    du, dv = r * np.array([1.0, 0.0]), r * np.array([0.0, 1.0])
     a, b = (_backproject(depth, image, px + d, window_px) - _backproject(depth, image, px - d, window_px)
             for d in (du, dv))
     normal = np.cross(a, b)
@@ -102,12 +103,16 @@ def _surface_normals(depth: DepthMap, image: RegisteredImage, px: np.ndarray, ra
 
 def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, RegisteredImage],
                     depths: dict[str, DepthMap], window_px: int = 3, incidence_power: float = 2.0,
-                    normal_radius_px: float = 6.0) -> LiftedPoints:
+                    normal_radius_m: float = 0.008) -> LiftedPoints:
     """Back-project every centreline point of every view that has a depth map.
 
     A view that sees the bead obliquely puts its silhouette's middle off the crown (by about
     the crown height times the tangent of the incidence), so each point's weight is multiplied
     by cos(incidence)**incidence_power, the incidence taken from the depth map's own normals.
+    Those normals span normal_radius_m to either side, past the toes of a bead a few mm wide, so
+    they are the parent surface's: the bead's own normals lean towards the views that see it
+    (on the default capture normals from 3 mm put the hybrid seam's sides 0.4-0.55 mm off
+    along the tube, towards the cameras, and the seam RMSE at 0.50 mm; from 8 mm, 0.41 mm).
     """
     names = tuple(sorted(views))
     chunks = []
@@ -120,7 +125,8 @@ def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, Registe
         cam = _backproject(depths[name], image, px, window_px)
         keep = np.isfinite(cam[:, 2]) & (cam[:, 2] > 0)
         px, cam, weight = px[keep], cam[keep], weight[keep]
-        normal = _surface_normals(depths[name], image, px, normal_radius_px, window_px)
+        radius_px = image.camera.fx_px * normal_radius_m / cam[:, 2]
+        normal = _surface_normals(depths[name], image, px, radius_px, window_px)
         cos = np.abs(np.einsum("ij,ij->i", normal, cam)) / np.linalg.norm(cam, axis=1)
         weight = weight * np.where(np.isfinite(cos), cos, 1.0) ** incidence_power
         R, t = image.T_world_cam[:3, :3], image.T_world_cam[:3, 3]

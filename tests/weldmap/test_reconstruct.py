@@ -12,7 +12,7 @@ import pytest
 
 from weldmap.cli import main as weldmap_main
 from weldmap.errors import InputFileError, WeldmapError
-from weldmap.evaluate import evaluate_reconstruction
+from weldmap.evaluate import evaluate_reconstruction, part_dimensions_m
 from weldmap.markers import MarkerLayout, Tag
 from weldmap.reconstruct import ReconstructOptions, reconstruct
 
@@ -188,7 +188,33 @@ def test_stereo_partners_give_depth_maps_close_to_the_truth(ci_capture, ci_run):
     metrics = evaluate_reconstruction(ci_capture, ci_run)
     # 960x540 with a 40 mm baseline at about 0.4 m: 0.1 px of disparity is 0.5 mm of depth
     assert metrics["depth_error_median_mm"] < 3.0
-    assert abs(metrics["dimension_error_per_axis_mm"][2]) < 3.0  # height of the top face above the table
+    # the top face comes from the sparse points, which put it within 0.05 mm on this capture
+    assert abs(metrics["dimension_error_per_axis_mm"][2]) < 0.5
+    assert metrics["dimension_method"][2] == "top face (sparse)"
+
+
+def _box_faces(box_min, box_max, offset_m: float, rng, n: int = 400, faces=("ymin", "ymax", "zmax")) -> np.ndarray:
+    """Points on the named faces of a box, each face moved offset_m outwards."""
+    out = []
+    for face in faces:
+        axis, side = "xyz".index(face[0]), face[1:]
+        p = rng.uniform(box_min + 0.012, box_max - 0.012, (n, 3))
+        p[:, axis] = (box_max[axis] + offset_m) if side == "max" else (box_min[axis] - offset_m)
+        out.append(p)
+    return np.concatenate(out)
+
+
+def test_part_dimensions_take_each_face_from_the_first_cloud_that_has_it():
+    rng = np.random.default_rng(0)
+    lo, hi = np.array([-0.2, -0.05, 0.0]), np.array([0.2, 0.05, 0.05])
+    sparse = _box_faces(lo, hi, 0.0001, rng, faces=("zmax",))
+    dense = _box_faces(lo, hi, 0.001, rng)
+    top = rng.uniform([-0.2, -0.05, 0.05], [0.2, 0.05, 0.05], (20000, 3))  # fills the top face to its edges
+    dims, how = part_dimensions_m({"sparse": sparse, "dense": np.concatenate([dense, top])}, lo, hi)
+    np.testing.assert_allclose(dims[1], 0.102, atol=1e-6)  # both side faces 1 mm out, from the dense cloud
+    np.testing.assert_allclose(dims[2], 0.0501, atol=1e-6)  # the top face from the sparse points
+    np.testing.assert_allclose(dims[0], 0.4, atol=0.002)  # the top face's extent
+    assert how == ["top-face extent (dense)", "faces (dense, dense)", "top face (sparse)"]
 
 
 @pytest.mark.slow
