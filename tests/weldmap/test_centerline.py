@@ -58,7 +58,9 @@ def test_bent_bands_are_split_so_the_line_stays_on_the_bead(corners):
     assert len(lines) == 1
     points = lines[0].points_px
     d = _distance_to_polyline(points, corners)
-    assert np.percentile(d, 95) < 1.0 and d.max() < 5.5  # everywhere inside the 11 px bead
+    # within 0.5 px of the true centre but where the corners are bridged (3-4 % of the points
+    # here), and everywhere inside the 11 px bead
+    assert (d < 0.5).mean() >= 0.95 and d.max() < 5.5
     # ordered: the points run along the bead from one end to the other (monotone arc length),
     # bridging each corner with one gap of a few bead widths
     s = _arc_length_of(points, corners)
