@@ -8,6 +8,12 @@ middle: the height-weighted centre, along the parent surfaces' mean direction, o
 the bead standing above a third of its peak height (on a rippled bead the highest point wanders by a millimetre between ripples, the
 centre of the cross-section does not). For a butt weld that is the crown line; for a fillet,
 where the two lines are the two plates, the middle of the bead's face.
+
+A bead seen only in part gives a middle that leans towards the part seen: profiles whose bead
+has a hole (a flank in the laser's shadow or hidden from the scanner's camera, on views tilted
+about the seam), or is far lower or narrower or wider than the scan's typical bead, are left
+out of the refined seam. On two robot-executed ci scans that took the refined seam from 0.18
+and 0.16 mm to 0.08 mm (RMSE against the true seam), keeping 65-72 % of the profiles.
 """
 
 from __future__ import annotations
@@ -42,9 +48,11 @@ def _robust_line(x: np.ndarray, z: np.ndarray, iterations: int = 3) -> np.ndarra
 
 
 def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m: float = 0.0002,
-              min_height_m: float = 0.0003) -> BeadInProfile | None:
+              min_height_m: float = 0.0003, max_gap_ratio: float = 15.0) -> BeadInProfile | None:
     """The bead of one profile ((P, 3), NaN rows for missing points), or None when there is no
-    surface on both sides or nothing stands out of it."""
+    surface on both sides, nothing stands out of it, or the bead has a hole: samples along it
+    (and to the first sample beyond either end) more than max_gap_ratio times the profile's
+    median spacing apart."""
     p = points_scanner_m[np.all(np.isfinite(points_scanner_m), axis=1)]
     if len(p) < 20:
         return None
@@ -77,6 +85,13 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
         lo -= 1
     while hi < len(x) - 1 and above[hi + 1]:
         hi += 1
+    # a hole in the bead (a flank in the laser's shadow or hidden from the scanner's camera, on
+    # a view tilted about the seam) leaves only the lit side, whose middle leans towards it
+    spacing = np.diff(s)
+    typical = float(np.median(spacing)) if len(spacing) else 0.0
+    span = spacing[max(lo - 1, 0):min(hi + 1, len(spacing))]
+    if len(span) and span.max() > max_gap_ratio * typical:
+        return None
     # each sample weighs its height times the stretch of surface it stands for: the laser's rays
     # are evenly spaced along the line, so on a tilted view the flank facing the scanner holds
     # more samples than the far one, and a plain mean over samples leans towards it
@@ -93,7 +108,8 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes)
 
 
-def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5) -> np.ndarray:
+def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
+                height_tolerance: float = 0.3) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it:
@@ -104,8 +120,11 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
         return np.zeros((0, 3))
     widths = np.array([b.toes_x_m[1] - b.toes_x_m[0] for b, _ in beads])
     typical = np.nanmedian(widths) if np.isfinite(widths).any() else np.nan
+    heights = np.array([b.height_m for b, _ in beads])
+    typical_height = float(np.median(heights))
     out = [T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for (b, T), w in zip(beads, widths)
-           if not np.isfinite(typical) or (np.isfinite(w) and abs(w - typical) <= width_tolerance * typical)]
+           if (not np.isfinite(typical) or (np.isfinite(w) and abs(w - typical) <= width_tolerance * typical))
+           and abs(b.height_m - typical_height) <= height_tolerance * typical_height]
     return drop_off_curve(np.array(out).reshape(-1, 3))
 
 
