@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.ndimage import maximum_filter1d
 from scipy.spatial.transform import Rotation
 
 from cell.errors import CellError
@@ -169,11 +170,37 @@ def _solve_near(checker: ReachChecker, T: np.ndarray, q_near: np.ndarray, ik: IK
     return q_near
 
 
+LIFT_M = 0.15
+
+
+def _lifted(checker: ReachChecker, q: np.ndarray, ik: IKOptions, options: ScanExecutionOptions) -> np.ndarray | None:
+    """The configuration holding the scanner LIFT_M higher (world z) in the same orientation,
+    reached from q; None where there is none with the clearance."""
+    T = checker.kin.forward(q, "scanner")
+    T[2, 3] += LIFT_M
+    r = solve_from(checker.kin, T, q, checker.lower, checker.upper, ik)
+    if r.success and np.abs(r.q - q).max() < 1.0 and checker.clearance(r.q)[0] > options.clearance_m:
+        return r.q
+    return None
+
+
 def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits: JointLimits,
                 options: ScanExecutionOptions, issues: list[str], what: str) -> JointTrajectory | None:
-    """A collision-free motion from rest at q_a to rest at q_b (straight if clear, else
-    searched), or None, reported, where none was found: the arm never moves through the cell."""
+    """A collision-free motion from rest at q_a to rest at q_b, or None, reported, where none was
+    found: the arm never moves through the cell. Tried in order: the straight joint line, the
+    way over the part (lift the scanner LIFT_M, cross above, lower it: near the part a direct
+    search often finds no way between two tool orientations), and a search between the two."""
     planning = MotionPlanningOptions(clearance_m=options.clearance_m, seed=options.seed)
+    if checker.path_clearance(q_a, q_b, planning.step_rad)[0] > options.clearance_m:
+        return timed_motion(np.array([q_a, q_b]), limits)
+    ik = IKOptions(frame="scanner", free_roll=False)
+    up_a, up_b = _lifted(checker, q_a, ik, options), _lifted(checker, q_b, ik, options)
+    if up_a is not None and up_b is not None:
+        try:
+            legs = [plan_clear_path(checker, a, b, planning) for a, b in ((q_a, up_a), (up_a, up_b), (up_b, q_b))]
+            return timed_motion(np.concatenate([legs[0], legs[1][1:], legs[2][1:]]), limits)
+        except NoClearPath:
+            pass
     try:
         return timed_motion(plan_clear_path(checker, q_a, q_b, planning), limits)
     except NoClearPath as err:
@@ -181,20 +208,27 @@ def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits:
         return None
 
 
+SLOWDOWN_SPREAD = 5
+"""Poses either side of a stretch that must be slowed down share its slowdown, so that the
+speed changes gradually and the spline between the poses keeps within the limits."""
+
+
 def _timed_pass(q: np.ndarray, t: np.ndarray, limits: JointLimits) -> tuple[JointTrajectory, float]:
     """The pass sampled every simulation step by a cubic spline through the poses, slowed down
-    uniformly where needed so that no joint exceeds 90% of its velocity limit; (trajectory, slowdown)."""
+    only where a joint would pass 90% of its velocity limit (and SLOWDOWN_SPREAD poses around
+    it); (trajectory, the largest slowdown)."""
     if len(q) < 2:
         z = np.zeros((1, q.shape[1]))
         return JointTrajectory(np.zeros(1), q[:1], z, z), 1.0
-    speed = np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
-    slowdown = max(1.0, float((speed / (0.9 * limits.velocity)).max()))
-    t = (t - t[0]) * slowdown
+    dt = np.diff(t)
+    need = np.maximum(1.0, (np.abs(np.diff(q, axis=0)) / dt[:, None] / (0.9 * limits.velocity)).max(axis=1))
+    spread = maximum_filter1d(need, size=2 * SLOWDOWN_SPREAD + 1, mode="nearest")
+    t = np.concatenate([[0.0], np.cumsum(dt * spread)])
     spline = CubicSpline(t, q, bc_type="clamped")  # at rest at both ends: ruckig joins rest to rest
     ts = np.arange(0.0, t[-1] + 1e-12, SAMPLE_PERIOD_S)
     if ts[-1] < t[-1]:
         ts = np.append(ts, t[-1])
-    return JointTrajectory(ts, spline(ts), spline(ts, 1), spline(ts, 2)), slowdown
+    return JointTrajectory(ts, spline(ts), spline(ts, 1), spline(ts, 2)), float(need.max())
 
 
 def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions = ScanExecutionOptions(),
@@ -251,7 +285,7 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
                 issues.append(f"segment {s}, poses {first}-{last}: not scanned (the timed pass touches the cell)")
                 continue
             if slowdown > 1.0:
-                issues.append(f"segment {s}, poses {first}-{last}: scanned {slowdown:.2f} times slower than planned "
+                issues.append(f"segment {s}, poses {first}-{last}: scanned up to {slowdown:.2f} times slower than planned "
                               "to keep the joints within their velocity limits")
             if between < options.clearance_m:
                 issues.append(f"segment {s}, poses {first}-{last}: the pass comes {between * 1000:.1f} mm from the cell")
