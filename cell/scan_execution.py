@@ -15,6 +15,7 @@ the simulated arm actually holds it (the pose its joint encoders report).
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import mujoco
@@ -50,6 +51,9 @@ class ScanExecutionOptions:
     overhead arm lies inside the cylinder its wrist cannot enter; a tool would touch the table),
     the poses are turned about the laser and tilted about the seam and along it by these angles
     (see :class:`Variant`), and the stretch is reported."""
+    variant_retries: int = 2
+    """A stretch with no clear way in or out is solved again this many times, each time without
+    the variants that failed at its start."""
     seed: int = 0
     """Seeds the IK restarts and the motion planner."""
 
@@ -123,16 +127,19 @@ def _continue(checker: ReachChecker, targets: np.ndarray, k: int, q0: np.ndarray
 
 
 def _solve_pass(checker: ReachChecker, targets: np.ndarray, q_start: np.ndarray, options: ScanExecutionOptions,
-                standoff_m: float, rng: np.random.Generator) -> list[tuple[int, int, np.ndarray | None, Variant]]:
+                standoff_m: float, rng: np.random.Generator, first_index: int = 0,
+                exclude_first: frozenset[Variant] = frozenset()) -> list[tuple[int, int, np.ndarray | None, Variant]]:
     """(first, last, q (n, dof), variant) runs of consecutive poses on one branch each, q None
-    where no variant has a collision-free solution. At the start of a run every variant with a
-    clear solution is followed as far as it goes, and the one that goes furthest is kept."""
+    where no variant has a collision-free solution; indices count from first_index. At the
+    start of a run every variant with a clear solution (the first run: but those in
+    exclude_first) is followed as far as it goes, and the one that goes furthest is kept."""
     ik = IKOptions(frame="scanner", free_roll=False)
     runs, k = [], 0
-    variants = _variants(options)
     while k < len(targets):
         best: tuple[np.ndarray, Variant] | None = None
-        for variant in variants:
+        for variant in _variants(options):
+            if k == 0 and variant in exclude_first:
+                continue
             solutions = [r for r in solve_ik_all(checker.kin, varied(targets[k], standoff_m, variant), q_start,
                                                  checker.lower, checker.upper, rng, ik)
                          if r.success and checker.clearance(r.q)[0] > options.clearance_m]
@@ -143,11 +150,11 @@ def _solve_pass(checker: ReachChecker, targets: np.ndarray, q_start: np.ndarray,
             if best is not None and k + len(best[0]) == len(targets):
                 break  # the rest of the pass on one branch: nothing can do better
         if best is None:
-            runs.append((k, k, None, Variant()))
+            runs.append((first_index + k, first_index + k, None, Variant()))
             k += 1
             continue
         qs, variant = best
-        runs.append((k, k + len(qs) - 1, qs, variant))
+        runs.append((first_index + k, first_index + k + len(qs) - 1, qs, variant))
         q_start, k = qs[-1], k + len(qs)
     return runs
 
@@ -250,7 +257,10 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
     for s, seg in enumerate(segments):
         targets = np.einsum("ij,kjl->kil", T_world_wp, np.asarray(seg["poses"]))
         n_poses = len(targets)
-        for first, last, q, variant in _solve_pass(checker, targets, q_now, options, cell.scanner.standoff_m, rng):
+        runs = deque(_solve_pass(checker, targets, q_now, options, cell.scanner.standoff_m, rng))
+        failed_at: dict[int, set[Variant]] = {}
+        while runs:
+            first, last, q, variant = runs.popleft()
             if q is None:
                 issues.append(f"segment {s}, pose {first}: no collision-free IK solution, skipped")
                 continue
@@ -275,6 +285,16 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
             exit_move = _transition(checker, q[-1], q_leave, limits, options, issues,
                                     f"segment {s}, retracting after pose {last}") if q_leave is not q[-1] else None
             if any(m is None for m in moves) or (q_leave is not q[-1] and exit_move is None):
+                failed = failed_at.setdefault(first, set())
+                failed.add(variant)
+                if len(failed) <= options.variant_retries:
+                    again = _solve_pass(checker, targets[first:last + 1], q_now, options, cell.scanner.standoff_m,
+                                        rng, first_index=first, exclude_first=frozenset(failed))
+                    if again and again[0][2] is not None:
+                        issues.append(f"segment {s}, poses {first}-{last}: no clear way in or out with this variant, "
+                                      "solved again without it")
+                        runs.extendleft(reversed(again))
+                        continue
                 issues.append(f"segment {s}, poses {first}-{last}: not scanned (no clear way in or out)")
                 continue
             times = np.asarray(seg["time_s"])[first:last + 1]
