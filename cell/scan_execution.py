@@ -16,7 +16,7 @@ the simulated arm actually holds it (the pose its joint encoders report).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -204,7 +204,10 @@ def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits:
     up_a, up_b = _lifted(checker, q_a, ik, options), _lifted(checker, q_b, ik, options)
     if up_a is not None and up_b is not None:
         try:
-            legs = [plan_clear_path(checker, a, b, planning) for a, b in ((q_a, up_a), (up_a, up_b), (up_b, q_b))]
+            # one short search per leg: the legs mostly run straight, and a failed way over
+            # must not cost much before the direct search
+            quick = replace(planning, attempts=1, time_limit_s=10.0)
+            legs = [plan_clear_path(checker, a, b, quick) for a, b in ((q_a, up_a), (up_a, up_b), (up_b, q_b))]
             return timed_motion(np.concatenate([legs[0], legs[1][1:], legs[2][1:]]), limits)
         except NoClearPath:
             pass
