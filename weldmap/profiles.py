@@ -112,8 +112,10 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
                 height_tolerance: float = 0.3) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
-    (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it:
-    there the line crossed something else (a corner, the table) along with the bead."""
+    (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
+    (there the line crossed something else, a corner or the table, along with the bead) or
+    lower or higher than the median bead by more than height_tolerance of it (the line saw
+    only part of the bead; the bead's own crown varies by about 12 %)."""
     beads = [(find_bead(points_scanner), T) for points_scanner, T in profiles]
     beads = [(b, T) for b, T in beads if b is not None]
     if not beads:
