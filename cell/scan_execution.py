@@ -31,7 +31,9 @@ from cell.reachability import ReachChecker
 from cell.scanner import scan_profile
 from cell.scanner_tool import SCANNER_BODY, SCANNER_SITE
 from cell.scene import Cell
-from cell.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits, plan_motion
+from cell.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits
+
+SCANNER_IK = IKOptions(frame="scanner", free_roll=False)  # the scanner frame, its roll about the laser held
 
 
 @dataclass(frozen=True)
@@ -113,12 +115,13 @@ def _variants(options: ScanExecutionOptions) -> list[Variant]:
 
 
 def _continue(checker: ReachChecker, targets: np.ndarray, k: int, q0: np.ndarray, variant: Variant,
-              options: ScanExecutionOptions, standoff_m: float, ik: IKOptions) -> np.ndarray:
+              options: ScanExecutionOptions, standoff_m: float) -> np.ndarray:
     """Joint positions (n, dof) for poses k, k+1, ... as long as each follows from the previous
     one on the same branch and keeps the clearance."""
     qs = [q0]
     for j in range(k + 1, len(targets)):
-        r = solve_from(checker.kin, varied(targets[j], standoff_m, variant), qs[-1], checker.lower, checker.upper, ik)
+        r = solve_from(checker.kin, varied(targets[j], standoff_m, variant), qs[-1], checker.lower, checker.upper,
+                       SCANNER_IK)
         if not r.success or np.abs(r.q - qs[-1]).max() > options.max_joint_step_rad or \
                 checker.clearance(r.q)[0] <= options.clearance_m:
             break
@@ -133,7 +136,6 @@ def _solve_pass(checker: ReachChecker, targets: np.ndarray, q_start: np.ndarray,
     where no variant has a collision-free solution; indices count from first_index. At the
     start of a run every variant with a clear solution (the first run: but those in
     exclude_first) is followed as far as it goes, and the one that goes furthest is kept."""
-    ik = IKOptions(frame="scanner", free_roll=False)
     runs, k = [], 0
     while k < len(targets):
         best: tuple[np.ndarray, Variant] | None = None
@@ -141,10 +143,10 @@ def _solve_pass(checker: ReachChecker, targets: np.ndarray, q_start: np.ndarray,
             if k == 0 and variant in exclude_first:
                 continue
             solutions = [r for r in solve_ik_all(checker.kin, varied(targets[k], standoff_m, variant), q_start,
-                                                 checker.lower, checker.upper, rng, ik)
+                                                 checker.lower, checker.upper, rng, SCANNER_IK)
                          if r.success and checker.clearance(r.q)[0] > options.clearance_m]
             for solution in solutions[:2]:
-                qs = _continue(checker, targets, k, solution.q, variant, options, standoff_m, ik)
+                qs = _continue(checker, targets, k, solution.q, variant, options, standoff_m)
                 if best is None or len(qs) > len(best[0]):
                     best = (qs, variant)
             if best is not None and k + len(best[0]) == len(targets):
@@ -168,27 +170,31 @@ def _backed_off(T: np.ndarray, distance_m: float) -> np.ndarray:
     return out
 
 
-def _solve_near(checker: ReachChecker, T: np.ndarray, q_near: np.ndarray, ik: IKOptions,
-                options: ScanExecutionOptions) -> np.ndarray:
-    """The configuration for T reached from q_near, or q_near itself where none is clear."""
-    r = solve_from(checker.kin, T, q_near, checker.lower, checker.upper, ik)
-    if r.success and np.abs(r.q - q_near).max() < 0.5 and checker.clearance(r.q)[0] > options.clearance_m:
+def _clear_solution(checker: ReachChecker, T: np.ndarray, q_near: np.ndarray, options: ScanExecutionOptions,
+                    max_step_rad: float) -> np.ndarray | None:
+    """The configuration for T reached from q_near within max_step_rad on every joint and with
+    the clearance; None where there is none."""
+    r = solve_from(checker.kin, T, q_near, checker.lower, checker.upper, SCANNER_IK)
+    if r.success and np.abs(r.q - q_near).max() < max_step_rad and checker.clearance(r.q)[0] > options.clearance_m:
         return r.q
-    return q_near
+    return None
+
+
+def _solve_near(checker: ReachChecker, T: np.ndarray, q_near: np.ndarray, options: ScanExecutionOptions) -> np.ndarray:
+    """The configuration for T reached from q_near, or q_near itself where none is clear."""
+    q = _clear_solution(checker, T, q_near, options, max_step_rad=0.5)
+    return q_near if q is None else q
 
 
 LIFT_M = 0.15
 
 
-def _lifted(checker: ReachChecker, q: np.ndarray, ik: IKOptions, options: ScanExecutionOptions) -> np.ndarray | None:
+def _lifted(checker: ReachChecker, q: np.ndarray, options: ScanExecutionOptions) -> np.ndarray | None:
     """The configuration holding the scanner LIFT_M higher (world z) in the same orientation,
     reached from q; None where there is none with the clearance."""
     T = checker.kin.forward(q, "scanner")
     T[2, 3] += LIFT_M
-    r = solve_from(checker.kin, T, q, checker.lower, checker.upper, ik)
-    if r.success and np.abs(r.q - q).max() < 1.0 and checker.clearance(r.q)[0] > options.clearance_m:
-        return r.q
-    return None
+    return _clear_solution(checker, T, q, options, max_step_rad=1.0)
 
 
 def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits: JointLimits,
@@ -200,8 +206,7 @@ def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits:
     planning = MotionPlanningOptions(clearance_m=options.clearance_m, seed=options.seed)
     if checker.path_clearance(q_a, q_b, planning.step_rad)[0] > options.clearance_m:
         return timed_motion(np.array([q_a, q_b]), limits)
-    ik = IKOptions(frame="scanner", free_roll=False)
-    up_a, up_b = _lifted(checker, q_a, ik, options), _lifted(checker, q_b, ik, options)
+    up_a, up_b = _lifted(checker, q_a, options), _lifted(checker, q_b, options)
     if up_a is not None and up_b is not None:
         try:
             # one short search per leg: the legs mostly run straight, and a failed way over
@@ -256,7 +261,6 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
     issues: list[str] = []
     pieces: list[tuple[JointTrajectory, bool]] = []
     q_now = q_home
-    ik = IKOptions(frame="scanner", free_roll=False)
     for s, seg in enumerate(segments):
         targets = np.einsum("ij,kjl->kil", T_world_wp, np.asarray(seg["poses"]))
         n_poses = len(targets)
@@ -278,8 +282,8 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
                 _backed_off(varied(targets[first], standoff, variant), BACK_OFF_M)
             leave = varied(T_world_wp @ np.asarray(seg["retract"]), standoff + 0.05, variant) \
                 if last == n_poses - 1 else _backed_off(varied(targets[last], standoff, variant), BACK_OFF_M)
-            q_enter = _solve_near(checker, enter, q[0], ik, options)
-            q_leave = _solve_near(checker, leave, q[-1], ik, options)
+            q_enter = _solve_near(checker, enter, q[0], options)
+            q_leave = _solve_near(checker, leave, q[-1], options)
             moves = [_transition(checker, q_now, q_enter, limits, options, issues,
                                  f"segment {s}, to the approach of pose {first}")]
             if q_enter is not q[0]:
