@@ -19,6 +19,8 @@ import numpy as np
 from weldmap.views import RegisteredImage
 
 DEPTH_UNIT_M = 1e-4  # depth PNGs: uint16 in 0.1 mm, 0 where unknown (as the simulation's gt/depth)
+SGBM_MODES = {"hh4": cv2.STEREO_SGBM_MODE_HH4, "hh": cv2.STEREO_SGBM_MODE_HH, "3way": cv2.STEREO_SGBM_MODE_SGBM_3WAY,
+              "sgbm": cv2.STEREO_SGBM_MODE_SGBM}
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,17 @@ class DenseOptions:
     """Points within this ratio of a pixel's nearest one are averaged into its depth."""
     uniqueness_ratio: int = 10
     speckle_window: int = 100
+    aggregation: str = "hh4"
+    """SGBM's cost aggregation: "hh4" (four paths: left, right, up, down), "hh" (eight), or
+    OpenCV's faster "3way"/"sgbm", whose paths all come from above or beside. Smoothness along
+    a one-sided path makes the disparity lag behind a slope, so those two bias every slanted
+    surface by its vertical disparity gradient: on the ci capture the tube's top face came out
+    0.3-0.4 mm too far and its sides 0.3 mm outwards with "3way", 0.00-0.03 / -0.05 mm with
+    "hh4" (at twice the matching time)."""
+
+    def __post_init__(self):
+        if self.aggregation not in SGBM_MODES:
+            raise ValueError(f"aggregation {self.aggregation!r} is not one of {sorted(SGBM_MODES)}")
 
 
 def choose_partner(ref: str, images: dict[str, RegisteredImage], scene_depth_m: float,
@@ -108,7 +121,7 @@ def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
     sgbm = cv2.StereoSGBM_create(minDisparity=min_disp, numDisparities=num_disp, blockSize=options.block_size,
                                  P1=8 * options.block_size**2, P2=32 * options.block_size**2, disp12MaxDiff=1,
                                  uniquenessRatio=options.uniqueness_ratio, speckleWindowSize=options.speckle_window,
-                                 speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+                                 speckleRange=2, mode=SGBM_MODES[options.aggregation])
     disparity = sgbm.compute(np.ascontiguousarray(a), np.ascontiguousarray(b)).astype(np.float32) / 16.0
     valid = disparity >= min_disp
     if mirrored:

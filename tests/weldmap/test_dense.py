@@ -44,3 +44,34 @@ def test_splatted_depth_is_the_surface_at_the_pixel_centre_and_the_front_one_at_
     behind = points * 1.5
     both = splat_depth(np.concatenate([points, behind]), K, (80, 100), front_tolerance_ratio=0.01)
     np.testing.assert_allclose(both, depth, rtol=1e-6)
+
+
+def test_a_slanted_plane_comes_out_at_its_depth_with_four_path_aggregation():
+    """A table seen at 45 deg: its depth grows up the image, the slope along which one-sided
+    aggregation paths lag (OpenCV's 3-way mode puts it 0.17 mm too far here)."""
+    import cv2
+
+    from tests.weldmap.planes import Plane, looking_at, render
+
+    camera = PinholeCamera(640, 480, 700.0, 700.0, 319.5, 239.5)
+    table = Plane(0.0, lambda x, y: np.ones_like(x, bool), seed=3, mean=120.0, contrast=50.0, cell_m=0.0004)
+    centre = np.array([-0.35 * np.cos(np.radians(45)), 0.0, 0.35 * np.sin(np.radians(45))])
+    ref = looking_at(camera, centre, [0.0, 0.0, 0.0], "a.png")
+    other = looking_at(camera, centre + [0.0, 0.04, 0.0], [0.0, 0.04, 0.0], "b.png")
+    images = [cv2.cvtColor(render(view, [table]), cv2.COLOR_GRAY2BGR) for view in (ref, other)]
+    v, u = np.mgrid[0:480, 0:640].astype(float)
+    rays = np.stack([(u - 319.5) / 700.0, (v - 239.5) / 700.0, np.ones_like(u)], -1) @ ref.T_world_cam[:3, :3].T
+    truth = -centre[2] / rays[..., 2]  # the rays have unit depth, so the plane's parameter is its depth
+    bias_mm = {}
+    for options in (DenseOptions(scale=2.0), DenseOptions(scale=2.0, aggregation="3way")):
+        depth = stereo_depth(*images, ref, other, (0.25, 0.6), options)
+        known = np.isfinite(depth)
+        assert known.mean() > 0.7
+        bias_mm[options.aggregation] = float(np.median(depth[known] - truth[known])) * 1000
+    assert abs(bias_mm["hh4"]) < 0.1, bias_mm
+    assert bias_mm["3way"] > 0.12, bias_mm  # what the default avoids
+
+
+def test_an_unknown_aggregation_is_refused():
+    with pytest.raises(ValueError, match="aggregation 'hh8' is not one of"):
+        DenseOptions(aggregation="hh8")
