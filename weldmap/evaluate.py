@@ -10,10 +10,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 
+from weldmap.edges import face_end_m
 from weldmap.errors import InputFileError
 from weldmap.ground_truth import read_seam_csv
+from weldmap.views import RegisteredImage, read_views
 
 
 def _gt(capture_dir: Path) -> tuple[dict, np.ndarray]:
@@ -57,10 +60,14 @@ def face_positions_m(points_m: np.ndarray, box_min_m: np.ndarray, box_max_m: np.
 
 
 def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, box_max_m: np.ndarray,
-                      exclude_m: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
+                      exclude_m: np.ndarray | None = None,
+                      posed_images: tuple[dict[str, RegisteredImage], dict[str, np.ndarray]] | None = None
+                      ) -> tuple[np.ndarray, list[str]]:
     """(length, width, height) of a part standing on the table (z = 0 of the marker frame) from
-    its reconstructed faces, and how each was measured: between two opposite faces, or (for
-    length and width, e.g. open tube ends) the robust extent of the top face's points.
+    its reconstructed faces, and how each was measured: between two opposite faces; else (for
+    the length, e.g. open tube ends) between the top face's ends found in the posed images
+    (views, grey images) on the measured top plane (weldmap.edges); else (length and width)
+    the robust extent of the top face's points.
 
     clouds_m holds the reconstruction's clouds in order of preference (the sparse SfM points,
     triangulated over every view that sees them, then the dense stereo cloud): each face is
@@ -79,6 +86,13 @@ def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, bo
             dims.append(faces[hi_face] - faces[lo_face])
             how.append(f"faces ({source[lo_face]}, {source[hi_face]})")
             continue
+        # along the length only: a tube's open ends are sharp, while its sides round into the
+        # top face, whose plane therefore ends short of them
+        ends = _ends_in_images(posed_images, faces.get("zmax"), axis, box_min_m, box_max_m) if axis == 0 else None
+        if ends is not None:
+            dims.append(ends[1] - ends[0])
+            how.append(f"top-face ends in the images ({source['zmax']} top plane)")
+            continue
         top = fill[(np.abs(fill[:, 2] - box_max_m[2]) < FACE_SLAB_M) &
                    np.all(np.abs(fill[:, :2] - 0.5 * (box_min_m[:2] + box_max_m[:2])) <
                           0.5 * (box_max_m[:2] - box_min_m[:2]) + FACE_SLAB_M, axis=1)]
@@ -88,6 +102,19 @@ def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, bo
     dims.append(faces.get("zmax", np.nan))
     how.append(f"top face ({source.get('zmax', 'none')})")
     return np.array(dims), how
+
+
+def _ends_in_images(posed_images, height_m: float | None, axis: int, box_min_m: np.ndarray,
+                    box_max_m: np.ndarray) -> tuple[float, float] | None:
+    """Both ends of the top face along axis, searched near the true box's faces, on lines
+    FACE_MARGIN_M inside its sides (clear of the corner radii); None unless both are found."""
+    if posed_images is None or height_m is None:
+        return None
+    views, images = posed_images
+    across = (box_min_m[1 - axis] + FACE_MARGIN_M, box_max_m[1 - axis] - FACE_MARGIN_M)
+    ends = [face_end_m(images, views, height_m, axis, float(value), across) for value in (box_min_m[axis],
+                                                                                        box_max_m[axis])]
+    return None if None in ends else (ends[0].position_m, ends[1].position_m)
 
 
 def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
@@ -114,7 +141,10 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
     true_extent = box_max - np.array([box_min[0], box_min[1], 0.0])
     seam_file = Path(capture_dir) / "gt" / "seam.csv"
     seam = read_seam_csv(seam_file).points_m if seam_file.is_file() else None
-    measured, how = part_dimensions_m(clouds, box_min, box_max, exclude_m=seam)
+    views = read_views(rec_dir)
+    grey = {name: cv2.imread(str(Path(capture_dir) / "images" / name), cv2.IMREAD_GRAYSCALE) for name in views}
+    measured, how = part_dimensions_m(clouds, box_min, box_max, exclude_m=seam,
+                                      posed_images=(views, {k: v for k, v in grey.items() if v is not None}))
     dimension_error_mm = (measured - true_extent) * 1000
     return {
         "n_registered": report["n_registered"],
