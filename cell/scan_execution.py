@@ -26,6 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from cell.errors import CellError
 from cell.ik import IKOptions, solve_from, solve_ik_all
+from cell.line_sight import LineSight
 from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path, timed_motion
 from cell.reachability import ReachChecker
 from cell.scanner import scan_profile
@@ -114,27 +115,32 @@ def _variants(options: ScanExecutionOptions) -> list[Variant]:
     return sorted(all_, key=lambda v: abs(v.side_deg) + abs(v.lead_deg) + 5.0 * v.flip)
 
 
-def _continue(checker: ReachChecker, targets: np.ndarray, k: int, q0: np.ndarray, variant: Variant,
-              options: ScanExecutionOptions, standoff_m: float) -> np.ndarray:
+def _sees(sight: LineSight, q: np.ndarray, T_world_scanner: np.ndarray, variant: Variant) -> bool:
+    """A varied pose must still see the seam; the planned one is the plan's own choice."""
+    return variant == Variant() or sight.sees(q, T_world_scanner)
+
+
+def _continue(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: int, q0: np.ndarray,
+              variant: Variant, options: ScanExecutionOptions, standoff_m: float) -> np.ndarray:
     """Joint positions (n, dof) for poses k, k+1, ... as long as each follows from the previous
-    one on the same branch and keeps the clearance."""
+    one on the same branch, keeps the clearance and (varied) sees the seam."""
     qs = [q0]
     for j in range(k + 1, len(targets)):
-        r = solve_from(checker.kin, varied(targets[j], standoff_m, variant), qs[-1], checker.lower, checker.upper,
-                       SCANNER_IK)
+        T = varied(targets[j], standoff_m, variant)
+        r = solve_from(checker.kin, T, qs[-1], checker.lower, checker.upper, SCANNER_IK)
         if not r.success or np.abs(r.q - qs[-1]).max() > options.max_joint_step_rad or \
-                checker.clearance(r.q)[0] <= options.clearance_m:
+                checker.clearance(r.q)[0] <= options.clearance_m or not _sees(sight, r.q, T, variant):
             break
         qs.append(r.q)
     return np.array(qs)
 
 
-def _solve_pass(checker: ReachChecker, targets: np.ndarray, q_start: np.ndarray, options: ScanExecutionOptions,
-                standoff_m: float, rng: np.random.Generator, first_index: int = 0,
+def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_start: np.ndarray,
+                options: ScanExecutionOptions, standoff_m: float, rng: np.random.Generator, first_index: int = 0,
                 exclude_first: frozenset[Variant] = frozenset()) -> list[tuple[int, int, np.ndarray | None, Variant]]:
     """(first, last, q (n, dof), variant) runs of consecutive poses on one branch each, q None
-    where no variant has a collision-free solution; indices count from first_index. At the
-    start of a run every variant with a clear solution (the first run: but those in
+    where no variant has a collision-free solution that sees the seam; indices count from
+    first_index. At the start of a run every such variant (the first run: but those in
     exclude_first) is followed as far as it goes, and the one that goes furthest is kept."""
     runs, k = [], 0
     while k < len(targets):
@@ -142,11 +148,12 @@ def _solve_pass(checker: ReachChecker, targets: np.ndarray, q_start: np.ndarray,
         for variant in _variants(options):
             if k == 0 and variant in exclude_first:
                 continue
-            solutions = [r for r in solve_ik_all(checker.kin, varied(targets[k], standoff_m, variant), q_start,
-                                                 checker.lower, checker.upper, rng, SCANNER_IK)
-                         if r.success and checker.clearance(r.q)[0] > options.clearance_m]
+            T = varied(targets[k], standoff_m, variant)
+            solutions = [r for r in solve_ik_all(checker.kin, T, q_start, checker.lower, checker.upper, rng, SCANNER_IK)
+                         if r.success and checker.clearance(r.q)[0] > options.clearance_m
+                         and _sees(sight, r.q, T, variant)]
             for solution in solutions[:2]:
-                qs = _continue(checker, targets, k, solution.q, variant, options, standoff_m)
+                qs = _continue(checker, sight, targets, k, solution.q, variant, options, standoff_m)
                 if best is None or len(qs) > len(best[0]):
                     best = (qs, variant)
             if best is not None and k + len(best[0]) == len(targets):
@@ -254,6 +261,7 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
         raise ValueError("the cell carries no scanner: load it with load_cell(..., scanner=ScannerSpec())")
     rng = rng or np.random.default_rng(0)
     checker = ReachChecker(cell, margin_m=0.05)
+    sight = LineSight(cell)
     limits = JointLimits.of(cell.robot, checker.lower, checker.upper)
     data = cell.make_data()
     T_world_wp = cell.T_world_workpiece(data)
@@ -264,12 +272,12 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
     for s, seg in enumerate(segments):
         targets = np.einsum("ij,kjl->kil", T_world_wp, np.asarray(seg["poses"]))
         n_poses = len(targets)
-        runs = deque(_solve_pass(checker, targets, q_now, options, cell.scanner.standoff_m, rng))
+        runs = deque(_solve_pass(checker, sight, targets, q_now, options, cell.scanner.standoff_m, rng))
         failed_at: dict[int, set[Variant]] = {}
         while runs:
             first, last, q, variant = runs.popleft()
             if q is None:
-                issues.append(f"segment {s}, pose {first}: no collision-free IK solution, skipped")
+                issues.append(f"segment {s}, pose {first}: no collision-free IK solution that sees the seam, skipped")
                 continue
             if variant != Variant():
                 issues.append(f"segment {s}, poses {first}-{last}: {variant} to reach them")
@@ -295,8 +303,8 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
                 failed = failed_at.setdefault(first, set())
                 failed.add(variant)
                 if len(failed) <= options.variant_retries:
-                    again = _solve_pass(checker, targets[first:last + 1], q_now, options, cell.scanner.standoff_m,
-                                        rng, first_index=first, exclude_first=frozenset(failed))
+                    again = _solve_pass(checker, sight, targets[first:last + 1], q_now, options,
+                                        cell.scanner.standoff_m, rng, first_index=first, exclude_first=frozenset(failed))
                     if again and again[0][2] is not None:
                         issues.append(f"segment {s}, poses {first}-{last}: no clear way in or out with this variant, "
                                       "solved again without it")
