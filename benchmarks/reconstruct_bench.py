@@ -41,15 +41,21 @@ def main() -> None:
         spatial = run_once(args.capture, work / "spatial", use_priors=True)
         exhaustive = run_once(args.capture, work / "exhaustive", use_priors=False)
         global_sfm = run_once(args.capture, work / "global", use_priors=True, mapper="global")
-    keys = ["features_s", "matching_s", "mapping_s", "marker_frame_s", "total_s", "n_registered",
+    keys = ["features_s", "matching_s", "mapping_s", "marker_frame_s", "dense_s", "total_s", "n_registered",
             "camera_center_error_mm", "camera_center_error_max_mm", "marker_fit_residual_mm",
-            "mean_reprojection_error_px"]
+            "mean_reprojection_error_px", "dimension_error_mm"]
+    for run in (spatial, exhaustive, global_sfm):
+        for axis, error in zip(("length", "width", "height"), run.get("dimension_error_per_axis_mm", [])):
+            run[f"{axis}_error_mm"] = error
+    keys += ["length_error_mm", "width_error_mm", "height_error_mm"]
     print(f"capture {args.capture}: {spatial['n_images']} images")
     print(f"{'':32s} {'pose priors':>12s} {'exhaustive':>12s} {'global SfM':>12s}")
     for key in keys:
         if key in spatial:
             print(f"{key:32s} {spatial[key]:12.3f} {exhaustive[key]:12.3f} {global_sfm.get(key, float('nan')):12.3f}")
     print(f"matching speed-up of pose priors over exhaustive: {exhaustive['matching_s'] / spatial['matching_s']:.2f}x")
+    if "dimension_method" in spatial:
+        print("dimensions (pose priors) measured by: " + "; ".join(spatial["dimension_method"]))
 
 
 if __name__ == "__main__":

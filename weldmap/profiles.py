@@ -26,11 +26,14 @@ import numpy as np
 @dataclass(frozen=True)
 class BeadInProfile:
     """crown_scanner_m: (3,) the seam point in the scanner frame; height_m: its height above
-    the parent surfaces; toes_x_m: (2,) where the height falls below toe_height_m either side."""
+    the parent surfaces; toes_x_m: (2,) where the height falls below toe_height_m either side;
+    across_scanner: (3,) unit direction of the parent surfaces across the bead, in the line's
+    plane (scanner frame)."""
 
     crown_scanner_m: np.ndarray
     height_m: float
     toes_x_m: np.ndarray
+    across_scanner: np.ndarray
 
 
 def _robust_line(x: np.ndarray, z: np.ndarray, iterations: int = 3) -> np.ndarray | None:
@@ -105,29 +108,60 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     below = np.flatnonzero(height < toe_height_m)
     left, right = below[below < k], below[below > k]
     toes = np.array([x[left[-1]] if len(left) else np.nan, x[right[0]] if len(right) else np.nan])
-    return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes)
+    return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes, np.array([along[0], 0.0, along[1]]))
+
+
+def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarray, half_span_m: float = 0.002,
+                  max_gap_m: float = 0.005) -> np.ndarray:
+    """Angle between each profile's laser (middle ray, (K, 3) unit, marker frame) and the
+    surface normal at its bead, from the profiles alone: the normal is square to the parent
+    surfaces' direction across the bead (across_m) and to the seam's direction, which the
+    crowns (K, 3, in scanning order) give over half_span_m either side. NaN where the crowns
+    around a profile span less than half of half_span_m (no run along the seam to give its direction)."""
+    n = len(crowns_m)
+    step = np.linalg.norm(np.diff(crowns_m, axis=0), axis=1)
+    out = np.full(n, np.nan)
+    for run in np.split(np.arange(n), np.flatnonzero(step > max_gap_m) + 1):
+        s = np.concatenate([[0.0], np.cumsum(step[run[:-1]])])  # arc length along the run
+        lo = run[np.clip(np.searchsorted(s, s - half_span_m), 0, len(run) - 1)]
+        hi = run[np.clip(np.searchsorted(s, s + half_span_m, side="right") - 1, 0, len(run) - 1)]
+        tangent = crowns_m[hi] - crowns_m[lo]
+        normal = np.cross(across_m[run], tangent)
+        length = np.linalg.norm(normal, axis=1)
+        # profiles that did not move along the seam (or a run shorter than the span) tell nothing
+        ok = (np.linalg.norm(tangent, axis=1) >= 0.5 * half_span_m) & (length > 1e-9)
+        cos = np.abs(np.einsum("ij,ij->i", normal[ok], lasers_m[run][ok])) / length[ok]
+        out[run[ok]] = np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+    return out
 
 
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
-                height_tolerance: float = 0.3) -> np.ndarray:
+                height_tolerance: float = 0.3, max_incidence_deg: float = 45.0) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
     (there the line crossed something else, a corner or the table, along with the bead) or
     lower or higher than the median bead by more than height_tolerance of it (the line saw
-    only part of the bead; the bead's own crown varies by about 12 %)."""
+    only part of the bead; the bead's own crown varies by about 12 %), and those whose laser
+    met the surface more than max_incidence_deg from its normal (:func:`incidence_deg`): one
+    flank then shades the other and the bead's middle leans (on two robot-executed scans of
+    the tube, profiles at 40-60 deg were 0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm)."""
     beads = [(find_bead(points_scanner), T) for points_scanner, T in profiles]
     beads = [(b, T) for b, T in beads if b is not None]
     if not beads:
         return np.zeros((0, 3))
+    crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
+    incidence = incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
+                              np.array([T[:3, 2] for _, T in beads]))
     widths = np.array([b.toes_x_m[1] - b.toes_x_m[0] for b, _ in beads])
     typical = np.nanmedian(widths) if np.isfinite(widths).any() else np.nan
     heights = np.array([b.height_m for b, _ in beads])
     typical_height = float(np.median(heights))
-    out = [T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for (b, T), w in zip(beads, widths)
-           if (not np.isfinite(typical) or (np.isfinite(w) and abs(w - typical) <= width_tolerance * typical))
-           and abs(b.height_m - typical_height) <= height_tolerance * typical_height]
-    return drop_off_curve(np.array(out).reshape(-1, 3))
+    keep = np.abs(heights - typical_height) <= height_tolerance * typical_height
+    if np.isfinite(typical):
+        keep &= np.isfinite(widths) & (np.abs(widths - typical) <= width_tolerance * typical)
+    keep &= ~(incidence > max_incidence_deg)  # NaN (no neighbour to tell) is kept
+    return drop_off_curve(crowns[keep])
 
 
 def drop_off_curve(points_m: np.ndarray, half_window: int = 5, max_offset_m: float = 0.0003,

@@ -98,3 +98,40 @@ def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
     kept = drop_off_curve(noisy)
     assert len(kept) == len(points) - 2
     assert not any((np.linalg.norm(kept - noisy[i], axis=1) < 1e-12).any() for i in (10, 77))
+
+
+def _tilted_pass(lead_deg: float, n: int = 60, spacing_m: float = 0.0002):
+    """Profiles of a butt weld along world y on the plane z = 0, the laser leading lead_deg
+    along the seam: (points_scanner, T_marker_scanner) pairs in scanning order."""
+    theta = np.radians(lead_deg)
+    z_axis = np.array([0.0, np.sin(theta), -np.cos(theta)])
+    x_axis = np.array([1.0, 0.0, 0.0])
+    R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+    x = np.linspace(-0.025, 0.025, 1280)
+    h = _butt()(x)
+    out = []
+    for k in range(n):
+        seam_y = k * spacing_m
+        origin = np.array([0.0, seam_y, 0.0]) - 0.1 * z_axis
+        # surface points (x, y, h(x)) in the laser's plane, whose normal is the scanner's y axis
+        y = origin[1] - np.tan(theta) * (h - origin[2])
+        world = np.column_stack([x, y, h])
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, origin
+        out.append(((world - origin) @ R, T))
+    return out
+
+
+@pytest.mark.parametrize("lead_deg", [0.0, 30.0, 55.0])
+def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left_out(lead_deg):
+    from weldmap.profiles import incidence_deg
+
+    profiles = _tilted_pass(lead_deg)
+    beads = [(find_bead(p), T) for p, T in profiles]
+    crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
+    across = np.array([T[:3, :3] @ b.across_scanner for b, T in beads])
+    angles = incidence_deg(crowns, across, np.array([T[:3, 2] for _, T in profiles]))
+    # the parent surface slopes 1 mm per metre across the seam: 0.06 deg
+    assert np.all(np.abs(angles[np.isfinite(angles)] - lead_deg) < 0.5) and np.isfinite(angles).mean() > 0.9
+    refined = refine_seam(profiles)
+    assert len(refined) == (0 if lead_deg > 45 else len(profiles))

@@ -182,14 +182,17 @@ def test_orbit_alone_has_no_stereo_pairs_and_says_so(tmp_path):
 
 
 @pytest.mark.slow
-def test_stereo_partners_give_depth_maps_close_to_the_truth(ci_capture, ci_run):
+def test_stereo_partners_give_depth_maps_and_dimensions_close_to_the_truth(ci_capture, ci_run):
     dense = json.loads((ci_run / "reconstruction" / "reconstruction.json").read_text())["dense"]
     assert dense["n_depth_maps"] >= 16 and (ci_run / "reconstruction" / "dense.ply").is_file()
     metrics = evaluate_reconstruction(ci_capture, ci_run)
     # 960x540 with a 40 mm baseline at about 0.4 m: 0.1 px of disparity is 0.5 mm of depth
     assert metrics["depth_error_median_mm"] < 3.0
-    # the top face comes from the sparse points, which put it within 0.05 mm on this capture
-    assert abs(metrics["dimension_error_per_axis_mm"][2]) < 0.5
+    # the part's 400 x 100 x 50 mm within 0.5 mm (measured: +0.10, -0.28, +0.02): the length
+    # between the top face's ends in the images, the width between the side faces (dense: too
+    # few SIFT points on them here), the height from the sparse top face
+    assert max(abs(e) for e in metrics["dimension_error_per_axis_mm"]) <= 0.5
+    assert metrics["dimension_method"][0] == "top-face ends in the images (sparse top plane)"
     assert metrics["dimension_method"][2] == "top face (sparse)"
 
 
