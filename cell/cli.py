@@ -189,7 +189,7 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes
 
 def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", scene: Path | None = None,
             strategy: Literal["orbit", "hemisphere", "seam_aware"] | None = None, seed: int | None = None,
-            error_budget: bool = True, scan_execution: Literal["robot", "placed"] = "placed") -> None:
+            error_budget: bool = True, scan_execution: Literal["robot", "placed"] = "robot") -> None:
     """Run an episode: capture, reconstruct, segment, localize, plan the scan, check it, evaluate.
 
     Writes config.json, metrics.json, report.md and episode.rrd into OUT; re-running into the
@@ -202,8 +202,8 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
         strategy: view planning strategy (default: the preset's).
         seed: seeds the capture and the scanner noise.
         error_budget: also localize with oracle poses, depth and masks for the report's error budget.
-        scan_execution: placed (the scanner alone at every planned pose, robot parked) or robot
-            (the simulated robot runs the scan, as `cell scan`; not yet reliable on every path).
+        scan_execution: robot (the simulated robot runs the scan, as `cell scan`) or placed (the
+            scanner alone at every planned pose, robot parked: a quicker check of the path).
     """
     from cell.episode import EpisodeConfig, run_episode
 

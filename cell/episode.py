@@ -6,9 +6,10 @@ re-running an episode into the same folder resumes it (a folder holding another 
 fails it names the stage and the error, and everything produced before stays. After the
 stages: the error budget (oracle variants, evaluation only), ``report.md`` and ``episode.rrd``.
 
-The scan stage places the simulated scanner at every planned pose with the robot parked
-(``cell.scan_validation``), or, with ``scan_execution="robot"``, has the simulated robot execute
-the path (``cell.scan_run``); ``metrics.json`` says which (``scan.executed_by``).
+The scan stage has the simulated robot execute the path (``cell.scan_run``), or, with
+``scan_execution="placed"``, places the simulated scanner at every planned pose with the robot
+parked (``cell.scan_validation``, a check of the path alone); ``metrics.json`` says which
+(``scan.executed_by``).
 """
 
 from __future__ import annotations
@@ -36,17 +37,15 @@ class EpisodeConfig:
     seed: int = 0
     error_budget: bool = True
     """Evaluate the error budget (the localization re-run with oracle poses, depth and masks)."""
-    scan_execution: str = "placed"
-    """placed: the scanner is put at every planned pose with the robot parked
-    (cell.scan_validation), a check of the path alone; robot: the simulated robot executes the
-    scan (cell.scan_run). Placed is the default while the robot's execution still depends on
-    its random restarts: on the tube it sometimes finds no clear way into a pass and leaves the
-    pass out (coverage 0.98 instead of 1.0), and its refined seam is off by 0.6 mm."""
+    scan_execution: str = "robot"
+    """robot: the simulated robot executes the scan (cell.scan_run); placed: the scanner is put
+    at every planned pose with the robot parked (cell.scan_validation), a check of the path
+    alone that skips the robot's IK, transitions and servo simulation (a minute or two)."""
 
     @classmethod
     def from_preset(cls, preset: str, scene: Path | None = None, seed: int | None = None,
                     strategy: str | None = None, error_budget: bool = True,
-                    scan_execution: str = "placed") -> EpisodeConfig:
+                    scan_execution: str = "robot") -> EpisodeConfig:
         if preset not in CAPTURE_PRESETS:
             raise CellError(f"unknown preset {preset!r}: choose one of {', '.join(CAPTURE_PRESETS)}")
         config = CAPTURE_PRESETS[preset]

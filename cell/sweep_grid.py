@@ -3,7 +3,7 @@
     preset = "ci"            # the preset every episode starts from
     timeout_s = 1800         # per episode
     error_budget = false     # the oracle re-runs of the localization, per episode
-    scan_execution = "placed" # or "robot": the simulated robot runs the scan
+    scan_execution = "robot"  # or "placed": the scanner at every planned pose, robot parked
 
     [axes]                   # every combination of these is one episode
     strategy = ["orbit", "hemisphere"]
@@ -42,7 +42,7 @@ class SweepGrid:
     """(name, values) in the order given."""
     timeout_s: float = 1800.0
     error_budget: bool = False
-    scan_execution: str = "placed"
+    scan_execution: str = "robot"
 
     @classmethod
     def from_dict(cls, doc: dict, where: str = "grid") -> SweepGrid:
@@ -60,7 +60,7 @@ class SweepGrid:
                 raise CellError(f"{where}: axis {name} is {values!r}; give a non-empty list of values")
         grid = cls(preset=str(doc.get("preset", "ci")), axes=tuple((k, tuple(v)) for k, v in axes.items()),
                    timeout_s=float(doc.get("timeout_s", 1800.0)), error_budget=bool(doc.get("error_budget", False)),
-                   scan_execution=str(doc.get("scan_execution", "placed")))
+                   scan_execution=str(doc.get("scan_execution", "robot")))
         if grid.timeout_s <= 0:
             raise CellError(f"{where}: timeout_s {grid.timeout_s} must be positive")
         for cell in grid.cells():  # every combination must make a valid episode before any runs

@@ -36,10 +36,12 @@ def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_run):
     assert set(STAGES) | {"total"} == set(metrics["stage_wall_s"])
     assert metrics["seam"]["rmse_mm"] <= 1.0
     assert metrics["seam"]["completeness"] >= 0.95 and metrics["seam"]["precision"] >= 0.95
+    # the scan, executed by the simulated robot: the acceptance of the scan guidance
     scan = metrics["scan"]
-    assert scan["executed_by"].startswith("the scanner placed")
-    assert scan["coverage"] >= 0.99 and scan["effort_ratio_vs_full_scan"] < 0.2
-    assert scan["refined_rmse_mm"] <= 0.1  # the bead in the laser profiles: 0.04 mm on this path
+    assert scan["executed_by"].startswith("the simulated robot")
+    assert scan["coverage"] >= 0.99 and scan["effort_ratio_vs_full_scan"] <= 0.2
+    assert not scan["collision"] and scan["min_clearance_mm"] > 0 and scan["within_joint_limits"]
+    assert scan["refined_rmse_mm"] <= 0.1  # the bead in the laser profiles: 0.08 mm on this path
     assert json.loads((run / "config.json").read_text())["preset"] == "ci"
     # resuming skips every stage: only the evaluation runs again, with the same result
     started = time.perf_counter()
