@@ -166,8 +166,6 @@ def _depth_errors(capture_dir: Path, rec_dir: Path) -> dict:
     Estimated maps are in the undistorted pinhole geometry and the truth in the camera's
     (distorted) pixels: each estimated pixel is looked up at its distorted position.
     """
-    import cv2
-
     from weldmap.camera import read_cameras_json
     from weldmap.dense import read_depth_png
 

@@ -77,7 +77,9 @@ def test_plain_photos_without_poses_or_intrinsics_land_in_the_marker_frame(ci_ca
     shutil.copytree(ci_capture / "images", photos / "images")
     markers = tmp_path / "my_sheets.json"
     shutil.copy(ci_capture / "markers.json", markers)
-    folder = reconstruct(photos, tmp_path / "run", ReconstructOptions(markers=markers, refine_intrinsics=True))
+    # the depth maps have their own tests: here only the poses and the frame matter
+    folder = reconstruct(photos, tmp_path / "run", ReconstructOptions(markers=markers, refine_intrinsics=True,
+                                                                      dense=False))
     report = json.loads((folder / "reconstruction.json").read_text())
     assert report["matching"] == "exhaustive"
     assert report["n_registered"] >= 0.8 * report["n_images"]
@@ -134,7 +136,7 @@ def test_marker_file_that_disagrees_with_the_print_is_reported(ci_capture, ci_ru
     run = tmp_path / "run"
     shutil.copytree(ci_run / "reconstruction", run / "reconstruction")
     (run / "reconstruction" / "reconstruction.json").unlink()
-    folder = reconstruct(ci_capture, run, ReconstructOptions(markers=bad))
+    folder = reconstruct(ci_capture, run, ReconstructOptions(markers=bad, dense=False))
     report = json.loads((folder / "reconstruction.json").read_text())["marker_frame"]
     # the consensus keeps the sheet that fits and names the tags that do not
     triangulated = set(map(int, report["tag_residual_mm"]))
@@ -160,7 +162,7 @@ def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
     run = tmp_path / "run"
     (run / "reconstruction").mkdir(parents=True)
     shutil.copy(ci_run / "reconstruction" / "database.db", run / "reconstruction" / "database.db")
-    reconstruct(ci_capture, run, ReconstructOptions(mapper="global"))
+    reconstruct(ci_capture, run, ReconstructOptions(mapper="global", dense=False))
     metrics = evaluate_reconstruction(ci_capture, run)
     assert metrics["n_registered"] == len(list((ci_capture / "images").iterdir()))
     assert metrics["camera_center_error_mm"] <= 1.0
