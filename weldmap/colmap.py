@@ -210,3 +210,49 @@ def write_model(reconstruction: pycolmap.Reconstruction, out_dir: Path) -> None:
 
 def read_model(model_dir: Path) -> pycolmap.Reconstruction:
     return pycolmap.Reconstruction(model_dir)
+
+
+def has_cuda() -> bool:
+    """Whether this pycolmap was built with CUDA (PatchMatch stereo needs it)."""
+    return bool(pycolmap.has_cuda)
+
+
+def read_dense_array(path: Path) -> np.ndarray:
+    """A COLMAP dense array (depth or normal map, ``*.bin``): an ASCII header ``width&height&channels&``
+    then float32 values in column-major order; (H, W) or (H, W, C)."""
+    raw = Path(path).read_bytes()
+    fields, end = [], 0
+    for _ in range(3):
+        stop = raw.index(b"&", end)
+        fields.append(int(raw[end:stop]))
+        end = stop + 1
+    width, height, channels = fields
+    values = np.frombuffer(raw, np.float32, offset=end)
+    if values.size != width * height * channels:
+        raise WeldmapError(f"{path} holds {values.size} values for a {width}x{height}x{channels} map: truncated")
+    array = values.reshape((width, height, channels), order="F").transpose(1, 0, 2)
+    return array[..., 0] if channels == 1 else array
+
+
+def patch_match_depth(sparse_dir: Path, image_dir: Path, workspace: Path, image_names: list[str]
+                      ) -> dict[str, tuple[np.ndarray, PinholeCamera]]:
+    """COLMAP's PatchMatch stereo (CUDA only) on the model in sparse_dir: per image its
+    geometric-consistency depth map (H, W) in metres (NaN where unknown) and the undistorted
+    pinhole camera it is in (COLMAP's undistortion changes the intrinsics), in OpenCV's pixel
+    convention. The pose of each image is the model's."""
+    pycolmap.undistort_images(workspace, sparse_dir, image_dir, image_names=image_names)
+    options = pycolmap.PatchMatchOptions()
+    options.geom_consistency = True
+    pycolmap.patch_match_stereo(workspace, options=options)
+    model = pycolmap.Reconstruction(str(Path(workspace) / "sparse"))
+    out = {}
+    for image in model.images.values():
+        path = Path(workspace) / "stereo" / "depth_maps" / f"{image.name}.geometric.bin"
+        if not path.is_file():
+            continue
+        depth = read_dense_array(path)
+        cam = model.cameras[image.camera_id]
+        fx, fy, cx, cy, *_ = _camera_params(cam)
+        out[image.name] = (np.where(depth > 0, depth, np.nan).astype(np.float32),
+                           PinholeCamera(cam.width, cam.height, fx, fy, cx, cy))
+    return out

@@ -16,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from weldmap.camera import PinholeCamera
 from weldmap.views import RegisteredImage
 
 DEPTH_UNIT_M = 1e-4  # depth PNGs: uint16 in 0.1 mm, 0 where unknown (as the simulation's gt/depth)
@@ -160,6 +161,18 @@ def splat_depth(points_cam_m: np.ndarray, K: np.ndarray, shape_hw: tuple[int, in
     with np.errstate(invalid="ignore", divide="ignore"):
         depth = np.where(count > 0, total / count, np.nan)
     return depth.reshape(h, w).astype(np.float32)
+
+
+def resample_depth(depth_m: np.ndarray, source: PinholeCamera, target: PinholeCamera) -> np.ndarray:
+    """A depth map of one pose in another pinhole camera's geometry (both undistorted): e.g.
+    COLMAP's PatchMatch maps, whose undistortion picks its own intrinsics, into the image's.
+    The two share the camera frame, so a pixel's depth is the same in both: each target pixel
+    takes the nearest source pixel's (no blending across depth edges), NaN outside the source."""
+    v, u = np.mgrid[0:target.height_px, 0:target.width_px].astype(np.float32)
+    map_u = (source.cx_px + source.fx_px * (u - target.cx_px) / target.fx_px).astype(np.float32)
+    map_v = (source.cy_px + source.fy_px * (v - target.cy_px) / target.fy_px).astype(np.float32)
+    return cv2.remap(depth_m.astype(np.float32), map_u, map_v, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
+                     borderValue=float("nan"))
 
 
 def drop_depth_edges(depth: np.ndarray, jump_ratio: float, band_px: int) -> np.ndarray:

@@ -23,7 +23,8 @@ import numpy as np
 from weldmap import colmap
 from weldmap.camera import PinholeCamera, write_cameras_json
 from weldmap.capture import Capture, read_capture
-from weldmap.dense import DenseOptions, backproject, choose_partner, drop_depth_edges, stereo_depth, write_depth_png
+from weldmap.dense import (DenseOptions, backproject, choose_partner, drop_depth_edges, resample_depth, stereo_depth,
+                           write_depth_png)
 from weldmap.errors import InputFileError, WeldmapError
 from weldmap.markers import MarkerLayout
 from weldmap.metric_frame import fit_marker_frame, triangulate_tag_corners
@@ -194,13 +195,42 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     return out
 
 
-def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, out: Path) -> dict:
-    """Depth maps in ``depth/`` (uint16, 0.1 mm, undistorted geometry) and their fused cloud ``dense.ply``."""
+def _patch_match(capture: Capture, images: dict[str, RegisteredImage], out: Path, options: DenseOptions) -> dict:
+    """Depth maps from COLMAP's PatchMatch stereo (with CUDA), in each image's own undistorted
+    geometry (``depth/``), and their fused cloud."""
+    maps = colmap.patch_match_depth(out / "sparse", capture.folder / "images", out / "patch_match", sorted(images))
+    clouds = []
+    for name, (depth, camera) in maps.items():
+        resampled = resample_depth(depth, camera, images[name].camera)
+        write_depth_png(resampled, out / "depth" / f"{Path(name).stem}.png")
+        clouds.append(backproject(drop_depth_edges(resampled, options.edge_jump_ratio, options.edge_band_px),
+                                  images[name]))
+    skipped = {name: "PatchMatch gave no depth map" for name in sorted(set(images) - set(maps))}
+    return {"n_depth_maps": len(maps), "skipped": skipped, "n_points": _write_dense_cloud(clouds, out),
+            "method": "COLMAP PatchMatch stereo (CUDA), geometric consistency"}
+
+
+def _write_dense_cloud(clouds: list[np.ndarray], out: Path) -> int:
+    """The depth maps' points fused into ``dense.ply``; returns its size."""
     import open3d as o3d
 
+    if not clouds:
+        return 0
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.concatenate(clouds)))
+    cloud = cloud.voxel_down_sample(0.001)  # 1 mm: finer than the stereo noise
+    cloud, _ = cloud.remove_statistical_outlier(nb_neighbors=20, std_ratio=2.0)
+    o3d.io.write_point_cloud(str(out / "dense.ply"), cloud)
+    return len(cloud.points)
+
+
+def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, out: Path) -> dict:
+    """Depth maps in ``depth/`` (uint16, 0.1 mm, undistorted geometry) and their fused cloud
+    ``dense.ply``: COLMAP's PatchMatch where pycolmap has CUDA, else semi-global matching."""
     options = DenseOptions()
     depth_dir = out / "depth"
     depth_dir.mkdir(exist_ok=True)
+    if colmap.has_cuda():
+        return _patch_match(capture, images, out, options)
     skipped: dict[str, str] = {}
     clouds = []
     for name, image in sorted(images.items()):
@@ -224,15 +254,8 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
             continue
         write_depth_png(depth, depth_dir / f"{Path(name).stem}.png")
         clouds.append(backproject(drop_depth_edges(depth, options.edge_jump_ratio, options.edge_band_px), image))
-    n_points = 0
-    if clouds:
-        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.concatenate(clouds)))
-        cloud = cloud.voxel_down_sample(0.001)  # 1 mm: finer than the stereo noise
-        cloud, _ = cloud.remove_statistical_outlier(nb_neighbors=20, std_ratio=2.0)
-        o3d.io.write_point_cloud(str(out / "dense.ply"), cloud)
-        n_points = len(cloud.points)
-    return {"n_depth_maps": len(clouds), "skipped": skipped, "n_points": n_points,
-            "method": "OpenCV SGBM on rectified pairs"}
+    return {"n_depth_maps": len(clouds), "skipped": skipped, "n_points": _write_dense_cloud(clouds, out),
+            "method": f"OpenCV SGBM on rectified pairs ({options.aggregation} aggregation)"}
 
 
 def _unique_cameras(cams: dict[str, PinholeCamera]) -> dict[str, PinholeCamera]:

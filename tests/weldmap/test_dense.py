@@ -75,3 +75,65 @@ def test_a_slanted_plane_comes_out_at_its_depth_with_four_path_aggregation():
 def test_an_unknown_aggregation_is_refused():
     with pytest.raises(ValueError, match="aggregation 'hh8' is not one of"):
         DenseOptions(aggregation="hh8")
+
+
+def _write_colmap_array(path, array: np.ndarray) -> None:
+    """COLMAP's dense array format: 'width&height&channels&' then float32 in column-major order."""
+    a = array if array.ndim == 3 else array[..., None]
+    h, w, c = a.shape
+    path.write_bytes(f"{w}&{h}&{c}&".encode() + np.asarray(a.transpose(1, 0, 2), np.float32).ravel(order="F").tobytes())
+
+
+def test_colmap_depth_maps_are_read_in_image_order_and_a_truncated_one_is_named(tmp_path):
+    from weldmap.colmap import read_dense_array
+    from weldmap.errors import WeldmapError
+
+    depth = np.arange(12, dtype=np.float32).reshape(3, 4)  # 3 rows, 4 columns: not square, not symmetric
+    _write_colmap_array(tmp_path / "view.jpg.geometric.bin", depth)
+    np.testing.assert_array_equal(read_dense_array(tmp_path / "view.jpg.geometric.bin"), depth)
+    normals = np.random.default_rng(0).normal(size=(3, 4, 3)).astype(np.float32)
+    _write_colmap_array(tmp_path / "n.bin", normals)
+    np.testing.assert_array_equal(read_dense_array(tmp_path / "n.bin"), normals)
+    (tmp_path / "cut.bin").write_bytes((tmp_path / "view.jpg.geometric.bin").read_bytes()[:-8])
+    with pytest.raises(WeldmapError, match="cut.bin holds 10 values for a 4x3x1 map"):
+        read_dense_array(tmp_path / "cut.bin")
+
+
+def test_a_depth_map_moves_into_another_pinhole_geometry_without_blending_its_edges():
+    from weldmap.dense import resample_depth
+
+    # COLMAP's undistorted camera of a view: another focal length and principal point
+    source = PinholeCamera(200, 150, 180.0, 180.0, 101.0, 74.0)
+    target = PinholeCamera(200, 150, 200.0, 200.0, 99.5, 74.5)
+    v, u = np.mgrid[0:150, 0:200].astype(float)
+    x_source = (u - source.cx_px) / source.fx_px  # the ray's x/z
+    depth = np.where(x_source < 0.05, 0.4, 0.6).astype(np.float32)  # a step at x/z = 0.05
+    out = resample_depth(depth, source, target)
+    x_target = (u - target.cx_px) / target.fx_px
+    inside = np.isfinite(out)
+    assert inside.mean() > 0.85  # the target sees a little more than the source's field
+    assert set(np.unique(out[inside])) <= {np.float32(0.4), np.float32(0.6)}  # nothing blended
+    clear = inside & (np.abs(x_target - 0.05) > 1.0 / 180.0)  # a source pixel away from the step
+    np.testing.assert_array_equal(out[clear], np.where(x_target[clear] < 0.05, 0.4, 0.6).astype(np.float32))
+
+
+def test_with_cuda_the_depth_maps_come_from_patch_match_in_each_image_geometry(tmp_path, monkeypatch):
+    """The PatchMatch branch (this machine has no CUDA, so COLMAP's own run is replaced by maps
+    of a known plane in COLMAP's undistorted cameras)."""
+    from weldmap import colmap
+    from weldmap.capture import Capture
+    from weldmap.dense import read_depth_png
+    from weldmap.reconstruct import _dense
+
+    camera = PinholeCamera(160, 120, 150.0, 150.0, 79.5, 59.5)
+    undistorted = PinholeCamera(160, 120, 140.0, 140.0, 80.0, 60.0)
+    images = {f"view_{k}.jpg": RegisteredImage(f"view_{k}.jpg", np.eye(4), camera) for k in range(3)}
+    plane = np.full((120, 160), 0.45, np.float32)
+    monkeypatch.setattr(colmap, "has_cuda", lambda: True)
+    monkeypatch.setattr(colmap, "patch_match_depth", lambda *args: {n: (plane, undistorted) for n in list(images)[:2]})
+    report = _dense(Capture(tmp_path, (), {}, {}), images, np.zeros((0, 3)), tmp_path)
+    assert report["method"].startswith("COLMAP PatchMatch") and report["n_depth_maps"] == 2
+    assert report["skipped"] == {"view_2.jpg": "PatchMatch gave no depth map"}
+    depth = read_depth_png(tmp_path / "depth" / "view_0.png")
+    assert depth.shape == (120, 160) and np.nanmax(np.abs(depth - 0.45)) < 1e-4 and np.isfinite(depth).mean() > 0.85
+    assert (tmp_path / "dense.ply").is_file()
