@@ -51,7 +51,9 @@ def test_a_start_inside_the_obstacle_is_refused():
 
 
 @pytest.mark.slow
-def test_a_stretch_of_the_true_seam_is_scanned_by_the_robot_without_collision(tmp_path):
+def _first_stretch(n_poses: int = 40):
+    """(plan, its first pass cut to n_poses, retracting 50 mm back along the laser from the last)
+    planned from the true seam of the tube."""
     truth = read_seam_csv(DEFAULT_SCENE / "seam.csv")
     points = truth.seam(0)
     # the butt joint's seam is a circle round the tube: its normals point away from the circle's centre
@@ -62,12 +64,18 @@ def test_a_stretch_of_the_true_seam_is_scanned_by_the_robot_without_collision(tm
     n = len(points)
     seam = SeamMap((SeamPolyline(points, True, np.full(n, 4), np.ones(n), np.full(n, 3e-4), normals),), "truth")
     plan = plan_scan(seam)
-    # the first 40 poses of the first pass, retracting 50 mm back along the laser from the last
     first = plan.segments[0]
-    retract = first.poses[39].copy()
+    retract = first.poses[n_poses - 1].copy()
     retract[:3, 3] -= 0.05 * retract[:3, 2]
-    short = replace(first, poses=first.poses[:40], time_s=first.time_s[:40], arc_m=first.arc_m[:40], retract=retract,
-                    lateral_margin_m=first.lateral_margin_m[:40])
+    short = replace(first, poses=first.poses[:n_poses], time_s=first.time_s[:n_poses], arc_m=first.arc_m[:n_poses],
+                    retract=retract, lateral_margin_m=first.lateral_margin_m[:n_poses])
+    return plan, short
+
+
+def test_a_stretch_of_the_true_seam_is_scanned_by_the_robot_without_collision(tmp_path):
+    truth = read_seam_csv(DEFAULT_SCENE / "seam.csv")
+    plan, short = _first_stretch()
+    first = plan.segments[0]
     write_scan_path(replace(plan, segments=(short,)), tmp_path / "scan_path.json", tmp_path / "scan_path.csv")
     report = run_scan(tmp_path, DEFAULT_SCENE, max_segments=1)
     assert not report["collision"] and report["min_clearance_mm"] > 0 and report["within_joint_limits"]
@@ -84,3 +92,16 @@ def test_a_stretch_of_the_true_seam_is_scanned_by_the_robot_without_collision(tm
     exported = np.loadtxt(tmp_path / "scan_execution" / "joint_trajectory.csv", delimiter=",", skiprows=1)
     assert exported.shape[1] == 13 and np.all(np.diff(exported[:, 0]) > 0)
     assert json.loads((tmp_path / "scan_execution" / "executed_scan.json").read_text())["segments_executed"] == 1
+
+
+def test_poses_out_of_reach_are_listed_and_the_rest_is_scanned(tmp_path):
+    plan, short = _first_stretch(24)
+    poses = short.poses.copy()
+    poses[10:13, 2, 3] += 1.5  # three poses 1.5 m above the part: past the arm's reach
+    write_scan_path(replace(plan, segments=(replace(short, poses=poses),)), tmp_path / "scan_path.json",
+                    tmp_path / "scan_path.csv")
+    report = run_scan(tmp_path, DEFAULT_SCENE, max_segments=1)
+    skipped = [issue for issue in report["issues"] if "no collision-free IK solution" in issue]
+    assert [int(issue.split("pose ")[1].split(":")[0]) for issue in skipped] == [10, 11, 12]
+    assert any("split before pose 13" in issue for issue in report["issues"])
+    assert not report["collision"] and report["within_joint_limits"] and report["n_profiles"] > 50
