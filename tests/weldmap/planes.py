@@ -35,16 +35,21 @@ class Plane:
                                            mode="grid-wrap")
 
 
-def looking_at(camera: PinholeCamera, centre_m, target_m, name: str = "view.png") -> RegisteredImage:
-    """A view from centre_m with its optical axis through target_m, image rows downwards."""
-    centre, target = np.asarray(centre_m, float), np.asarray(target_m, float)
-    z = (target - centre) / np.linalg.norm(target - centre)
+def T_world_cam_looking_at(eye_m, target_m) -> np.ndarray:
+    """T_world_cam of an OpenCV camera at eye_m looking at target_m, image rows downwards (world z up)."""
+    eye, target = np.asarray(eye_m, float), np.asarray(target_m, float)
+    z = (target - eye) / np.linalg.norm(target - eye)
     x = np.cross(z, [0.0, 0.0, 1.0])
     x /= np.linalg.norm(x)
     T = np.eye(4)
     T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    T[:3, 3] = centre
-    return RegisteredImage(name, T, camera)
+    T[:3, 3] = eye
+    return T
+
+
+def looking_at(camera: PinholeCamera, centre_m, target_m, name: str = "view.png") -> RegisteredImage:
+    """A view from centre_m with its optical axis through target_m."""
+    return RegisteredImage(name, T_world_cam_looking_at(centre_m, target_m), camera)
 
 
 def render(view: RegisteredImage, planes: list[Plane], supersample: int = 3) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.weldmap.planes import Plane, looking_at, render
+from .planes import Plane, looking_at, render
 from weldmap.camera import PinholeCamera
 from weldmap.edges import face_end_m
 

@@ -19,20 +19,15 @@ from weldmap.seam_map import SeamMap, SeamPolyline, read_seam_json, write_seam_j
 from weldmap.triangulate import triangulate
 from weldmap.views import RegisteredImage
 
+from .planes import T_world_cam_looking_at
+
 CAMERA = PinholeCamera(640, 480, 600.0, 600.0, 319.5, 239.5)
 # a U-shaped seam over a 100 x 50 mm box section: straight legs and a top, in metres
 U_SEAM = np.array([[0.0, 0.05, 0.0], [0.0, 0.05, 0.05], [0.0, -0.05, 0.05], [0.0, -0.05, 0.0]])
 
 
 def _look_at(eye: np.ndarray, target=np.array([0.0, 0.0, 0.03])) -> np.ndarray:
-    """T_world_cam of an OpenCV camera at eye looking at target (world z up)."""
-    z = (target - eye) / np.linalg.norm(target - eye)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    T[:3, 3] = eye
-    return T
+    return T_world_cam_looking_at(eye, target)
 
 
 def _views(n: int = 6, radius: float = 0.35) -> dict[str, RegisteredImage]:
