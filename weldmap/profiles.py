@@ -5,15 +5,18 @@ depth). Either side of the bead the parent surfaces are fitted as lines (robustl
 ``side_m`` from the line's middle, where the plan put the seam); each point's height is its
 distance above the lower of the two (towards the scanner). The seam point is the bead's
 middle: the height-weighted centre, along the parent surfaces' mean direction, of the part of
-the bead standing above a third of its peak height (on a rippled bead the highest point wanders by a millimetre between ripples, the
-centre of the cross-section does not). For a butt weld that is the crown line; for a fillet,
-where the two lines are the two plates, the middle of the bead's face.
+the bead standing above a third of its peak height (on a rippled bead the highest point
+wanders by a millimetre between ripples, the centre of the cross-section does not). For a butt
+weld that is the crown line; for a fillet, where the two lines are the two plates, the middle
+of the bead's face.
 
 A bead seen only in part gives a middle that leans towards the part seen: profiles whose bead
 has a hole (a flank in the laser's shadow or hidden from the scanner's camera, on views tilted
-about the seam), or is far lower or narrower or wider than the scan's typical bead, are left
-out of the refined seam. On two robot-executed ci scans that took the refined seam from 0.18
-and 0.16 mm to 0.08 mm (RMSE against the true seam), keeping 65-72 % of the profiles.
+about the seam), or is far lower or narrower or wider than the scan's typical bead, or whose
+laser met the surface obliquely (read from the profiles themselves), are left out of the
+refined seam. On two robot-executed ci scans the filters without the incidence took the
+refined seam from 0.18 and 0.16 mm to 0.08 mm (RMSE against the true seam), keeping 65-72 % of
+the profiles; the incidence took a default scan's from 0.16 to 0.06 mm.
 """
 
 from __future__ import annotations
