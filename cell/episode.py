@@ -203,9 +203,9 @@ def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -
                                                            "camera_center_error_mm", "dimension_error_mm")},
         "segmentation": evaluate_segmentation(capture_dir, run),
         "seam": {k: seam[k] for k in ("rmse_mm", "max_error_mm", "completeness", "precision")},
-        "scan": {k: scan[k] for k in ("coverage", "refined_rmse_mm", "duration_s", "effort_ratio_vs_full_scan",
-                                      "full_scan_s", "executed_by", "collision", "within_joint_limits",
-                                      "min_clearance_mm") if k in scan},
+        "scan": {k: scan[k] for k in ("coverage", "refined_rmse_mm", "refined_completeness", "duration_s",
+                                      "effort_ratio_vs_full_scan", "full_scan_s", "executed_by", "collision",
+                                      "within_joint_limits", "min_clearance_mm") if k in scan},
         "stage_wall_s": _stage_times(wall),
     }
     (run / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")

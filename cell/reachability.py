@@ -48,6 +48,17 @@ class ReachChecker:
                 ba, bb = model.geom_bodyid[a], model.geom_bodyid[b]
                 if (ba in own or bb in own) and self._mujoco_would_collide(a, b, excluded):
                     self._pairs.append((a, b))
+        # for the bound on how fast the arm's geoms move: each arm joint and the geoms it carries
+        self._joints = np.array([int(np.flatnonzero(model.jnt_qposadr == adr)[0]) for adr in cell.qpos_indices])
+        self._moving = np.array(sorted({g for pair in self._pairs for g in pair if model.geom_bodyid[g] in own}))
+
+        def carried_by(joint: int, geom: int) -> bool:
+            body, joint_body = int(model.geom_bodyid[geom]), int(model.jnt_bodyid[joint])
+            while body != 0 and body != joint_body:
+                body = int(model.body_parentid[body])
+            return body == joint_body
+
+        self._carried = np.array([[carried_by(j, g) for g in self._moving] for j in self._joints])
 
     def _mujoco_would_collide(self, a: int, b: int, excluded: set) -> bool:
         """MuJoCo's own pair filter: contype/conaffinity bits, welded bodies, parent-child, excludes."""
@@ -77,14 +88,38 @@ class ReachChecker:
                        f"{model.geom(b).name or model.body(model.geom_bodyid[b]).name}"
         return best, pair
 
+    def _sweep_speed_m(self, dq: np.ndarray) -> float:
+        """A bound on how far any point of the arm's and tools' collision geoms moves per unit of
+        the line parameter along joint direction dq, at the configuration last put in
+        ``self.data``: the sum over joints of |dq_j| times the farthest reach of the geoms joint j
+        carries (their bounding spheres) from its axis."""
+        data, model = self.data, self.cell.model
+        anchor, axis = data.xanchor[self._joints], data.xaxis[self._joints]
+        r = data.geom_xpos[self._moving][None, :, :] - anchor[:, None, :]
+        perpendicular = r - np.einsum("jgk,jk->jg", r, axis)[..., None] * axis[:, None, :]
+        reach = np.where(self._carried, np.linalg.norm(perpendicular, axis=2) + model.geom_rbound[self._moving], 0.0)
+        return float(np.abs(dq) @ reach.max(axis=1))
+
     def path_clearance(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03) -> tuple[float, str]:
-        """Smallest clearance along the straight joint-space line between two configurations."""
-        n = max(int(np.ceil(np.abs(q_to - q_from).max() / max_step_rad)), 1)
-        worst, worst_pair = np.inf, ""
-        for s in np.linspace(0.0, 1.0, n + 1):
-            distance, pair = self.clearance(q_from + s * (q_to - q_from))
-            if distance < worst:
-                worst, worst_pair = distance, pair
+        """A lower bound on the clearance along the straight joint-space line between two
+        configurations. Samples lie at most max_step_rad apart on every joint, and closer near
+        the cell: from a sample with clearance d the next lies where no point of the arm can
+        have moved more than d / 4 (:meth:`_sweep_speed_m`), so between the two the clearance
+        stays above d minus that move, which is what counts. Sampling alone at 0.02 rad let a
+        planned motion pass 2.4 mm into the table between two samples 5 mm clear of it."""
+        dq = q_to - q_from
+        span = float(np.abs(dq).max())
+        worst, worst_pair = self.clearance(q_to)
+        s = 0.0
+        while s < 1.0:
+            distance, pair = self.clearance(q_from + s * dq)
+            if distance <= 1e-4:  # touching: no bound below this matters to any caller
+                return min(distance, worst), pair
+            speed = self._sweep_speed_m(dq)
+            step = min(max_step_rad / span, 0.25 * distance / speed if speed > 0 else np.inf, 1.0 - s)
+            if distance - speed * step < worst:
+                worst, worst_pair = distance - speed * step, pair
+            s += step
         return worst, worst_pair
 
     def check(self, T_world_cam: np.ndarray, q_reference: np.ndarray, rng: np.random.Generator,

@@ -20,7 +20,7 @@ import numpy as np
 from cell.errors import CellError
 from cell.joint_log import JointStates, write_joint_states
 from cell.scan_execution import ScanExecutionOptions, execute_scan
-from cell.scan_validation import full_scan_effort, seam_coverage, write_scan_outputs
+from cell.scan_validation import full_scan_effort, refined_completeness, seam_coverage, write_scan_outputs
 from cell.scanner import ScannerSpec
 from cell.scene import load_cell
 from weldmap.ground_truth import read_seam_csv
@@ -56,6 +56,7 @@ def run_scan(run: Path, scene_dir: Path, seed: int = 0, spec: ScannerSpec = Scan
     write_joint_states(JointStates(tuple(cell.robot.joints), traj.t_s, traj.q, traj.qd), out / "joint_trajectory.csv")
     report = {"executed_by": "the simulated robot (MuJoCo servos along the planned joint trajectory)",
               "coverage": coverage, "refined_rmse_mm": rmse_to_truth_mm(refined, truth),
+              "refined_completeness": refined_completeness(refined, truth),
               "scan_time_s": result.scan_time_s, "duration_s": float(traj.duration_s),
               "effort_ratio_vs_full_scan": result.scan_time_s / full_s, "full_scan_s": full_s,
               "full_scan_area_m2": area, "min_clearance_mm": result.min_clearance_m * 1000,

@@ -55,6 +55,15 @@ def seam_coverage(points_workpiece_m: np.ndarray, truth: SeamTruth, tolerance_m:
     return (float(covered.mean()) if len(covered) else 0.0), covered
 
 
+REFINED_TOLERANCE_M = 0.001
+
+
+def refined_completeness(refined_m: np.ndarray, truth: SeamTruth) -> float:
+    """Share of the visible true seam with a refined seam point within REFINED_TOLERANCE_M: how
+    much of the seam the refined polyline describes (profiles whose bead is left out leave gaps)."""
+    return seam_coverage(refined_m, truth, REFINED_TOLERANCE_M)[0]
+
+
 def write_scan_outputs(out: Path, points_workpiece_m: np.ndarray, profile_of_point: np.ndarray,
                        poses_marker_scanner: np.ndarray, refined_seam_m: np.ndarray,
                        profile_times_s: np.ndarray | None = None) -> None:
@@ -103,7 +112,9 @@ def scan_report(cell: Cell, scene_dir: Path, scan_path: Path, spec: ScannerSpec,
     result = validate_scan(cell, scene_dir, read_scan_path(scan_path), spec, rng=rng)
     duration = float(doc["duration_s"])
     area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
-    return result, {"coverage": result.coverage, "refined_rmse_mm": result.refined_rmse_mm, "duration_s": duration,
+    truth = read_seam_csv(Path(scene_dir) / "seam.csv")
+    return result, {"coverage": result.coverage, "refined_rmse_mm": result.refined_rmse_mm,
+                    "refined_completeness": refined_completeness(result.refined_seam_m, truth), "duration_s": duration,
                     "effort_ratio_vs_full_scan": duration / full_s, "full_scan_s": full_s, "full_scan_area_m2": area,
                     "n_profiles": result.n_profiles, "n_empty_profiles": result.n_empty_profiles}
 

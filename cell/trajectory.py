@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
+from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 from cell.errors import CellError
 from cell.robot import RobotDescription
@@ -51,13 +51,45 @@ class JointTrajectory:
                                np.vstack([self.qd, other.qd[1:]]), np.vstack([self.qdd, other.qdd[1:]]))
 
 
+def _ruckig(inp: InputParameter, dof: int, period_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t, position, velocity, acceleration) samples of ruckig's trajectory for inp."""
+    trajectory = Trajectory(dof)
+    result = Ruckig(dof).calculate(inp, trajectory)
+    if result not in (Result.Working, Result.Finished):
+        raise CellError(f"ruckig could not plan the motion ({result}); the target state may violate the limits")
+    n = int(np.ceil(trajectory.duration / period_s)) + 1
+    t = np.minimum(np.arange(n) * period_s, trajectory.duration)
+    samples = [trajectory.at_time(float(ti)) for ti in t]
+    return t, *(np.array([sample[i] for sample in samples]).reshape(n, dof) for i in range(3))
+
+
 def plan_motion(q_start: np.ndarray, q_goal: np.ndarray, limits: JointLimits,
                 v_start: np.ndarray | None = None, v_goal: np.ndarray | None = None,
                 period_s: float = SAMPLE_PERIOD_S) -> JointTrajectory:
     """Time-optimal, jerk-limited motion from (q_start, v_start) to (q_goal, v_goal), all joints
-    synchronized; None velocities mean at rest."""
+    synchronized; None velocities mean at rest.
+
+    Rest to rest, the motion follows the straight joint-space line, the path the reach checks
+    clear: one profile of the line's parameter, its limits the tightest of the joints' over
+    their share of the move. (Ruckig's phase synchronization falls back to time
+    synchronization when the joints' limits differ, and a motion of the tube's scan left its
+    line by 0.085 rad and passed 2.4 mm into the table.)"""
     dof = len(q_start)
-    otg = Ruckig(dof)
+    if v_start is None and v_goal is None:
+        delta = np.asarray(q_goal, float) - np.asarray(q_start, float)
+        moving = np.abs(delta) > 1e-12
+        if not moving.any():
+            z = np.zeros((1, dof))
+            return JointTrajectory(np.zeros(1), np.asarray(q_start, float)[None], z, z)
+        share = np.abs(delta[moving])
+        inp = InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+        inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
+        inp.max_velocity = [float(np.min(limits.velocity[moving] / share))]
+        inp.max_acceleration = [float(np.min(limits.acceleration[moving] / share))]
+        inp.max_jerk = [float(np.min(limits.jerk[moving] / share))]
+        t, s, sd, sdd = _ruckig(inp, 1, period_s)
+        return JointTrajectory(t, q_start + s * delta, sd * delta, sdd * delta)
     inp = InputParameter(dof)
     inp.current_position = list(map(float, q_start))
     inp.current_velocity = list(map(float, v_start if v_start is not None else np.zeros(dof)))
@@ -68,21 +100,7 @@ def plan_motion(q_start: np.ndarray, q_goal: np.ndarray, limits: JointLimits,
     inp.max_velocity = list(map(float, limits.velocity))
     inp.max_acceleration = list(map(float, limits.acceleration))
     inp.max_jerk = list(map(float, limits.jerk))
-    if v_start is None and v_goal is None:
-        # rest to rest: phase synchronization keeps the motion on the straight joint-space line,
-        # which is the path the reach check cleared
-        inp.synchronization = Synchronization.Phase
-    trajectory = Trajectory(dof)
-    result = otg.calculate(inp, trajectory)
-    if result not in (Result.Working, Result.Finished):
-        raise CellError(f"ruckig could not plan the motion ({result}); the target state may violate the limits")
-    n = int(np.ceil(trajectory.duration / period_s)) + 1
-    t = np.minimum(np.arange(n) * period_s, trajectory.duration)
-    samples = [trajectory.at_time(float(ti)) for ti in t]
-    q = np.array([s[0] for s in samples])
-    qd = np.array([s[1] for s in samples])
-    qdd = np.array([s[2] for s in samples])
-    return JointTrajectory(t, q, qd, qdd)
+    return JointTrajectory(*_ruckig(inp, dof, period_s))
 
 
 @dataclass(frozen=True)

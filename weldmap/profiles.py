@@ -139,7 +139,7 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
 
 
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
-                height_tolerance: float = 0.3, max_incidence_deg: float = 45.0) -> np.ndarray:
+                height_tolerance: float = 0.3, max_incidence_deg: float = 40.0) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
@@ -148,7 +148,9 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     only part of the bead; the bead's own crown varies by about 12 %), and those whose laser
     met the surface more than max_incidence_deg from its normal (:func:`incidence_deg`): one
     flank then shades the other and the bead's middle leans (on two robot-executed scans of
-    the tube, profiles at 40-60 deg were 0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm)."""
+    the tube, profiles at 40-60 deg were 0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm; on
+    three, 45 deg gave refined seams of 0.06-0.11 mm, 40 deg 0.06-0.10 mm, with 1-12 % less of
+    the seam described)."""
     beads = [(find_bead(points_scanner), T) for points_scanner, T in profiles]
     beads = [(b, T) for b, T in beads if b is not None]
     if not beads:

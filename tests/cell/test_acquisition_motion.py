@@ -61,13 +61,20 @@ def test_limit_check_catches_a_trajectory_run_too_fast():
     assert check_limits(out_of_range, limits).position > 0
 
 
-def test_rest_to_rest_motion_follows_the_straight_joint_line():
+@pytest.mark.parametrize("delta", [[1.0, -0.5, 0.3, 2.0, -1.0, 0.1],
+                                   # a move of the scan on the tube, which ruckig's phase synchronization
+                                   # left by 0.085 rad (the UR5e's wrist accelerates faster than its arm)
+                                   [1.19, 0.862, -1.577, 1.764, -0.058, -1.462]])
+def test_rest_to_rest_motion_follows_the_straight_joint_line(delta):
     robot = RobotDescription.by_name("ur5e")
     limits = JointLimits.of(robot, np.full(6, -2 * np.pi), np.full(6, 2 * np.pi))
-    q0, q1 = np.zeros(6), np.array([1.0, -0.5, 0.3, 2.0, -1.0, 0.1])
+    q0 = np.array([-2.3, -1.5, 1.2, -0.8, -4.3, 2.0])
+    q1 = q0 + np.array(delta)
     traj = plan_motion(q0, q1, limits)
     s = (traj.q - q0) @ (q1 - q0) / ((q1 - q0) @ (q1 - q0))
     assert np.abs(traj.q - (q0 + s[:, None] * (q1 - q0))).max() < 1e-9
+    assert check_limits(traj, limits).within(1e-6) and np.allclose(traj.q[-1], q1, atol=1e-12)
+    assert np.allclose(traj.qd[[0, -1]], 0.0, atol=1e-9)
 
 
 def test_tour_is_no_longer_than_nearest_neighbour_and_orders_a_line():

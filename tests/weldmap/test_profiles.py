@@ -134,4 +134,4 @@ def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left
     # the parent surface slopes 1 mm per metre across the seam: 0.06 deg
     assert np.all(np.abs(angles[np.isfinite(angles)] - lead_deg) < 0.5) and np.isfinite(angles).mean() > 0.9
     refined = refine_seam(profiles)
-    assert len(refined) == (0 if lead_deg > 45 else len(profiles))
+    assert len(refined) == (0 if lead_deg > 40 else len(profiles))
