@@ -139,13 +139,15 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
 
 
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
-                height_tolerance: float = 0.3, max_incidence_deg: float = 40.0) -> np.ndarray:
+                height_tolerance: float = 0.2, max_incidence_deg: float = 40.0) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
     (there the line crossed something else, a corner or the table, along with the bead) or
     lower or higher than the median bead by more than height_tolerance of it (the line saw
-    only part of the bead; the bead's own crown varies by about 12 %), and those whose laser
+    only part of the bead; the bead's own crown varies by about 12 %; on four robot-executed
+    scans of the tube 0.2 instead of 0.3 took the refined seam from 0.06-0.10 to 0.04-0.08 mm
+    and the share of the seam it describes by 0-9 %), and those whose laser
     met the surface more than max_incidence_deg from its normal (:func:`incidence_deg`): one
     flank then shades the other and the bead's middle leans (on two robot-executed scans of
     the tube, profiles at 40-60 deg were 0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm; on

@@ -80,7 +80,7 @@ def test_a_bead_with_a_flank_in_shadow_is_not_read():
 
 def test_a_profile_whose_bead_is_far_lower_than_the_others_is_left_out():
     T = np.eye(4)
-    normal = [(_profile(_butt(crown_m=0.002 + 0.0002 * (k - 2)), seed=k), T) for k in range(5)]
+    normal = [(_profile(_butt(crown_m=0.002 + 0.0001 * (k - 2)), seed=k), T) for k in range(5)]  # +-10 %
     cut = (_profile(_butt(crown_m=0.0011, centre_m=0.0003), seed=9), T)  # half hidden: 1.1 mm of 2 mm
     refined = refine_seam(normal + [cut])
     assert len(refined) == 5 and np.allclose(refined[:, 0], 0.0008, atol=3e-5)
