@@ -110,6 +110,8 @@ class ReachChecker:
         dq = q_to - q_from
         span = float(np.abs(dq).max())
         worst, worst_pair = self.clearance(q_to)
+        if span == 0.0:
+            return worst, worst_pair
         s = 0.0
         while s < 1.0:
             distance, pair = self.clearance(q_from + s * dq)

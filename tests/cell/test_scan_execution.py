@@ -105,3 +105,22 @@ def test_poses_out_of_reach_are_listed_and_the_rest_is_scanned(tmp_path):
     assert [int(issue.split("pose ")[1].split(":")[0]) for issue in skipped] == [10, 11, 12]
     assert any("split before pose 13" in issue for issue in report["issues"])
     assert not report["collision"] and report["within_joint_limits"] and report["n_profiles"] > 50
+
+
+def test_path_clearance_is_a_lower_bound_between_its_samples(default_cell):
+    from cell.reachability import ReachChecker
+
+    checker = ReachChecker(default_cell, margin_m=0.05)
+    q_home = default_cell.make_data().qpos[default_cell.qpos_indices].copy()
+    rng = np.random.default_rng(1)
+    near = 0
+    for _ in range(8):
+        q_a, q_b = q_home + rng.uniform(-0.8, 0.8, 6), q_home + rng.uniform(-0.8, 0.8, 6)
+        bound, _ = checker.path_clearance(q_a, q_b, max_step_rad=0.05)
+        fine = min(checker.clearance(q_a + s * (q_b - q_a))[0] for s in np.linspace(0.0, 1.0, 1201))
+        if bound > 1e-4:
+            assert bound <= fine + 1e-9, (bound, fine)
+            near += fine < 0.03
+        else:  # it found the line touching (a depth is not what it measures): so does the fine sampling
+            assert fine < 0.002, (bound, fine)
+    assert near >= 2  # some clear lines pass close to the cell, where the bound matters
