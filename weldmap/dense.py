@@ -1,11 +1,12 @@
 """Dense depth on a CPU: semi-global matching on rectified pairs of neighbouring views.
 
-COLMAP's PatchMatch stereo needs CUDA, which these machines lack. Each registered image is
-paired with the neighbour whose baseline suits its scene depth and which looks the same way
-(a capture with stereo partners gives such pairs; orbits alone are too wide for SGM). The
-pair is rectified and matched with OpenCV's SGBM (left-right checked, speckles removed) and
-the disparities become a depth map of the reference image in its undistorted pinhole
-geometry (intrinsics K, no distortion).
+COLMAP's PatchMatch stereo needs CUDA (the reconstruction uses it where pycolmap has CUDA, and
+``resample_depth`` carries its maps into each image's geometry); this is the path without.
+Each registered image is paired with the neighbour whose baseline suits its scene depth and
+which looks the same way (a capture with stereo partners gives such pairs; orbits alone are
+too wide for SGM). The pair is rectified and matched with OpenCV's SGBM (four-path
+aggregation, left-right checked, speckles removed) and the disparities become a depth map of
+the reference image in its undistorted pinhole geometry (intrinsics K, no distortion).
 """
 
 from __future__ import annotations
