@@ -38,7 +38,10 @@ def test_the_planner_goes_round_an_obstacle_the_straight_line_crosses():
     checker = WallChecker()
     a, b = np.array([-0.5, 0.0]), np.array([0.5, 0.0])
     assert checker.path_clearance(a, b)[0] < 0
-    waypoints = plan_clear_path(checker, a, b, MotionPlanningOptions(clearance_m=0.02, step_rad=0.01))
+    # the search checks its edges as finely as the verification: this wall is a distance field of
+    # slope 1, so between the default 0.05 rad search checks a path could pass 35 mm closer
+    waypoints = plan_clear_path(checker, a, b, MotionPlanningOptions(clearance_m=0.02, step_rad=0.01,
+                                                                    search_step_rad=0.01))
     assert np.allclose(waypoints[0], a) and np.allclose(waypoints[-1], b) and len(waypoints) >= 3
     for p, q in zip(waypoints[:-1], waypoints[1:]):
         assert checker.path_clearance(p, q, 0.005)[0] > 0.02 - 0.005  # the checked step leaves a little slack
