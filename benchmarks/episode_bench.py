@@ -61,18 +61,19 @@ def raw_segmentation_s(run: Path) -> float:
     import torch
 
     from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
-    from weldmap.segmodel import load_checkpoint, to_tensor
+    from weldmap.segmodel import bf16_supported, load_checkpoint, to_tensor
 
     model = load_checkpoint(SHIPPED_WEIGHTS).eval()
-    max_side = SegmentOptions().inference_max_side_px
+    options = SegmentOptions()
+    bf16 = bf16_supported(torch.device("cpu")) if options.bf16 is None else options.bf16
     total = 0.0
     for path in sorted((run / "capture" / "images").iterdir()):
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
-        scale = min(1.0, max_side / max(rgb.shape[:2]))
-        small = cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-        x = to_tensor(small)
+        scale = options.inference_long_side_px / max(rgb.shape[:2])
+        resized = cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
+        x = to_tensor(resized)
         started = time.perf_counter()
-        with torch.no_grad():
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             model(pixel_values=x)
         total += time.perf_counter() - started
     return total

@@ -41,6 +41,8 @@ class ScanValidation:
     refined_seam_m: np.ndarray
     """(K, 3) the bead's seam point found in every profile, workpiece frame."""
     refined_rmse_mm: float | None
+    refined_completeness: float
+    """Share of the visible true seam the refined seam describes (see refined_completeness)."""
     profile_of_point: np.ndarray
     poses_marker_scanner: np.ndarray
 
@@ -101,7 +103,7 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
     coverage, covered = seam_coverage(points, truth, tolerance_m)
     refined = refine_seam(profiles)
     return ScanValidation(coverage, covered, len(poses_all), empty, points, refined, rmse_to_truth_mm(refined, truth),
-                          np.concatenate(owners) if owners else np.zeros(0, int), poses_all)
+                          refined_completeness(refined, truth), np.concatenate(owners) if owners else np.zeros(0, int), poses_all)
 
 
 def scan_report(cell: Cell, scene_dir: Path, scan_path: Path, spec: ScannerSpec,
@@ -112,9 +114,8 @@ def scan_report(cell: Cell, scene_dir: Path, scan_path: Path, spec: ScannerSpec,
     result = validate_scan(cell, scene_dir, read_scan_path(scan_path), spec, rng=rng)
     duration = float(doc["duration_s"])
     area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
-    truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     return result, {"coverage": result.coverage, "refined_rmse_mm": result.refined_rmse_mm,
-                    "refined_completeness": refined_completeness(result.refined_seam_m, truth), "duration_s": duration,
+                    "refined_completeness": result.refined_completeness, "duration_s": duration,
                     "effort_ratio_vs_full_scan": duration / full_s, "full_scan_s": full_s, "full_scan_area_m2": area,
                     "n_profiles": result.n_profiles, "n_empty_profiles": result.n_empty_profiles}
 

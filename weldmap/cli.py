@@ -76,8 +76,9 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
     print(f"wrote {folder}")
 
 
-def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, init: Path | None = None,
-          pretrained_encoder: str | None = None, seed: int = 0, no_resume: bool = False) -> None:
+def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, steps_per_epoch: int | None = None,
+          learning_rate: float = 6e-4, init: Path | None = None, pretrained_encoder: str | None = None,
+          seed: int = 0, no_resume: bool = False) -> None:
     """Train the weld segmenter (SegFormer-B0) on a dataset folder; checkpoints in OUT.
 
     Args:
@@ -85,6 +86,8 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, init: Pa
         out: folder for last.safetensors, best.safetensors, their JSON cards and the log.
         epochs: epochs in all (a resumed run continues up to this number).
         batch_size: images per step.
+        steps_per_epoch: at most this many steps an epoch (default: one pass over train/).
+        learning_rate: peak AdamW rate (after the warm-up, before the cosine decay).
         init: start from these weights, e.g. the shipped model, to fine-tune on real photos.
         pretrained_encoder: start from a pretrained encoder by name (cached or online).
         seed: seeds initialisation, order and augmentation.
@@ -94,7 +97,8 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, init: Pa
     from weldmap.train import TrainConfig
     from weldmap.train import train as run_training
 
-    config = TrainConfig(data=data, out=out, epochs=epochs, batch_size=batch_size, init=init,
+    config = TrainConfig(data=data, out=out, epochs=epochs, batch_size=batch_size,
+                         max_steps_per_epoch=steps_per_epoch, learning_rate=learning_rate, init=init,
                          pretrained_encoder=pretrained_encoder, seed=seed, resume=not no_resume)
     with StageProgress() as progress:
         log = run_training(config, progress=progress.update)

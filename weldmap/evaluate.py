@@ -125,13 +125,13 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
     truth, T_world_wp = _gt(capture_dir)
     rec_dir = Path(run_dir) / "reconstruction"
     report = json.loads((rec_dir / "reconstruction.json").read_text())
-    estimated = json.loads((rec_dir / "poses.json").read_text())["poses"]
+    views = read_views(rec_dir)
     T_wp_world = np.linalg.inv(T_world_wp)
     errors = []
-    for name, entry in estimated.items():
+    for name, view in views.items():
         true_centre_world = np.asarray(truth["poses"][name]["T_world_cam"])[:3, 3]
         true_centre = T_wp_world[:3, :3] @ true_centre_world + T_wp_world[:3, 3]
-        errors.append(np.linalg.norm(np.asarray(entry["T_world_cam"])[:3, 3] - true_centre))
+        errors.append(np.linalg.norm(view.center_m - true_centre))
     errors_mm = np.array(errors) * 1000
     dense = rec_dir / "dense.ply"
     clouds = {name: np.asarray(o3d.io.read_point_cloud(str(path)).points)
@@ -141,7 +141,6 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
     true_extent = box_max - np.array([box_min[0], box_min[1], 0.0])
     seam_file = Path(capture_dir) / "gt" / "seam.csv"
     seam = read_seam_csv(seam_file).points_m if seam_file.is_file() else None
-    views = read_views(rec_dir)
     grey = {name: cv2.imread(str(Path(capture_dir) / "images" / name), cv2.IMREAD_GRAYSCALE) for name in views}
     measured, how = part_dimensions_m(clouds, box_min, box_max, exclude_m=seam,
                                       posed_images=(views, {k: v for k, v in grey.items() if v is not None}))

@@ -24,8 +24,7 @@ import torch
 from weldmap.capture import read_capture
 from weldmap.errors import InputFileError
 from weldmap.segdata import read_image
-from weldmap.segmodel import load_checkpoint
-from weldmap.train import predict_probability
+from weldmap.segmodel import INFERENCE_LONG_SIDE_PX, bf16_supported, load_checkpoint, predict_probability
 
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "segformer_b0_weld.safetensors"
 
@@ -36,9 +35,11 @@ class SegmentOptions:
     """model: the learned SegFormer; oracle: the simulation's true masks (error budgets only)."""
     weights: Path | None = None
     """Checkpoint to use; default: the shipped weights."""
-    inference_max_side_px: int = 960
-    """Images are segmented at this longest side and the probabilities upsampled (about 0.55 s a
-    540x960 image on 2 cores, 10 times less than at 1080x1920)."""
+    inference_long_side_px: int = INFERENCE_LONG_SIDE_PX
+    """Images are segmented with their longer side resized to this and the probabilities resized
+    back (see weldmap/segmodel.py for why 960)."""
+    bf16: bool | None = None
+    """bfloat16 autocast; None: where the hardware runs it fast (twice the speed with AMX)."""
     threshold: float = 0.5
     overwrite: bool = False
 
@@ -53,6 +54,7 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
         return out
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
+    bf16 = False
     if options.segmenter == "oracle":
         truth = Path(capture_dir) / "gt" / "masks"
         if not truth.is_dir():
@@ -72,14 +74,16 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
         model = load_checkpoint(weights)
         device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
         model.to(device)
+        bf16 = bf16_supported(device) if options.bf16 is None else options.bf16
         for i, image in enumerate(capture.images):
-            probability = predict_probability(model, read_image(image), device, options.inference_max_side_px)
+            probability = predict_probability(model, read_image(image), device, options.inference_long_side_px, bf16)
             cv2.imwrite(str(out / f"{image.stem}.png"), (probability > options.threshold).astype(np.uint8) * 255)
             cv2.imwrite(str(out / f"{image.stem}_prob.png"), np.round(probability * 255).astype(np.uint8))
             progress("segment", i + 1, len(capture.images))
     report = {"segmenter": options.segmenter, "n_images": len(capture.images),
               "weights": str(options.weights or SHIPPED_WEIGHTS) if options.segmenter == "model" else None,
               "oracle": options.segmenter == "oracle", "seconds": time.perf_counter() - started,
+              "bf16": bf16 if options.segmenter == "model" else None,
               "options": json.loads(json.dumps(asdict(options), default=str))}
     report_path.write_text(json.dumps(report, indent=1) + "\n")
     return out

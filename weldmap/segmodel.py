@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
+import torch.nn.functional as F
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from transformers import SegformerConfig, SegformerForSemanticSegmentation
@@ -14,6 +16,12 @@ from transformers import SegformerConfig, SegformerForSemanticSegmentation
 from weldmap.errors import InputFileError
 
 NUM_CLASSES = 2  # background, weld
+INFERENCE_LONG_SIDE_PX = 960
+"""Images are segmented with their longer side resized to this, the synthetic dataset's width.
+SegFormer predicts on a quarter-resolution grid; a perfect predictor on that grid would still
+score IoU 0.95 on the held-out beads at 960 px (0.98 at 1440), while a model sees more of the
+part around a bead at 960 px, which is what tells a fillet from the plate edge beside it (a model
+trained at 0.9-2x scored 0.71 at 960 px and 0.67 at 1440 on the validation split)."""
 # ImageNet statistics: what SegFormer's pretrained encoders expect, kept for random init too
 MEAN = np.array([0.485, 0.456, 0.406], np.float32)
 STD = np.array([0.229, 0.224, 0.225], np.float32)
@@ -33,6 +41,30 @@ def to_tensor(rgb: np.ndarray) -> torch.Tensor:
     """(H, W, 3) uint8 RGB -> (1, 3, H, W) normalized float."""
     x = (rgb.astype(np.float32) / 255.0 - MEAN) / STD
     return torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1)))[None]
+
+
+def bf16_supported(device: torch.device) -> bool:
+    """Whether bfloat16 autocast runs fast here (AMX or AVX512-BF16 on a CPU; Ampere or later on CUDA)."""
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+
+
+@torch.no_grad()
+def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
+                        long_side_px: int | None = INFERENCE_LONG_SIDE_PX, bf16: bool = False) -> np.ndarray:
+    """Weld probability (H, W) float32 at the image's resolution; the model sees the image with its
+    longer side resized to long_side_px (None: as it is), in bfloat16 autocast if asked."""
+    h, w = rgb.shape[:2]
+    img = rgb
+    if long_side_px and max(h, w) != long_side_px:
+        f = long_side_px / max(h, w)
+        img = cv2.resize(rgb, (int(round(w * f)), int(round(h * f))),
+                         interpolation=cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR)
+    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+        logits = model(pixel_values=to_tensor(img).to(device)).logits
+    up = F.interpolate(logits.float(), size=(h, w), mode="bilinear", align_corners=False)
+    return torch.softmax(up, dim=1)[0, 1].cpu().numpy()
 
 
 def save_checkpoint(model: SegformerForSemanticSegmentation, path: Path, card: dict) -> None:

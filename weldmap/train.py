@@ -16,10 +16,8 @@ from safetensors.torch import load_file, save_file
 
 from weldmap.mask_scores import MaskScores
 from weldmap.segdata import Sample, list_split, read_image, read_mask
-from weldmap.segmodel import build_model, load_checkpoint, save_checkpoint, to_tensor
-
-
-INFERENCE_MAX_SIDE_PX = 960  # validation and test run as the segment stage does
+from weldmap.segmodel import (INFERENCE_LONG_SIDE_PX, bf16_supported, build_model, load_checkpoint,
+                              predict_probability, save_checkpoint, to_tensor)
 
 
 @dataclass(frozen=True)
@@ -34,9 +32,10 @@ class TrainConfig:
     batch_size: int = 4
     crop_hw: tuple[int, int] = (288, 512)
     """Training crop (height, width), px."""
-    scale_range: tuple[float, float] = (0.55, 1.3)
-    """Random rescale of the image before cropping; it spans 1.0 because inference runs at the
-    dataset's own resolution (960 px wide), so training must see beads at that size."""
+    scale_range: tuple[float, float] = (0.6, 1.5)
+    """Random log-uniform rescale of the image before cropping; it spans 1.0 because the segment
+    stage sees images at the dataset's 960 px (inference_long_side_px), so training sees beads
+    at that size and around it."""
     learning_rate: float = 6e-4
     weight_decay: float = 0.01
     cosine_decay: bool = True
@@ -44,6 +43,16 @@ class TrainConfig:
     is a function of the global step)."""
     weld_weight: float = 2.0
     """Cross-entropy weight of the weld class (beads cover a few % of an image)."""
+    dice_weight: float = 1.0
+    """Weight of the soft Dice loss of the weld class beside the cross-entropy: it scores overlap
+    as IoU does, so the few pixels at a thin bead's edges count as much as its middle."""
+    warmup_steps: int = 50
+    """Linear learning-rate warm-up from zero (fresh AdamW moments are noisy, more so when fine-tuning)."""
+    bf16: bool | None = None
+    """bfloat16 autocast for the forward pass (weights and optimizer stay float32); None: where the
+    hardware runs it fast (about twice the speed on a CPU with AMX)."""
+    inference_long_side_px: int = INFERENCE_LONG_SIDE_PX
+    """Validation and test images are segmented as the segment stage does: longer side at this."""
     seed: int = 0
     init: Path | None = None
     """Start from these weights (fine-tuning the shipped model); default: random init."""
@@ -58,13 +67,14 @@ class TrainConfig:
 
 def _augment(rgb: np.ndarray, mask: np.ndarray, config: TrainConfig, rng: np.random.Generator
              ) -> tuple[np.ndarray, np.ndarray]:
-    """Random scale and crop (kept on the bead most of the time), flips, photometric jitter, blur."""
+    """Random log-uniform scale and crop (kept on the bead most of the time), flips, photometric jitter, blur."""
     ch, cw = config.crop_hw
     h, w = mask.shape
     # never below the scale at which the crop still fits: squeezing would distort the bead
-    s = max(rng.uniform(*config.scale_range), ch / h, cw / w)
+    s = max(np.exp(rng.uniform(*np.log(config.scale_range))), ch / h, cw / w)
     nh, nw = max(int(round(h * s)), ch), max(int(round(w * s)), cw)
-    rgb = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_AREA)
+    # enlarged as the segment stage enlarges (bilinear), reduced by area
+    rgb = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
     mask = cv2.resize(mask.astype(np.uint8), (nw, nh), interpolation=cv2.INTER_NEAREST).astype(bool)
     ys, xs = np.nonzero(mask)
     if len(ys) and rng.uniform() < 0.8:  # centre most crops near weld pixels
@@ -96,33 +106,38 @@ def _load(samples: list[Sample]) -> list[tuple[np.ndarray, np.ndarray]]:
     return data
 
 
-def weighted_loss(logits: torch.Tensor, labels: torch.Tensor, weld_weight: float) -> torch.Tensor:
-    """Cross-entropy on logits upsampled to the labels' size (SegFormer predicts at 1/4 resolution)."""
-    up = F.interpolate(logits, size=labels.shape[-2:], mode="bilinear", align_corners=False)
+def weighted_loss(logits: torch.Tensor, labels: torch.Tensor, weld_weight: float, dice_weight: float = 0.0
+                  ) -> torch.Tensor:
+    """Weighted cross-entropy plus dice_weight times the soft Dice loss of the weld class, on
+    logits upsampled to the labels' size (SegFormer predicts at 1/4 resolution)."""
+    up = F.interpolate(logits.float(), size=labels.shape[-2:], mode="bilinear", align_corners=False)
     weight = torch.tensor([1.0, weld_weight], device=logits.device)
-    return F.cross_entropy(up, labels, weight=weight)
-
-
-@torch.no_grad()
-def predict_probability(model, rgb: np.ndarray, device: torch.device, max_side_px: int | None = None) -> np.ndarray:
-    """Weld probability (H, W) float32 at the image's resolution; inference at max_side_px if given."""
-    h, w = rgb.shape[:2]
-    img = rgb
-    if max_side_px and max(h, w) > max_side_px:
-        f = max_side_px / max(h, w)
-        img = cv2.resize(rgb, (int(round(w * f)), int(round(h * f))), interpolation=cv2.INTER_AREA)
-    logits = model(pixel_values=to_tensor(img).to(device)).logits
-    up = F.interpolate(logits, size=(h, w), mode="bilinear", align_corners=False)
-    return torch.softmax(up, dim=1)[0, 1].cpu().numpy()
+    loss = F.cross_entropy(up, labels, weight=weight)
+    if dice_weight:
+        weld = torch.softmax(up, dim=1)[:, 1]
+        truth = labels.float()
+        # pooled over the batch, as the scores are: crops without weld add only their false alarms
+        dice = (2 * (weld * truth).sum() + 1.0) / (weld.sum() + truth.sum() + 1.0)
+        loss = loss + dice_weight * (1.0 - dice)
+    return loss
 
 
 def pooled_scores(model, data: list[tuple[np.ndarray, np.ndarray]], device: torch.device,
-                  max_side_px: int | None) -> tuple[float, float]:
+                  long_side_px: int | None, bf16: bool = False) -> tuple[float, float]:
     """Weld IoU and F1 over all pixels of all images (images without weld weigh by their false alarms)."""
     scores = MaskScores()
     for rgb, truth in data:
-        scores.add(predict_probability(model, rgb, device, max_side_px) > 0.5, truth)
+        scores.add(predict_probability(model, rgb, device, long_side_px, bf16) > 0.5, truth)
     return scores.iou, scores.f1
+
+
+def _learning_rate(config: TrainConfig, global_step: int, steps_per_epoch: int) -> float:
+    """Linear warm-up, then constant or a half cosine to zero at the last step (a function of the
+    global step, so a resumed run continues the schedule)."""
+    rate = config.learning_rate * min(1.0, (global_step + 1) / max(config.warmup_steps, 1))
+    if config.cosine_decay:
+        rate *= 0.5 * (1.0 + np.cos(np.pi * global_step / (config.epochs * steps_per_epoch)))
+    return rate
 
 
 def _optimizer_state(optimizer: torch.optim.Optimizer) -> dict[str, torch.Tensor]:
@@ -148,6 +163,7 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
     progress = progress or (lambda stage, done, total: None)
     device = torch.device("cuda" if config.device == "auto" and torch.cuda.is_available() else
                           ("cpu" if config.device == "auto" else config.device))
+    bf16 = bf16_supported(device) if config.bf16 is None else config.bf16
     torch.manual_seed(config.seed)
     train_data = _load(list_split(Path(config.data) / "train"))
     val_split = Path(config.data) / "val"
@@ -185,21 +201,21 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
             pairs = [_augment(rgb, mask, config, rng) for rgb, mask in batch]
             x = torch.cat([to_tensor(rgb) for rgb, _ in pairs]).to(device)
             y = torch.from_numpy(np.stack([m for _, m in pairs]).astype(np.int64)).to(device)
-            if config.cosine_decay:
-                done = (epoch * steps_per_epoch + step) / (config.epochs * steps_per_epoch)
-                for group in optimizer.param_groups:
-                    group["lr"] = config.learning_rate * 0.5 * (1.0 + np.cos(np.pi * done))
-            loss = weighted_loss(model(pixel_values=x).logits, y, config.weld_weight)
+            for group in optimizer.param_groups:
+                group["lr"] = _learning_rate(config, epoch * steps_per_epoch + step, steps_per_epoch)
+            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+                logits = model(pixel_values=x).logits
+            loss = weighted_loss(logits, y, config.weld_weight, config.dice_weight)
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
             losses.append(loss.item())
             progress(f"epoch {epoch + 1}", step + 1, steps_per_epoch)
         model.eval()
-        val_iou, val_f1 = pooled_scores(model, val_data, device, INFERENCE_MAX_SIDE_PX) if val_data else (None, None)
+        val_iou, val_f1 = pooled_scores(model, val_data, device, config.inference_long_side_px, bf16) if val_data else (None, None)
         model.train()
         entry = {"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": time.perf_counter() - started,
-                 "val_iou": val_iou, "val_f1": val_f1}
+                 "val_iou": val_iou, "val_f1": val_f1, "bf16": bf16}
         log["epochs"].append(entry)
         card = {"config": json.loads(json.dumps(asdict(config), default=str)), "epoch": epoch + 1, **entry}
         save_checkpoint(model, last, card)
@@ -214,7 +230,7 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
     for split in ("test", "test_unseen"):
         if (Path(config.data) / split).is_dir():
             iou, f1 = pooled_scores(best_model, _load(list_split(Path(config.data) / split)), device,
-                                    INFERENCE_MAX_SIDE_PX)
+                                    config.inference_long_side_px, bf16)
             log[f"{split}_iou"], log[f"{split}_f1"] = iou, f1
     card = json.loads(best_path.with_suffix(".json").read_text())
     card.update({k: v for k, v in log.items() if k.startswith("test")})

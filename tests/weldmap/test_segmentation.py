@@ -11,9 +11,9 @@ import torch
 
 from weldmap.errors import InputFileError
 from weldmap.segdata import list_split, read_image, read_mask
-from weldmap.segmodel import build_model, load_checkpoint, save_checkpoint, to_tensor
 from weldmap.mask_scores import MaskScores
-from weldmap.train import TrainConfig, predict_probability, train, weighted_loss
+from weldmap.segmodel import build_model, load_checkpoint, predict_probability, save_checkpoint, to_tensor
+from weldmap.train import TrainConfig, train, weighted_loss
 
 
 def _sample(rng: np.random.Generator, h: int = 96, w: int = 160, weld: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +54,7 @@ def test_short_training_lowers_the_loss_and_leaves_plain_steel_empty(tmp_path):
     y = torch.from_numpy(np.stack([m for _, m in samples]).astype(np.int64))
     torch.manual_seed(0)
     config = TrainConfig(data=data, out=tmp_path / "run", epochs=6, batch_size=4, crop_hw=(64, 96),
-                         scale_range=(0.8, 1.0), learning_rate=2e-3, seed=0)
+                         scale_range=(0.8, 1.0), learning_rate=2e-3, warmup_steps=0, seed=0)
     torch.manual_seed(config.seed)  # train() builds its model after the same seeding
     with torch.no_grad():
         before = float(weighted_loss(build_model().eval()(pixel_values=x).logits, y, config.weld_weight))
@@ -66,7 +66,7 @@ def test_short_training_lowers_the_loss_and_leaves_plain_steel_empty(tmp_path):
     assert log["epochs"][-1]["val_iou"] is not None and (tmp_path / "run" / "best.safetensors").is_file()
     assert "test_iou" not in log  # the tiny dataset has no test split
     plain, _ = _sample(np.random.default_rng(99), weld=False)
-    assert (predict_probability(model, plain, torch.device("cpu")) > 0.5).mean() < 0.02
+    assert (predict_probability(model, plain, torch.device("cpu"), long_side_px=None) > 0.5).mean() < 0.02
 
 
 def test_training_resumes_where_it_stopped(tmp_path):
