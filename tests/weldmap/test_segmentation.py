@@ -67,6 +67,30 @@ def test_short_training_lowers_the_loss_and_leaves_plain_steel_empty(tmp_path):
     assert "test_iou" not in log  # the tiny dataset has no test split
     plain, _ = _sample(np.random.default_rng(99), weld=False)
     assert (predict_probability(model, plain, torch.device("cpu"), long_side_px=None) > 0.5).mean() < 0.02
+    # bfloat16 autocast (the default where the CPU runs it fast) gives the float32 masks
+    welded, _ = _sample(np.random.default_rng(98))
+    full, half = (predict_probability(model, welded, torch.device("cpu"), None, bf16) > 0.5 for bf16 in (False, True))
+    assert full.any() and (full == half).mean() > 0.995
+
+
+def test_dice_term_scores_overlap_as_iou_does():
+    labels = torch.zeros(1, 8, 8, dtype=torch.int64)
+    labels[0, :, 3:5] = 1
+    sure = 20.0 * torch.stack([1 - 2 * labels, 2 * labels - 1], dim=1).float()  # right everywhere
+    blind = 20.0 * torch.stack([torch.ones_like(labels), -torch.ones_like(labels)], dim=1).float()  # no weld
+    ce_only = weighted_loss(blind, labels, 2.0)
+    assert weighted_loss(blind, labels, 2.0, dice_weight=0.0) == ce_only
+    # 16 weld pixels, none found: Dice (0 + 1) / (16 + 1) with its smoothing term of 1
+    assert float(weighted_loss(blind, labels, 2.0, dice_weight=1.0) - ce_only) == pytest.approx(16 / 17, abs=1e-4)
+    assert float(weighted_loss(sure, labels, 2.0, dice_weight=1.0)) == pytest.approx(0.0, abs=1e-3)
+
+
+def test_probabilities_come_back_at_the_image_size_whatever_the_inference_size():
+    torch.manual_seed(0)
+    model = build_model().eval()
+    rgb = np.random.default_rng(0).integers(0, 255, (200, 400, 3), dtype=np.uint8)
+    for long_side in (128, 400, 640, None):
+        assert predict_probability(model, rgb, torch.device("cpu"), long_side).shape == (200, 400)
 
 
 def test_training_resumes_where_it_stopped(tmp_path):
