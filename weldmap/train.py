@@ -212,7 +212,8 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
             losses.append(loss.item())
             progress(f"epoch {epoch + 1}", step + 1, steps_per_epoch)
         model.eval()
-        val_iou, val_f1 = pooled_scores(model, val_data, device, config.inference_long_side_px, bf16) if val_data else (None, None)
+        val_iou, val_f1 = (pooled_scores(model, val_data, device, config.inference_long_side_px, bf16)
+                           if val_data else (None, None))
         model.train()
         entry = {"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": time.perf_counter() - started,
                  "val_iou": val_iou, "val_f1": val_f1, "bf16": bf16}
