@@ -61,17 +61,15 @@ def raw_segmentation_s(run: Path) -> float:
     import torch
 
     from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
-    from weldmap.segmodel import bf16_supported, load_checkpoint, to_tensor
+    from weldmap.segmodel import load_checkpoint, model_input, to_tensor, use_bf16
 
     model = load_checkpoint(SHIPPED_WEIGHTS).eval()
     options = SegmentOptions()
-    bf16 = bf16_supported(torch.device("cpu")) if options.bf16 is None else options.bf16
+    bf16 = use_bf16(options.bf16, torch.device("cpu"))
     total = 0.0
     for path in sorted((run / "capture" / "images").iterdir()):
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
-        scale = options.inference_long_side_px / max(rgb.shape[:2])
-        resized = cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
-        x = to_tensor(resized)
+        x = to_tensor(model_input(rgb, options.inference_long_side_px))
         started = time.perf_counter()
         with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             model(pixel_values=x)

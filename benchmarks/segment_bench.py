@@ -12,7 +12,8 @@ import time
 import numpy as np
 import torch
 
-from weldmap.segmodel import INFERENCE_LONG_SIDE_PX, bf16_supported, build_model, predict_probability, to_tensor
+from weldmap.segmodel import (INFERENCE_LONG_SIDE_PX, bf16_supported, build_model, model_input,
+                              predict_probability, to_tensor)
 from weldmap.train import TrainConfig, weighted_loss
 
 
@@ -35,8 +36,7 @@ def main() -> None:
     for h, w in ((540, 960), (1080, 1920)):
         rgb = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
         for long_side in (INFERENCE_LONG_SIDE_PX, 1440):
-            scale = long_side / max(h, w)
-            x = to_tensor(rng.integers(0, 255, (int(round(h * scale)), int(round(w * scale)), 3), dtype=np.uint8))
+            x = to_tensor(model_input(rgb, long_side))  # the raw forward on the stage's own input
             with torch.no_grad():
                 raw = per_call(lambda: model(pixel_values=x), 2)
             for bf16 in sorted({False, fast_bf16}):

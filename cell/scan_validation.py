@@ -103,7 +103,8 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
     coverage, covered = seam_coverage(points, truth, tolerance_m)
     refined = refine_seam(profiles)
     return ScanValidation(coverage, covered, len(poses_all), empty, points, refined, rmse_to_truth_mm(refined, truth),
-                          refined_completeness(refined, truth), np.concatenate(owners) if owners else np.zeros(0, int), poses_all)
+                          refined_completeness(refined, truth), np.concatenate(owners) if owners else np.zeros(0, int),
+                          poses_all)
 
 
 def scan_report(cell: Cell, scene_dir: Path, scan_path: Path, spec: ScannerSpec,

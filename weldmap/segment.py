@@ -24,7 +24,7 @@ import torch
 from weldmap.capture import read_capture
 from weldmap.errors import InputFileError
 from weldmap.segdata import read_image
-from weldmap.segmodel import INFERENCE_LONG_SIDE_PX, bf16_supported, load_checkpoint, predict_probability
+from weldmap.segmodel import INFERENCE_LONG_SIDE_PX, load_checkpoint, predict_probability, use_bf16
 
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "segformer_b0_weld.safetensors"
 
@@ -54,7 +54,7 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
         return out
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    bf16 = False
+    bf16 = None  # the oracle runs no model
     if options.segmenter == "oracle":
         truth = Path(capture_dir) / "gt" / "masks"
         if not truth.is_dir():
@@ -74,7 +74,7 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
         model = load_checkpoint(weights)
         device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
         model.to(device)
-        bf16 = bf16_supported(device) if options.bf16 is None else options.bf16
+        bf16 = use_bf16(options.bf16, device)
         for i, image in enumerate(capture.images):
             probability = predict_probability(model, read_image(image), device, options.inference_long_side_px, bf16)
             cv2.imwrite(str(out / f"{image.stem}.png"), (probability > options.threshold).astype(np.uint8) * 255)
@@ -83,7 +83,7 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
     report = {"segmenter": options.segmenter, "n_images": len(capture.images),
               "weights": str(options.weights or SHIPPED_WEIGHTS) if options.segmenter == "model" else None,
               "oracle": options.segmenter == "oracle", "seconds": time.perf_counter() - started,
-              "bf16": bf16 if options.segmenter == "model" else None,
+              "bf16": bf16,
               "options": json.loads(json.dumps(asdict(options), default=str))}
     report_path.write_text(json.dumps(report, indent=1) + "\n")
     return out

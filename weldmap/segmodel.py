@@ -50,17 +50,34 @@ def bf16_supported(device: torch.device) -> bool:
     return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
 
 
+def use_bf16(requested: bool | None, device: torch.device) -> bool:
+    """The bf16 setting of a training or a segmentation: as requested, or (None) where it is fast."""
+    return bf16_supported(device) if requested is None else requested
+
+
+def resize_image(rgb: np.ndarray, width_px: int, height_px: int) -> np.ndarray:
+    """How images reach the model, in training and inference alike: by area when reduced,
+    bilinear when enlarged."""
+    enlarging = width_px * height_px > rgb.shape[0] * rgb.shape[1]
+    return cv2.resize(rgb, (width_px, height_px), interpolation=cv2.INTER_LINEAR if enlarging else cv2.INTER_AREA)
+
+
+def model_input(rgb: np.ndarray, long_side_px: int | None) -> np.ndarray:
+    """rgb with its longer side resized to long_side_px (None: as it is)."""
+    h, w = rgb.shape[:2]
+    if not long_side_px or max(h, w) == long_side_px:
+        return rgb
+    f = long_side_px / max(h, w)
+    return resize_image(rgb, int(round(w * f)), int(round(h * f)))
+
+
 @torch.no_grad()
 def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
                         long_side_px: int | None = INFERENCE_LONG_SIDE_PX, bf16: bool = False) -> np.ndarray:
     """Weld probability (H, W) float32 at the image's resolution; the model sees the image with its
     longer side resized to long_side_px (None: as it is), in bfloat16 autocast if asked."""
     h, w = rgb.shape[:2]
-    img = rgb
-    if long_side_px and max(h, w) != long_side_px:
-        f = long_side_px / max(h, w)
-        img = cv2.resize(rgb, (int(round(w * f)), int(round(h * f))),
-                         interpolation=cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR)
+    img = model_input(rgb, long_side_px)
     with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
         logits = model(pixel_values=to_tensor(img).to(device)).logits
     up = F.interpolate(logits.float(), size=(h, w), mode="bilinear", align_corners=False)

@@ -16,8 +16,8 @@ from safetensors.torch import load_file, save_file
 
 from weldmap.mask_scores import MaskScores
 from weldmap.segdata import Sample, list_split, read_image, read_mask
-from weldmap.segmodel import (INFERENCE_LONG_SIDE_PX, bf16_supported, build_model, load_checkpoint,
-                              predict_probability, save_checkpoint, to_tensor)
+from weldmap.segmodel import (INFERENCE_LONG_SIDE_PX, build_model, load_checkpoint, predict_probability,
+                              resize_image, save_checkpoint, to_tensor, use_bf16)
 
 
 @dataclass(frozen=True)
@@ -73,8 +73,7 @@ def _augment(rgb: np.ndarray, mask: np.ndarray, config: TrainConfig, rng: np.ran
     # never below the scale at which the crop still fits: squeezing would distort the bead
     s = max(np.exp(rng.uniform(*np.log(config.scale_range))), ch / h, cw / w)
     nh, nw = max(int(round(h * s)), ch), max(int(round(w * s)), cw)
-    # enlarged as the segment stage enlarges (bilinear), reduced by area
-    rgb = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
+    rgb = resize_image(rgb, nw, nh)
     mask = cv2.resize(mask.astype(np.uint8), (nw, nh), interpolation=cv2.INTER_NEAREST).astype(bool)
     ys, xs = np.nonzero(mask)
     if len(ys) and rng.uniform() < 0.8:  # centre most crops near weld pixels
@@ -163,7 +162,7 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
     progress = progress or (lambda stage, done, total: None)
     device = torch.device("cuda" if config.device == "auto" and torch.cuda.is_available() else
                           ("cpu" if config.device == "auto" else config.device))
-    bf16 = bf16_supported(device) if config.bf16 is None else config.bf16
+    bf16 = use_bf16(config.bf16, device)
     torch.manual_seed(config.seed)
     train_data = _load(list_split(Path(config.data) / "train"))
     val_split = Path(config.data) / "val"
