@@ -24,6 +24,8 @@ class CenterlineOptions:
     max_deviation_px: float = 2.5  # slice centres further than this from a piece's axis split it
     min_piece_length_px: float = 12.0
     threshold: float = 0.5
+    low_threshold: float = 0.3
+    """Pixels above this that connect to pixels above ``threshold`` are weld too (see weld_mask)."""
     min_elongation: float = 3.0
     """Components shorter than this many widths are blobs, not beads."""
     min_mean_probability: float = 0.75
@@ -152,11 +154,26 @@ def _chain(pieces: list[Centerline]) -> Centerline:
     return Centerline(np.concatenate(points), np.concatenate(weights))
 
 
+def weld_mask(probability: np.ndarray, threshold: float, low_threshold: float) -> np.ndarray:
+    """Hysteresis: the pixels above low_threshold whose 8-connected region has a pixel above
+    threshold. Where a bead is seen at grazing incidence it narrows to a few pixels and the
+    segmenter's probability fades along it (on the ci capture from 0.9 to 0.1 over the last
+    10 mm before the table, where the bead runs down the tube's side), so a single cut ends the
+    bead early; a weak region with no confident pixel stays background. (It adds a little at
+    the bead's borders too, which is why the segment stage's masks keep the single cut: pixel
+    IoU on the held-out test split 0.799 with it, 0.791 with hysteresis from 0.3.)"""
+    n, labels = cv2.connectedComponents((probability > low_threshold).astype(np.uint8), connectivity=8)
+    confident = np.zeros(n, bool)
+    confident[labels[probability > threshold]] = True
+    confident[0] = False
+    return confident[labels]
+
+
 def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = CenterlineOptions()
                         ) -> list[Centerline]:
     """Ordered centrelines of every weld region of a probability map (H, W) in [0, 1] (or a bool mask)."""
     prob = probability.astype(np.float32)
-    mask = (prob > options.threshold).astype(np.uint8)
+    mask = weld_mask(prob, options.threshold, options.low_threshold).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     lines = []
     for label in range(1, n):

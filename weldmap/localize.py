@@ -18,7 +18,7 @@ from typing import Literal
 import cv2
 import numpy as np
 
-from weldmap.centerline import Centerline, CenterlineOptions, extract_centerlines
+from weldmap.centerline import Centerline, CenterlineOptions, extract_centerlines, weld_mask
 from weldmap.dense import read_depth_png
 from weldmap.errors import InputFileError
 from weldmap.fuse import FusionOptions, fuse
@@ -116,7 +116,8 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
         depths = _read_depths(_oracle_capture(options) / "gt" / "depth", views, distorted=True)
     else:
         depths = _read_depths(rec / "depth", views, distorted=False)
-    masks = {n: p > options.centerline.threshold for n, p in probabilities.items()}
+    masks = {n: weld_mask(p, options.centerline.threshold, options.centerline.low_threshold)
+             for n, p in probabilities.items()}
     t = time.perf_counter()
     lines = {n: extract_centerlines(p, options.centerline) for n, p in probabilities.items()}
     timings["centerline"] = time.perf_counter() - t

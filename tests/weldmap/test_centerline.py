@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from weldmap.centerline import extract_centerlines
+from weldmap.centerline import CenterlineOptions, extract_centerlines, weld_mask
 
 
 def _band(points: np.ndarray, width_px: int, shape=(300, 400)) -> np.ndarray:
@@ -99,6 +99,23 @@ def test_specks_are_dropped_and_probabilities_weight_the_centre():
     w = prob[rows, 200]
     assert np.median(ys) == pytest.approx((rows * w).sum() / w.sum(), abs=0.05)
     assert abs(np.median(ys) - rows.mean()) > 0.2  # and the weighting did move it
+
+
+def test_a_fading_bead_is_followed_as_long_as_it_joins_a_confident_stretch():
+    """Hysteresis: a bead whose probability fades (as where it is seen at grazing incidence) is
+    weld down to the low threshold; a faint region with no confident pixel stays background."""
+    x = np.arange(400)
+    fade = np.clip(0.9 - 0.8 * (x - 220.5) / 100, 0.1, 0.9)  # above 0.5 up to x = 270, 0.3 up to 295
+    prob = _band(np.array([[40.0, 150.0], [360.0, 150.0]]), 9) * fade[None, :]
+    prob[40:50, 50:150] = 0.45  # faint and on its own
+    mask = weld_mask(prob, 0.5, 0.3)
+    assert np.flatnonzero(mask[150]).max() == 295 and not mask[40:50].any()
+    assert np.array_equal(weld_mask(prob, 0.5, 0.5), prob > 0.5)
+    followed = extract_centerlines(prob)
+    cut = extract_centerlines(prob, CenterlineOptions(low_threshold=0.5))
+    assert len(followed) == len(cut) == 1
+    assert followed[0].points_px[:, 0].max() == pytest.approx(295, abs=1.0)
+    assert cut[0].points_px[:, 0].max() == pytest.approx(270, abs=1.0)
 
 
 # views square to the bead's width: seen obliquely across its width (e.g. from azimuth 135 deg)
