@@ -161,6 +161,17 @@ class SampleRenderer:
         c, s = np.cos(roll), np.sin(roll)
         return T @ make_T(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]), np.zeros(3))
 
+    def unweld(self) -> None:
+        """Render the part as it was before welding from now on: the bead is not drawn and the steel
+        loses its material, whose texture holds the heat tint beside the bead (plain grey instead)."""
+        model = self.cell.model
+        bead = self.cell.weld_geom_ids()
+        model.geom_matid[bead] = -1  # a material's colour would override the geom's
+        model.geom_rgba[bead, 3] = 0.0
+        steel = np.isin(model.geom_matid, self._steel_mats)
+        model.geom_matid[steel] = -1
+        model.geom_rgba[steel] = [0.55, 0.56, 0.58, 1.0]
+
     def sample(self, r: Randomization, rng: np.random.Generator) -> tuple[bytes, np.ndarray]:
         """One randomized view: JPEG bytes through the realistic camera, and its weld mask (H, W) bool."""
         T_world_cam = self._randomize(r, rng)

@@ -41,13 +41,7 @@ def test_shipped_weights_find_the_bead_and_nothing_where_it_is_hidden(scene, shi
             payload, truth = renderer.sample(TRAIN, rng)
             scores.add(predict_probability(shipped, _decode(payload), CPU, bf16=bf16) > 0.5, truth)
             draws.append((state, truth))
-        model = renderer.cell.model
-        bead = renderer.cell.weld_geom_ids()
-        model.geom_matid[bead] = -1  # a material's colour would override the geom's
-        model.geom_rgba[bead, 3] = 0.0  # not drawn at all
-        steel = np.isin(model.geom_matid, renderer._steel_mats)
-        model.geom_matid[steel] = -1
-        model.geom_rgba[steel] = [0.55, 0.56, 0.58, 1.0]  # plain grey steel
+        renderer.unweld()
         false_alarms = []
         for state, truth in draws:
             rng = np.random.default_rng()
