@@ -95,18 +95,21 @@ def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
                               f"within the {options.clearance_m * 1000:.0f} mm clearance")
     if checker.path_clearance(q_a, q_b, options.step_rad)[0] > options.clearance_m:
         return np.array([q_a, q_b])
-    worst = ""
+    worst, searches = "", 0
     for _ in range(options.attempts):
+        searches += 1
         waypoints = _ompl_path(checker, q_a, q_b, options)
         if waypoints is None:
-            continue
+            # a search that finds nothing in its time is not repeated: on the ci episode's scan
+            # the 16 repeats of its 8 such searches found nothing either, at 30 s each
+            break
         clearances = [checker.path_clearance(a, b, options.step_rad) for a, b in zip(waypoints[:-1], waypoints[1:])]
         distance, pair = min(clearances)
         if distance > options.clearance_m:
             return waypoints
         worst = f"; the last found passed {distance * 1000:.1f} mm from the cell ({pair}) between its checks"
     raise NoClearPath(f"no motion keeping {options.clearance_m * 1000:.0f} mm from the cell found in "
-                      f"{options.attempts} searches of {options.time_limit_s:.0f} s{worst}")
+                      f"{searches} search{'es' if searches > 1 else ''} of {options.time_limit_s:.0f} s{worst}")
 
 
 def timed_motion(waypoints: np.ndarray, limits: JointLimits) -> JointTrajectory:
