@@ -96,8 +96,7 @@ def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
     if checker.path_clearance(q_a, q_b, options.step_rad)[0] > options.clearance_m:
         return np.array([q_a, q_b])
     worst, searches = "", 0
-    for _ in range(options.attempts):
-        searches += 1
+    for searches in range(1, options.attempts + 1):
         waypoints = _ompl_path(checker, q_a, q_b, options)
         if waypoints is None:
             # a search that finds nothing in its time is not repeated: on the ci episode's scan

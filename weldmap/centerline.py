@@ -170,12 +170,14 @@ def weld_mask(probability: np.ndarray, threshold: float, low_threshold: float) -
     return confident[labels]
 
 
-def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = CenterlineOptions()
-                        ) -> list[Centerline]:
-    """Ordered centrelines of every weld region of a probability map (H, W) in [0, 1] (or a bool mask)."""
+def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = CenterlineOptions(),
+                        mask: np.ndarray | None = None) -> list[Centerline]:
+    """Ordered centrelines of every weld region of a probability map (H, W) in [0, 1] (or a bool
+    mask); mask: its weld_mask under options, when the caller has it already."""
     prob = probability.astype(np.float32)
-    mask = weld_mask(prob, options.threshold, options.low_threshold).astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if mask is None:
+        mask = weld_mask(prob, options.threshold, options.low_threshold)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     lines = []
     for label in range(1, n):
         if stats[label, cv2.CC_STAT_AREA] < options.min_area_px:

@@ -119,7 +119,7 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     masks = {n: weld_mask(p, options.centerline.threshold, options.centerline.low_threshold)
              for n, p in probabilities.items()}
     t = time.perf_counter()
-    lines = {n: extract_centerlines(p, options.centerline) for n, p in probabilities.items()}
+    lines = {n: extract_centerlines(p, options.centerline, masks[n]) for n, p in probabilities.items()}
     timings["centerline"] = time.perf_counter() - t
     with_weld = [n for n, pieces in lines.items() if pieces]
     if not with_weld:

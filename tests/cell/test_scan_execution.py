@@ -53,7 +53,19 @@ def test_a_start_inside_the_obstacle_is_refused():
         plan_clear_path(WallChecker(), np.array([0.0, 0.0]), np.array([0.5, 0.0]))
 
 
-@pytest.mark.slow
+class SplitChecker(WallChecker):
+    """A wall across the whole joint box at |x| < 0.2: nothing joins its two sides."""
+
+    def clearance(self, q: np.ndarray) -> tuple[float, str]:
+        return abs(q[0]) - 0.2, "wall"
+
+
+def test_a_search_that_finds_nothing_fails_at_once_instead_of_being_repeated():
+    options = MotionPlanningOptions(clearance_m=0.02, time_limit_s=0.5, attempts=3)
+    with pytest.raises(NoClearPath, match="found in 1 search of"):
+        plan_clear_path(SplitChecker(), np.array([-0.5, 0.0]), np.array([0.5, 0.0]), options)
+
+
 def _first_stretch(n_poses: int = 40):
     """(plan, its first pass cut to n_poses, retracting 50 mm back along the laser from the last)
     planned from the true seam of the tube."""
@@ -75,6 +87,7 @@ def _first_stretch(n_poses: int = 40):
     return plan, short
 
 
+@pytest.mark.slow
 def test_a_stretch_of_the_true_seam_is_scanned_by_the_robot_without_collision(tmp_path):
     truth = read_seam_csv(DEFAULT_SCENE / "seam.csv")
     plan, short = _first_stretch()
@@ -97,6 +110,7 @@ def test_a_stretch_of_the_true_seam_is_scanned_by_the_robot_without_collision(tm
     assert json.loads((tmp_path / "scan_execution" / "executed_scan.json").read_text())["segments_executed"] == 1
 
 
+@pytest.mark.slow
 def test_poses_out_of_reach_are_listed_and_the_rest_is_scanned(tmp_path):
     plan, short = _first_stretch(24)
     poses = short.poses.copy()
