@@ -12,8 +12,11 @@ sees. Written in weldmap's dataset layout
 
 from __future__ import annotations
 
+import atexit
 import json
+import multiprocessing
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -23,6 +26,7 @@ import numpy as np
 
 from cell.camera_model import REALISTIC, apply_camera, encode, lens_warp, linear_light, required_padding_px, warp_nearest
 from cell.camera_tool import CameraSpec
+from cell.errors import CellError
 from cell.render import CellRenderer
 from cell.scene import Cell, load_cell
 from cell.transforms import look_at, make_T
@@ -188,34 +192,78 @@ class SampleRenderer:
         return payload, mask
 
 
-def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, int, int], None] | None = None) -> dict:
-    """Write every split; samples already on disk are kept (re-running completes a dataset)."""
+_SPLITS = {"train": (TRAIN, 0), "val": (TRAIN, 1), "test": (TRAIN, 2), "test_unseen": (UNSEEN, 3)}
+"""Each split's ranges and random stream."""
+_CHUNK = 16  # samples a worker renders per task: enough to hide the hand-over, few enough for progress
+
+_worker_renderers: list[SampleRenderer] = []
+"""A worker process's renderers, one per scene, opened once for all its tasks."""
+
+
+def _open_worker(config: DatasetConfig) -> None:
+    _worker_renderers[:] = [SampleRenderer(scene, config.width_px, config.height_px) for scene in config.scenes]
+    atexit.register(lambda: [renderer.close() for renderer in _worker_renderers])
+
+
+def _write_samples(renderers: list[SampleRenderer], config: DatasetConfig, out: Path, split: str,
+                   indices: range) -> int:
+    """Render and write the samples of these indices that are not on disk yet; returns how many were asked."""
+    ranges, stream = _SPLITS[split]
+    for i in indices:
+        name = f"{split}_{i:05d}"
+        image_path, mask_path = out / split / "images" / f"{name}.jpg", out / split / "masks" / f"{name}.png"
+        # disjoint streams: (seed, split, index) never repeats across splits, and a sample is the
+        # same whichever process renders it
+        rng = np.random.default_rng([config.seed, stream, i])
+        if image_path.is_file() and mask_path.is_file():
+            continue
+        renderer = renderers[int(rng.integers(len(renderers)))]
+        payload, mask = renderer.sample(ranges, rng)
+        image_path.write_bytes(payload)
+        cv2.imwrite(str(mask_path), mask.astype(np.uint8) * 255)
+    return len(indices)
+
+
+def _in_worker(config: DatasetConfig, out: Path, split: str, indices: range) -> int:
+    return _write_samples(_worker_renderers, config, out, split, indices)
+
+
+def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, int, int], None] | None = None,
+                     workers: int = 1) -> dict:
+    """Write every split; samples already on disk are kept (re-running completes a dataset).
+    workers > 1 renders in that many processes (each with its own renderers and GL context);
+    the samples are the same as with one."""
+    if workers < 1:
+        raise CellError(f"workers is {workers}: render in at least one process")
     progress = progress or (lambda stage, done, total: None)
     out = Path(out)
-    splits = {"train": (config.n_train, TRAIN, 0), "val": (config.n_val, TRAIN, 1),
-              "test": (config.n_test, TRAIN, 2), "test_unseen": (config.n_test_unseen, UNSEEN, 3)}
-    renderers = [SampleRenderer(scene, config.width_px, config.height_px) for scene in config.scenes]
-    counts = {}
-    try:
-        for split, (n, ranges, stream) in splits.items():
-            (out / split / "images").mkdir(parents=True, exist_ok=True)
-            (out / split / "masks").mkdir(parents=True, exist_ok=True)
-            for i in range(n):
-                name = f"{split}_{i:05d}"
-                image_path, mask_path = out / split / "images" / f"{name}.jpg", out / split / "masks" / f"{name}.png"
-                # disjoint streams: (seed, split, index) never repeats across splits
-                rng = np.random.default_rng([config.seed, stream, i])
-                if not (image_path.is_file() and mask_path.is_file()):
-                    renderer = renderers[int(rng.integers(len(renderers)))]
-                    payload, mask = renderer.sample(ranges, rng)
-                    image_path.write_bytes(payload)
-                    cv2.imwrite(str(mask_path), mask.astype(np.uint8) * 255)
-                progress(split, i + 1, n)
-            counts[split] = n
-    finally:
-        for renderer in renderers:
-            renderer.close()
-    card = {"config": json.loads(json.dumps(asdict(config), default=str)), "counts": counts,
+    sizes = {"train": config.n_train, "val": config.n_val, "test": config.n_test, "test_unseen": config.n_test_unseen}
+    for split in sizes:
+        (out / split / "images").mkdir(parents=True, exist_ok=True)
+        (out / split / "masks").mkdir(parents=True, exist_ok=True)
+    tasks = [(split, range(start, min(start + _CHUNK, n))) for split, n in sizes.items() for start in range(0, n, _CHUNK)]
+    done = dict.fromkeys(sizes, 0)
+
+    def finished(split: str, count: int) -> None:
+        done[split] += count
+        progress(split, done[split], sizes[split])
+
+    if workers == 1:
+        renderers = [SampleRenderer(scene, config.width_px, config.height_px) for scene in config.scenes]
+        try:
+            for split, indices in tasks:
+                finished(split, _write_samples(renderers, config, out, split, indices))
+        finally:
+            for renderer in renderers:
+                renderer.close()
+    else:
+        # spawned, not forked: a GL context does not survive a fork
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=_open_worker, initargs=(config,)) as pool:
+            futures = {pool.submit(_in_worker, config, out, split, indices): split for split, indices in tasks}
+            for future in as_completed(futures):
+                finished(futures[future], future.result())
+    card = {"config": json.loads(json.dumps(asdict(config), default=str)), "counts": sizes,
             "randomization": {"train_val_test": asdict(TRAIN), "test_unseen": asdict(UNSEEN)},
             "layout": "SPLIT/images/NAME.jpg and SPLIT/masks/NAME.png (0 background, 255 weld)"}
     (out / "dataset.json").write_text(json.dumps(card, indent=1) + "\n")

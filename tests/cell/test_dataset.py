@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cell.dataset import SCENES, TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
+from cell.errors import CellError
 from cell.transforms import apply
 from cell.visibility import visible_points
 from weldmap.ground_truth import read_seam_csv
@@ -49,7 +50,7 @@ def test_dataset_is_in_the_training_layout_and_reproducible(tmp_path):
     config = DatasetConfig(scenes=tuple(REPO / p for p in SCENES), width_px=320, height_px=180, n_train=3,
                            n_val=1, n_test=1, n_test_unseen=1, seed=4)
     generate_dataset(config, tmp_path / "a")
-    generate_dataset(config, tmp_path / "b")
+    generate_dataset(config, tmp_path / "b", workers=2)  # the same samples, whichever process draws them
     digests = {}
     for root in ("a", "b"):
         for split in ("train", "val", "test", "test_unseen"):
@@ -60,3 +61,9 @@ def test_dataset_is_in_the_training_layout_and_reproducible(tmp_path):
                 digests.setdefault(root, []).append(hashlib.sha256(sample.image.read_bytes()).hexdigest())
     assert digests["a"] == digests["b"]
     assert len(set(digests["a"])) == len(digests["a"])  # no two samples alike: disjoint streams
+
+
+def test_no_worker_is_refused_before_anything_is_written(tmp_path):
+    with pytest.raises(CellError, match="workers is 0"):
+        generate_dataset(DatasetConfig(n_train=1), tmp_path / "d", workers=0)
+    assert not (tmp_path / "d").exists()
