@@ -54,6 +54,16 @@ class ScanExecutionOptions:
     overhead arm lies inside the cylinder its wrist cannot enter; a tool would touch the table),
     the poses are turned about the laser and tilted about the seam and along it by these angles
     (see :class:`Variant`), and the stretch is reported."""
+    refining_tilt_deg: float = 36.0
+    """A variant that leans the laser further than this from the plan (tilted 35 deg about the
+    seam and 20 along it: 39.7 deg) covers the seam, but the refined seam drops most of its
+    profiles (weldmap/profiles.py keeps those within 40 deg of the surface normal). A pass takes
+    one only where no variant within this reaches min_refining_poses: on a default episode's
+    path, whose first pass went on at 39.7 deg for 146 poses, the refined seam then described
+    74 % of the seam instead of 52 %, at 0.065 instead of 0.091 mm, with one split more."""
+    min_refining_poses: int = 20
+    """Consecutive poses (1 mm apart in the plan) worth a split of the pass for a variant within
+    refining_tilt_deg, rather than going on with a steeper one."""
     variant_retries: int = 2
     """A stretch with no clear way in or out is solved again this many times, each time without
     the variants that failed at its start."""
@@ -89,6 +99,11 @@ class Variant:
     side_deg: float = 0.0
     lead_deg: float = 0.0
 
+    @property
+    def tilt_deg(self) -> float:
+        """How far the laser leans from the planned one."""
+        return float(np.degrees(np.arccos(np.clip(_turn(self)[2, 2], -1.0, 1.0))))
+
     def __str__(self) -> str:
         parts = (["turned half a turn about the laser"] if self.flip else []) + \
             ([f"tilted {self.side_deg:+.0f} deg about the seam"] if self.side_deg else []) + \
@@ -96,13 +111,17 @@ class Variant:
         return ", ".join(parts) or "as planned"
 
 
+def _turn(variant: Variant) -> np.ndarray:
+    """The variant's rotation about the scanner's own axes."""
+    return Rotation.from_euler("ZYX", [180.0 if variant.flip else 0.0, variant.side_deg, variant.lead_deg],
+                               degrees=True).as_matrix()
+
+
 def varied(T_world_scanner: np.ndarray, standoff_m: float, variant: Variant) -> np.ndarray:
     if variant == Variant():
         return T_world_scanner
     seam_point = T_world_scanner[:3, 3] + standoff_m * T_world_scanner[:3, 2]
-    turn = Rotation.from_euler("ZYX", [180.0 if variant.flip else 0.0, variant.side_deg, variant.lead_deg],
-                               degrees=True).as_matrix()
-    R = T_world_scanner[:3, :3] @ turn  # about the scanner's own axes
+    R = T_world_scanner[:3, :3] @ _turn(variant)
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, seam_point - standoff_m * R[:, 2]
     return T
@@ -135,16 +154,33 @@ def _continue(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: i
     return np.array(qs)
 
 
+def choose_run(candidates: list[tuple[np.ndarray, Variant]], remaining: int, options: ScanExecutionOptions
+               ) -> tuple[np.ndarray, Variant] | None:
+    """Of the (q (n, dof), variant) runs that start at the same pose, with remaining poses left in
+    the pass: the longest (the first of equals: the gentlest, as _variants orders them), unless
+    it leans the laser past options.refining_tilt_deg and one within it covers
+    options.min_refining_poses or the rest of the pass."""
+    if not candidates:
+        return None
+    longest = max(candidates, key=lambda c: len(c[0]))
+    refining = [c for c in candidates if c[1].tilt_deg <= options.refining_tilt_deg]
+    if refining:
+        best_refining = max(refining, key=lambda c: len(c[0]))
+        if len(best_refining[0]) >= min(options.min_refining_poses, remaining):
+            return best_refining
+    return longest
+
+
 def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_start: np.ndarray,
                 options: ScanExecutionOptions, standoff_m: float, rng: np.random.Generator, first_index: int = 0,
                 exclude_first: frozenset[Variant] = frozenset()) -> list[tuple[int, int, np.ndarray | None, Variant]]:
     """(first, last, q (n, dof), variant) runs of consecutive poses on one branch each, q None
     where no variant has a collision-free solution that sees the seam; indices count from
     first_index. At the start of a run every such variant (the first run: but those in
-    exclude_first) is followed as far as it goes, and the one that goes furthest is kept."""
+    exclude_first) is followed as far as it goes, and choose_run keeps one."""
     runs, k = [], 0
     while k < len(targets):
-        best: tuple[np.ndarray, Variant] | None = None
+        candidates: list[tuple[np.ndarray, Variant]] = []
         for variant in _variants(options):
             if k == 0 and variant in exclude_first:
                 continue
@@ -152,12 +188,11 @@ def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_
             solutions = [r for r in solve_ik_all(checker.kin, T, q_start, checker.lower, checker.upper, rng, SCANNER_IK)
                          if r.success and checker.clearance(r.q)[0] > options.clearance_m
                          and _sees(sight, r.q, T, variant)]
-            for solution in solutions[:2]:
-                qs = _continue(checker, sight, targets, k, solution.q, variant, options, standoff_m)
-                if best is None or len(qs) > len(best[0]):
-                    best = (qs, variant)
-            if best is not None and k + len(best[0]) == len(targets):
+            candidates += [(_continue(checker, sight, targets, k, solution.q, variant, options, standoff_m), variant)
+                           for solution in solutions[:2]]
+            if any(k + len(qs) == len(targets) for qs, _ in candidates):
                 break  # the rest of the pass on one branch: nothing can do better
+        best = choose_run(candidates, len(targets) - k, options)
         if best is None:
             runs.append((first_index + k, first_index + k, None, Variant()))
             k += 1

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path
+from cell.scan_execution import ScanExecutionOptions, Variant, choose_run, varied
 from cell.scan_run import run_scan
 from weldmap.ground_truth import read_seam_csv
 from weldmap.scanplan import plan_scan, write_scan_path
@@ -64,6 +65,36 @@ def test_a_search_that_finds_nothing_fails_at_once_instead_of_being_repeated():
     options = MotionPlanningOptions(clearance_m=0.02, time_limit_s=0.5, attempts=3)
     with pytest.raises(NoClearPath, match="found in 1 search of"):
         plan_clear_path(SplitChecker(), np.array([-0.5, 0.0]), np.array([0.5, 0.0]), options)
+
+
+def _joints(n_poses: int) -> np.ndarray:
+    return np.zeros((n_poses, 6))
+
+
+def test_a_steeper_variant_that_goes_further_gives_way_to_one_the_refinement_can_use():
+    options = ScanExecutionOptions()
+    gentle, steep = Variant(True, 35.0, 0.0), Variant(True, 35.0, -20.0)
+    assert gentle.tilt_deg == pytest.approx(35.0) and steep.tilt_deg == pytest.approx(39.66, abs=0.01)
+    assert steep.tilt_deg > options.refining_tilt_deg >= gentle.tilt_deg
+    # the gentle one covers enough of the pass to be worth a split
+    assert choose_run([(_joints(47), gentle), (_joints(146), steep)], 146, options)[1] == gentle
+    # too short a stretch: the steep one goes on
+    assert choose_run([(_joints(5), gentle), (_joints(146), steep)], 146, options)[1] == steep
+    # ... unless that stretch is the rest of the pass
+    assert choose_run([(_joints(5), gentle), (_joints(5), steep)], 5, options)[1] == gentle
+    # among variants the refinement can use, the one that goes furthest
+    assert choose_run([(_joints(30), Variant()), (_joints(47), gentle)], 146, options)[1] == gentle
+    assert choose_run([], 10, options) is None
+
+
+def test_a_variant_keeps_the_seam_point_and_leans_the_laser_by_its_tilt():
+    T = np.eye(4)
+    T[:3, 3] = [0.1, 0.2, 0.3]
+    seam_point = T[:3, 3] + 0.1 * T[:3, 2]
+    for variant in (Variant(False, 20.0, 0.0), Variant(True, 35.0, -20.0), Variant(True, -35.0, 35.0)):
+        V = varied(T, 0.1, variant)
+        assert np.allclose(V[:3, 3] + 0.1 * V[:3, 2], seam_point)
+        assert np.degrees(np.arccos(V[:3, 2] @ T[:3, 2])) == pytest.approx(variant.tilt_deg)
 
 
 def _first_stretch(n_poses: int = 40):
