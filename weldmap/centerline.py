@@ -161,8 +161,8 @@ def weld_mask(probability: np.ndarray, threshold: float, low_threshold: float) -
     10 mm before the table, where the bead runs down the tube's side), so a single cut ends the
     bead early; a weak region with no confident pixel stays background. (It adds a little at
     the bead's borders too, which is why the segment stage's masks keep the single cut: pixel
-    IoU of the shipped weights on the held-out test split 0.818 with it, 0.810 with hysteresis
-    from 0.3.)"""
+    IoU of the stage-5 weights (see the card) on the held-out test split 0.818 with it, 0.810
+    with hysteresis from 0.3.)"""
     n, labels = cv2.connectedComponents((probability > low_threshold).astype(np.uint8), connectivity=8)
     confident = np.zeros(n, bool)
     confident[labels[probability > threshold]] = True
