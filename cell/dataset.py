@@ -200,14 +200,18 @@ _worker_renderers: list[SampleRenderer] = []
 """A worker process's renderers, one per scene, opened once for all its tasks."""
 
 
+def _open_renderers(config: DatasetConfig) -> list[SampleRenderer]:
+    return [SampleRenderer(scene, config.width_px, config.height_px) for scene in config.scenes]
+
+
 def _open_worker(config: DatasetConfig) -> None:
-    _worker_renderers[:] = [SampleRenderer(scene, config.width_px, config.height_px) for scene in config.scenes]
+    _worker_renderers[:] = _open_renderers(config)
     atexit.register(lambda: [renderer.close() for renderer in _worker_renderers])
 
 
 def _write_samples(renderers: list[SampleRenderer], config: DatasetConfig, out: Path, split: str,
-                   indices: range) -> int:
-    """Render and write the samples of these indices that are not on disk yet; returns how many were asked."""
+                   indices: range) -> None:
+    """Render and write the samples of these indices that are not on disk yet."""
     ranges, stream = _SPLITS[split]
     for i in indices:
         name = f"{split}_{i:05d}"
@@ -221,11 +225,10 @@ def _write_samples(renderers: list[SampleRenderer], config: DatasetConfig, out: 
         payload, mask = renderer.sample(ranges, rng)
         image_path.write_bytes(payload)
         cv2.imwrite(str(mask_path), mask.astype(np.uint8) * 255)
-    return len(indices)
 
 
-def _in_worker(config: DatasetConfig, out: Path, split: str, indices: range) -> int:
-    return _write_samples(_worker_renderers, config, out, split, indices)
+def _in_worker(config: DatasetConfig, out: Path, split: str, indices: range) -> None:
+    _write_samples(_worker_renderers, config, out, split, indices)
 
 
 def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, int, int], None] | None = None,
@@ -244,15 +247,16 @@ def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, 
     tasks = [(split, range(start, min(start + _CHUNK, n))) for split, n in sizes.items() for start in range(0, n, _CHUNK)]
     done = dict.fromkeys(sizes, 0)
 
-    def finished(split: str, count: int) -> None:
-        done[split] += count
+    def finished(split: str, indices: range) -> None:
+        done[split] += len(indices)
         progress(split, done[split], sizes[split])
 
     if workers == 1:
-        renderers = [SampleRenderer(scene, config.width_px, config.height_px) for scene in config.scenes]
+        renderers = _open_renderers(config)
         try:
             for split, indices in tasks:
-                finished(split, _write_samples(renderers, config, out, split, indices))
+                _write_samples(renderers, config, out, split, indices)
+                finished(split, indices)
         finally:
             for renderer in renderers:
                 renderer.close()
@@ -260,9 +264,11 @@ def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, 
         # spawned, not forked: a GL context does not survive a fork
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                  initializer=_open_worker, initargs=(config,)) as pool:
-            futures = {pool.submit(_in_worker, config, out, split, indices): split for split, indices in tasks}
+            futures = {pool.submit(_in_worker, config, out, split, indices): (split, indices)
+                       for split, indices in tasks}
             for future in as_completed(futures):
-                finished(futures[future], future.result())
+                future.result()  # a worker's error is raised here
+                finished(*futures[future])
     card = {"config": json.loads(json.dumps(asdict(config), default=str)), "counts": sizes,
             "randomization": {"train_val_test": asdict(TRAIN), "test_unseen": asdict(UNSEEN)},
             "layout": "SPLIT/images/NAME.jpg and SPLIT/masks/NAME.png (0 background, 255 weld)"}
