@@ -32,6 +32,7 @@ from cell.reachability import ReachChecker
 from cell.scanner import scan_profile
 from cell.scanner_tool import SCANNER_BODY, SCANNER_SITE
 from cell.scene import Cell
+from weldmap.profiles import MAX_INCIDENCE_DEG
 from cell.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits
 
 SCANNER_IK = IKOptions(frame="scanner", free_roll=False)  # the scanner frame, its roll about the laser held
@@ -54,10 +55,11 @@ class ScanExecutionOptions:
     overhead arm lies inside the cylinder its wrist cannot enter; a tool would touch the table),
     the poses are turned about the laser and tilted about the seam and along it by these angles
     (see :class:`Variant`), and the stretch is reported."""
-    refining_tilt_deg: float = 36.0
+    refining_tilt_deg: float = MAX_INCIDENCE_DEG - 4.0
     """A variant that leans the laser further than this from the plan (tilted 35 deg about the
     seam and 20 along it: 39.7 deg) covers the seam, but the refined seam drops most of its
-    profiles (weldmap/profiles.py keeps those within 40 deg of the surface normal). A pass takes
+    profiles (weldmap/profiles.py keeps those within MAX_INCIDENCE_DEG of the surface normal; this
+    sits a margin under that limit, so it follows when the limit changes). A pass takes
     one only where no variant within this reaches min_refining_poses: on a default episode's
     path, whose first pass went on at 39.7 deg for 146 poses, the refined seam then described
     74 % of the seam instead of 52 %, at 0.065 instead of 0.091 mm, with one split more."""

@@ -138,8 +138,13 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
     return out
 
 
+MAX_INCIDENCE_DEG = 40.0
+"""The refined seam's limit on how far from the surface normal a profile's laser may meet the bead
+(see :func:`refine_seam`); the scan's choice of pose variants keeps under it."""
+
+
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
-                height_tolerance: float = 0.2, max_incidence_deg: float = 40.0) -> np.ndarray:
+                height_tolerance: float = 0.2, max_incidence_deg: float = MAX_INCIDENCE_DEG) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it

@@ -62,6 +62,13 @@ def resize_image(rgb: np.ndarray, width_px: int, height_px: int) -> np.ndarray:
     return cv2.resize(rgb, (width_px, height_px), interpolation=cv2.INTER_LINEAR if enlarging else cv2.INTER_AREA)
 
 
+def resize_mask(mask: np.ndarray, width_px: int, height_px: int) -> np.ndarray:
+    """A boolean mask resized as its image is (resize_image): a new pixel is weld where the bead
+    covers at least half of it, so the label's edge stays on the image's edge (a nearest-neighbour
+    pick would move it by up to half a pixel)."""
+    return resize_image(mask.astype(np.float32), width_px, height_px) >= 0.5
+
+
 def model_input(rgb: np.ndarray, long_side_px: int | None) -> np.ndarray:
     """rgb with its longer side resized to long_side_px (None: as it is)."""
     h, w = rgb.shape[:2]

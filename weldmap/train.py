@@ -17,7 +17,7 @@ from safetensors.torch import load_file, save_file
 from weldmap.mask_scores import MaskScores
 from weldmap.segdata import Sample, list_split, read_image, read_mask
 from weldmap.segmodel import (INFERENCE_LONG_SIDE_PX, build_model, load_checkpoint, predict_probability,
-                              resize_image, save_checkpoint, to_tensor, use_bf16)
+                              resize_image, resize_mask, save_checkpoint, to_tensor, use_bf16)
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ def _augment(rgb: np.ndarray, mask: np.ndarray, config: TrainConfig, rng: np.ran
     s = max(np.exp(rng.uniform(*np.log(config.scale_range))), ch / h, cw / w)
     nh, nw = max(int(round(h * s)), ch), max(int(round(w * s)), cw)
     rgb = resize_image(rgb, nw, nh)
-    mask = cv2.resize(mask.astype(np.uint8), (nw, nh), interpolation=cv2.INTER_NEAREST).astype(bool)
+    mask = resize_mask(mask, nw, nh)
     ys, xs = np.nonzero(mask)
     if len(ys) and rng.uniform() < 0.8:  # centre most crops near weld pixels
         k = rng.integers(len(ys))

@@ -12,7 +12,8 @@ import torch
 from weldmap.errors import InputFileError
 from weldmap.segdata import list_split, read_image, read_mask
 from weldmap.mask_scores import MaskScores
-from weldmap.segmodel import build_model, load_checkpoint, predict_probability, save_checkpoint, to_tensor
+from weldmap.segmodel import (build_model, load_checkpoint, predict_probability, resize_image, resize_mask,
+                              save_checkpoint, to_tensor)
 from weldmap.train import TrainConfig, train, weighted_loss
 
 
@@ -91,6 +92,22 @@ def test_probabilities_come_back_at_the_image_size_whatever_the_inference_size()
     rgb = np.random.default_rng(0).integers(0, 255, (200, 400, 3), dtype=np.uint8)
     for long_side in (128, 400, 640, None):
         assert predict_probability(model, rgb, torch.device("cpu"), long_side).shape == (200, 400)
+
+
+@pytest.mark.parametrize("width_px", [507, 1330])  # reduced by area, enlarged bilinearly
+def test_resized_masks_keep_the_bead_edge_where_the_resized_image_has_it(width_px):
+    h, w, first, stop = 54, 960, 201, 211  # a vertical bead over columns 201-210
+    mask = np.zeros((h, w), bool)
+    mask[:, first:stop] = True
+    scale = width_px / w
+    resized = resize_mask(mask, width_px, h)
+    # a new pixel is weld where its centre lies on the bead, i.e. the bead covers most of it
+    centres_px = (np.arange(width_px) + 0.5) / scale
+    expected = (centres_px >= first) & (centres_px < stop)
+    assert np.array_equal(resized[h // 2], expected)
+    # and the image, resized the same way, crosses half its contrast at the same columns
+    image = resize_image(np.where(mask, 255, 0).astype(np.uint8)[..., None].repeat(3, axis=2), width_px, h)
+    assert np.array_equal(image[h // 2, :, 0] >= 128, expected)
 
 
 def test_training_resumes_where_it_stopped(tmp_path):
