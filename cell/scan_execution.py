@@ -32,8 +32,8 @@ from cell.reachability import ReachChecker
 from cell.scanner import scan_profile
 from cell.scanner_tool import SCANNER_BODY, SCANNER_SITE
 from cell.scene import Cell
-from weldmap.profiles import MAX_INCIDENCE_DEG
 from cell.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits
+from weldmap.profiles import MAX_INCIDENCE_DEG
 
 SCANNER_IK = IKOptions(frame="scanner", free_roll=False)  # the scanner frame, its roll about the laser held
 
