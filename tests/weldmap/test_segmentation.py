@@ -179,10 +179,10 @@ def test_train_command_writes_checkpoints_and_reports_iou(tmp_path, capsys):
     # the command trains at its default crop; images must be at least that large
     for split in ("train", "val"):
         for path in (data / split / "images").iterdir():
-            cv2.imwrite(str(path), cv2.resize(cv2.imread(str(path)), (640, 384)))
+            cv2.imwrite(str(path), resize_image(cv2.imread(str(path)), 640, 384))
         for path in (data / split / "masks").iterdir():
-            cv2.imwrite(str(path), cv2.resize(cv2.imread(str(path), cv2.IMREAD_UNCHANGED), (640, 384),
-                                              interpolation=cv2.INTER_NEAREST))
+            mask = resize_mask(cv2.imread(str(path), cv2.IMREAD_UNCHANGED) > 0, 640, 384)
+            cv2.imwrite(str(path), mask.astype(np.uint8) * 255)
     assert main(["train", "--data", str(data), "--out", str(tmp_path / "run"), "--epochs", "1"]) == 0
     assert "val IoU" in capsys.readouterr().out
     assert (tmp_path / "run" / "best.safetensors").is_file() and (tmp_path / "run" / "best.json").is_file()
