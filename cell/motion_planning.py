@@ -34,7 +34,8 @@ class MotionPlanningOptions:
     attempts: int = 3
     """Searches before giving up, when a found path fails the fine verification."""
     search_margin_m: float = 0.003
-    """Added to the clearance during the search, so that the pieces pass the fine check."""
+    """Added to the clearance during the search, so that the pieces pass the fine check (less
+    where the start or the goal is closer to the cell than that: half of what they have over it)."""
     seed: int = 0
     """OMPL's sampler is seeded once per process, by the first planning call."""
 
@@ -65,8 +66,11 @@ def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
         bounds.setHigh(j, float(checker.upper[j]))
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
+    # the search keeps a margin above the clearance so that its pieces pass the finer check, but
+    # never more than the ends have: RRT-Connect drops an end it finds invalid and searches nothing
+    ends_m = min(checker.clearance(q_a)[0], checker.clearance(q_b)[0])
+    needed = min(options.clearance_m + options.search_margin_m, 0.5 * (options.clearance_m + ends_m))
     # a Python bool: the bindings reject numpy's
-    needed = options.clearance_m + options.search_margin_m
     setup.setStateValidityChecker(lambda s: bool(checker.clearance(np.array([s[j] for j in range(dof)]))[0] > needed))
     info = setup.getSpaceInformation()
     info.setStateValidityCheckingResolution(options.search_step_rad / space.getMaximumExtent())

@@ -49,6 +49,16 @@ def test_the_planner_goes_round_an_obstacle_the_straight_line_crosses():
     assert waypoints[:, 1].max() > 0.8  # over the wall's top
 
 
+def test_a_start_within_the_search_margin_but_clear_of_the_wall_is_planned_from():
+    # 21 mm from the wall: outside the 20 mm clearance, inside the search's 3 mm margin above it
+    a, b = np.array([-0.221, 0.0]), np.array([0.5, 0.0])
+    options = MotionPlanningOptions(clearance_m=0.02, step_rad=0.01, search_step_rad=0.01)
+    waypoints = plan_clear_path(WallChecker(), a, b, options)
+    assert np.allclose(waypoints[0], a) and np.allclose(waypoints[-1], b) and waypoints[:, 1].max() > 0.8
+    for p, q in zip(waypoints[:-1], waypoints[1:]):
+        assert WallChecker().path_clearance(p, q, 0.005)[0] > 0.02 - 0.005
+
+
 def test_a_start_inside_the_obstacle_is_refused():
     with pytest.raises(NoClearPath, match="start configuration"):
         plan_clear_path(WallChecker(), np.array([0.0, 0.0]), np.array([0.5, 0.0]))
