@@ -47,10 +47,12 @@ def to_tensor(rgb: np.ndarray) -> torch.Tensor:
 
 
 def bf16_supported(device: torch.device) -> bool:
-    """Whether bfloat16 autocast runs fast here (AMX or AVX512-BF16 on a CPU; Ampere or later on CUDA)."""
+    """Whether bfloat16 autocast runs fast here (AMX or AVX512-BF16 on a CPU; Ampere or later on CUDA).
+    oneDNN also accepts bfloat16 on plain AVX-512, where it is emulated and slower than float32
+    (SegFormer-B0 at 960x540: 1.8 s against 1.4 s on such a Xeon), so the instructions are asked for."""
     if device.type == "cuda":
         return torch.cuda.is_bf16_supported()
-    return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    return bool(torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported())
 
 
 def use_bf16(requested: bool | None, device: torch.device) -> bool:
