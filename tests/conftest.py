@@ -25,3 +25,14 @@ def renderer(default_cell):
 
     with CellRenderer(default_cell) as r:
         yield r
+
+
+@pytest.fixture(scope="session")
+def ci_capture(tmp_path_factory) -> Path:
+    """The ci preset's capture of the default cell, made once by `cell capture` and only read:
+    the capture tests check the folder, the reconstruction tests start from it."""
+    from cell.cli import main
+
+    out = tmp_path_factory.mktemp("capture") / "ci"
+    assert main(["capture", "--preset", "ci", "--scene", str(DEFAULT_SCENE), "--out", str(out)]) == 0
+    return out

@@ -13,7 +13,6 @@ import pytest
 
 from cell.capture import DEPTH_UNIT_M, CaptureSession, ViewRecord, capture
 from cell.capture_config import CAPTURE_PRESETS, StrategyConfig
-from cell.cli import main
 from cell.errors import CellError
 from cell.joint_log import JOINT_LOG_PERIOD_S, read_joint_states
 from cell.trajectory import check_limits
@@ -21,13 +20,6 @@ from cell.transforms import invert, rotation_angle_rad
 from weldmap.capture import read_capture
 
 from ..conftest import DEFAULT_SCENE
-
-
-@pytest.fixture(scope="module")
-def ci_capture(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("capture") / "ci"
-    assert main(["capture", "--preset", "ci", "--scene", str(DEFAULT_SCENE), "--out", str(out)]) == 0
-    return out
 
 
 @pytest.mark.slow

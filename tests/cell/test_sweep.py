@@ -1,4 +1,4 @@
-"""Sweeps on a local Ray instance: a 4-episode ci grid gives 4 rows of metrics, a re-run
+"""Sweeps on a local Ray instance: a 3-episode ci grid on 2 workers gives 3 rows of metrics, a re-run
 recomputes nothing, a lost worker and a failing episode are recorded without stopping the
 sweep, the report names the best settings; a bad grid or address is refused before any runs."""
 
@@ -18,7 +18,7 @@ from ..conftest import DEFAULT_SCENE
 
 # the scanner placed at the planned poses: a sweep over acquisition settings need not wait for the robot's scan
 GRID = {"preset": "ci", "timeout_s": 1200, "scan_execution": "placed",
-        "axes": {"scene": [str(DEFAULT_SCENE)], "n_views": [10], "noise_scale": [1.0, 2.0], "seed": [0, 1]}}
+        "axes": {"scene": [str(DEFAULT_SCENE)], "n_views": [10], "noise_scale": [1.0, 1.5, 2.0], "seed": [0]}}
 
 
 @pytest.fixture(scope="module")
@@ -30,17 +30,17 @@ def ci_sweep(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_a_four_episode_sweep_has_a_row_of_metrics_per_episode(ci_sweep):
+def test_a_three_episode_sweep_has_a_row_of_metrics_per_episode(ci_sweep):
     import pandas as pd
 
     out, rows, seen = ci_sweep
-    assert len(rows) == 4 and all(r["status"] == "done" for r in rows), [r["error"] for r in rows]
+    assert len(rows) == 3 and all(r["status"] == "done" for r in rows), [r["error"] for r in rows]
     table = pd.read_parquet(out / "results.parquet")
-    assert len(table) == 4 and set(table["grid.seed"]) == {0, 1} and set(table["grid.noise_scale"]) == {1.0, 2.0}
+    assert len(table) == 3 and set(table["grid.seed"]) == {0} and set(table["grid.noise_scale"]) == {1.0, 1.5, 2.0}
     assert (table["seam.rmse_mm"] < 2.0).all() and (table["scan.coverage"] > 0.9).all()
-    assert len(pd.read_csv(out / "results.csv")) == 4
-    assert seen[-1]["done"] == 4 and seen[-1]["failed"] == 0
-    assert max(counts["running"] for counts in seen) <= 2  # two workers
+    assert len(pd.read_csv(out / "results.csv")) == 3
+    assert seen[-1]["done"] == 3 and seen[-1]["failed"] == 0
+    assert max(counts["running"] for counts in seen) <= 2  # two workers, one episode queued
 
 
 @pytest.mark.slow
@@ -49,7 +49,7 @@ def test_a_rerun_recomputes_nothing(ci_sweep):
     stamps = {p: p.stat().st_mtime_ns for p in out.glob("episodes/*/metrics.json")}
     seen = []
     again = run_sweep(SweepGrid.from_dict(GRID), out, SweepOptions(workers=2), progress=seen.append)
-    assert seen == [{"total": 4, "skipped": 4, "done": 0, "failed": 0, "running": 0, "queued": 0}]
+    assert seen == [{"total": 3, "skipped": 3, "done": 0, "failed": 0, "running": 0, "queued": 0}]
     assert {p: p.stat().st_mtime_ns for p in out.glob("episodes/*/metrics.json")} == stamps
     assert [r["seam.rmse_mm"] for r in again] == [r["seam.rmse_mm"] for r in rows]
 
@@ -57,16 +57,16 @@ def test_a_rerun_recomputes_nothing(ci_sweep):
 @pytest.mark.slow
 def test_a_lost_worker_and_a_failing_episode_are_rows_marked_failed(ci_sweep):
     out, _, _ = ci_sweep
-    grid = SweepGrid.from_dict({**GRID, "axes": {**GRID["axes"], "seed": [0, 1, 2]}})
-    new = [episode_id(c) for c in grid.cells() if c["seed"] == 2]
+    grid = SweepGrid.from_dict({**GRID, "axes": {**GRID["axes"], "noise_scale": [1.0, 1.5, 2.0, 3.0, 4.0]}})
+    new = [episode_id(c) for c in grid.cells() if c["noise_scale"] > 2.0]
     rows = run_sweep(grid, out, SweepOptions(workers=2, max_retries=1,
                                              faults={new[0]: "crash_worker", new[1]: "raise"}))
     by_name = {r["episode"]: r for r in rows}
-    assert len(rows) == 6 and sum(r["status"] == "done" for r in rows) == 4
+    assert len(rows) == 5 and sum(r["status"] == "done" for r in rows) == 3
     assert by_name[new[0]]["status"] == "failed" and "worker lost" in by_name[new[0]]["error"]
     assert by_name[new[1]]["status"] == "failed" and by_name[new[1]]["error"]
     status = json.loads((out / "episodes" / new[0] / "sweep_status.json").read_text())
-    assert status["cell"]["seed"] == 2
+    assert status["cell"]["noise_scale"] > 2.0
 
 
 @pytest.mark.slow

@@ -20,16 +20,6 @@ from ..conftest import DEFAULT_SCENE
 
 
 @pytest.fixture(scope="module")
-def ci_capture(tmp_path_factory) -> Path:
-    from cell.capture import capture
-    from cell.capture_config import CAPTURE_PRESETS
-
-    out = tmp_path_factory.mktemp("rec") / "capture"
-    capture(replace(CAPTURE_PRESETS["ci"], scene=DEFAULT_SCENE), out)
-    return out
-
-
-@pytest.fixture(scope="module")
 def ci_run(ci_capture, tmp_path_factory) -> Path:
     run = tmp_path_factory.mktemp("rec") / "run"
     assert weldmap_main(["reconstruct", str(ci_capture), "--out", str(run)]) == 0
