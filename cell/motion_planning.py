@@ -47,8 +47,9 @@ class NoClearPath(CellError):
     """No collision-free motion was found within the time limit."""
 
 
-def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
-               options: MotionPlanningOptions) -> np.ndarray | None:
+def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, options: MotionPlanningOptions,
+               ends_m: float) -> np.ndarray | None:
+    """One RRT-Connect search; ends_m: the smaller of the start's and the goal's distance to the cell."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -68,7 +69,6 @@ def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
     setup = og.SimpleSetup(space)
     # the search keeps a margin above the clearance so that its pieces pass the finer check, but
     # never more than the ends have: RRT-Connect drops an end it finds invalid and searches nothing
-    ends_m = min(checker.clearance(q_a)[0], checker.clearance(q_b)[0])
     needed = min(options.clearance_m + options.search_margin_m, 0.5 * (options.clearance_m + ends_m))
     # a Python bool: the bindings reject numpy's
     setup.setStateValidityChecker(lambda s: bool(checker.clearance(np.array([s[j] for j in range(dof)]))[0] > needed))
@@ -92,16 +92,18 @@ def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
 def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
                     options: MotionPlanningOptions = MotionPlanningOptions()) -> np.ndarray:
     """Waypoints (n, dof) from q_a to q_b whose straight pieces all keep the clearance."""
+    ends_m = np.inf
     for q, what in ((q_a, "start"), (q_b, "goal")):
         distance, pair = checker.clearance(q)
         if distance <= options.clearance_m:
             raise NoClearPath(f"the {what} configuration is {distance * 1000:.1f} mm from the cell ({pair}), "
                               f"within the {options.clearance_m * 1000:.0f} mm clearance")
+        ends_m = min(ends_m, distance)
     if checker.path_clearance(q_a, q_b, options.step_rad)[0] > options.clearance_m:
         return np.array([q_a, q_b])
     worst, searches = "", 0
     for searches in range(1, options.attempts + 1):
-        waypoints = _ompl_path(checker, q_a, q_b, options)
+        waypoints = _ompl_path(checker, q_a, q_b, options, ends_m)
         if waypoints is None:
             # a search that finds nothing in its time is not repeated: on the ci episode's scan
             # the 16 repeats of its 8 such searches found nothing either, at 30 s each

@@ -66,7 +66,7 @@ def test_a_lost_worker_and_a_failing_episode_are_rows_marked_failed(ci_sweep):
     assert by_name[new[0]]["status"] == "failed" and "worker lost" in by_name[new[0]]["error"]
     assert by_name[new[1]]["status"] == "failed" and by_name[new[1]]["error"]
     status = json.loads((out / "episodes" / new[0] / "sweep_status.json").read_text())
-    assert status["cell"]["noise_scale"] > 2.0
+    assert status["cell"] == next(c for c in grid.cells() if episode_id(c) == new[0])
 
 
 @pytest.mark.slow
