@@ -97,8 +97,8 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
 
 def dataset(out: Path, scenes: tuple[Path, ...] = (Path("scenes/tube_butt_joint"), Path("scenes/t_joint_fillet"),
                                                     Path("scenes/lap_joint")), n_train: int = 400, n_val: int = 40,
-            n_test: int = 60, n_test_unseen: int = 40, width: int = 960, height: int = 540, seed: int = 0,
-            workers: int = 1) -> None:
+            n_test: int = 60, n_test_unseen: int = 40, width: int = 960, height: int = 540, supersample: int = 2,
+            seed: int = 0, workers: int = 1) -> None:
     """Render a randomized weld-segmentation dataset (images and 0/255 masks per split).
 
     Args:
@@ -110,13 +110,15 @@ def dataset(out: Path, scenes: tuple[Path, ...] = (Path("scenes/tube_butt_joint"
         n_test_unseen: held-out samples from ranges training never sees (farther, coloured light).
         width: image width.
         height: image height.
+        supersample: render at this many times width x height through the camera and reduce by area, as
+            the segment stage reduces a 1920x1080 capture (1: store the render as the camera encoded it).
         seed: seeds every draw; splits use disjoint streams.
         workers: render in this many processes (the samples are the same as with one).
     """
     from cell.dataset import DatasetConfig, generate_dataset
 
     config = DatasetConfig(scenes=tuple(scenes), width_px=width, height_px=height, n_train=n_train, n_val=n_val,
-                           n_test=n_test, n_test_unseen=n_test_unseen, seed=seed)
+                           n_test=n_test, n_test_unseen=n_test_unseen, supersample=supersample, seed=seed)
     with StageProgress() as progress:
         card = generate_dataset(config, out, progress=progress.update, workers=workers)
     print(f"wrote {sum(card['counts'].values())} samples to {out}: {card['counts']}")

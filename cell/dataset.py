@@ -4,10 +4,14 @@ Each sample draws one of the scenes (several workpiece shapes, so the model lear
 and not one part), the steel's and the bead's tint and gloss, the lights (how many, where,
 what colour, how bright), clutter on the table, the camera's distance, direction and roll
 (aimed near a random point of the seam), and the lens and sensor of the realistic camera,
-then renders RGB and the weld mask from segmentation. Splits use disjoint seeds;
+then renders RGB and the weld mask from segmentation. Like a capture, a sample is rendered
+through the camera at twice the stored size (by default) and reduced by area, as the segment
+stage reduces a 1920x1080 photo to the model's 960 px: a render at the stored size would alias
+the bead's edges, which no photo the model segments has. Splits use disjoint seeds;
 ``test_unseen`` draws the camera distance and the light colour from ranges training never
 sees. Written in weldmap's dataset layout
-(``SPLIT/images/NAME.jpg``, ``SPLIT/masks/NAME.png`` with 0 / 255), plus ``dataset.json``.
+(``SPLIT/images/NAME.png``, or ``NAME.jpg`` as the camera wrote it when not supersampled, and
+``SPLIT/masks/NAME.png`` with 0 / 255), plus ``dataset.json``.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from cell.render import CellRenderer
 from cell.scene import Cell, load_cell
 from cell.transforms import look_at, make_T
 from weldmap.ground_truth import read_seam_csv
+from weldmap.segmodel import resize_image, resize_mask
 
 CLUTTER_PREFIX = "clutter_"
 N_CLUTTER = 6
@@ -60,6 +65,9 @@ UNSEEN = replace(TRAIN, distance_m=(0.7, 0.9), light_colour_spread=0.35)
 
 
 SCENES = (Path("scenes/tube_butt_joint"), Path("scenes/t_joint_fillet"), Path("scenes/lap_joint"))
+SUPERSAMPLE = 2
+"""Renders at twice the stored size: a 960x540 sample is a 1920x1080 photo (the capture camera's)
+reduced as the segment stage reduces one."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +76,9 @@ class DatasetConfig:
     """Scene folders; every sample picks one at random."""
     width_px: int = 960
     height_px: int = 540
+    supersample: int = SUPERSAMPLE
+    """Render at this many times width_px x height_px through the camera, then reduce by area
+    (the mask by bead coverage); 1 stores the render as the camera encoded it."""
     n_train: int = 400
     n_val: int = 40
     n_test: int = 60
@@ -86,8 +97,12 @@ def _add_clutter(spec: mujoco.MjSpec) -> None:
 class SampleRenderer:
     """Draws randomized scene states and renders them through the realistic camera."""
 
-    def __init__(self, scene: Path, width_px: int, height_px: int):
-        nominal = CameraSpec(width_px, height_px)
+    def __init__(self, scene: Path, width_px: int, height_px: int, supersample: int = SUPERSAMPLE):
+        if supersample < 1:
+            raise CellError(f"supersample is {supersample}: render at least at the stored size (1)")
+        self.size_px = (width_px, height_px)
+        self.supersample = supersample
+        nominal = CameraSpec(width_px * supersample, height_px * supersample)
         self.lens = REALISTIC.lens(nominal.intrinsics())
         self.pad = required_padding_px(self.lens)
         self.cell: Cell = load_cell(scene, nominal.padded(self.pad), edit=_add_clutter)
@@ -177,7 +192,8 @@ class SampleRenderer:
         model.geom_rgba[steel] = [0.55, 0.56, 0.58, 1.0]
 
     def sample(self, r: Randomization, rng: np.random.Generator) -> tuple[bytes, np.ndarray]:
-        """One randomized view: JPEG bytes through the realistic camera, and its weld mask (H, W) bool."""
+        """One randomized view: image file bytes (the realistic camera's JPEG, or, when supersampled,
+        that JPEG reduced to the stored size as a PNG: see image_suffix), and its weld mask (H, W) bool."""
         T_world_cam = self._randomize(r, rng)
         frame = self.renderer.render(self.data, T_world_cam=T_world_cam)
         # each sample gets its own lens and sensor draw around the realistic camera
@@ -189,7 +205,19 @@ class SampleRenderer:
         rgb = apply_camera(model, linear_light(frame.rgb), warp, rng)
         mask = warp_nearest(frame.weld_mask.astype(np.uint8), warp).astype(bool)
         payload, _ = encode(model, rgb)
-        return payload, mask
+        if self.supersample == 1:
+            return payload, mask
+        photo = cv2.imdecode(np.frombuffer(payload, np.uint8), cv2.IMREAD_COLOR)
+        ok, png = cv2.imencode(".png", resize_image(photo, *self.size_px))
+        if not ok:
+            raise CellError("OpenCV could not encode a reduced sample as PNG")
+        return png.tobytes(), resize_mask(mask, *self.size_px)
+
+
+def image_suffix(supersample: int) -> str:
+    """A sample's image file type: the camera's JPEG as it is, or a lossless PNG of its reduction
+    (a second JPEG pass would add artefacts no photo has)."""
+    return ".jpg" if supersample == 1 else ".png"
 
 
 _SPLITS = {"train": (TRAIN, 0), "val": (TRAIN, 1), "test": (TRAIN, 2), "test_unseen": (UNSEEN, 3)}
@@ -201,7 +229,7 @@ _worker_renderers: list[SampleRenderer] = []
 
 
 def _open_renderers(config: DatasetConfig) -> list[SampleRenderer]:
-    return [SampleRenderer(scene, config.width_px, config.height_px) for scene in config.scenes]
+    return [SampleRenderer(scene, config.width_px, config.height_px, config.supersample) for scene in config.scenes]
 
 
 def _open_worker(config: DatasetConfig) -> None:
@@ -215,7 +243,8 @@ def _write_samples(renderers: list[SampleRenderer], config: DatasetConfig, out: 
     ranges, stream = _SPLITS[split]
     for i in indices:
         name = f"{split}_{i:05d}"
-        image_path, mask_path = out / split / "images" / f"{name}.jpg", out / split / "masks" / f"{name}.png"
+        image_path = out / split / "images" / f"{name}{image_suffix(config.supersample)}"
+        mask_path = out / split / "masks" / f"{name}.png"
         # disjoint streams: (seed, split, index) never repeats across splits, and a sample is the
         # same whichever process renders it
         rng = np.random.default_rng([config.seed, stream, i])
@@ -271,6 +300,7 @@ def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, 
                 finished(*futures[future])
     card = {"config": json.loads(json.dumps(asdict(config), default=str)), "counts": sizes,
             "randomization": {"train_val_test": asdict(TRAIN), "test_unseen": asdict(UNSEEN)},
-            "layout": "SPLIT/images/NAME.jpg and SPLIT/masks/NAME.png (0 background, 255 weld)"}
+            "layout": f"SPLIT/images/NAME{image_suffix(config.supersample)} and SPLIT/masks/NAME.png "
+                      "(0 background, 255 weld)"}
     (out / "dataset.json").write_text(json.dumps(card, indent=1) + "\n")
     return card

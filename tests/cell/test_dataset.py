@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 
+import cv2
 import numpy as np
 import pytest
 
@@ -13,6 +14,7 @@ from cell.transforms import apply
 from cell.visibility import visible_points
 from weldmap.ground_truth import read_seam_csv
 from weldmap.segdata import list_split, read_image, read_mask
+from weldmap.segmodel import resize_image, resize_mask
 
 from ..conftest import REPO
 
@@ -38,6 +40,29 @@ def test_masks_cover_the_visible_bead_of_randomized_views(scene):
         assert len(coverage) >= 8 and np.median(coverage) >= 0.95 and min(coverage) > 0.5, coverage
     finally:
         renderer.close()
+
+
+def test_a_supersampled_sample_is_the_photo_at_twice_its_size_reduced():
+    draw = [11, 3]
+    small, large = (SampleRenderer(REPO / SCENES[1], 320, 180, supersample=2),
+                    SampleRenderer(REPO / SCENES[1], 640, 360, supersample=1))
+    try:
+        png, mask = small.sample(TRAIN, np.random.default_rng(draw))
+        jpeg, mask_large = large.sample(TRAIN, np.random.default_rng(draw))
+    finally:
+        small.close()
+        large.close()
+    image = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
+    photo = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+    assert png[:4] == b"\x89PNG" and image.shape == (180, 320, 3) and mask.shape == (180, 320)
+    assert mask_large.sum() > 400  # the draw sees the bead
+    np.testing.assert_array_equal(image, resize_image(photo, 320, 180))
+    np.testing.assert_array_equal(mask, resize_mask(mask_large, 320, 180))
+
+
+def test_a_sample_below_the_stored_size_is_refused():
+    with pytest.raises(CellError, match="supersample is 0"):
+        SampleRenderer(REPO / SCENES[0], 320, 180, supersample=0)
 
 
 def test_unseen_ranges_lie_outside_the_training_ones():
