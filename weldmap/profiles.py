@@ -119,8 +119,12 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
     """Angle between each profile's laser (middle ray, (K, 3) unit, marker frame) and the
     surface normal at its bead, from the profiles alone: the normal is square to the parent
     surfaces' direction across the bead (across_m) and to the seam's direction, which the
-    crowns (K, 3, in scanning order) give over half_span_m either side. NaN where the crowns
-    around a profile span less than half of half_span_m (no run along the seam to give its direction)."""
+    crowns (K, 3, in scanning order) give over half_span_m either side. A profile whose crowns
+    around it span less than half of half_span_m (the scanner turning in place at the end of a
+    pass) takes the seam's direction from the nearest profile of its run that moved along the
+    seam: on a robot-executed ci scan, 22 such profiles with the laser 50 deg off the normal lay
+    1.0-1.3 mm off the seam and took its refined seam from 0.067 to 0.141 mm while their
+    incidence went unread. NaN where no profile of a run moved along the seam."""
     n = len(crowns_m)
     step = np.linalg.norm(np.diff(crowns_m, axis=0), axis=1)
     out = np.full(n, np.nan)
@@ -129,10 +133,18 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
         lo = run[np.clip(np.searchsorted(s, s - half_span_m), 0, len(run) - 1)]
         hi = run[np.clip(np.searchsorted(s, s + half_span_m, side="right") - 1, 0, len(run) - 1)]
         tangent = crowns_m[hi] - crowns_m[lo]
+        moved = np.flatnonzero(np.linalg.norm(tangent, axis=1) >= 0.5 * half_span_m)
+        if not len(moved):
+            continue  # a run shorter than the span tells nothing
+        # the seam bends little over a few profiles: those that did not move borrow the nearest direction
+        after = np.clip(np.searchsorted(moved, np.arange(len(run))), 0, len(moved) - 1)
+        before = np.clip(after - 1, 0, len(moved) - 1)
+        nearer = np.where(np.abs(moved[before] - np.arange(len(run))) < np.abs(moved[after] - np.arange(len(run))),
+                          moved[before], moved[after])
+        tangent = tangent[nearer]
         normal = np.cross(across_m[run], tangent)
         length = np.linalg.norm(normal, axis=1)
-        # profiles that did not move along the seam (or a run shorter than the span) tell nothing
-        ok = (np.linalg.norm(tangent, axis=1) >= 0.5 * half_span_m) & (length > 1e-9)
+        ok = length > 1e-9
         cos = np.abs(np.einsum("ij,ij->i", normal[ok], lasers_m[run][ok])) / length[ok]
         out[run[ok]] = np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
     return out

@@ -100,9 +100,9 @@ def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
     assert not any((np.linalg.norm(kept - noisy[i], axis=1) < 1e-12).any() for i in (10, 77))
 
 
-def _tilted_pass(lead_deg: float, n: int = 60, spacing_m: float = 0.0002):
-    """Profiles of a butt weld along world y on the plane z = 0, the laser leading lead_deg
-    along the seam: (points_scanner, T_marker_scanner) pairs in scanning order."""
+def _tilted_pass(lead_deg: float, n: int = 60, spacing_m: float = 0.0002, start_m: float = 0.0):
+    """Profiles of a butt weld along world y on the plane z = 0 from y = start_m, the laser
+    leading lead_deg along the seam: (points_scanner, T_marker_scanner) pairs in scanning order."""
     theta = np.radians(lead_deg)
     z_axis = np.array([0.0, np.sin(theta), -np.cos(theta)])
     x_axis = np.array([1.0, 0.0, 0.0])
@@ -111,7 +111,7 @@ def _tilted_pass(lead_deg: float, n: int = 60, spacing_m: float = 0.0002):
     h = _butt()(x)
     out = []
     for k in range(n):
-        seam_y = k * spacing_m
+        seam_y = start_m + k * spacing_m
         origin = np.array([0.0, seam_y, 0.0]) - 0.1 * z_axis
         # surface points (x, y, h(x)) in the laser's plane, whose normal is the scanner's y axis
         y = origin[1] - np.tan(theta) * (h - origin[2])
@@ -135,3 +135,16 @@ def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left
     assert np.all(np.abs(angles[np.isfinite(angles)] - lead_deg) < 0.5) and np.isfinite(angles).mean() > 0.9
     refined = refine_seam(profiles)
     assert len(refined) == (0 if lead_deg > 40 else len(profiles))
+
+
+def test_profiles_taken_while_the_scanner_turns_in_place_borrow_the_seam_direction_of_the_pass():
+    from weldmap.profiles import incidence_deg
+
+    # a square pass, then the scanner tilting to 50 deg over its last seam point without moving on
+    profiles = _tilted_pass(0.0) + _tilted_pass(50.0, n=15, spacing_m=0.0, start_m=59 * 0.0002)
+    beads = [(find_bead(p), T) for p, T in profiles]
+    crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
+    across = np.array([T[:3, :3] @ b.across_scanner for b, T in beads])
+    angles = incidence_deg(crowns, across, np.array([T[:3, 2] for _, T in profiles]))
+    np.testing.assert_allclose(angles[60:], 50.0, atol=0.5)
+    assert len(refine_seam(profiles)) == 60
