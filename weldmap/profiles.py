@@ -137,11 +137,10 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
         if not len(moved):
             continue  # a run shorter than the span tells nothing
         # the seam bends little over a few profiles: those that did not move borrow the nearest direction
-        after = np.clip(np.searchsorted(moved, np.arange(len(run))), 0, len(moved) - 1)
-        before = np.clip(after - 1, 0, len(moved) - 1)
-        nearer = np.where(np.abs(moved[before] - np.arange(len(run))) < np.abs(moved[after] - np.arange(len(run))),
-                          moved[before], moved[after])
-        tangent = tangent[nearer]
+        index = np.arange(len(run))
+        after = moved[np.clip(np.searchsorted(moved, index), 0, len(moved) - 1)]
+        before = moved[np.clip(np.searchsorted(moved, index) - 1, 0, len(moved) - 1)]
+        tangent = tangent[np.where(np.abs(before - index) < np.abs(after - index), before, after)]
         normal = np.cross(across_m[run], tangent)
         length = np.linalg.norm(normal, axis=1)
         ok = length > 1e-9
