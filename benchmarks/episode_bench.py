@@ -69,11 +69,13 @@ def raw_segmentation_s(run: Path) -> float:
     total = 0.0
     for path in sorted((run / "capture" / "images").iterdir()):
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
-        x = to_tensor(model_input(rgb, options.inference_long_side_px))
-        started = time.perf_counter()
-        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            model(pixel_values=x)
-        total += time.perf_counter() - started
+        for long_side in options.inference.long_sides_px:  # the forwards of the stage's passes
+            x = to_tensor(model_input(rgb, long_side))
+            started = time.perf_counter()
+            with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                for _ in range(2 if options.inference.hflip else 1):
+                    model(pixel_values=x)
+            total += time.perf_counter() - started
     return total
 
 

@@ -1,6 +1,7 @@
 """Segmenter throughput on this machine: inference images/s at capture resolutions as the segment
-stage runs it (longer side resized to 960 px, bfloat16 where fast) and at 1440 px, and
-training steps/s in float32 and bfloat16, each against the raw SegFormer forward pass.
+stage runs it (one pass at 960 px by default, and weldmap.segmodel.FOUR_PASS; bfloat16 where
+fast), each against the raw SegFormer forwards of the same passes, and training steps/s in
+float32 and bfloat16.
 
 Run: ``python benchmarks/segment_bench.py``.
 """
@@ -12,8 +13,8 @@ import time
 import numpy as np
 import torch
 
-from weldmap.segmodel import (INFERENCE_LONG_SIDE_PX, bf16_supported, build_model, model_input,
-                              predict_probability, to_tensor)
+from weldmap.segmodel import (FOUR_PASS, Inference, bf16_supported, build_model, model_input,
+                              predict_mean_probability, to_tensor)
 from weldmap.train import TrainConfig, weighted_loss
 
 
@@ -35,16 +36,19 @@ def main() -> None:
     print(f"{'case':58s} {'s/image':>9s} {'images/s':>9s} {'ratio':>7s}")
     for h, w in ((540, 960), (1080, 1920)):
         rgb = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
-        for long_side in (INFERENCE_LONG_SIDE_PX, 1440):
-            x = to_tensor(model_input(rgb, long_side))  # the raw forward on the stage's own input
+        for name, inference in (("stage", Inference()), ("four-pass", FOUR_PASS)):
+            # the raw forwards on the stage's own inputs, as many as it makes
+            inputs = [to_tensor(model_input(rgb, side)) for side in inference.long_sides_px
+                      for _ in range(2 if inference.hflip else 1)]
             with torch.no_grad():
-                raw = per_call(lambda: model(pixel_values=x), 2)
+                raw = per_call(lambda: [model(pixel_values=x) for x in inputs], 2)
             for bf16 in sorted({False, fast_bf16}):
-                t = per_call(lambda: predict_probability(model, rgb, device, long_side, bf16), 2)
-                label = f"stage inference {w}x{h} at {long_side} px" + (" bf16" if bf16 else " fp32")
+                t = per_call(lambda: predict_mean_probability(model, rgb, device, inference, bf16), 2)
+                sides = "+".join(str(s) for s in inference.long_sides_px)
+                label = (f"{name} {w}x{h}, {inference.n_passes} passes at {sides} px"
+                         + (" bf16" if bf16 else " fp32"))
                 print(f"{label:58s} {t:9.3f} {1 / t:9.2f} {t / raw:7.2f}")
-            print(f"{f'raw fp32 SegFormer forward at {x.shape[3]}x{x.shape[2]}':58s} {raw:9.3f} {1 / raw:9.2f} "
-                  f"{1.0:7.2f}")
+            print(f"{'raw fp32 SegFormer forwards of those passes':58s} {raw:9.3f} {1 / raw:9.2f} {1.0:7.2f}")
     config = TrainConfig(data=None, out=None)  # only the loss settings are used
     x = torch.randn(config.batch_size, 3, *config.crop_hw)
     y = torch.from_numpy(rng.integers(0, 2, (config.batch_size, *config.crop_hw)))

@@ -51,7 +51,7 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
 
 
 def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["model", "oracle"] = "model",
-            weights: Path | None = None, overwrite: bool = False) -> None:
+            weights: Path | None = None, four_pass: bool = False, overwrite: bool = False) -> None:
     """Weld masks and probability maps for every image of a capture; writes OUT/masks/.
 
     Args:
@@ -59,16 +59,20 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
         out: run folder.
         segmenter: model (the learned SegFormer) or oracle (the simulation's true masks, for error budgets).
         weights: checkpoint (default: the shipped weights).
+        four_pass: the mean of four passes of the model (960 and 1920 px, each also mirrored) instead
+            of one at 960 px: better masks at about twelve times the time (see weldmap/segmodel.py).
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_segmentation
     from weldmap.progress import StageProgress
     from weldmap.segment import SegmentOptions
     from weldmap.segment import segment as run_stage
+    from weldmap.segmodel import FOUR_PASS, Inference
 
+    options = SegmentOptions(segmenter=segmenter, weights=weights, inference=FOUR_PASS if four_pass else Inference(),
+                             overwrite=overwrite)
     with StageProgress() as progress:
-        folder = run_stage(capture, out, SegmentOptions(segmenter=segmenter, weights=weights, overwrite=overwrite),
-                           progress=progress.update)
+        folder = run_stage(capture, out, options, progress=progress.update)
     if (Path(capture) / "gt" / "masks").is_dir():
         m = evaluate_segmentation(capture, out)
         _merge_metrics(out, "segmentation", m)
@@ -161,7 +165,8 @@ def _evaluate_seam(capture: Path, run: Path, chosen: str) -> None:
 
 
 def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["model", "oracle"] = "model",
-        weights: Path | None = None, markers: Path | None = None, overwrite: bool = False) -> None:
+        weights: Path | None = None, four_pass: bool = False, markers: Path | None = None,
+        overwrite: bool = False) -> None:
     """Reconstruct, segment and localize a capture folder (simulated or real photos) into OUT.
 
     Args:
@@ -169,11 +174,12 @@ def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["mode
         out: run folder.
         segmenter: model (the learned SegFormer) or oracle (true masks, simulated captures only).
         weights: segmentation checkpoint (default: the shipped weights).
+        four_pass: segment with the mean of four passes of the model (better masks, slower).
         markers: marker layout file (default: the capture's markers.json).
         overwrite: recompute what already exists.
     """
     reconstruct(capture, out, markers=markers, overwrite=overwrite)
-    segment(capture, out, segmenter=segmenter, weights=weights, overwrite=overwrite)
+    segment(capture, out, segmenter=segmenter, weights=weights, four_pass=four_pass, overwrite=overwrite)
     localize(out, capture=capture, overwrite=overwrite)
 
 

@@ -24,7 +24,7 @@ import torch
 from weldmap.capture import read_capture
 from weldmap.errors import InputFileError
 from weldmap.segdata import read_image
-from weldmap.segmodel import INFERENCE_LONG_SIDE_PX, load_checkpoint, predict_probability, use_bf16
+from weldmap.segmodel import Inference, load_checkpoint, predict_mean_probability, use_bf16
 
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "segformer_b0_weld.safetensors"
 
@@ -35,12 +35,11 @@ class SegmentOptions:
     """model: the learned SegFormer; oracle: the simulation's true masks (error budgets only)."""
     weights: Path | None = None
     """Checkpoint to use; default: the shipped weights."""
-    inference_long_side_px: int = INFERENCE_LONG_SIDE_PX
-    """Images are segmented with their longer side resized to this and the probabilities resized
-    back (see weldmap/segmodel.py for why 960)."""
+    inference: Inference = Inference()
+    """The passes of the model whose mean is the probability map, and the mask's threshold: one
+    pass at 960 px by default; weldmap.segmodel.FOUR_PASS gives better masks at twelve times the cost."""
     bf16: bool | None = None
     """bfloat16 autocast; None: where the hardware runs it fast (twice the speed with AMX)."""
-    threshold: float = 0.5
     overwrite: bool = False
 
 
@@ -76,8 +75,9 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
         model.to(device)
         bf16 = use_bf16(options.bf16, device)
         for i, image in enumerate(capture.images):
-            probability = predict_probability(model, read_image(image), device, options.inference_long_side_px, bf16)
-            cv2.imwrite(str(out / f"{image.stem}.png"), (probability > options.threshold).astype(np.uint8) * 255)
+            probability = predict_mean_probability(model, read_image(image), device, options.inference, bf16)
+            weld = probability > options.inference.threshold
+            cv2.imwrite(str(out / f"{image.stem}.png"), weld.astype(np.uint8) * 255)
             cv2.imwrite(str(out / f"{image.stem}_prob.png"), np.round(probability * 255).astype(np.uint8))
             progress("segment", i + 1, len(capture.images))
     report = {"segmenter": options.segmenter, "n_images": len(capture.images),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -14,17 +15,12 @@ from safetensors.torch import load_file, save_file
 from transformers import SegformerConfig, SegformerForSemanticSegmentation
 
 from weldmap.errors import InputFileError
+from weldmap.segdata import MIN_SIDE_PX
 
 NUM_CLASSES = 2  # background, weld
 INFERENCE_LONG_SIDE_PX = 960
-"""Images are segmented with their longer side resized to this, the synthetic dataset's width.
-SegFormer predicts on a quarter-resolution grid; a perfect predictor on that grid would still
-score IoU 0.95 on the held-out beads at 960 px (0.98 at 1440), while a model sees more of the
-part around a bead at 960 px, which is what tells a fillet from the plate edge beside it (a model
-trained at 0.9-2x scored 0.71 at 960 px and 0.67 at 1440 on the validation split; stage 6 of the
-shipped weights, 0.875 at 960 there, scored 0.81, then 0.78, at 1440 after one and two epochs of
-fine-tuning at 1.1-1.9x on 432x768 crops, and as it was 0.78 at 1440 against 0.82 at 960 on 100
-test images)."""
+"""One pass of the model sees an image with its longer side resized to this, the synthetic
+dataset's width: the scale the segmenter was trained at and around (weldmap/train.py)."""
 # ImageNet statistics: what SegFormer's pretrained encoders expect, kept for random init too
 MEAN = np.array([0.485, 0.456, 0.406], np.float32)
 STD = np.array([0.229, 0.224, 0.225], np.float32)
@@ -94,6 +90,55 @@ def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray
         logits = model(pixel_values=to_tensor(img).to(device)).logits
     up = F.interpolate(logits.float(), size=(h, w), mode="bilinear", align_corners=False)
     return torch.softmax(up, dim=1)[0, 1].cpu().numpy()
+
+
+@dataclass(frozen=True)
+class Inference:
+    """How the model is run on an image: the weld probability is the mean of one pass per longer
+    side in long_sides_px (None: the image as it is), each also on the image mirrored left-right
+    when hflip is set; weld where that mean exceeds threshold. The default is one pass at the
+    trained scale; FOUR_PASS is the more accurate, slower plan."""
+
+    long_sides_px: tuple[int | None, ...] = (INFERENCE_LONG_SIDE_PX,)
+    hflip: bool = False
+    threshold: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not self.long_sides_px:
+            raise ValueError("Inference.long_sides_px is empty: give at least one longer side (px), or None")
+        small = [s for s in self.long_sides_px if s is not None and s < MIN_SIDE_PX]
+        if small:
+            raise ValueError(f"Inference.long_sides_px {small}: a pass needs at least {MIN_SIDE_PX} px a side")
+        if not 0.0 < self.threshold < 1.0:
+            raise ValueError(f"Inference.threshold {self.threshold} must lie strictly between 0 and 1")
+
+    @property
+    def n_passes(self) -> int:
+        return len(self.long_sides_px) * (2 if self.hflip else 1)
+
+
+FOUR_PASS = Inference(long_sides_px=(INFERENCE_LONG_SIDE_PX, 2 * INFERENCE_LONG_SIDE_PX), hflip=True, threshold=0.4)
+"""The trained scale and twice it, each also mirrored. SegFormer predicts on a quarter-resolution
+grid, so at 960 px a 12 px bead spans three cells and its edges are interpolated; the pass at
+1920 px places them on a grid twice as fine, while the pass at 960 px sees the part around the
+bead that tells a fillet from the plate edge beside it. The mean is less peaked than one pass,
+so its threshold (chosen on the 120 validation images) is lower. Pooled IoU / F1 with the
+stage-8 weights on the 200 held-out test images: one pass at 960 px 0.868 / 0.929, at 1920 px
+0.833 / 0.909; the mean of both 0.884 / 0.938 at 0.4; with both also mirrored 0.888 / 0.941 at
+0.4 (0.878 at 0.5), for about twelve times the time of one pass at 960 px (7.3 s against 0.6 s
+for a 960x540 image on 2 cores with AMX)."""
+
+
+def predict_mean_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
+                             inference: Inference, bf16: bool = False) -> np.ndarray:
+    """Weld probability (H, W) float32 at the image's resolution, the mean over inference's passes."""
+    total = np.zeros(rgb.shape[:2], np.float32)
+    for long_side in inference.long_sides_px:
+        total += predict_probability(model, rgb, device, long_side, bf16)
+        if inference.hflip:
+            mirrored = predict_probability(model, np.ascontiguousarray(rgb[:, ::-1]), device, long_side, bf16)
+            total += mirrored[:, ::-1]
+    return total / inference.n_passes
 
 
 def save_checkpoint(model: SegformerForSemanticSegmentation, path: Path, card: dict) -> None:

@@ -16,7 +16,7 @@ from safetensors.torch import load_file, save_file
 
 from weldmap.mask_scores import MaskScores
 from weldmap.segdata import Sample, list_split, read_image, read_mask
-from weldmap.segmodel import (INFERENCE_LONG_SIDE_PX, build_model, load_checkpoint, predict_probability,
+from weldmap.segmodel import (Inference, build_model, load_checkpoint, predict_mean_probability,
                               resize_image, resize_mask, save_checkpoint, to_tensor, use_bf16)
 
 
@@ -34,8 +34,8 @@ class TrainConfig:
     """Training crop (height, width), px."""
     scale_range: tuple[float, float] = (0.6, 1.5)
     """Random log-uniform rescale of the image before cropping; it spans 1.0 because the segment
-    stage sees images at the dataset's 960 px (inference_long_side_px), so training sees beads
-    at that size and around it."""
+    stage sees images at the dataset's 960 px (weldmap.segmodel.Inference), so training sees
+    beads at that size and around it."""
     learning_rate: float = 6e-4
     weight_decay: float = 0.01
     cosine_decay: bool = True
@@ -51,8 +51,9 @@ class TrainConfig:
     bf16: bool | None = None
     """bfloat16 autocast for the forward pass (weights and optimizer stay float32); None: where the
     hardware runs it fast (about twice the speed on a CPU with AMX)."""
-    inference_long_side_px: int = INFERENCE_LONG_SIDE_PX
-    """Validation and test images are segmented as the segment stage does: longer side at this."""
+    inference: Inference = Inference()
+    """Validation and test images are segmented as the segment stage does by default (one pass
+    at 960 px; weldmap.segmodel.FOUR_PASS scores the stage's accurate plan at twelve times the cost)."""
     seed: int = 0
     init: Path | None = None
     """Start from these weights (fine-tuning the shipped model); default: random init."""
@@ -122,11 +123,11 @@ def weighted_loss(logits: torch.Tensor, labels: torch.Tensor, weld_weight: float
 
 
 def pooled_scores(model, data: list[tuple[np.ndarray, np.ndarray]], device: torch.device,
-                  long_side_px: int | None, bf16: bool = False) -> tuple[float, float]:
+                  inference: Inference, bf16: bool = False) -> tuple[float, float]:
     """Weld IoU and F1 over all pixels of all images (images without weld weigh by their false alarms)."""
     scores = MaskScores()
     for rgb, truth in data:
-        scores.add(predict_probability(model, rgb, device, long_side_px, bf16) > 0.5, truth)
+        scores.add(predict_mean_probability(model, rgb, device, inference, bf16) > inference.threshold, truth)
     return scores.iou, scores.f1
 
 
@@ -211,7 +212,7 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
             losses.append(loss.item())
             progress(f"epoch {epoch + 1}", step + 1, steps_per_epoch)
         model.eval()
-        val_iou, val_f1 = (pooled_scores(model, val_data, device, config.inference_long_side_px, bf16)
+        val_iou, val_f1 = (pooled_scores(model, val_data, device, config.inference, bf16)
                            if val_data else (None, None))
         model.train()
         entry = {"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": time.perf_counter() - started,
@@ -230,7 +231,7 @@ def train(config: TrainConfig, progress: Callable[[str, int, int], None] | None 
     for split in ("test", "test_unseen"):
         if (Path(config.data) / split).is_dir():
             iou, f1 = pooled_scores(best_model, _load(list_split(Path(config.data) / split)), device,
-                                    config.inference_long_side_px, bf16)
+                                    config.inference, bf16)
             log[f"{split}_iou"], log[f"{split}_f1"] = iou, f1
     card = json.loads(best_path.with_suffix(".json").read_text())
     card.update({k: v for k, v in log.items() if k.startswith("test")})

@@ -12,8 +12,8 @@ import torch
 from weldmap.errors import InputFileError
 from weldmap.segdata import list_split, read_image, read_mask
 from weldmap.mask_scores import MaskScores
-from weldmap.segmodel import (build_model, load_checkpoint, predict_probability, resize_image, resize_mask,
-                              save_checkpoint, to_tensor)
+from weldmap.segmodel import (Inference, build_model, load_checkpoint, predict_mean_probability,
+                              predict_probability, resize_image, resize_mask, save_checkpoint, to_tensor)
 from weldmap.train import TrainConfig, train, weighted_loss
 
 
@@ -92,6 +92,41 @@ def test_probabilities_come_back_at_the_image_size_whatever_the_inference_size()
     rgb = np.random.default_rng(0).integers(0, 255, (200, 400, 3), dtype=np.uint8)
     for long_side in (128, 400, 640, None):
         assert predict_probability(model, rgb, torch.device("cpu"), long_side).shape == (200, 400)
+
+
+def test_the_stage_probability_is_the_mean_of_its_passes():
+    torch.manual_seed(0)
+    model = build_model().eval()
+    cpu = torch.device("cpu")
+    rgb = np.random.default_rng(1).integers(0, 255, (120, 200, 3), dtype=np.uint8)
+    one = Inference(long_sides_px=(128,), hflip=False)
+    assert np.array_equal(predict_mean_probability(model, rgb, cpu, one), predict_probability(model, rgb, cpu, 128))
+    two = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(128, None), hflip=False))
+    expected = (predict_probability(model, rgb, cpu, 128) + predict_probability(model, rgb, cpu, None)) / 2
+    np.testing.assert_allclose(two, expected, atol=1e-6)
+    assert two.shape == (120, 200) and not np.allclose(two, predict_probability(model, rgb, cpu, 128), atol=1e-3)
+
+
+def test_mirrored_passes_make_the_probability_map_mirror_the_image():
+    torch.manual_seed(0)
+    model = build_model().eval()
+    cpu = torch.device("cpu")
+    rgb = np.random.default_rng(2).integers(0, 255, (96, 160, 3), dtype=np.uint8)
+    mirrored = np.ascontiguousarray(rgb[:, ::-1])
+    for inference in (Inference(long_sides_px=(128, 256), hflip=True), Inference(long_sides_px=(None,), hflip=True)):
+        np.testing.assert_allclose(predict_mean_probability(model, mirrored, cpu, inference),
+                                   predict_mean_probability(model, rgb, cpu, inference)[:, ::-1], atol=1e-6)
+    # a single pass of a random model is not symmetric, so the property above is the mirrored pass's doing
+    plain = Inference(long_sides_px=(None,))
+    assert not np.allclose(predict_mean_probability(model, mirrored, cpu, plain),
+                           predict_mean_probability(model, rgb, cpu, plain)[:, ::-1], atol=1e-3)
+
+
+@pytest.mark.parametrize("kwargs, message", [({"long_sides_px": ()}, "empty"), ({"long_sides_px": (960, 16)}, "16"),
+                                             ({"threshold": 1.0}, "threshold")])
+def test_an_impossible_inference_plan_is_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        Inference(**kwargs)
 
 
 @pytest.mark.parametrize("width_px", [507, 1330])  # reduced by area, enlarged bilinearly
@@ -205,12 +240,32 @@ def test_segment_stage_writes_full_resolution_masks_and_probabilities(tmp_path):
     capture = _fake_capture(tmp_path / "capture")
     torch.manual_seed(0)
     save_checkpoint(build_model().eval(), tmp_path / "w.safetensors", {})
-    out = segment(capture, tmp_path / "run", SegmentOptions(weights=tmp_path / "w.safetensors"))
+    inference = Inference(long_sides_px=(None, 384), hflip=True, threshold=0.45)  # FOUR_PASS's shape, smaller
+    out = segment(capture, tmp_path / "run", SegmentOptions(weights=tmp_path / "w.safetensors", inference=inference))
+    threshold = inference.threshold * 255
     for i in range(2):
         mask = cv2.imread(str(out / f"view_{i:03d}.png"), cv2.IMREAD_UNCHANGED)
         prob = cv2.imread(str(out / f"view_{i:03d}_prob.png"), cv2.IMREAD_UNCHANGED)
         assert mask.shape == prob.shape == (108, 192)
-        assert set(np.unique(mask)) <= {0, 255} and np.array_equal(mask > 0, prob > 127)
+        clear = np.abs(prob - threshold) > 0.5  # the stored probability is rounded to 1/255
+        assert set(np.unique(mask)) <= {0, 255} and np.array_equal((mask > 0)[clear], (prob > threshold)[clear])
+
+
+def test_segment_command_runs_and_records_the_four_pass_plan(tmp_path):
+    import json
+
+    from weldmap.cli import main
+    from weldmap.segmodel import FOUR_PASS
+
+    capture = _fake_capture(tmp_path / "capture", n=1)
+    torch.manual_seed(0)
+    save_checkpoint(build_model().eval(), tmp_path / "w.safetensors", {})
+    assert main(["segment", str(capture), "--out", str(tmp_path / "run"), "--weights", str(tmp_path / "w.safetensors"),
+                 "--four-pass"]) == 0
+    report = json.loads((tmp_path / "run" / "masks" / "segment.json").read_text())
+    assert report["options"]["inference"] == {"long_sides_px": list(FOUR_PASS.long_sides_px), "hflip": True,
+                                              "threshold": FOUR_PASS.threshold}
+    assert cv2.imread(str(tmp_path / "run" / "masks" / "view_000_prob.png"), cv2.IMREAD_UNCHANGED).shape == (108, 192)
 
 
 def test_oracle_segmenter_reproduces_the_truth_and_says_it_is_an_oracle(tmp_path):
