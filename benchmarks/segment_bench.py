@@ -45,7 +45,8 @@ def main() -> None:
             for bf16 in sorted({False, fast_bf16}):
                 t = per_call(lambda: predict_mean_probability(model, rgb, device, inference, bf16), 2)
                 sides = "+".join(str(s) for s in inference.long_sides_px)
-                label = (f"{name} {w}x{h}, {inference.n_passes} passes at {sides} px"
+                passes = f"{inference.n_passes} pass{'es' if inference.n_passes > 1 else ''}"
+                label = (f"{name} {w}x{h}, {passes} at {sides} px"
                          + (" bf16" if bf16 else " fp32"))
                 print(f"{label:58s} {t:9.3f} {1 / t:9.2f} {t / raw:7.2f}")
             print(f"{'raw fp32 SegFormer forwards of those passes':58s} {raw:9.3f} {1 / raw:9.2f} {1.0:7.2f}")

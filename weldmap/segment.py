@@ -37,7 +37,7 @@ class SegmentOptions:
     """Checkpoint to use; default: the shipped weights."""
     inference: Inference = Inference()
     """The passes of the model whose mean is the probability map, and the mask's threshold: one
-    pass at 960 px by default; weldmap.segmodel.FOUR_PASS gives better masks at twelve times the cost."""
+    pass at 960 px by default; weldmap.segmodel.FOUR_PASS gives better masks at sixteen times the cost."""
     bf16: bool | None = None
     """bfloat16 autocast; None: where the hardware runs it fast (twice the speed with AMX)."""
     overwrite: bool = False

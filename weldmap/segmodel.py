@@ -125,8 +125,10 @@ bead that tells a fillet from the plate edge beside it. The mean is less peaked 
 so its threshold (chosen on the 120 validation images) is lower. Pooled IoU / F1 with the
 stage-8 weights on the 200 held-out test images: one pass at 960 px 0.868 / 0.929, at 1920 px
 0.833 / 0.909; the mean of both 0.884 / 0.938 at 0.4; with both also mirrored 0.888 / 0.941 at
-0.4 (0.878 at 0.5), for about twelve times the time of one pass at 960 px (7.3 s against 0.6 s
-for a 960x540 image on 2 cores with AMX)."""
+0.4 (0.878 at 0.5), for about sixteen times the time of one pass at 960 px (6.8 s against 0.43 s
+for a 960x540 image in bfloat16 on 2 cores with AMX, benchmarks/segment_bench.py). On test_unseen,
+whose farther cameras see narrower beads, one pass at 1920 px scores 0.737 against 0.569 at
+960 px and FOUR_PASS 0.675: the scale at which the bead is seen matters most there."""
 
 
 def predict_mean_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,

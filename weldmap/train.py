@@ -53,7 +53,7 @@ class TrainConfig:
     hardware runs it fast (about twice the speed on a CPU with AMX)."""
     inference: Inference = Inference()
     """Validation and test images are segmented as the segment stage does by default (one pass
-    at 960 px; weldmap.segmodel.FOUR_PASS scores the stage's accurate plan at twelve times the cost)."""
+    at 960 px; weldmap.segmodel.FOUR_PASS scores the accurate plan at sixteen times the cost)."""
     seed: int = 0
     init: Path | None = None
     """Start from these weights (fine-tuning the shipped model); default: random init."""
