@@ -20,7 +20,12 @@ from weldmap.segdata import MIN_SIDE_PX
 NUM_CLASSES = 2  # background, weld
 INFERENCE_LONG_SIDE_PX = 960
 """One pass of the model sees an image with its longer side resized to this, the synthetic
-dataset's width: the scale the segmenter was trained at and around (weldmap/train.py)."""
+dataset's width. SegFormer predicts on a quarter-resolution grid; a perfect predictor on that
+grid would still score IoU 0.95 on the held-out beads at 960 px (0.98 at 1440), while a model
+sees more of the part around a bead at 960 px, which is what tells a fillet from the plate edge
+beside it (a model trained at 0.9-2x scored 0.71 at 960 px and 0.67 at 1440 on the validation
+split; stage 6 of the shipped weights, 0.875 at 960 there, scored 0.81, then 0.78, at 1440 after
+one and two epochs of fine-tuning at 1.1-1.9x on 432x768 crops). FOUR_PASS below takes both."""
 # ImageNet statistics: what SegFormer's pretrained encoders expect, kept for random init too
 MEAN = np.array([0.485, 0.456, 0.406], np.float32)
 STD = np.array([0.229, 0.224, 0.225], np.float32)
