@@ -133,7 +133,9 @@ stage-8 weights on the 200 held-out test images: one pass at 960 px 0.868 / 0.92
 0.4 (0.878 at 0.5), for about sixteen times the time of one pass at 960 px (6.8 s against 0.43 s
 for a 960x540 image in bfloat16 on 2 cores with AMX, benchmarks/segment_bench.py). On test_unseen,
 whose farther cameras see narrower beads, one pass at 1920 px scores 0.737 against 0.569 at
-960 px and FOUR_PASS 0.675: the scale at which the bead is seen matters most there."""
+960 px and FOUR_PASS 0.675: the scale at which the bead is seen matters most there. On the
+default episode's capture (48 views at 1920x1080) FOUR_PASS scored IoU 0.925 against 0.903, but
+the hybrid seam was 0.38 mm against 0.36 (the localizer's thresholds suit single-pass maps)."""
 
 
 def predict_mean_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
