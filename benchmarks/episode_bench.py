@@ -69,12 +69,11 @@ def raw_segmentation_s(run: Path) -> float:
     total = 0.0
     for path in sorted((run / "capture" / "images").iterdir()):
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
-        for long_side in options.inference.long_sides_px:  # the forwards of the stage's passes
-            x = to_tensor(model_input(rgb, long_side))
+        for long_side, mirrored in options.inference.passes:  # the forwards of the stage's passes
+            x = to_tensor(model_input(np.ascontiguousarray(rgb[:, ::-1]) if mirrored else rgb, long_side))
             started = time.perf_counter()
             with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-                for _ in range(2 if options.inference.hflip else 1):
-                    model(pixel_values=x)
+                model(pixel_values=x)
             total += time.perf_counter() - started
     return total
 

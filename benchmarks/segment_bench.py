@@ -38,8 +38,8 @@ def main() -> None:
         rgb = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
         for name, inference in (("stage", Inference()), ("four-pass", FOUR_PASS)):
             # the raw forwards on the stage's own inputs, as many as it makes
-            inputs = [to_tensor(model_input(rgb, side)) for side in inference.long_sides_px
-                      for _ in range(2 if inference.hflip else 1)]
+            inputs = [to_tensor(model_input(np.ascontiguousarray(rgb[:, ::-1]) if mirrored else rgb, side))
+                      for side, mirrored in inference.passes]
             with torch.no_grad():
                 raw = per_call(lambda: [model(pixel_values=x) for x in inputs], 2)
             for bf16 in sorted({False, fast_bf16}):

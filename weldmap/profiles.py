@@ -138,8 +138,9 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
             continue  # a run shorter than the span tells nothing
         # the seam bends little over a few profiles: those that did not move borrow the nearest direction
         index = np.arange(len(run))
-        after = moved[np.clip(np.searchsorted(moved, index), 0, len(moved) - 1)]
-        before = moved[np.clip(np.searchsorted(moved, index) - 1, 0, len(moved) - 1)]
+        slot = np.searchsorted(moved, index)
+        after = moved[np.clip(slot, 0, len(moved) - 1)]
+        before = moved[np.clip(slot - 1, 0, len(moved) - 1)]
         tangent = tangent[np.where(np.abs(before - index) < np.abs(after - index), before, after)]
         normal = np.cross(across_m[run], tangent)
         length = np.linalg.norm(normal, axis=1)

@@ -118,8 +118,14 @@ class Inference:
             raise ValueError(f"Inference.threshold {self.threshold} must lie strictly between 0 and 1")
 
     @property
+    def passes(self) -> tuple[tuple[int | None, bool], ...]:
+        """(longer side px or None, mirrored) of every pass, in the order they run."""
+        flips = (False, True) if self.hflip else (False,)
+        return tuple((side, mirrored) for side in self.long_sides_px for mirrored in flips)
+
+    @property
     def n_passes(self) -> int:
-        return len(self.long_sides_px) * (2 if self.hflip else 1)
+        return len(self.passes)
 
 
 FOUR_PASS = Inference(long_sides_px=(INFERENCE_LONG_SIDE_PX, 2 * INFERENCE_LONG_SIDE_PX), hflip=True, threshold=0.4)
@@ -142,11 +148,11 @@ def predict_mean_probability(model: SegformerForSemanticSegmentation, rgb: np.nd
                              inference: Inference, bf16: bool = False) -> np.ndarray:
     """Weld probability (H, W) float32 at the image's resolution, the mean over inference's passes."""
     total = np.zeros(rgb.shape[:2], np.float32)
-    for long_side in inference.long_sides_px:
-        total += predict_probability(model, rgb, device, long_side, bf16)
-        if inference.hflip:
-            mirrored = predict_probability(model, np.ascontiguousarray(rgb[:, ::-1]), device, long_side, bf16)
-            total += mirrored[:, ::-1]
+    for long_side, mirrored in inference.passes:
+        if mirrored:
+            total += predict_probability(model, np.ascontiguousarray(rgb[:, ::-1]), device, long_side, bf16)[:, ::-1]
+        else:
+            total += predict_probability(model, rgb, device, long_side, bf16)
     return total / inference.n_passes
 
 
