@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
+from kornia.filters import guided_blur
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from transformers import SegformerConfig, SegformerForSemanticSegmentation
@@ -25,7 +26,8 @@ grid would still score IoU 0.95 on the held-out beads at 960 px (0.98 at 1440), 
 sees more of the part around a bead at 960 px, which is what tells a fillet from the plate edge
 beside it (a model trained at 0.9-2x scored 0.71 at 960 px and 0.67 at 1440 on the validation
 split; stage 6 of the shipped weights, 0.875 at 960 there, scored 0.81, then 0.78, at 1440 after
-one and two epochs of fine-tuning at 1.1-1.9x on 432x768 crops). FOUR_PASS below takes both."""
+one and two epochs of fine-tuning at 1.1-1.9x on 432x768 crops). FOUR_PASS below takes both;
+edge_refined draws the grid's spread edges onto the image's."""
 # ImageNet statistics: what SegFormer's pretrained encoders expect, kept for random init too
 MEAN = np.array([0.485, 0.456, 0.406], np.float32)
 STD = np.array([0.229, 0.224, 0.225], np.float32)
@@ -84,16 +86,41 @@ def model_input(rgb: np.ndarray, long_side_px: int | None) -> np.ndarray:
     return resize_image(rgb, int(round(w * f)), int(round(h * f)))
 
 
+OUTPUT_STRIDE_PX = 4
+"""SegFormer's logits come on a grid of this many input pixels; bilinear upsampling spreads a
+bead's edge over about one such cell."""
+GRID_PX = 32
+"""The encoder's coarsest cell: its stages halve the grid after a stride-4 start, and the decoder
+resizes every stage to the first one's size. On a side that is no multiple of this the halvings
+round up and that resize stretches the coarse stages' features by up to half a cell across the
+image (4 px at the bottom of a 960x540 input, 14 px at 1600x900); training crops are multiples."""
+
+
+def padded_to_grid(img: np.ndarray) -> np.ndarray:
+    """img extended at its bottom and right, mirrored, to the next multiple of GRID_PX a side."""
+    h, w = img.shape[:2]
+    bottom, right = -h % GRID_PX, -w % GRID_PX
+    if not (bottom or right):
+        return img
+    return cv2.copyMakeBorder(img, 0, bottom, 0, right, cv2.BORDER_REFLECT_101)
+
+
 @torch.no_grad()
 def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
                         long_side_px: int | None = INFERENCE_LONG_SIDE_PX, bf16: bool = False) -> np.ndarray:
     """Weld probability (H, W) float32 at the image's resolution; the model sees the image with its
-    longer side resized to long_side_px (None: as it is), in bfloat16 autocast if asked."""
+    longer side resized to long_side_px (None: as it is), padded to its grid (padded_to_grid), in
+    bfloat16 autocast if asked."""
     h, w = rgb.shape[:2]
     img = model_input(rgb, long_side_px)
+    seen = padded_to_grid(img)
     with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-        logits = model(pixel_values=to_tensor(img).to(device)).logits
-    up = F.interpolate(logits.float(), size=(h, w), mode="bilinear", align_corners=False)
+        logits = model(pixel_values=to_tensor(seen).to(device)).logits
+    # to the padded input's pixels (four exactly), cropped to the image, then to its resolution
+    up = F.interpolate(logits.float(), size=seen.shape[:2], mode="bilinear", align_corners=False)
+    up = up[:, :, :img.shape[0], :img.shape[1]]
+    if img.shape[:2] != (h, w):
+        up = F.interpolate(up, size=(h, w), mode="bilinear", align_corners=False)
     return torch.softmax(up, dim=1)[0, 1].cpu().numpy()
 
 
@@ -101,12 +128,18 @@ def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray
 class Inference:
     """How the model is run on an image: the weld probability is the mean of one pass per longer
     side in long_sides_px (None: the image as it is), each also on the image mirrored left-right
-    when hflip is set; weld where that mean exceeds threshold. The default is one pass at the
-    trained scale; FOUR_PASS is the more accurate, slower plan."""
+    when hflip is set, its edges then refined on the image (edge_refined) unless
+    guided_radius_px is None; weld where it exceeds threshold. The default is one refined pass at
+    the trained scale; FOUR_PASS is the more accurate, slower plan."""
 
     long_sides_px: tuple[int | None, ...] = (INFERENCE_LONG_SIDE_PX,)
     hflip: bool = False
     threshold: float = 0.5
+    guided_radius_px: int | None = OUTPUT_STRIDE_PX
+    """Window radius of the guided filter, in pixels of the coarsest pass's input (None: no filter)."""
+    guided_eps: float = 1e-3
+    """The guided filter's regularization, in squared colour units (RGB in [0, 1]): the smaller,
+    the more closely the probability's edges follow faint colour edges."""
 
     def __post_init__(self) -> None:
         if not self.long_sides_px:
@@ -116,6 +149,10 @@ class Inference:
             raise ValueError(f"Inference.long_sides_px {small}: a pass needs at least {MIN_SIDE_PX} px a side")
         if not 0.0 < self.threshold < 1.0:
             raise ValueError(f"Inference.threshold {self.threshold} must lie strictly between 0 and 1")
+        if self.guided_radius_px is not None and self.guided_radius_px < 1:
+            raise ValueError(f"Inference.guided_radius_px {self.guided_radius_px} must be at least 1 (or None: no filter)")
+        if not self.guided_eps > 0.0:
+            raise ValueError(f"Inference.guided_eps {self.guided_eps} must be positive")
 
     @property
     def passes(self) -> tuple[tuple[int | None, bool], ...]:
@@ -128,32 +165,54 @@ class Inference:
         return len(self.passes)
 
 
-FOUR_PASS = Inference(long_sides_px=(INFERENCE_LONG_SIDE_PX, 2 * INFERENCE_LONG_SIDE_PX), hflip=True, threshold=0.4)
-"""The trained scale and twice it, each also mirrored. SegFormer predicts on a quarter-resolution
-grid, so at 960 px a 12 px bead spans three cells and its edges are interpolated; the pass at
-1920 px places them on a grid twice as fine, while the pass at 960 px sees the part around the
-bead that tells a fillet from the plate edge beside it. The mean is less peaked than one pass,
-so its threshold (chosen on the 120 validation images) is lower. Pooled IoU / F1 with the
-stage-8 weights on the 200 held-out test images: one pass at 960 px 0.868 / 0.929, at 1920 px
-0.833 / 0.909; the mean of both 0.884 / 0.938 at 0.4; with both also mirrored 0.888 / 0.941 at
-0.4 (0.878 at 0.5), for about sixteen times the time of one pass at 960 px (6.8 s against 0.43 s
-for a 960x540 image in bfloat16 on 2 cores with AMX, benchmarks/segment_bench.py). On test_unseen,
-whose farther cameras see narrower beads, one pass at 1920 px scores 0.737 against 0.569 at
-960 px and FOUR_PASS 0.675: the scale at which the bead is seen matters most there. On the
-default episode's capture (48 views at 1920x1080) FOUR_PASS scored IoU 0.925 against 0.903, but
-the hybrid seam was 0.38 mm against 0.36 (the localizer's thresholds suit single-pass maps)."""
+FOUR_PASS = Inference(long_sides_px=(INFERENCE_LONG_SIDE_PX, 2 * INFERENCE_LONG_SIDE_PX), hflip=True, threshold=0.45)
+"""The trained scale and twice it, each also mirrored, refined at 960 px. SegFormer predicts on a
+quarter-resolution grid, so at 960 px a 12 px bead spans three cells; the pass at 1920 px places
+its edges on a grid twice as fine, while the pass at 960 px sees the part around the bead that
+tells a fillet from the plate edge beside it. The mean is less peaked than one pass, so its
+threshold (the best of 0.4, 0.45, 0.5 and 0.55 on the 120 validation images) is lower. Pooled
+IoU / F1 with the stage-8 weights on the 200 held-out test images: the default plan (one refined
+pass at 960 px) 0.899 / 0.947, FOUR_PASS 0.902 / 0.949 (unrefined 0.870 / 0.931 and 0.890 / 0.942),
+for about ten times the time (benchmarks/segment_bench.py). On test_unseen, whose farther
+cameras see narrower beads, the default scores 0.619, FOUR_PASS 0.698 and one refined pass at
+1920 px 0.765: the scale at which the bead is seen matters most there."""
+
+
+def edge_refined(rgb: np.ndarray, probability: np.ndarray, long_side_px: int | None, radius_px: int,
+                 eps: float) -> np.ndarray:
+    """probability (H, W) with its edges drawn onto the image's colour edges: a guided filter
+    (kornia's guided_blur, He et al.) with rgb as the guide, at the resolution of a pass at
+    long_side_px, clipped to [0, 1]. The model's edges are spread over a cell of its output grid
+    (OUTPUT_STRIDE_PX input px) by the upsampling, so a window of about one cell is what the
+    filter needs; on the 120 validation images it raised one pass at 960 px from IoU 0.889 to
+    0.917 (radius 4 px, eps 1e-3; radius 3: 0.915, 5: 0.918), for 0.16 s a 960x540 image."""
+    h, w = rgb.shape[:2]
+    guide = model_input(rgb, long_side_px)
+    size = guide.shape[:2]
+    seen = probability if size == (h, w) else resize_image(probability, size[1], size[0])
+    refined = guided_blur(torch.from_numpy(guide).permute(2, 0, 1)[None].float() / 255.0,
+                          torch.from_numpy(np.ascontiguousarray(seen, np.float32))[None, None],
+                          2 * radius_px + 1, eps)[0, 0].numpy()
+    if size != (h, w):
+        refined = resize_image(refined, w, h)
+    return np.clip(refined, 0.0, 1.0)
 
 
 def predict_mean_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
                              inference: Inference, bf16: bool = False) -> np.ndarray:
-    """Weld probability (H, W) float32 at the image's resolution, the mean over inference's passes."""
+    """Weld probability (H, W) float32 at the image's resolution: the mean over inference's
+    passes, refined at the coarsest pass's resolution where the plan says so."""
     total = np.zeros(rgb.shape[:2], np.float32)
     for long_side, mirrored in inference.passes:
         if mirrored:
             total += predict_probability(model, np.ascontiguousarray(rgb[:, ::-1]), device, long_side, bf16)[:, ::-1]
         else:
             total += predict_probability(model, rgb, device, long_side, bf16)
-    return total / inference.n_passes
+    mean = total / inference.n_passes
+    if inference.guided_radius_px is None:
+        return mean
+    coarsest = min(inference.long_sides_px, key=lambda side: side or max(rgb.shape[:2]))
+    return edge_refined(rgb, mean, coarsest, inference.guided_radius_px, inference.guided_eps)
 
 
 def save_checkpoint(model: SegformerForSemanticSegmentation, path: Path, card: dict) -> None:

@@ -12,8 +12,9 @@ import torch
 from weldmap.errors import InputFileError
 from weldmap.segdata import list_split, read_image, read_mask
 from weldmap.mask_scores import MaskScores
-from weldmap.segmodel import (Inference, build_model, load_checkpoint, predict_mean_probability,
-                              predict_probability, resize_image, resize_mask, save_checkpoint, to_tensor)
+from weldmap.segmodel import (GRID_PX, Inference, build_model, edge_refined, load_checkpoint, padded_to_grid,
+                              predict_mean_probability, predict_probability, resize_image, resize_mask,
+                              save_checkpoint, to_tensor)
 from weldmap.train import TrainConfig, train, weighted_loss
 
 
@@ -99,9 +100,9 @@ def test_the_stage_probability_is_the_mean_of_its_passes():
     model = build_model().eval()
     cpu = torch.device("cpu")
     rgb = np.random.default_rng(1).integers(0, 255, (120, 200, 3), dtype=np.uint8)
-    one = Inference(long_sides_px=(128,), hflip=False)
+    one = Inference(long_sides_px=(128,), hflip=False, guided_radius_px=None)
     assert np.array_equal(predict_mean_probability(model, rgb, cpu, one), predict_probability(model, rgb, cpu, 128))
-    two = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(128, None), hflip=False))
+    two = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(128, None), guided_radius_px=None))
     expected = (predict_probability(model, rgb, cpu, 128) + predict_probability(model, rgb, cpu, None)) / 2
     np.testing.assert_allclose(two, expected, atol=1e-6)
     assert two.shape == (120, 200) and not np.allclose(two, predict_probability(model, rgb, cpu, 128), atol=1e-3)
@@ -122,8 +123,56 @@ def test_mirrored_passes_make_the_probability_map_mirror_the_image():
                            predict_mean_probability(model, rgb, cpu, plain)[:, ::-1], atol=1e-3)
 
 
+def test_the_guided_filter_moves_a_spread_edge_onto_the_image_edge():
+    # a 12 px bright bead on mottled steel, and a probability as the model's upsampled grid gives
+    # it: spread over a cell either side and 2 px off, as the coarse stages' features can be
+    rng = np.random.default_rng(4)
+    h, w = 96, 160
+    bead = np.zeros((h, w), bool)
+    bead[40:52] = True
+    grey = np.where(bead, 190.0, 90.0) + cv2.GaussianBlur(rng.normal(0, 12, (h, w)), (0, 0), 1.5)
+    rgb = np.clip(grey, 0, 255).astype(np.uint8)[..., None].repeat(3, axis=2)
+    spread = cv2.blur(np.roll(bead, 2, axis=0).astype(np.float32), (9, 9))
+    refined = edge_refined(rgb, spread, None, radius_px=4, eps=1e-3)
+    before, after = MaskScores().add(spread > 0.5, bead), MaskScores().add(refined > 0.5, bead)
+    assert before.iou < 0.75 and after.iou > 0.95, (before, after)
+    assert refined.min() >= 0.0 and refined.max() <= 1.0
+    # where the image has no edge the filter smooths: nothing is drawn from a flat probability
+    flat = edge_refined(rgb, np.full((h, w), 0.3, np.float32), None, radius_px=4, eps=1e-3)
+    np.testing.assert_allclose(flat, 0.3, atol=1e-4)
+
+
+def test_the_filter_runs_at_the_coarsest_pass_and_returns_the_image_size():
+    torch.manual_seed(0)
+    model = build_model().eval()
+    rgb = np.random.default_rng(5).integers(0, 255, (120, 200, 3), dtype=np.uint8)
+    cpu = torch.device("cpu")
+    plan = Inference(long_sides_px=(100, None))
+    raw = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(100, None), guided_radius_px=None))
+    expected = edge_refined(rgb, raw, 100, plan.guided_radius_px, plan.guided_eps)
+    np.testing.assert_allclose(predict_mean_probability(model, rgb, cpu, plan), expected, atol=1e-6)
+    assert expected.shape == (120, 200) and not np.allclose(expected, raw, atol=1e-3)
+
+
+def test_the_model_sees_every_image_padded_to_its_grid():
+    rgb = np.random.default_rng(6).integers(0, 255, (540, 950, 3), dtype=np.uint8)
+    padded = padded_to_grid(rgb)
+    assert padded.shape == (544, 960, 3) and all(side % GRID_PX == 0 for side in padded.shape[:2])
+    assert np.array_equal(padded[:540, :950], rgb)
+    assert np.array_equal(padded[540:544, :950], rgb[538:534:-1])  # mirrored about the last row
+    assert padded_to_grid(padded) is padded
+    # the probabilities of the image are those of its padded input, cropped
+    torch.manual_seed(0)
+    model = build_model().eval()
+    small = np.ascontiguousarray(rgb[:100, :150])
+    cpu = torch.device("cpu")
+    whole = predict_probability(model, padded_to_grid(small), cpu, None)
+    np.testing.assert_allclose(predict_probability(model, small, cpu, None), whole[:100, :150], atol=1e-5)
+
+
 @pytest.mark.parametrize("kwargs, message", [({"long_sides_px": ()}, "empty"), ({"long_sides_px": (960, 16)}, "16"),
-                                             ({"threshold": 1.0}, "threshold")])
+                                             ({"threshold": 1.0}, "threshold"), ({"guided_radius_px": 0}, "radius"),
+                                             ({"guided_eps": 0.0}, "eps")])
 def test_an_impossible_inference_plan_is_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Inference(**kwargs)
@@ -264,7 +313,9 @@ def test_segment_command_runs_and_records_the_four_pass_plan(tmp_path):
                  "--four-pass"]) == 0
     report = json.loads((tmp_path / "run" / "masks" / "segment.json").read_text())
     assert report["options"]["inference"] == {"long_sides_px": list(FOUR_PASS.long_sides_px), "hflip": True,
-                                              "threshold": FOUR_PASS.threshold}
+                                              "threshold": FOUR_PASS.threshold,
+                                              "guided_radius_px": FOUR_PASS.guided_radius_px,
+                                              "guided_eps": FOUR_PASS.guided_eps}
     assert cv2.imread(str(tmp_path / "run" / "masks" / "view_000_prob.png"), cv2.IMREAD_UNCHANGED).shape == (108, 192)
 
 
