@@ -61,7 +61,7 @@ def raw_segmentation_s(run: Path) -> float:
     import torch
 
     from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
-    from weldmap.segmodel import load_checkpoint, model_input, padded_to_grid, to_tensor, use_bf16
+    from weldmap.segmodel import load_checkpoint, pass_input, to_tensor, use_bf16
 
     model = load_checkpoint(SHIPPED_WEIGHTS).eval()
     options = SegmentOptions()
@@ -70,7 +70,7 @@ def raw_segmentation_s(run: Path) -> float:
     for path in sorted((run / "capture" / "images").iterdir()):
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
         for long_side, mirrored in options.inference.passes:  # the forwards of the stage's passes
-            x = to_tensor(padded_to_grid(model_input(np.ascontiguousarray(rgb[:, ::-1]) if mirrored else rgb, long_side)))
+            x = to_tensor(pass_input(rgb, long_side, mirrored))
             started = time.perf_counter()
             with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
                 model(pixel_values=x)

@@ -13,8 +13,8 @@ import time
 import numpy as np
 import torch
 
-from weldmap.segmodel import (FOUR_PASS, Inference, bf16_supported, build_model, model_input,
-                              padded_to_grid, predict_mean_probability, to_tensor)
+from weldmap.segmodel import (FOUR_PASS, Inference, bf16_supported, build_model, pass_input,
+                              predict_mean_probability, to_tensor)
 from weldmap.train import TrainConfig, weighted_loss
 
 
@@ -38,7 +38,7 @@ def main() -> None:
         rgb = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
         for name, inference in (("stage", Inference()), ("four-pass", FOUR_PASS)):
             # the raw forwards on the stage's own inputs, as many as it makes
-            inputs = [to_tensor(padded_to_grid(model_input(np.ascontiguousarray(rgb[:, ::-1]) if mirrored else rgb, side)))
+            inputs = [to_tensor(pass_input(rgb, side, mirrored))
                       for side, mirrored in inference.passes]
             with torch.no_grad():
                 raw = per_call(lambda: [model(pixel_values=x) for x in inputs], 2)

@@ -13,7 +13,7 @@ from weldmap.errors import InputFileError
 from weldmap.segdata import list_split, read_image, read_mask
 from weldmap.mask_scores import MaskScores
 from weldmap.segmodel import (GRID_PX, Inference, build_model, edge_refined, load_checkpoint, padded_to_grid,
-                              predict_mean_probability, predict_probability, resize_image, resize_mask,
+                              pass_input, predict_mean_probability, predict_probability, resize_image, resize_mask,
                               save_checkpoint, to_tensor)
 from weldmap.train import TrainConfig, train, weighted_loss
 
@@ -161,6 +161,7 @@ def test_the_model_sees_every_image_padded_to_its_grid():
     assert np.array_equal(padded[:540, :950], rgb)
     assert np.array_equal(padded[540:544, :950], rgb[538:534:-1])  # mirrored about the last row
     assert padded_to_grid(padded) is padded
+    assert np.array_equal(pass_input(rgb, None, mirrored=True), padded_to_grid(np.ascontiguousarray(rgb[:, ::-1])))
     # the probabilities of the image are those of its padded input, cropped
     torch.manual_seed(0)
     model = build_model().eval()
