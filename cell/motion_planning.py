@@ -18,12 +18,19 @@ from cell.reachability import ReachChecker
 from cell.trajectory import JointLimits, JointTrajectory, plan_motion
 
 
+CHECKS_PER_SEARCH = 60_000
+"""About 30 s of search on 2 CPU cores (a 2 GHz Xeon): a check of the UR5e with its tools against
+the cell costs 0.44 ms in the tube scene and 0.72 ms in the T-joint's (random configurations)."""
+
+
 @dataclass(frozen=True)
 class MotionPlanningOptions:
     clearance_m: float = 0.005
     """Smallest distance from the arm and tools to the cell along the motion."""
-    time_limit_s: float = 30.0
-    """Search time of RRT-Connect per attempt (the pieces are then shortened and verified)."""
+    max_checks: int = CHECKS_PER_SEARCH
+    """State-validity checks RRT-Connect may make per attempt before it gives up (the pieces are
+    then shortened and verified). A budget in checks, not seconds, so that a search explores the
+    same tree on a loaded machine as on an idle one, and an episode plans the same motions."""
     step_rad: float = 0.02
     """Joint-space step at which the final pieces are verified."""
     search_step_rad: float = 0.05
@@ -44,7 +51,7 @@ _seeded: list[int] = []
 
 
 class NoClearPath(CellError):
-    """No collision-free motion was found within the time limit."""
+    """No collision-free motion was found within the search budget."""
 
 
 def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, options: MotionPlanningOptions,
@@ -70,8 +77,14 @@ def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, options:
     # the search keeps a margin above the clearance so that its pieces pass the finer check, but
     # never more than the ends have: RRT-Connect drops an end it finds invalid and searches nothing
     needed = min(options.clearance_m + options.search_margin_m, 0.5 * (options.clearance_m + ends_m))
-    # a Python bool: the bindings reject numpy's
-    setup.setStateValidityChecker(lambda s: bool(checker.clearance(np.array([s[j] for j in range(dof)]))[0] > needed))
+    checks = [0]
+
+    def valid(state) -> bool:
+        checks[0] += 1
+        # a Python bool: the bindings reject numpy's
+        return bool(checker.clearance(np.array([state[j] for j in range(dof)]))[0] > needed)
+
+    setup.setStateValidityChecker(valid)
     info = setup.getSpaceInformation()
     info.setStateValidityCheckingResolution(options.search_step_rad / space.getMaximumExtent())
     start, goal = space.allocState(), space.allocState()
@@ -81,7 +94,7 @@ def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, options:
     planner = og.RRTConnect(info)
     planner.setRange(options.range_rad)
     setup.setPlanner(planner)
-    solved = setup.solve(options.time_limit_s)
+    solved = setup.solve(ob.PlannerTerminationCondition(lambda: checks[0] >= options.max_checks))
     if not solved or not setup.haveExactSolutionPath():
         return None
     setup.simplifySolution()
@@ -105,7 +118,7 @@ def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
     for searches in range(1, options.attempts + 1):
         waypoints = _ompl_path(checker, q_a, q_b, options, ends_m)
         if waypoints is None:
-            # a search that finds nothing in its time is not repeated: on the ci episode's scan
+            # a search that finds nothing within its budget is not repeated: on the ci episode's scan
             # the 16 repeats of its 8 such searches found nothing either, at 30 s each
             break
         clearances = [checker.path_clearance(a, b, options.step_rad) for a, b in zip(waypoints[:-1], waypoints[1:])]
@@ -114,7 +127,7 @@ def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
             return waypoints
         worst = f"; the last found passed {distance * 1000:.1f} mm from the cell ({pair}) between its checks"
     raise NoClearPath(f"no motion keeping {options.clearance_m * 1000:.0f} mm from the cell found in "
-                      f"{searches} search{'es' if searches > 1 else ''} of {options.time_limit_s:.0f} s{worst}")
+                      f"{searches} search{'es' if searches > 1 else ''} of {options.max_checks} checks{worst}")
 
 
 def timed_motion(waypoints: np.ndarray, limits: JointLimits) -> JointTrajectory:

@@ -255,7 +255,7 @@ def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits:
         try:
             # one short search per leg: the legs mostly run straight, and a failed way over
             # must not cost much before the direct search
-            quick = replace(planning, attempts=1, time_limit_s=10.0)
+            quick = replace(planning, attempts=1, max_checks=planning.max_checks // 3)
             legs = [plan_clear_path(checker, a, b, quick) for a, b in ((q_a, up_a), (up_a, up_b), (up_b, q_b))]
             return timed_motion(np.concatenate([legs[0], legs[1][1:], legs[2][1:]]), limits)
         except NoClearPath:

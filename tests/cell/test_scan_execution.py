@@ -72,9 +72,29 @@ class SplitChecker(WallChecker):
 
 
 def test_a_search_that_finds_nothing_fails_at_once_instead_of_being_repeated():
-    options = MotionPlanningOptions(clearance_m=0.02, time_limit_s=0.5, attempts=3)
+    options = MotionPlanningOptions(clearance_m=0.02, max_checks=2000, attempts=3)
     with pytest.raises(NoClearPath, match="found in 1 search of"):
         plan_clear_path(SplitChecker(), np.array([-0.5, 0.0]), np.array([0.5, 0.0]), options)
+
+
+class CountingSplitChecker(SplitChecker):
+    def __init__(self) -> None:
+        self.checks = 0
+
+    def clearance(self, q: np.ndarray) -> tuple[float, str]:
+        self.checks += 1
+        return super().clearance(q)
+
+
+@pytest.mark.parametrize("budget", [500, 4000])
+def test_a_search_that_finds_nothing_stops_at_its_budget_of_checks(budget):
+    checker = CountingSplitChecker()
+    a, b = np.array([-0.5, 0.0]), np.array([0.5, 0.0])
+    before = 2 + int(np.ceil(1.0 / 0.02)) + 1  # the ends, then the straight line at step_rad
+    with pytest.raises(NoClearPath, match=f"1 search of {budget} checks"):
+        plan_clear_path(checker, a, b, MotionPlanningOptions(clearance_m=0.02, max_checks=budget))
+    # RRT-Connect asks for its termination between its extensions, each a handful of checks
+    assert budget <= checker.checks - before <= budget + 50
 
 
 def _joints(n_poses: int) -> np.ndarray:
