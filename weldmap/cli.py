@@ -81,8 +81,9 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
 
 
 def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, steps_per_epoch: int | None = None,
-          learning_rate: float = 6e-4, init: Path | None = None, pretrained_encoder: str | None = None,
-          seed: int = 0, no_resume: bool = False) -> None:
+          learning_rate: float = 6e-4, crop_hw: tuple[int, int] | None = None,
+          scale_range: tuple[float, float] | None = None, init: Path | None = None,
+          pretrained_encoder: str | None = None, seed: int = 0, no_resume: bool = False) -> None:
     """Train the weld segmenter (SegFormer-B0) on a dataset folder; checkpoints in OUT.
 
     Args:
@@ -92,6 +93,9 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, steps_pe
         batch_size: images per step.
         steps_per_epoch: at most this many steps an epoch (default: one pass over train/).
         learning_rate: peak AdamW rate (after the warm-up, before the cosine decay).
+        crop_hw: training crop, height and width in px, multiples of 32 (default: TrainConfig's 288 512).
+        scale_range: smallest and largest random rescale of an image before it is cropped
+            (default: TrainConfig's 0.6 1.5).
         init: start from these weights, e.g. the shipped model, to fine-tune on real photos.
         pretrained_encoder: start from a pretrained encoder by name (cached or online).
         seed: seeds initialisation, order and augmentation.
@@ -101,9 +105,10 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, steps_pe
     from weldmap.train import TrainConfig
     from weldmap.train import train as run_training
 
+    augmentation = {k: v for k, v in (("crop_hw", crop_hw), ("scale_range", scale_range)) if v is not None}
     config = TrainConfig(data=data, out=out, epochs=epochs, batch_size=batch_size,
                          max_steps_per_epoch=steps_per_epoch, learning_rate=learning_rate, init=init,
-                         pretrained_encoder=pretrained_encoder, seed=seed, resume=not no_resume)
+                         pretrained_encoder=pretrained_encoder, seed=seed, resume=not no_resume, **augmentation)
     with StageProgress() as progress:
         log = run_training(config, progress=progress.update)
     for entry in log["epochs"]:

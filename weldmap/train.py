@@ -16,7 +16,7 @@ from safetensors.torch import load_file, save_file
 
 from weldmap.mask_scores import MaskScores
 from weldmap.segdata import Sample, list_split, read_image, read_mask
-from weldmap.segmodel import (Inference, build_model, load_checkpoint, predict_mean_probability,
+from weldmap.segmodel import (GRID_PX, Inference, build_model, load_checkpoint, predict_mean_probability,
                               resize_image, resize_mask, save_checkpoint, to_tensor, use_bf16)
 
 
@@ -64,6 +64,17 @@ class TrainConfig:
     max_steps_per_epoch: int | None = None
     device: str = "auto"
     """'auto' picks CUDA when present, else the CPU."""
+
+    def __post_init__(self) -> None:
+        ch, cw = self.crop_hw
+        if min(ch, cw) < GRID_PX or ch % GRID_PX or cw % GRID_PX:
+            # inference pads to this grid (padded_to_grid); an off-grid crop shifts the coarse features
+            raise ValueError(f"TrainConfig.crop_hw {self.crop_hw}: both sides must be positive multiples of "
+                             f"{GRID_PX} px")
+        lo, hi = self.scale_range
+        if not 0.0 < lo <= hi:
+            raise ValueError(f"TrainConfig.scale_range {self.scale_range} must be (smallest, largest) with "
+                             "0 < smallest <= largest")
 
 
 def _augment(rgb: np.ndarray, mask: np.ndarray, config: TrainConfig, rng: np.random.Generator

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import cv2
@@ -271,6 +272,21 @@ def test_train_command_writes_checkpoints_and_reports_iou(tmp_path, capsys):
     assert main(["train", "--data", str(data), "--out", str(tmp_path / "run"), "--epochs", "1"]) == 0
     assert "val IoU" in capsys.readouterr().out
     assert (tmp_path / "run" / "best.safetensors").is_file() and (tmp_path / "run" / "best.json").is_file()
+    # the augmentation's crop and scale are options too, recorded with the run
+    assert main(["train", "--data", str(data), "--out", str(tmp_path / "small"), "--epochs", "1",
+                 "--crop-hw", "128", "224", "--scale-range", "0.3", "0.5"]) == 0
+    recorded = json.loads((tmp_path / "small" / "train_config.json").read_text())
+    assert recorded["crop_hw"] == [128, 224] and recorded["scale_range"] == [0.3, 0.5]
+    assert json.loads((tmp_path / "run" / "train_config.json").read_text())["crop_hw"] == [288, 512]
+
+
+@pytest.mark.parametrize("kwargs, message", [({"crop_hw": (100, 160)}, "multiples of 32"),
+                                             ({"crop_hw": (0, 160)}, "multiples of 32"),
+                                             ({"scale_range": (1.5, 0.6)}, "smallest <= largest"),
+                                             ({"scale_range": (0.0, 1.0)}, "smallest <= largest")])
+def test_an_impossible_augmentation_is_refused(tmp_path, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        TrainConfig(data=tmp_path, out=tmp_path / "run", **kwargs)
 
 
 def _fake_capture(root: Path, n: int = 2) -> Path:
