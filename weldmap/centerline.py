@@ -24,8 +24,11 @@ class CenterlineOptions:
     max_deviation_px: float = 2.5  # slice centres further than this from a piece's axis split it
     min_piece_length_px: float = 12.0
     threshold: float = 0.5
-    low_threshold: float = 0.3
-    """Pixels above this that connect to pixels above ``threshold`` are weld too (see weld_mask)."""
+    low_threshold: float = 0.4
+    """Pixels above this that connect to pixels above ``threshold`` are weld too (see weld_mask).
+    On the segmenter's edge-refined maps (weldmap.segmodel.edge_refined) 0.4 rather than 0.3:
+    the ci episode's hybrid seam 0.46 mm rather than 0.51 (max 1.75 rather than 2.26 mm,
+    precision 1.000 rather than 0.995), the reconstruction and masks reused; 0.35 gave 0.51."""
     min_elongation: float = 3.0
     """Components shorter than this many widths are blobs, not beads."""
     min_mean_probability: float = 0.75

@@ -105,16 +105,17 @@ def test_a_fading_bead_is_followed_as_long_as_it_joins_a_confident_stretch():
     """Hysteresis: a bead whose probability fades (as where it is seen at grazing incidence) is
     weld down to the low threshold; a faint region with no confident pixel stays background."""
     x = np.arange(400)
-    fade = np.clip(0.9 - 0.8 * (x - 220.5) / 100, 0.1, 0.9)  # above 0.5 up to x = 270, 0.3 up to 295
+    fade = np.clip(0.9 - 0.8 * (x - 220.5) / 100, 0.1, 0.9)  # above 0.5 up to x = 270, 0.4 up to 282, 0.3 up to 295
     prob = _band(np.array([[40.0, 150.0], [360.0, 150.0]]), 9) * fade[None, :]
     prob[40:50, 50:150] = 0.45  # faint and on its own
     mask = weld_mask(prob, 0.5, 0.3)
     assert np.flatnonzero(mask[150]).max() == 295 and not mask[40:50].any()
     assert np.array_equal(weld_mask(prob, 0.5, 0.5), prob > 0.5)
+    assert CenterlineOptions().low_threshold == 0.4
     followed = extract_centerlines(prob)
     cut = extract_centerlines(prob, CenterlineOptions(low_threshold=0.5))
     assert len(followed) == len(cut) == 1
-    assert followed[0].points_px[:, 0].max() == pytest.approx(295, abs=1.0)
+    assert followed[0].points_px[:, 0].max() == pytest.approx(282, abs=1.0)
     assert cut[0].points_px[:, 0].max() == pytest.approx(270, abs=1.0)
 
 
