@@ -1,5 +1,5 @@
 """Segmenter throughput on this machine: inference images/s at capture resolutions as the segment
-stage runs it (one pass at 960 px by default, and weldmap.segmodel.FOUR_PASS; bfloat16 where
+stage runs it (a pass at 960 px and its mirror by default, and weldmap.segmodel.FOUR_PASS; bfloat16 where
 fast), each against the raw SegFormer forwards of the same passes, and training steps/s in
 float32 and bfloat16.
 

@@ -60,7 +60,8 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
         segmenter: model (the learned SegFormer) or oracle (the simulation's true masks, for error budgets).
         weights: checkpoint (default: the shipped weights).
         four_pass: the mean of four passes of the model (960 and 1920 px, each also mirrored) instead
-            of one at 960 px: better masks at about ten times the time (see weldmap/segmodel.py).
+            of two at 960 px: better masks on narrow beads at about five times the time (see
+            weldmap/segmodel.py).
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_segmentation

@@ -137,11 +137,14 @@ class Inference:
     """How the model is run on an image: the weld probability is the mean of one pass per longer
     side in long_sides_px (None: the image as it is), each also on the image mirrored left-right
     when hflip is set, its edges then refined on the image (edge_refined) unless
-    guided_radius_px is None; weld where it exceeds threshold. The default is one refined pass at
-    the trained scale; FOUR_PASS is the more accurate, slower plan."""
+    guided_radius_px is None; weld where it exceeds threshold. The default is the trained scale
+    and its mirror, refined: the mirrored pass sees a fillet and the plate edge beside it from the
+    other side, and their mean raised the stage-9 weights on the 120 validation images from IoU
+    0.9185 to 0.9220 (threshold 0.5; 0.45: 0.9200), for twice the model's time. FOUR_PASS is the
+    slower plan that also looks at twice the scale."""
 
     long_sides_px: tuple[int | None, ...] = (INFERENCE_LONG_SIDE_PX,)
-    hflip: bool = False
+    hflip: bool = True
     threshold: float = 0.5
     guided_radius_px: int | None = OUTPUT_STRIDE_PX
     """Window radius of the guided filter, in pixels of the coarsest pass's input (None: no filter)."""
@@ -180,11 +183,13 @@ quarter-resolution grid, so at 960 px a 12 px bead spans three cells; the pass a
 its edges on a grid twice as fine, while the pass at 960 px sees the part around the bead that
 tells a fillet from the plate edge beside it. The mean is less peaked than one pass, so its
 threshold (the best of 0.4, 0.45, 0.5 and 0.55 on the 120 validation images) is lower. Pooled
-IoU / F1 with the stage-8 weights on the 200 held-out test images: the default plan (one refined
-pass at 960 px) 0.899 / 0.947, FOUR_PASS 0.902 / 0.949 (unrefined 0.870 / 0.931 and 0.890 / 0.942),
-for about ten times the time (benchmarks/segment_bench.py). On test_unseen, whose farther
-cameras see narrower beads, the default scores 0.619, FOUR_PASS 0.698 and one refined pass at
-1920 px 0.765: the scale at which the bead is seen matters most there."""
+IoU / F1 with the stage-8 weights on the 200 held-out test images: one refined pass at 960 px
+0.899 / 0.947, FOUR_PASS 0.902 / 0.949 (unrefined 0.870 / 0.931 and 0.890 / 0.942), for about
+five times the default's time (benchmarks/segment_bench.py). On test_unseen, whose farther
+cameras see narrower beads, one pass at 960 px scores 0.619, FOUR_PASS 0.698 and one refined
+pass at 1920 px 0.765: the scale at which the bead is seen matters most there. The stage-9
+weights with the default plan: 0.904 / 0.9496 on test, 0.612 on test_unseen (the card has the
+figures)."""
 
 
 def edge_refined(rgb: np.ndarray, probability: np.ndarray, long_side_px: int | None, radius_px: int,

@@ -103,7 +103,8 @@ def test_the_stage_probability_is_the_mean_of_its_passes():
     rgb = np.random.default_rng(1).integers(0, 255, (120, 200, 3), dtype=np.uint8)
     one = Inference(long_sides_px=(128,), hflip=False, guided_radius_px=None)
     assert np.array_equal(predict_mean_probability(model, rgb, cpu, one), predict_probability(model, rgb, cpu, 128))
-    two = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(128, None), guided_radius_px=None))
+    two = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(128, None), hflip=False,
+                                                                    guided_radius_px=None))
     expected = (predict_probability(model, rgb, cpu, 128) + predict_probability(model, rgb, cpu, None)) / 2
     np.testing.assert_allclose(two, expected, atol=1e-6)
     assert two.shape == (120, 200) and not np.allclose(two, predict_probability(model, rgb, cpu, 128), atol=1e-3)
@@ -119,7 +120,7 @@ def test_mirrored_passes_make_the_probability_map_mirror_the_image():
         np.testing.assert_allclose(predict_mean_probability(model, mirrored, cpu, inference),
                                    predict_mean_probability(model, rgb, cpu, inference)[:, ::-1], atol=1e-6)
     # a single pass of a random model is not symmetric, so the property above is the mirrored pass's doing
-    plain = Inference(long_sides_px=(None,))
+    plain = Inference(long_sides_px=(None,), hflip=False)
     assert not np.allclose(predict_mean_probability(model, mirrored, cpu, plain),
                            predict_mean_probability(model, rgb, cpu, plain)[:, ::-1], atol=1e-3)
 
@@ -148,8 +149,9 @@ def test_the_filter_runs_at_the_coarsest_pass_and_returns_the_image_size():
     model = build_model().eval()
     rgb = np.random.default_rng(5).integers(0, 255, (120, 200, 3), dtype=np.uint8)
     cpu = torch.device("cpu")
-    plan = Inference(long_sides_px=(100, None))
-    raw = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(100, None), guided_radius_px=None))
+    plan = Inference(long_sides_px=(100, None), hflip=False)
+    raw = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(100, None), hflip=False,
+                                                              guided_radius_px=None))
     expected = edge_refined(rgb, raw, 100, plan.guided_radius_px, plan.guided_eps)
     np.testing.assert_allclose(predict_mean_probability(model, rgb, cpu, plan), expected, atol=1e-6)
     assert expected.shape == (120, 200) and not np.allclose(expected, raw, atol=1e-3)
