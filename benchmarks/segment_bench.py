@@ -1,7 +1,7 @@
 """Segmenter throughput on this machine: inference images/s at capture resolutions as the segment
-stage runs it (a pass at 960 px and its mirror by default, and weldmap.segmodel.FOUR_PASS; bfloat16 where
-fast), each against the raw SegFormer forwards of the same passes, and training steps/s in
-float32 and bfloat16.
+stage runs it (a pass at 960 px and its mirror by default, and weldmap.segmodel.FOUR_PASS;
+bfloat16 where fast), each against the raw SegFormer forwards of the same passes, and training
+steps/s in float32 and bfloat16.
 
 Run: ``python benchmarks/segment_bench.py``.
 """

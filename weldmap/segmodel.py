@@ -138,9 +138,9 @@ class Inference:
     side in long_sides_px (None: the image as it is), each also on the image mirrored left-right
     when hflip is set, its edges then refined on the image (edge_refined) unless
     guided_radius_px is None; weld where it exceeds threshold. The default is the trained scale
-    and its mirror, refined: the mirrored pass sees a fillet and the plate edge beside it from the
-    other side, and their mean raised the stage-9 weights on the 120 validation images from IoU
-    0.9185 to 0.9220 (threshold 0.5; 0.45: 0.9200), for twice the model's time. FOUR_PASS is the
+    and its mirror, refined: the mirrored pass errs in places of its own, which the mean partly
+    cancels; it raised the stage-9 weights on the 120 validation images from IoU 0.9185 to
+    0.9220 (threshold 0.5; 0.45: 0.9200), for twice the model's time. FOUR_PASS is the
     slower plan that also looks at twice the scale."""
 
     long_sides_px: tuple[int | None, ...] = (INFERENCE_LONG_SIDE_PX,)
