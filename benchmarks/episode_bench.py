@@ -69,8 +69,8 @@ def raw_segmentation_s(run: Path) -> float:
     total = 0.0
     for path in sorted((run / "capture" / "images").iterdir()):
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
-        for long_side, mirrored in options.inference.passes:  # the forwards of the stage's passes
-            x = to_tensor(pass_input(rgb, long_side, mirrored))
+        for long_side, mirrored, upside_down in options.inference.passes:  # the forwards of the stage's passes
+            x = to_tensor(pass_input(rgb, long_side, mirrored, upside_down))
             started = time.perf_counter()
             with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
                 model(pixel_values=x)

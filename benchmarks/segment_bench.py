@@ -1,5 +1,5 @@
 """Segmenter throughput on this machine: inference images/s at capture resolutions as the segment
-stage runs it (a pass at 960 px and its mirror by default, and weldmap.segmodel.FOUR_PASS;
+stage runs it (a pass at 960 px in four flips by default, and weldmap.segmodel.FOUR_PASS;
 bfloat16 where fast), each against the raw SegFormer forwards of the same passes, and training
 steps/s in float32 and bfloat16.
 
@@ -38,8 +38,8 @@ def main() -> None:
         rgb = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
         for name, inference in (("stage", Inference()), ("four-pass", FOUR_PASS)):
             # the raw forwards on the stage's own inputs, as many as it makes
-            inputs = [to_tensor(pass_input(rgb, side, mirrored))
-                      for side, mirrored in inference.passes]
+            inputs = [to_tensor(pass_input(rgb, side, mirrored, upside_down))
+                      for side, mirrored, upside_down in inference.passes]
             with torch.no_grad():
                 raw = per_call(lambda: [model(pixel_values=x) for x in inputs], 2)
             for bf16 in sorted({False, fast_bf16}):

@@ -60,8 +60,8 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
         segmenter: model (the learned SegFormer) or oracle (the simulation's true masks, for error budgets).
         weights: checkpoint (default: the shipped weights).
         four_pass: the mean of four passes of the model (960 and 1920 px, each also mirrored) instead
-            of two at 960 px: better masks on narrow beads at about five times the time (see
-            weldmap/segmodel.py).
+            of four flips at 960 px: it sees narrow beads at twice the scale, but with the shipped
+            weights scores below the default on the synthetic test set (see weldmap/segmodel.py).
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_segmentation
@@ -180,7 +180,7 @@ def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["mode
         out: run folder.
         segmenter: model (the learned SegFormer) or oracle (true masks, simulated captures only).
         weights: segmentation checkpoint (default: the shipped weights).
-        four_pass: segment with the mean of four passes of the model (better masks, slower).
+        four_pass: segment with the mean of four passes at two scales (slower; see segment).
         markers: marker layout file (default: the capture's markers.json).
         overwrite: recompute what already exists.
     """

@@ -107,10 +107,19 @@ def padded_to_grid(img: np.ndarray) -> np.ndarray:
     return cv2.copyMakeBorder(img, 0, bottom, 0, right, cv2.BORDER_REFLECT_101)
 
 
-def pass_input(rgb: np.ndarray, long_side_px: int | None, mirrored: bool) -> np.ndarray:
-    """The pixels one pass of the model sees: rgb, mirrored left-right if asked, resized
-    (model_input) and padded to the grid (padded_to_grid)."""
-    return padded_to_grid(model_input(np.ascontiguousarray(rgb[:, ::-1]) if mirrored else rgb, long_side_px))
+def flipped(a: np.ndarray, left_right: bool, upside_down: bool) -> np.ndarray:
+    """a (H, W, ...) mirrored left-right and/or turned upside down, contiguous; its own inverse."""
+    if left_right:
+        a = a[:, ::-1]
+    if upside_down:
+        a = a[::-1]
+    return np.ascontiguousarray(a)
+
+
+def pass_input(rgb: np.ndarray, long_side_px: int | None, mirrored: bool, upside_down: bool = False) -> np.ndarray:
+    """The pixels one pass of the model sees: rgb, mirrored left-right and turned upside down if
+    asked (flipped), resized (model_input) and padded to the grid (padded_to_grid)."""
+    return padded_to_grid(model_input(flipped(rgb, mirrored, upside_down), long_side_px))
 
 
 @torch.no_grad()
@@ -136,15 +145,18 @@ def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray
 class Inference:
     """How the model is run on an image: the weld probability is the mean of one pass per longer
     side in long_sides_px (None: the image as it is), each also on the image mirrored left-right
-    when hflip is set, its edges then refined on the image (edge_refined) unless
-    guided_radius_px is None; weld where it exceeds threshold. The default is the trained scale
-    and its mirror, refined: the mirrored pass errs in places of its own, which the mean partly
-    cancels; it raised the stage-9 weights on the 120 validation images from IoU 0.9185 to
-    0.9220 (threshold 0.5; 0.45: 0.9200), for twice the model's time. FOUR_PASS is the
-    slower plan that also looks at twice the scale."""
+    when hflip is set, and each of those also on the image turned upside down when vflip is set,
+    its edges then refined on the image (edge_refined) unless guided_radius_px is None; weld
+    where it exceeds threshold. The default is the trained scale in the four flips that training
+    also shows the model, refined: each flipped pass errs in places of its own, which the mean
+    partly cancels. On the 120 validation images the stage-9 weights gave IoU 0.9185 with one
+    pass, 0.9220 with it and its mirror, 0.9237 with all four flips (threshold 0.5; 0.45: 0.9228,
+    0.55: 0.9180), for four times the model's time of one pass. FOUR_PASS is the plan that also
+    looks at twice the scale."""
 
     long_sides_px: tuple[int | None, ...] = (INFERENCE_LONG_SIDE_PX,)
     hflip: bool = True
+    vflip: bool = True
     threshold: float = 0.5
     guided_radius_px: int | None = OUTPUT_STRIDE_PX
     """Window radius of the guided filter, in pixels of the coarsest pass's input (None: no filter)."""
@@ -167,29 +179,32 @@ class Inference:
             raise ValueError(f"Inference.guided_eps {self.guided_eps} must be positive")
 
     @property
-    def passes(self) -> tuple[tuple[int | None, bool], ...]:
-        """(longer side px or None, mirrored) of every pass, in the order they run."""
-        flips = (False, True) if self.hflip else (False,)
-        return tuple((side, mirrored) for side in self.long_sides_px for mirrored in flips)
+    def passes(self) -> tuple[tuple[int | None, bool, bool], ...]:
+        """(longer side px or None, mirrored, upside down) of every pass, in the order they run."""
+        mirrors = (False, True) if self.hflip else (False,)
+        turns = (False, True) if self.vflip else (False,)
+        return tuple((side, mirrored, upside_down) for side in self.long_sides_px
+                     for upside_down in turns for mirrored in mirrors)
 
     @property
     def n_passes(self) -> int:
         return len(self.passes)
 
 
-FOUR_PASS = Inference(long_sides_px=(INFERENCE_LONG_SIDE_PX, 2 * INFERENCE_LONG_SIDE_PX), hflip=True, threshold=0.45)
+FOUR_PASS = Inference(long_sides_px=(INFERENCE_LONG_SIDE_PX, 2 * INFERENCE_LONG_SIDE_PX), hflip=True, vflip=False,
+                      threshold=0.45)
 """The trained scale and twice it, each also mirrored, refined at 960 px. SegFormer predicts on a
 quarter-resolution grid, so at 960 px a 12 px bead spans three cells; the pass at 1920 px places
 its edges on a grid twice as fine, while the pass at 960 px sees the part around the bead that
 tells a fillet from the plate edge beside it. The mean is less peaked than one pass, so its
 threshold (the best of 0.4, 0.45, 0.5 and 0.55 on the 120 validation images) is lower. Pooled
 IoU / F1 with the stage-8 weights on the 200 held-out test images: one refined pass at 960 px
-0.899 / 0.947, FOUR_PASS 0.902 / 0.949 (unrefined 0.870 / 0.931 and 0.890 / 0.942), for about
-five times the default's time (benchmarks/segment_bench.py). On test_unseen, whose farther
-cameras see narrower beads, one pass at 960 px scores 0.619, FOUR_PASS 0.698 and one refined
-pass at 1920 px 0.765: the scale at which the bead is seen matters most there. The stage-9
-weights with the default plan: 0.904 / 0.9496 on test, 0.612 on test_unseen (the card has the
-figures)."""
+0.899 / 0.947, FOUR_PASS 0.902 / 0.949 (unrefined 0.870 / 0.931 and 0.890 / 0.942). On
+test_unseen, whose farther cameras see narrower beads, one pass at 960 px scores 0.619,
+FOUR_PASS 0.698 and one refined pass at 1920 px 0.765: the scale at which the bead is seen
+matters most there. The stage-9 weights (the shipped ones) miss more of the bead at 1920 px, and
+FOUR_PASS falls below the default plan with them: test IoU / F1 0.900 / 0.947 against 0.908 /
+0.952 (the card has the figures; benchmarks/segment_bench.py the times)."""
 
 
 def edge_refined(rgb: np.ndarray, probability: np.ndarray, long_side_px: int | None, radius_px: int,
@@ -217,11 +232,9 @@ def predict_mean_probability(model: SegformerForSemanticSegmentation, rgb: np.nd
     """Weld probability (H, W) float32 at the image's resolution: the mean over inference's
     passes, refined at the coarsest pass's resolution where the plan says so."""
     total = np.zeros(rgb.shape[:2], np.float32)
-    for long_side, mirrored in inference.passes:
-        if mirrored:
-            total += predict_probability(model, np.ascontiguousarray(rgb[:, ::-1]), device, long_side, bf16)[:, ::-1]
-        else:
-            total += predict_probability(model, rgb, device, long_side, bf16)
+    for long_side, mirrored, upside_down in inference.passes:
+        probability = predict_probability(model, flipped(rgb, mirrored, upside_down), device, long_side, bf16)
+        total += flipped(probability, mirrored, upside_down)
     mean = total / inference.n_passes
     if inference.guided_radius_px is None:
         return mean

@@ -101,28 +101,38 @@ def test_the_stage_probability_is_the_mean_of_its_passes():
     model = build_model().eval()
     cpu = torch.device("cpu")
     rgb = np.random.default_rng(1).integers(0, 255, (120, 200, 3), dtype=np.uint8)
-    one = Inference(long_sides_px=(128,), hflip=False, guided_radius_px=None)
+    one = Inference(long_sides_px=(128,), hflip=False, vflip=False, guided_radius_px=None)
     assert np.array_equal(predict_mean_probability(model, rgb, cpu, one), predict_probability(model, rgb, cpu, 128))
     two = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(128, None), hflip=False,
-                                                                    guided_radius_px=None))
+                                                                    vflip=False, guided_radius_px=None))
     expected = (predict_probability(model, rgb, cpu, 128) + predict_probability(model, rgb, cpu, None)) / 2
     np.testing.assert_allclose(two, expected, atol=1e-6)
     assert two.shape == (120, 200) and not np.allclose(two, predict_probability(model, rgb, cpu, 128), atol=1e-3)
 
 
-def test_mirrored_passes_make_the_probability_map_mirror_the_image():
+def test_flipped_passes_make_the_probability_map_flip_with_the_image():
     torch.manual_seed(0)
     model = build_model().eval()
     cpu = torch.device("cpu")
     rgb = np.random.default_rng(2).integers(0, 255, (96, 160, 3), dtype=np.uint8)
-    mirrored = np.ascontiguousarray(rgb[:, ::-1])
-    for inference in (Inference(long_sides_px=(128, 256), hflip=True), Inference(long_sides_px=(None,), hflip=True)):
-        np.testing.assert_allclose(predict_mean_probability(model, mirrored, cpu, inference),
-                                   predict_mean_probability(model, rgb, cpu, inference)[:, ::-1], atol=1e-6)
-    # a single pass of a random model is not symmetric, so the property above is the mirrored pass's doing
-    plain = Inference(long_sides_px=(None,), hflip=False)
-    assert not np.allclose(predict_mean_probability(model, mirrored, cpu, plain),
-                           predict_mean_probability(model, rgb, cpu, plain)[:, ::-1], atol=1e-3)
+    mirrored, upside_down = np.ascontiguousarray(rgb[:, ::-1]), np.ascontiguousarray(rgb[::-1])
+    for sides in ((128, 256), (None,)):
+        for hflip, vflip in ((True, False), (False, True), (True, True)):
+            inference = Inference(long_sides_px=sides, hflip=hflip, vflip=vflip)
+            assert inference.n_passes == len(sides) * (1 + hflip) * (1 + vflip)
+            probability = predict_mean_probability(model, rgb, cpu, inference)
+            # equal but for rounding: the flips sum in another order, the filter's box sums run one way
+            if hflip:
+                np.testing.assert_allclose(predict_mean_probability(model, mirrored, cpu, inference),
+                                           probability[:, ::-1], atol=1e-5)
+            if vflip:
+                np.testing.assert_allclose(predict_mean_probability(model, upside_down, cpu, inference),
+                                           probability[::-1], atol=1e-5)
+    # a single pass of a random model is not symmetric, so the properties above are the flipped passes' doing
+    plain = Inference(long_sides_px=(None,), hflip=False, vflip=False)
+    for flip, image in ((np.fliplr, mirrored), (np.flipud, upside_down)):
+        assert not np.allclose(predict_mean_probability(model, image, cpu, plain),
+                               flip(predict_mean_probability(model, rgb, cpu, plain)), atol=1e-3)
 
 
 def test_the_guided_filter_moves_a_spread_edge_onto_the_image_edge():
@@ -149,8 +159,8 @@ def test_the_filter_runs_at_the_coarsest_pass_and_returns_the_image_size():
     model = build_model().eval()
     rgb = np.random.default_rng(5).integers(0, 255, (120, 200, 3), dtype=np.uint8)
     cpu = torch.device("cpu")
-    plan = Inference(long_sides_px=(100, None), hflip=False)
-    raw = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(100, None), hflip=False,
+    plan = Inference(long_sides_px=(100, None), hflip=False, vflip=False)
+    raw = predict_mean_probability(model, rgb, cpu, Inference(long_sides_px=(100, None), hflip=False, vflip=False,
                                                               guided_radius_px=None))
     expected = edge_refined(rgb, raw, 100, plan.guided_radius_px, plan.guided_eps)
     np.testing.assert_allclose(predict_mean_probability(model, rgb, cpu, plan), expected, atol=1e-6)
@@ -165,6 +175,8 @@ def test_the_model_sees_every_image_padded_to_its_grid():
     assert np.array_equal(padded[540:544, :950], rgb[538:534:-1])  # mirrored about the last row
     assert padded_to_grid(padded) is padded
     assert np.array_equal(pass_input(rgb, None, mirrored=True), padded_to_grid(np.ascontiguousarray(rgb[:, ::-1])))
+    assert np.array_equal(pass_input(rgb, None, mirrored=True, upside_down=True),
+                          padded_to_grid(np.ascontiguousarray(rgb[::-1, ::-1])))
     # the probabilities of the image are those of its padded input, cropped
     torch.manual_seed(0)
     model = build_model().eval()
@@ -308,7 +320,7 @@ def test_segment_stage_writes_full_resolution_masks_and_probabilities(tmp_path):
     capture = _fake_capture(tmp_path / "capture")
     torch.manual_seed(0)
     save_checkpoint(build_model().eval(), tmp_path / "w.safetensors", {})
-    inference = Inference(long_sides_px=(None, 384), hflip=True, threshold=0.45)  # FOUR_PASS's shape, smaller
+    inference = Inference(long_sides_px=(None, 384), hflip=True, vflip=False, threshold=0.45)  # FOUR_PASS's shape
     out = segment(capture, tmp_path / "run", SegmentOptions(weights=tmp_path / "w.safetensors", inference=inference))
     threshold = inference.threshold * 255
     for i in range(2):
@@ -332,6 +344,7 @@ def test_segment_command_runs_and_records_the_four_pass_plan(tmp_path):
                  "--four-pass"]) == 0
     report = json.loads((tmp_path / "run" / "masks" / "segment.json").read_text())
     assert report["options"]["inference"] == {"long_sides_px": list(FOUR_PASS.long_sides_px), "hflip": True,
+                                              "vflip": False,
                                               "threshold": FOUR_PASS.threshold,
                                               "guided_radius_px": FOUR_PASS.guided_radius_px,
                                               "guided_eps": FOUR_PASS.guided_eps}
