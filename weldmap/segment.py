@@ -37,8 +37,8 @@ class SegmentOptions:
     """Checkpoint to use; default: the shipped weights."""
     inference: Inference = Inference()
     """The passes of the model whose mean is the probability map, its edge refinement and the
-    mask's threshold: a refined pass at 960 px and its mirror by default; weldmap.segmodel.FOUR_PASS
-    gives better masks on narrow beads at about five times the cost."""
+    mask's threshold: a pass at 960 px in four flips (as is, mirrored, upside down, both), refined,
+    by default; weldmap.segmodel.FOUR_PASS adds twice the scale, for narrow beads."""
     bf16: bool | None = None
     """bfloat16 autocast; None: where the hardware runs it fast (twice the speed with AMX)."""
     overwrite: bool = False

@@ -52,8 +52,8 @@ class TrainConfig:
     """bfloat16 autocast for the forward pass (weights and optimizer stay float32); None: where the
     hardware runs it fast (about twice the speed on a CPU with AMX)."""
     inference: Inference = Inference()
-    """Validation and test images are segmented as the segment stage does by default (a refined pass
-    at 960 px and its mirror; weldmap.segmodel.FOUR_PASS scores the slower plan at about five times the cost)."""
+    """Validation and test images are segmented as the segment stage does by default (a pass at 960 px
+    in four flips, refined; Inference(hflip=False, vflip=False) scores one pass at a quarter of the cost)."""
     seed: int = 0
     init: Path | None = None
     """Start from these weights (fine-tuning the shipped model); default: random init."""
