@@ -326,12 +326,86 @@ def sweep_report(out: tyro.conf.Positional[Path], target_rmse_mm: float = 1.0) -
     print(f"wrote {write_sweep_report(out, target_rmse_mm)}")
 
 
+def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
+              units: Literal["mm", "cm", "m", "in"] = "mm", placement: Literal["as_drawn", "stable"] = "as_drawn",
+              yaw_deg: float = 0.0, finish: Literal["mill_scale", "ground", "brushed", "primer", "galvanized",
+                                                    "stainless", "rusty"] = "mill_scale",
+              seed: int = 0, leg_mm: float | None = None, butt_width_mm: float | None = None,
+              crown_mm: float | None = None, texels_per_mm: float = 4.0, checks: bool = True) -> None:
+    """Make a scene folder from a part mesh and its seam: the part placed on the table, a bead
+    generated along the seam (unless --bead gives one), textures, collision proxies, marker
+    sheets, seam.csv, seam_prior.json and a README with the checks' results.
+
+    Args:
+        part: the part: STL, OBJ, PLY, OFF, GLB/GLTF (or STEP with build123d installed).
+        seam: CSV seam_id,x,y,z: the weld drawing's joint line(s) in the part's frame and units.
+        out: the scene folder to create (it must not exist).
+        bead: a bead mesh in the part's frame and units, instead of a generated bead.
+        units: units of the part, the seam and the bead.
+        placement: as_drawn (the CAD frame's z up) or stable (the face it most probably rests on).
+        yaw_deg: turn about the vertical before centring on the table.
+        finish: the part's surface finish.
+        seed: seeds the bead's variation and every texture.
+        leg_mm: fillet leg (default 6 mm).
+        butt_width_mm: butt bead width (default 8 mm).
+        crown_mm: fillet convexity or butt crown (defaults 0.8 and 1.8 mm).
+        texels_per_mm: the part's texture density.
+        checks: render the scene and check it (tags, weld mask, reach).
+    """
+    from cell.authoring.bead import BeadSpec
+    from cell.authoring.part_import import Placement
+    from cell.authoring.scene_new import SceneRequest, generate_scene
+
+    bead_spec = BeadSpec()
+    if leg_mm is not None:
+        bead_spec = replace(bead_spec, fillet_leg_m=leg_mm / 1000)
+    if butt_width_mm is not None:
+        bead_spec = replace(bead_spec, butt_half_width_m=butt_width_mm / 2000)
+    if crown_mm is not None:
+        bead_spec = replace(bead_spec, fillet_convexity_m=crown_mm / 1000, butt_crown_m=crown_mm / 1000)
+    if not texels_per_mm > 0:
+        raise CellError(f"--texels-per-mm must be positive, got {texels_per_mm}")
+    request = SceneRequest(part=part, seam=seam, out=out, bead=bead, units=units,
+                           placement=Placement(mode=placement, yaw_deg=yaw_deg), finish=finish, seed=seed,
+                           bead_spec=bead_spec, part_texels_per_m=texels_per_mm * 1000, checks=checks)
+    with Console().status(f"generating {out}"):
+        summary = generate_scene(request)
+    table = Table(title=f"scene {out}")
+    table.add_column("check")
+    table.add_column("result")
+    table.add_column("passed")
+    for name, check in summary.checks.items():
+        table.add_row(name, check["value"], "yes" if check["passed"] else "[red]NO[/red]")
+    if summary.checks:
+        Console().print(table)
+    seams = "; ".join(f"seam {s['seam_id']}: {s['bead']}, {s['length_mm']} mm" for s in summary.seams)
+    print(f"wrote {out} ({seams}) in {summary.seconds['total']:.0f} s; see {Path(out) / 'README.md'}")
+    failed = [name for name, check in summary.checks.items() if not check["passed"]]
+    if failed:
+        print(f"warning: checks not passed: {', '.join(failed)}", file=sys.stderr)
+
+
+SCENE_COMMANDS = {"new": scene_new}
+
+
+def scene() -> None:
+    """Make scene folders from a user's part: `cell scene new --part PART --seam SEAM.csv --out DIR`
+    (`cell scene new --help` lists the options)."""
+    # `main` hands `cell scene ...` to SCENE_COMMANDS; this entry only lists the group in `cell --help`
+    tyro.extras.subcommand_cli_from_dict(SCENE_COMMANDS, args=["--help"], prog="cell scene")
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        if argv[:1] == ["scene"]:
+            tyro.extras.subcommand_cli_from_dict(SCENE_COMMANDS, args=argv[1:], prog="cell scene")
+            return 0
         tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset,
                                               "validate-scan": validate_scan, "export-urscript": export_urscript,
                                               "episode": episode, "scan": scan, "view": view, "sweep": sweep,
-                                              "sweep-report": sweep_report},
+                                              "sweep-report": sweep_report,
+                                              "scene": scene},
                                              args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)

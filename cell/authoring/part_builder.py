@@ -28,8 +28,11 @@ def write_seam_csv(rows: np.ndarray, path: Path) -> None:
 class PartBuilder:
     """A workpiece spec under construction; meshes and textures go to ``out_dir/assets``."""
 
-    def __init__(self, model_name: str, out_dir: Path):
+    def __init__(self, model_name: str, out_dir: Path, png_compress_level: int | None = None):
+        """png_compress_level: zlib level 0-9 for the textures; None takes the smallest files
+        (Pillow's optimize), which costs seconds per large image."""
         self.out_dir = Path(out_dir)
+        self.png_options = {"optimize": True} if png_compress_level is None else {"compress_level": png_compress_level}
         self.assets = self.out_dir / "assets"
         self.assets.mkdir(parents=True, exist_ok=True)
         self.spec = mujoco.MjSpec()
@@ -43,7 +46,7 @@ class PartBuilder:
                           shininess: float, collide: bool, closed: bool = True) -> mujoco.MjsGeom:
         """A mesh geom with its own texture; an open mesh (a skin, a quad) gets shell inertia."""
         write_obj(mesh, self.assets / f"{name}.obj")
-        Image.fromarray(image).save(self.assets / f"{name}.png", optimize=True)
+        Image.fromarray(image).save(self.assets / f"{name}.png", **self.png_options)
         mesh_spec = self.spec.add_mesh(name=name, file=f"{name}.obj")
         if not closed:
             mesh_spec.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
@@ -55,11 +58,17 @@ class PartBuilder:
         return geom
 
     def add_marker_sheets(self, centres_y_m: tuple[float, float], seed: int) -> None:
-        """Two A4 sheets of 15 tags (ids 0-14 and 15-29) at y = centres_y_m, and ``markers.json``."""
+        """Two A4 sheets of 15 tags (ids 0-14 and 15-29) at x = 0, y = centres_y_m, and ``markers.json``."""
+        self.add_marker_sheets_at(((0.0, centres_y_m[0]), (0.0, centres_y_m[1])), seed)
+
+    def add_marker_sheets_at(self, centres_xy_m: tuple[tuple[float, float], ...], seed: int) -> None:
+        """A4 sheets of 15 tags each (ids counting from 0, 15 per sheet) centred at centres_xy_m,
+        and ``markers.json``."""
         tags: list = []
-        for label, centre_y, first_id in (("a", centres_y_m[0], 0), ("b", centres_y_m[1], 15)):
-            sheet = MarkerSheet(name=f"marker_sheet_{label}", first_id=first_id, center_m=(0.0, centre_y),
-                                seed=seed + first_id)
+        for k, centre in enumerate(centres_xy_m):
+            first_id = 15 * k
+            sheet = MarkerSheet(name=f"marker_sheet_{chr(ord('a') + k)}", first_id=first_id,
+                                center_m=(float(centre[0]), float(centre[1])), seed=seed + first_id)
             self.add_textured_geom(sheet.name, sheet_mesh(sheet), sheet.image(), specular=0.1, shininess=0.1,
                                    collide=True)
             tags.extend(sheet.tags())

@@ -1,0 +1,179 @@
+"""`cell scene new`: a user's part mesh and seam CSV become a scene that passes its checks."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from cell.authoring.bead import BeadSpec, bead_mesh, build_bead
+from cell.authoring.joint_sections import read_joint, resample_seam
+from cell.authoring.scene_new import SceneRequest, generate_scene
+from cell.cli import main
+from weldmap.ground_truth import read_seam_csv
+
+from .parts import BASE_MM, PIPE_MM, PLATE_MM, WEB_MM, pipe_on_plate_mm, t_joint_mm, write_part
+
+LOW_TEXELS_PER_M = 800.0  # bookkeeping tests: textures at a fifth of the density cost a twentieth
+
+
+@pytest.fixture(scope="module")
+def t_joint_scene(tmp_path_factory) -> Path:
+    """The T-joint through the command line, in millimetres, with every check."""
+    folder = tmp_path_factory.mktemp("user")
+    part, seam = write_part(folder, "t_joint", *t_joint_mm())
+    out = folder / "t_joint_scene"
+    assert main(["scene", "new", "--part", str(part), "--seam", str(seam), "--out", str(out), "--units", "mm",
+                 "--texels-per-mm", "2", "--seed", "3"]) == 0
+    return out
+
+
+def test_t_joint_scene_passes_every_check(t_joint_scene):
+    readme = (t_joint_scene / "README.md").read_text()
+    table = readme.split("## Checks")[1].split("##")[0]
+    rows = [line for line in table.splitlines() if line.startswith("| ") and not line.startswith("| check")]
+    assert len(rows) == 6
+    assert all(row.rstrip().endswith("| yes |") for row in rows), table
+    for name in ("scene.xml", "workpiece.xml", "seam.csv", "markers.json", "seam_prior.json"):
+        assert (t_joint_scene / name).is_file()
+
+
+def test_fillet_crown_stands_on_the_corner_bisector(t_joint_scene):
+    # placed on the table as drawn and centred: the corner is at y = web/2, z = base thickness
+    truth = read_seam_csv(t_joint_scene / "seam.csv")
+    dy = truth.points_m[:, 1] * 1000 - WEB_MM[1] / 2
+    dz = truth.points_m[:, 2] * 1000 - BASE_MM[2]
+    leg, convexity = BeadSpec().fillet_leg_m * 1000, BeadSpec().fillet_convexity_m * 1000
+    nominal = leg / 2 * np.sqrt(2) + convexity  # chord midpoint, then the convexity, along the bisector
+    along = (dy + dz) / np.sqrt(2)
+    full = np.abs(truth.points_m[:, 0] * 1000) < 70  # away from the craters
+    assert np.all(np.abs(along[full] - nominal) < 0.15 * nominal)
+    assert np.all(np.abs(dy - dz)[full] / np.sqrt(2) < 0.6)  # meander and leg variation only
+    spacing = np.linalg.norm(np.diff(truth.points_m, axis=0), axis=1)
+    assert spacing.max() <= 0.001
+
+
+def test_flush_faces_get_a_butt_bead_with_its_crown():
+    plate = trimesh.creation.box((0.2, 0.1, 0.01))
+    plate.apply_translation((0, 0, 0.005))
+    y = np.linspace(-0.04, 0.04, 9)
+    seam = resample_seam(np.column_stack([np.zeros_like(y), y, np.full_like(y, 0.01)]), 0.0005, closed=False)
+    spec = BeadSpec()
+    joint = read_joint(plate, seam, spec.butt_half_width_m)
+    assert np.allclose(np.rad2deg(joint.opening_rad), 180.0, atol=1.0)
+    bead = build_bead(seam, joint, spec, np.random.default_rng(0))
+    middle = np.abs(seam.points_m[:, 1]) < 0.03
+    crown_mm = (bead.crown_m[middle, 2] - 0.01) * 1000
+    assert np.all(np.abs(crown_mm - spec.butt_crown_m * 1000) <= spec.butt_crown_m * 1000 * spec.crown_variation + 0.12)
+    width_mm = bead.width_m[middle] * 1000
+    assert np.all(np.abs(width_mm - 2 * spec.butt_half_width_m * 1000) < 2 * spec.butt_half_width_m * 1000 * 0.15)
+
+
+def test_circular_fillet_is_one_closed_bead_around_the_pipe():
+    part, seam_mm = pipe_on_plate_mm()
+    part.apply_scale(0.001)
+    seam = resample_seam(seam_mm / 1000, 0.0005, closed=True)
+    joint = read_joint(part, seam, BeadSpec().fillet_leg_m)
+    assert np.allclose(np.rad2deg(joint.opening_rad), 90.0, atol=3.0)
+    bead = build_bead(seam, joint, BeadSpec(), np.random.default_rng(1))
+    mesh = bead_mesh(bead)
+    assert mesh.volume_m3() > 0
+    # every crown point stands out of the pipe and above the plate by about the same amount
+    radius_mm = np.linalg.norm(bead.crown_m[:, :2], axis=1) * 1000 - PIPE_MM[0]
+    height_mm = bead.crown_m[:, 2] * 1000 - PLATE_MM[2]
+    assert np.all((radius_mm > 2.5) & (radius_mm < 5.0)) and np.all((height_mm > 2.5) & (height_mm < 5.0))
+    assert np.linalg.norm(bead.crown_m[0] - bead.crown_m[-1]) < 0.001
+
+
+def _tree_digest(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != "README.md"}
+
+
+def test_same_seed_gives_the_same_bytes(t_joint_scene, tmp_path):
+    # the same request as the fixture's, into a folder of the same name elsewhere
+    user = t_joint_scene.parent
+    again = tmp_path / t_joint_scene.name
+    generate_scene(SceneRequest(part=user / "t_joint.stl", seam=user / "t_joint_seam.csv", out=again, seed=3,
+                                part_texels_per_m=2000.0, checks=False))
+    assert _tree_digest(again) == _tree_digest(t_joint_scene)
+
+
+@pytest.fixture(scope="module")
+def user_files(tmp_path_factory) -> tuple[Path, Path, Path]:
+    folder = tmp_path_factory.mktemp("bad")
+    part, seam = write_part(folder, "t", *t_joint_mm())
+    return folder, part, seam
+
+
+def _refused(args: list[str], capsys, *words: str) -> None:
+    assert main(["scene", "new", *args, "--texels-per-mm", "0.8", "--no-checks"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    for word in words:
+        assert word in err, err
+
+
+def test_seam_off_the_part_is_refused_and_nothing_written(user_files, capsys):
+    folder, part, _ = user_files
+    part_mesh, seam = t_joint_mm()
+    off = seam + np.array([0.0, 3.0, 3.0])  # 3 mm from both faces, in the air beside the corner
+    _, off_seam = write_part(folder / "off", "t", part_mesh, off)
+    out = folder / "scene_off"
+    _refused(["--part", str(part), "--seam", str(off_seam), "--out", str(out)], capsys, "mm from the part", "units")
+    assert not out.exists() and not any(p.name.endswith(".partial") for p in folder.iterdir())
+
+
+@pytest.mark.parametrize("units, words", [("m", ("table", "--units")), ("in", ("table",))])
+def test_units_that_make_the_part_too_large_are_refused(user_files, capsys, units, words):
+    folder, part, seam = user_files
+    _refused(["--part", str(part), "--seam", str(seam), "--out", str(folder / f"big_{units}"), "--units", units],
+             capsys, *words)
+    assert not (folder / f"big_{units}").exists()
+
+
+def test_a_part_smaller_than_10_mm_is_refused(user_files, capsys):
+    folder, _, _ = user_files
+    part_mesh, seam = t_joint_mm()
+    part_mesh.apply_scale(0.01)
+    small, small_seam = write_part(folder / "small", "t", part_mesh, seam * 0.01)
+    _refused(["--part", str(small), "--seam", str(small_seam), "--out", str(folder / "small_scene")], capsys,
+             "smaller than 10 mm", "units")
+
+
+def test_an_open_mesh_is_refused(user_files, capsys):
+    folder, _, seam = user_files
+    part_mesh, _ = t_joint_mm()
+    open_mesh = part_mesh.copy()
+    open_mesh.update_faces(np.arange(len(open_mesh.faces)) != 0)
+    path = folder / "open.stl"
+    open_mesh.export(path)
+    _refused(["--part", str(path), "--seam", str(seam), "--out", str(folder / "open_scene")], capsys,
+             "not a closed surface", str(path))
+
+
+def test_an_existing_folder_is_never_written_into(user_files, capsys):
+    folder, part, seam = user_files
+    existing = folder / "existing"
+    existing.mkdir()
+    (existing / "mine.txt").write_text("user data")
+    _refused(["--part", str(part), "--seam", str(seam), "--out", str(existing)], capsys, "already exists")
+    assert [p.name for p in existing.iterdir()] == ["mine.txt"]
+
+
+def test_a_part_in_the_robots_way_at_home_is_refused(user_files, capsys):
+    folder, _, _ = user_files
+    # a column up to the overhead frame: the hanging arm's home pose reaches into it
+    column = trimesh.creation.box((120.0, 120.0, 700.0))
+    column.apply_translation((0, 0, 350.0))
+    seam = np.column_stack([np.linspace(-50, 50, 11), np.full(11, 60.0), np.full(11, 300.0)])
+    part, seam_path = write_part(folder / "column", "column", column, seam)
+    out = folder / "column_scene"
+    assert main(["scene", "new", "--part", str(part), "--seam", str(seam_path), "--out", str(out),
+                 "--texels-per-mm", "0.5"]) == 2
+    err = capsys.readouterr().err
+    assert "collides with the robot" in err and "Traceback" not in err
+    assert not out.exists()
