@@ -370,6 +370,11 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
                            bead_spec=bead_spec, part_texels_per_m=texels_per_mm * 1000, checks=checks)
     with Console().status(f"generating {out}"):
         summary = generate_scene(request)
+    _print_scene(out, summary)
+
+
+def _print_scene(out: Path, summary) -> None:
+    """The checks' table and a line on what was written; a warning naming the checks that failed."""
     table = Table(title=f"scene {out}")
     table.add_column("check")
     table.add_column("result")
@@ -382,15 +387,47 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
     print(f"wrote {out} ({seams}) in {summary.seconds['total']:.0f} s; see {Path(out) / 'README.md'}")
     failed = [name for name, check in summary.checks.items() if not check["passed"]]
     if failed:
-        print(f"warning: checks not passed: {', '.join(failed)}", file=sys.stderr)
+        print(f"warning: {out}: checks not passed: {', '.join(failed)}", file=sys.stderr)
 
 
-SCENE_COMMANDS = {"new": scene_new}
+def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, texels_per_mm: float = 4.0) -> None:
+    """Make a scene of a random member of a part family (or of every family with --family all),
+    by the same path as `cell scene new`; the same seed gives the same files.
+
+    Args:
+        family: plate_butt, t_joint, lap_joint, outside_corner, tube_butt, pipe_butt, pipe_on_plate,
+            set_on_branch, flange_on_pipe, curved_bracket, or all.
+        out: the scene folder to create; with --family all, the folder that gets one scene per family
+            (FAMILY_SEED).
+        seed: draws the part's dimensions, its finish and its bead.
+        checks: render the scene and check it (tags, weld mask, reach).
+        texels_per_mm: the part's texture density.
+    """
+    from cell.authoring.families import FAMILIES
+    from cell.authoring.scene_new import SceneRequest
+    from cell.authoring.scene_random import generate_random_scene
+
+    if family != "all" and family not in FAMILIES:
+        raise CellError(f"unknown part family {family!r}; families: {', '.join(FAMILIES)}, or all")
+    if not texels_per_mm > 0:
+        raise CellError(f"--texels-per-mm must be positive, got {texels_per_mm}")
+    targets = ([(f, Path(out) / f"{f}_{seed}") for f in FAMILIES] if family == "all" else [(family, Path(out))])
+    if family == "all":
+        Path(out).mkdir(parents=True, exist_ok=True)
+    for name, target in targets:
+        template = SceneRequest(part=Path(), seam=Path(), out=target, part_texels_per_m=texels_per_mm * 1000,
+                                checks=checks)
+        with Console().status(f"generating {target}"):
+            summary = generate_random_scene(name, seed, target, template)
+        _print_scene(target, summary)
+
+
+SCENE_COMMANDS = {"new": scene_new, "random": scene_random}
 
 
 def scene() -> None:
-    """Make scene folders from a user's part: `cell scene new --part PART --seam SEAM.csv --out DIR`
-    (`cell scene new --help` lists the options)."""
+    """Make scene folders: from a user's part (`cell scene new --part PART --seam SEAM.csv --out DIR`) or
+    from a part family (`cell scene random --family F --seed N --out DIR`)."""
     # `main` hands `cell scene ...` to SCENE_COMMANDS; this entry only lists the group in `cell --help`
     tyro.extras.subcommand_cli_from_dict(SCENE_COMMANDS, args=["--help"], prog="cell scene")
 

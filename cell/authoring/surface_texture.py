@@ -120,8 +120,11 @@ class Atlas:
     texels_per_m: float
 
 
-def build_atlas(vertices_m: np.ndarray, faces: np.ndarray, texels_per_m: float, padding_px: int = 3) -> Atlas:
-    """Charts packed at ``texels_per_m`` (thinned to fit MAX_ATLAS_PX), and each texel's surface point."""
+def build_atlas(vertices_m: np.ndarray, faces: np.ndarray, texels_per_m: float, padding_px: int = 8) -> Atlas:
+    """Charts packed at ``texels_per_m`` (thinned to fit MAX_ATLAS_PX), and each texel's surface point.
+
+    The gutter between charts (padding_px) keeps the renderer's coarser mipmap levels from mixing
+    neighbouring charts into a visible line along every chart seam."""
     area = float(np.linalg.norm(np.cross(vertices_m[faces[:, 1]] - vertices_m[faces[:, 0]],
                                          vertices_m[faces[:, 2]] - vertices_m[faces[:, 0]]), axis=1).sum() / 2)
     # charts pack to about half the atlas: keep the side within the limit

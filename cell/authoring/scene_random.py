@@ -1,0 +1,29 @@
+"""Random scenes from the part families, made by the same path as a user's part."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+
+from cell.authoring.families import random_part
+from cell.authoring.scene_new import SceneRequest, SceneSummary, generate_scene
+
+
+def generate_random_scene(family: str, seed: int, out: Path, template: SceneRequest | None = None) -> SceneSummary:
+    """The family's member for ``seed`` written as the part and seam files a user would bring,
+    then made into the scene ``out``; ``template`` sets the request's other options."""
+    part = random_part(family, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        part_path, seam_path = Path(tmp) / f"{family}_{seed}.stl", Path(tmp) / f"{family}_{seed}_seam.csv"
+        part.mesh.export(part_path)
+        rows = [f"{k},{x:.7f},{y:.7f},{z:.7f}" for k, seam in enumerate(part.seams_m) for x, y, z in seam]
+        seam_path.write_text("seam_id,x,y,z\n" + "\n".join(rows) + "\n")
+        base = template or SceneRequest(part=part_path, seam=seam_path, out=Path(out))
+        request = replace(base, part=part_path, seam=seam_path, out=Path(out), units="m", finish=part.finish,
+                          seed=seed, bead_spec=part.bead,
+                          description=f"A member of the part family `{family}`, seed {seed} (`cell scene random "
+                                      f"--family {family} --seed {seed}`), drawn with "
+                                      f"{json.dumps(part.parameters)}.")
+        return generate_scene(request)
