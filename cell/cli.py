@@ -432,6 +432,23 @@ def scene() -> None:
     tyro.extras.subcommand_cli_from_dict(SCENE_COMMANDS, args=["--help"], prog="cell scene")
 
 
+def markers(out: Path, sheets: int = 2, spacing_mm: float = 360.0) -> None:
+    """Write the marker sheets as printable A4 PDFs at exact scale, and the markers.json that
+    describes them, for photographing a real part beside them (`weldmap run` on the photos).
+
+    Args:
+        out: folder for sheet_a.pdf, sheet_b.pdf, ... and markers.json (new or empty).
+        sheets: how many sheets (15 tags each, ids counting from 0).
+        spacing_mm: centre-to-centre distance of neighbouring sheets, in a row along y (the twin's
+            layout: 360 mm, the part between them). Fix the sheets at this spacing, e.g. on one board.
+    """
+    from cell.authoring.marker_print import write_marker_print
+
+    written = write_marker_print(out, n_sheets=sheets, spacing_m=spacing_mm / 1000)
+    print(f"wrote {', '.join(str(p) for p in written)}; print at 100 % and check each page's scale bar; see "
+          "docs/photo_guide.md for taking the photos")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -442,7 +459,7 @@ def main(argv: list[str] | None = None) -> int:
                                               "validate-scan": validate_scan, "export-urscript": export_urscript,
                                               "episode": episode, "scan": scan, "view": view, "sweep": sweep,
                                               "sweep-report": sweep_report,
-                                              "scene": scene},
+                                              "scene": scene, "markers": markers},
                                              args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)

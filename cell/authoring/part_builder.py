@@ -61,14 +61,16 @@ class PartBuilder:
         """Two A4 sheets of 15 tags (ids 0-14 and 15-29) at x = 0, y = centres_y_m, and ``markers.json``."""
         self.add_marker_sheets_at(((0.0, centres_y_m[0]), (0.0, centres_y_m[1])), seed)
 
-    def add_marker_sheets_at(self, centres_xy_m: tuple[tuple[float, float], ...], seed: int) -> None:
+    def add_marker_sheets_at(self, centres_xy_m: tuple[tuple[float, float], ...], seed: int,
+                             texels_per_m: float = MarkerSheet.texels_per_m) -> None:
         """A4 sheets of 15 tags each (ids counting from 0, 15 per sheet) centred at centres_xy_m,
         and ``markers.json``."""
         tags: list = []
         for k, centre in enumerate(centres_xy_m):
             first_id = 15 * k
             sheet = MarkerSheet(name=f"marker_sheet_{chr(ord('a') + k)}", first_id=first_id,
-                                center_m=(float(centre[0]), float(centre[1])), seed=seed + first_id)
+                                center_m=(float(centre[0]), float(centre[1])), seed=seed + first_id,
+                                texels_per_m=texels_per_m)
             self.add_textured_geom(sheet.name, sheet_mesh(sheet), sheet.image(), specular=0.1, shininess=0.1,
                                    collide=True)
             tags.extend(sheet.tags())

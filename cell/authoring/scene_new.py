@@ -72,6 +72,9 @@ class SceneRequest:
     part_texels_per_m: float = 4000.0
     """texture density of the part (4 texels per mm); thinned for very large parts, the README says so."""
     bead_texels_per_m: float = 8000.0
+    marker_texels_per_m: float = 8000.0
+    """print resolution of the marker sheets' texture (8 per mm: sharp tag edges at any view distance)."""
+    table_texels_per_m: float = 1000.0
     checks: bool = True
     """render and check the scene at the end (tags, weld mask, reach)."""
     description: str = ""
@@ -212,7 +215,7 @@ def generate_scene(request: SceneRequest) -> SceneSummary:
     T_wp_cad = placement_transform(mesh_cad, request.placement)
     mesh = mesh_cad.copy()
     mesh.apply_transform(T_wp_cad)
-    table = TableTopSpec(seed=request.seed + 7)
+    table = TableTopSpec(seed=request.seed + 7, texels_per_m=request.table_texels_per_m)
     sheets = _sheet_centres(mesh, table)
     user_seam = read_user_seam(request.seam, request.units, T_wp_cad)
     check_seam_on_part(mesh, user_seam, request.seam)
@@ -306,7 +309,7 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
     summary.n_collision_hulls = len(hulls)
     summary.seconds["collision"] = time.perf_counter() - t
 
-    part.add_marker_sheets_at(sheets, request.seed)
+    part.add_marker_sheets_at(sheets, request.seed, request.marker_texels_per_m)
     summary.marker_sheets = ", ".join(f"({x * 1000:.0f}, {y * 1000:.0f}) mm" for x, y in sheets)
     write_seam_csv(np.concatenate(rows), tmp / "seam.csv")
     _write_seam_prior(user_seam, f"user seam {Path(request.seam).name}", tmp / "seam_prior.json")

@@ -10,8 +10,11 @@ import pytest
 import trimesh
 
 from cell.authoring.bead import BeadSpec, bead_mesh, build_bead
+from cell.authoring.families import FAMILIES, random_part
 from cell.authoring.joint_sections import read_joint, resample_seam
+from cell.authoring.part_import import distance_to_surface_m
 from cell.authoring.scene_new import SceneRequest, generate_scene
+from cell.authoring.scene_random import generate_random_scene
 from cell.cli import main
 from weldmap.ground_truth import read_seam_csv
 
@@ -177,3 +180,38 @@ def test_a_part_in_the_robots_way_at_home_is_refused(user_files, capsys):
     err = capsys.readouterr().err
     assert "collides with the robot" in err and "Traceback" not in err
     assert not out.exists()
+
+
+# bookkeeping densities: the checks see the same geometry at a fraction of the texture cost
+DRAFT = dict(part_texels_per_m=1000.0, bead_texels_per_m=4000.0, marker_texels_per_m=4000.0, table_texels_per_m=250.0)
+
+
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_every_family_member_passes_the_scene_checks(family, tmp_path):
+    seed = 100 + list(FAMILIES).index(family)
+    summary = generate_random_scene(family, seed, tmp_path / family,
+                                    SceneRequest(part=Path(), seam=Path(), out=tmp_path / family, **DRAFT))
+    failed = {name: check["value"] for name, check in summary.checks.items() if not check["passed"]}
+    assert len(summary.checks) == 6 and not failed, failed
+    assert (tmp_path / family / "source" / f"{family}_{seed}.stl").is_file()
+
+
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_family_seams_lie_on_joints_of_their_parts(family):
+    for seed in range(3):
+        part = random_part(family, seed)
+        assert part.mesh.is_watertight and part.mesh.volume > 0
+        lo, hi = part.mesh.bounds
+        assert lo[2] == pytest.approx(0.0, abs=1e-6) and np.all(hi - lo > 0.005)
+        for seam in part.seams_m:
+            assert distance_to_surface_m(part.mesh, seam).max() < 1e-4
+            closed = bool(np.linalg.norm(seam[0] - seam[-1]) < 0.01)
+            joint = read_joint(part.mesh, resample_seam(seam, 0.0005, closed), part.bead.fillet_leg_m)
+            opening = np.rad2deg(np.median(joint.opening_rad))
+            assert 80.0 < opening < 280.0
+
+
+def test_the_same_family_seed_gives_the_same_part_and_another_seed_another():
+    a, b, c = random_part("set_on_branch", 4), random_part("set_on_branch", 4), random_part("set_on_branch", 5)
+    assert np.array_equal(a.mesh.vertices, b.mesh.vertices) and a.parameters == b.parameters
+    assert a.parameters != c.parameters
