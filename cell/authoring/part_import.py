@@ -1,8 +1,8 @@
 """A user's part and seam read from their files, checked, and placed on the table.
 
 The part comes as a triangle mesh in the user's CAD frame and units (anything trimesh reads,
-or STEP where build123d is installed, which states its own units); the seam as the weld drawing's joint line, a CSV of
-``seam_id,x,y,z`` in the same frame and units. Both are brought into metres and into the
+or STEP where build123d is installed, which states its own units); the seam as the weld
+drawing's joint line, a CSV of ``seam_id,x,y,z`` in the same frame and units. Both are brought into metres and into the
 workpiece frame: origin on the table top, z up, the part resting on the table and centred.
 """
 
@@ -160,12 +160,18 @@ def read_user_seam(path: Path, units: str, T_workpiece_cad: np.ndarray) -> UserS
     return UserSeam(tuple(polylines), tuple(closed), tuple(ids))
 
 
-def distance_to_surface_m(mesh: trimesh.Trimesh, points_m: np.ndarray) -> np.ndarray:
-    """Unsigned distance (N,) from points to the mesh surface."""
+def raycasting_scene(mesh: trimesh.Trimesh) -> o3d.t.geometry.RaycastingScene:
+    """Open3D's ray casting and distance queries over the mesh (float32, as Open3D keeps them)."""
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(mesh.vertices.astype(np.float32)),
                         o3d.core.Tensor(mesh.faces.astype(np.uint32)))
-    return scene.compute_distance(o3d.core.Tensor(points_m.astype(np.float32))).numpy().astype(float)
+    return scene
+
+
+def distance_to_surface_m(mesh: trimesh.Trimesh, points_m: np.ndarray) -> np.ndarray:
+    """Unsigned distance (N,) from points to the mesh surface."""
+    query = o3d.core.Tensor(points_m.astype(np.float32))
+    return raycasting_scene(mesh).compute_distance(query).numpy().astype(float)
 
 
 def check_seam_on_part(mesh: trimesh.Trimesh, seam: UserSeam, seam_path: Path) -> None:
@@ -174,6 +180,6 @@ def check_seam_on_part(mesh: trimesh.Trimesh, seam: UserSeam, seam_path: Path) -
         dist = distance_to_surface_m(mesh, pts)
         worst = int(np.argmax(dist))
         if dist[worst] > MAX_SEAM_OFFSET_M:
-            raise SceneError(f"{seam_path}: seam {seam_id} runs {dist[worst] * 1000:.1f} mm from the part's surface at "
-                             f"its point {worst} (at most {MAX_SEAM_OFFSET_M * 1000:.0f} mm): is it in the part's frame "
-                             "and units, and is the placement the one it was drawn for?")
+            raise SceneError(f"{seam_path}: seam {seam_id} runs {dist[worst] * 1000:.1f} mm from the part's surface "
+                             f"at its point {worst} (at most {MAX_SEAM_OFFSET_M * 1000:.0f} mm): is it in the part's "
+                             "frame and units, and is the placement the one it was drawn for?")

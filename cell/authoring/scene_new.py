@@ -29,7 +29,7 @@ from cell.authoring.bead import FLUSH_OPENING_RAD, Bead, BeadSpec, bead_mesh, bu
 from cell.authoring.joint_sections import SeamPath, read_joint, resample_seam
 from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.part_import import (SEAM_SPACING_M, Placement, UserSeam, check_seam_on_part, load_part,
-                                        placement_transform, read_user_seam)
+                                        placement_transform, raycasting_scene, read_user_seam)
 from cell.authoring.surface_texture import FINISHES, WELD_METAL, WeldSurroundings, build_atlas, paint
 from cell.authoring.table import TableTopSpec, write_table_top
 from cell.errors import SceneError
@@ -46,7 +46,8 @@ COLLISION_THRESHOLD = 0.05  # CoACD concavity bound, a share of the part's size
 # CoACD's cut search (iterations, nodes): less than its defaults (150, 20) halves the time on a bolted
 # flange for hulls of the same count; the robot keeps a 10 mm margin from them anyway
 COLLISION_SEARCH = (60, 10)
-PNG_COMPRESS_LEVEL = 3  # zlib level of the textures: a scene is made in seconds, and Pillow's optimize costs seconds per image
+# zlib level of the textures: a scene is made in seconds, and Pillow's optimize costs seconds per image
+PNG_COMPRESS_LEVEL = 3
 BEAD_REACH_FACTOR = 1.0  # the joint is read over the faces within one leg of the seam
 SOURCE_DIR = "source"  # the scene folder's copy of the part, seam and bead files it was made from
 
@@ -129,8 +130,7 @@ def _bead_from_mesh(bead_path: Path, units: str, T_wp_cad: np.ndarray, seam: Sea
     direction first meets the bead, at every station."""
     bead = load_part(bead_path, units)
     bead.apply_transform(T_wp_cad)
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(bead.vertices.astype(np.float32)), o3d.core.Tensor(bead.faces.astype(np.uint32)))
+    scene = raycasting_scene(bead)
     origins = seam.points_m + 3 * reach_m * air_direction
     rays = np.concatenate([origins, -air_direction], axis=1).astype(np.float32)
     t_hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
@@ -257,7 +257,7 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
 
     t = time.perf_counter()
     beads, rows, toes = [], [], []
-    for k, (seam_id, pts, closed) in enumerate(zip(user_seam.ids, user_seam.polylines_m, user_seam.closed)):
+    for seam_id, pts, closed in zip(user_seam.ids, user_seam.polylines_m, user_seam.closed):
         path = resample_seam(pts, SEAM_SPACING_M, closed)
         reach = BEAD_REACH_FACTOR * max(spec.fillet_leg_m, spec.butt_half_width_m)
         joint = read_joint(mesh, path, reach)
@@ -272,9 +272,9 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
             toes.append(crown)
             kind = "given mesh"
         rows.append(_seam_rows(seam_id, crown, joint.air_direction))
+        opening_deg = float(np.rad2deg(np.median(joint.opening_rad)))
         summary.seams.append({"seam_id": seam_id, "closed": closed, "length_mm": round(path.length_m * 1000, 1),
-                              "bead": kind, "opening_deg_median": round(float(np.rad2deg(np.median(joint.opening_rad))),
-                                                                        1)})
+                              "bead": kind, "opening_deg_median": round(opening_deg, 1)})
     summary.seconds["bead"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -328,12 +328,13 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
              "## The part",
              f"- {ex[0] * 1000:.1f} x {ex[1] * 1000:.1f} x {ex[2] * 1000:.1f} mm, placed {request.placement.mode}, "
              f"turned {request.placement.yaw_deg:g} deg about z, resting on the table (z = 0) and centred.",
-             f"- Finish `{request.finish}`; one texture atlas {summary.part_texture_px[0]} x {summary.part_texture_px[1]} "
-             f"px (xatlas charts) at {summary.part_texels_per_m / 1000:.2f} texels per mm, painted from solid noise "
+             f"- Finish `{request.finish}`; one texture atlas {summary.part_texture_px[0]} x "
+             f"{summary.part_texture_px[1]} px (xatlas charts) at {summary.part_texels_per_m / 1000:.2f} texels per mm, painted from solid noise "
              "so nothing repeats; heat tint and spatter beside the bead.",
              f"- Collisions against {summary.n_collision_hulls} convex pieces (CoACD, threshold "
              f"{COLLISION_THRESHOLD}) in geom group 3; the textured mesh is visual only.",
-             f"- Marker sheets (A4, 15 tags of 40 mm each, tag36h11) centred at {summary.marker_sheets}; `markers.json`.",
+             f"- Marker sheets (A4, 15 tags of 40 mm each, tag36h11) centred at {summary.marker_sheets}; "
+             "`markers.json`.",
              "", "## The seams"]
     for seam in summary.seams:
         lines.append(f"- seam {seam['seam_id']}: {'closed' if seam['closed'] else 'open'}, {seam['length_mm']} mm, "
@@ -356,7 +357,8 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
         lines.append("")
     lines += ["## Times", ", ".join(f"{k} {v:.1f} s" for k, v in summary.seconds.items()), "",
               "## Regenerating",
-              f"`cell scene new --part {SOURCE_DIR}/{Path(request.part).name} --seam {SOURCE_DIR}/{Path(request.seam).name} "
-              f"--out NEW --units {request.units} --finish {request.finish} --seed {request.seed}` (with the bead sizes "
-              "above) writes the same files; `source/` holds the files this scene was made from.", ""]
+              f"`cell scene new --part {SOURCE_DIR}/{Path(request.part).name} "
+              f"--seam {SOURCE_DIR}/{Path(request.seam).name} --out NEW --units {request.units} "
+              f"--finish {request.finish} --seed {request.seed}` (with the bead sizes above) writes the same files; "
+              f"`{SOURCE_DIR}/` holds the files this scene was made from.", ""]
     return "\n".join(lines)

@@ -19,6 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from cell import textures
+from cell.authoring.bead import smooth_random
 from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.rounded_rectangle import RoundedRectangle
 from cell.authoring.table import TableTopSpec, write_table_top
@@ -69,16 +70,6 @@ class Bead:
     ripple_phase: np.ndarray
 
 
-def _smooth_random(rng: np.random.Generator, s_m: np.ndarray, period_m: float, perimeter_m: float) -> np.ndarray:
-    """A smooth periodic random function of s in [-1, 1] made of a few Fourier terms."""
-    n_terms = max(int(perimeter_m / period_m), 1)
-    k = np.arange(1, n_terms + 1)
-    amp = rng.normal(size=(2, n_terms)) / k
-    phase = 2 * np.pi * s_m[:, None] * k / perimeter_m
-    f = (amp[0] * np.cos(phase) + amp[1] * np.sin(phase)).sum(axis=1)
-    return f / max(np.abs(f).max(), 1e-12)
-
-
 def build_bead(spec: TubeButtJointSpec, contour: RoundedRectangle, center_z_m: float,
                rng: np.random.Generator) -> Bead:
     perimeter = contour.perimeter_m
@@ -88,9 +79,12 @@ def build_bead(spec: TubeButtJointSpec, contour: RoundedRectangle, center_z_m: f
     base = np.stack([np.zeros(n_s), yz[:, 0], yz[:, 1] + center_z_m], axis=1)
     normal = np.stack([np.zeros(n_s), n_yz[:, 0], n_yz[:, 1]], axis=1)
 
-    half_width = 0.5 * spec.bead_width_m + spec.bead_width_variation_m * _smooth_random(rng, s, 0.03, perimeter)
-    crown = spec.bead_crown_m + spec.bead_crown_variation_m * _smooth_random(rng, s, 0.02, perimeter)
-    center_x = spec.bead_wander_m * _smooth_random(rng, s, 0.04, perimeter)
+    def variation(period_m: float) -> np.ndarray:
+        return smooth_random(rng, s, period_m, perimeter, closed=True)
+
+    half_width = 0.5 * spec.bead_width_m + spec.bead_width_variation_m * variation(0.03)
+    crown = spec.bead_crown_m + spec.bead_crown_variation_m * variation(0.02)
+    center_x = spec.bead_wander_m * variation(0.04)
 
     # xi runs across the bead; |xi| <= 1 is weld metal, the outer columns sink into the tube
     xi = np.concatenate([[-1.08], np.linspace(-1.0, 1.0, 25), [1.08]])

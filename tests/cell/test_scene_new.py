@@ -215,3 +215,20 @@ def test_the_same_family_seed_gives_the_same_part_and_another_seed_another():
     a, b, c = random_part("set_on_branch", 4), random_part("set_on_branch", 4), random_part("set_on_branch", 5)
     assert np.array_equal(a.mesh.vertices, b.mesh.vertices) and a.parameters == b.parameters
     assert a.parameters != c.parameters
+
+
+def test_a_given_bead_mesh_gives_its_own_crown_line(tmp_path):
+    from cell.authoring.scene_new import _bead_from_mesh
+
+    part_mm, seam_mm = t_joint_mm()
+    part = part_mm.copy()
+    part.apply_scale(0.001)
+    seam = resample_seam(seam_mm / 1000, 0.0005, closed=False)
+    joint = read_joint(part, seam, BeadSpec().fillet_leg_m)
+    bead = build_bead(seam, joint, BeadSpec(), np.random.default_rng(2))
+    given = bead_mesh(bead)
+    path = tmp_path / "bead.stl"
+    trimesh.Trimesh(given.vertices_m * 1000, given.faces).export(path)  # the user's bead, in mm
+    crown = _bead_from_mesh(path, "mm", np.eye(4), seam, joint.air_direction, BeadSpec().fillet_leg_m)
+    # the ray along the bisector meets the bead face near the generated crown (ripples and meander aside)
+    assert np.median(np.linalg.norm(crown - bead.crown_m, axis=1)) < 3e-4
