@@ -365,9 +365,15 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
         bead_spec = replace(bead_spec, fillet_convexity_m=crown_mm / 1000, butt_crown_m=crown_mm / 1000)
     if not texels_per_mm > 0:
         raise CellError(f"--texels-per-mm must be positive, got {texels_per_mm}")
+    remake = (f"cell scene new --part source/{part.name} --seam source/{seam.name} --out NEW"
+              + (f" --bead source/{bead.name}" if bead is not None else "")
+              + f" --units {units} --placement {placement} --yaw-deg {yaw_deg:g} --finish {finish} --seed {seed}"
+              + "".join(f" --{flag} {value:g}" for flag, value in (("leg-mm", leg_mm), ("butt-width-mm", butt_width_mm),
+                                                                   ("crown-mm", crown_mm)) if value is not None)
+              + f" --texels-per-mm {texels_per_mm:g}")
     request = SceneRequest(part=part, seam=seam, out=out, bead=bead, units=units,
                            placement=Placement(mode=placement, yaw_deg=yaw_deg), finish=finish, seed=seed,
-                           bead_spec=bead_spec, part_texels_per_m=texels_per_mm * 1000, checks=checks)
+                           bead_spec=bead_spec, part_texels_per_m=texels_per_mm * 1000, checks=checks, remake=remake)
     with Console().status(f"generating {out}"):
         summary = generate_scene(request)
     _print_scene(out, summary)

@@ -31,6 +31,7 @@ from weldmap.tags import detector_for
 SEAM_ON_BEAD_TOL_M = 0.0002  # the crown line must lie on the bead's surface to this
 TAG_CORNER_TOL_PX = 2.0  # rendered tag corners against markers.json's, projected
 MASK_SHARE_MIN = 0.95  # of the seam points a view sees, this share must fall on weld pixels
+HOME_MARGIN_M = 0.01  # the clearance ReachChecker keeps for every view
 STEPS = 50  # simulation steps at home: enough for MuJoCo to warn about a bad contact or inertia
 CHECK_CAMERA = CameraSpec(width_px=960, height_px=540)
 
@@ -48,14 +49,17 @@ def compiles_without_warnings(cell: Cell) -> dict:
 
 
 def home_clearance(cell: Cell) -> dict:
-    """The arm at home against the cell; raises SceneError where they touch."""
+    """The arm at home against the cell: raises SceneError where they touch, fails the check
+    where they are closer than HOME_MARGIN_M (the README then says so)."""
     checker = ReachChecker(cell, margin_m=0.05)
     q_home = cell.make_data().qpos[cell.qpos_indices].copy()
     clearance, pair = checker.clearance(q_home)
     if clearance <= 0:
         raise SceneError(f"the part collides with the robot at its home pose ({pair}): it is too tall or too wide "
                          "for this cell; check --units, or lay it down (--placement stable)")
-    return _check(f"{clearance * 1000:.0f} mm ({pair})" if np.isfinite(clearance) else "> 50 mm", True)
+    # closer than the views' own margin, the first move from home may touch the part
+    return _check(f"{clearance * 1000:.0f} mm ({pair})" if np.isfinite(clearance) else "> 50 mm",
+                  clearance >= HOME_MARGIN_M)
 
 
 def _weld_surface_workpiece(cell: Cell, data: mujoco.MjData) -> o3d.t.geometry.RaycastingScene:

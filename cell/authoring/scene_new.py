@@ -80,6 +80,8 @@ class SceneRequest:
     """render and check the scene at the end (tags, weld mask, reach)."""
     description: str = ""
     """a paragraph for the README on where the part comes from."""
+    remake: str = ""
+    """the command that makes this scene again, for the README."""
 
 
 @dataclass
@@ -93,6 +95,7 @@ class SceneSummary:
     part_texels_per_m: float = 0.0
     n_collision_hulls: int = 0
     marker_sheets: str = ""
+    home: str = ""
     checks: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)
 
@@ -169,9 +172,14 @@ def _collision_hulls(mesh: trimesh.Trimesh, seed: int) -> list[TexturedMesh]:
     return hulls
 
 
+def _parse_xml(path: Path) -> ET.ElementTree:
+    """The MJCF as an element tree with its comments, which say why the cell is built as it is."""
+    return ET.parse(path, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
+
+
 def _write_scene_xml(out_tmp: Path, out_final: Path, name: str) -> None:
     """scene.xml from the cell template: the scene's name and the path to the robot's MJCF."""
-    tree = ET.parse(CELL_TEMPLATE)
+    tree = _parse_xml(CELL_TEMPLATE)
     root = tree.getroot()
     root.set("model", f"{name}_cell")
     robot_xml = ROBOTS_DIR / ROBOT / f"{ROBOT}.xml"
@@ -179,6 +187,33 @@ def _write_scene_xml(out_tmp: Path, out_final: Path, name: str) -> None:
         if model.get("name") == ROBOT:
             model.set("file", os.path.relpath(robot_xml, out_final.resolve()))
     tree.write(out_tmp / "scene.xml", encoding="unicode", xml_declaration=False)
+
+
+def _choose_home(scene_dir: Path, summary: SceneSummary) -> None:
+    """A part that comes close to the hanging arm's home pose gets the park pose (folded up under
+    the beam) as home instead, where that is clear of it; both clearances go into the README."""
+    from cell.authoring.scene_checks import CHECK_CAMERA, HOME_MARGIN_M
+    from cell.reachability import ReachChecker
+    from cell.scene import load_cell
+
+    cell = load_cell(scene_dir, CHECK_CAMERA)
+    checker = ReachChecker(cell, margin_m=0.05)
+    clear = {key: checker.clearance(cell.make_data(key).qpos[cell.qpos_indices].copy())[0] for key in ("home", "park")}
+    summary.home = (f"home pose clearance {clear['home'] * 1000:.0f} mm, park pose {clear['park'] * 1000:.0f} mm "
+                    "(50 mm and more shown as 50)")
+    if clear["home"] >= HOME_MARGIN_M or clear["park"] < HOME_MARGIN_M:
+        return
+    tree = _parse_xml(scene_dir / "scene.xml")
+    keyframe = tree.getroot().find("keyframe")
+    keys = {key.get("name"): key for key in keyframe.iter("key")}
+    for attribute in ("qpos", "ctrl"):
+        keys["home"].set(attribute, keys["park"].get(attribute))
+    children = list(keyframe)
+    at = children.index(keys["home"])
+    if at > 0 and children[at - 1].tag is ET.Comment:
+        children[at - 1].text = " home is the park pose: this part comes too close to the hanging arm's home (README) "
+    tree.write(scene_dir / "scene.xml", encoding="unicode", xml_declaration=False)
+    summary.home += ": the part comes too close to the template's home, so home is the park pose here"
 
 
 def _seam_rows(seam_id: int, crown_m: np.ndarray, air_direction: np.ndarray) -> np.ndarray:
@@ -228,6 +263,7 @@ def generate_scene(request: SceneRequest) -> SceneSummary:
         shutil.rmtree(tmp)
     try:
         _build(request, tmp, out, mesh, T_wp_cad, user_seam, sheets, table, finish, rng, summary)
+        _choose_home(tmp, summary)
         if request.checks:
             from cell.authoring.scene_checks import run_checks
 
@@ -329,8 +365,8 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
              f"- {ex[0] * 1000:.1f} x {ex[1] * 1000:.1f} x {ex[2] * 1000:.1f} mm, placed {request.placement.mode}, "
              f"turned {request.placement.yaw_deg:g} deg about z, resting on the table (z = 0) and centred.",
              f"- Finish `{request.finish}`; one texture atlas {summary.part_texture_px[0]} x "
-             f"{summary.part_texture_px[1]} px (xatlas charts) at {summary.part_texels_per_m / 1000:.2f} texels per mm, painted from solid noise "
-             "so nothing repeats; heat tint and spatter beside the bead.",
+             f"{summary.part_texture_px[1]} px (xatlas charts) at {summary.part_texels_per_m / 1000:.2f} texels per "
+             "mm, painted from solid noise so nothing repeats; heat tint and spatter beside the bead.",
              f"- Collisions against {summary.n_collision_hulls} convex pieces (CoACD, threshold "
              f"{COLLISION_THRESHOLD}) in geom group 3; the textured mesh is visual only.",
              f"- Marker sheets (A4, 15 tags of 40 mm each, tag36h11) centred at {summary.marker_sheets}; "
@@ -340,16 +376,17 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
         lines.append(f"- seam {seam['seam_id']}: {'closed' if seam['closed'] else 'open'}, {seam['length_mm']} mm, "
                      f"bead {seam['bead']}, faces opening {seam['opening_deg_median']} deg (median).")
     b = request.bead_spec
-    lines += [f"- Generated beads: fillet leg {b.fillet_leg_m * 1000:g} mm with {b.fillet_convexity_m * 1000:g} mm "
-              f"convexity; butt bead {2 * b.butt_half_width_m * 1000:g} mm wide, {b.butt_crown_m * 1000:g} mm crown; "
-              f"leg +-{b.leg_variation:.0%}, crown +-{b.crown_variation:.0%}, meander {b.meander_m * 1000:g} mm, "
-              f"ripples {b.ripple_pitch_m * 1000:g} mm pitch, craters over {b.crater_m * 1000:g} mm at open ends.",
+    lines += [f"- Generated beads: fillet leg {b.fillet_leg_m * 1000:.2f} mm with {b.fillet_convexity_m * 1000:.2f} mm "
+              f"convexity; butt bead {2 * b.butt_half_width_m * 1000:.2f} mm wide, {b.butt_crown_m * 1000:.2f} mm "
+              f"crown; leg +-{b.leg_variation:.0%}, crown +-{b.crown_variation:.0%}, meander "
+              f"{b.meander_m * 1000:.2f} mm, ripples {b.ripple_pitch_m * 1000:.2f} mm pitch, craters over "
+              f"{b.crater_m * 1000:.0f} mm at open ends.",
               "- `seam.csv` is the bead's crown line every 0.5 mm in the workpiece frame (`touches_table` marks "
               "stretches facing down or lying on the table); `seam_prior.json` is the given joint line.",
               "", "## Frames",
               "Workpiece frame: origin on the table top at the centre of the part's footprint, z up. The table "
               "top is at z = 0.75 m in the world; the robot hangs from the overhead frame (`scene.xml`, from the "
-              "cell template).", ""]
+              f"cell template); {summary.home}.", ""]
     if summary.checks:
         lines += ["## Checks", "", "| check | result | passed |", "|---|---|---|"]
         for key, check in summary.checks.items():
@@ -357,8 +394,6 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
         lines.append("")
     lines += ["## Times", ", ".join(f"{k} {v:.1f} s" for k, v in summary.seconds.items()), "",
               "## Regenerating",
-              f"`cell scene new --part {SOURCE_DIR}/{Path(request.part).name} "
-              f"--seam {SOURCE_DIR}/{Path(request.seam).name} --out NEW --units {request.units} "
-              f"--finish {request.finish} --seed {request.seed}` (with the bead sizes above) writes the same files; "
+              f"`{request.remake or 'cell scene new'}` writes the same files into another folder; "
               f"`{SOURCE_DIR}/` holds the files this scene was made from.", ""]
     return "\n".join(lines)

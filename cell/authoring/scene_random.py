@@ -23,7 +23,8 @@ def generate_random_scene(family: str, seed: int, out: Path, template: SceneRequ
         base = template or SceneRequest(part=part_path, seam=seam_path, out=Path(out))
         request = replace(base, part=part_path, seam=seam_path, out=Path(out), units="m", finish=part.finish,
                           seed=seed, bead_spec=part.bead,
-                          description=f"A member of the part family `{family}`, seed {seed} (`cell scene random "
-                                      f"--family {family} --seed {seed}`), drawn with "
-                                      f"{json.dumps(part.parameters)}.")
+                          description=f"A member of the part family `{family}`, seed {seed}, drawn with "
+                                      f"{json.dumps(part.parameters)}.",
+                          remake=f"cell scene random --family {family} --seed {seed} --out NEW "
+                                 f"--texels-per-mm {base.part_texels_per_m / 1000:g}")
         return generate_scene(request)
