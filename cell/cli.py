@@ -420,12 +420,23 @@ def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, tex
     targets = ([(f, Path(out) / f"{f}_{seed}") for f in FAMILIES] if family == "all" else [(family, Path(out))])
     if family == "all":
         Path(out).mkdir(parents=True, exist_ok=True)
+    failed = []
     for name, target in targets:
         template = SceneRequest(part=Path(), seam=Path(), out=target, part_texels_per_m=texels_per_mm * 1000,
                                 checks=checks)
-        with Console().status(f"generating {target}"):
-            summary = generate_random_scene(name, seed, target, template)
+        try:
+            with Console().status(f"generating {target}"):
+                summary = generate_random_scene(name, seed, target, template)
+        except CellError as err:
+            if family != "all":
+                raise
+            # one family's failure leaves the others to be made; the command still fails at the end
+            print(f"cell: error: {target}: {err}", file=sys.stderr)
+            failed.append(name)
+            continue
         _print_scene(target, summary)
+    if failed:
+        raise CellError(f"{len(failed)} of {len(targets)} families failed: {', '.join(failed)} (messages above)")
 
 
 SCENE_COMMANDS = {"new": scene_new, "random": scene_random}
