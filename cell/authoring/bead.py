@@ -102,7 +102,7 @@ def build_bead(seam: SeamPath, joint: JointSections, spec: BeadSpec, rng: np.ran
     meander = spec.meander_m * smooth_random(rng, s, 0.04, length, seam.closed) * size
     leg_a, leg_b = leg + meander, leg - meander
 
-    p = seam.points_m
+    p = joint.joint_m
     m = joint.air_direction
     toe_a = p + leg_a[:, None] * joint.along_a
     toe_b = p + leg_b[:, None] * joint.along_b

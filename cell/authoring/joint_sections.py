@@ -66,7 +66,9 @@ class JointSections:
 
     along_a, along_b: directions from the joint line along each face, normal to the seam;
     normal_a, normal_b: the faces' outward normals; opening_rad: (S,) angle between the faces
-    as the air between them sees it (pi for flush faces, about pi/2 for a fillet's corner).
+    as the air between them sees it (pi for flush faces, about pi/2 for a fillet's corner);
+    joint_m: (S, 3) the joint line on the part, metres: the corner the faces meet in, or the
+    seam point's foot on flush faces (a drawing's seam may lie a little off the part).
     """
 
     along_a: np.ndarray
@@ -74,6 +76,7 @@ class JointSections:
     normal_a: np.ndarray
     normal_b: np.ndarray
     opening_rad: np.ndarray
+    joint_m: np.ndarray
 
     @property
     def air_direction(self) -> np.ndarray:
@@ -125,9 +128,9 @@ def _cut_through(segments: np.ndarray, start: int, foot: np.ndarray, reach_m: fl
 
 
 def _arms_at(mesh: trimesh.Trimesh, point: np.ndarray, tangent: np.ndarray, reach_m: float
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """(along_a, normal_a, along_b, normal_b) of the cut through ``point``, or None where the
-    cut there does not leave a joint line in two arms."""
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """(along_a, normal_a, along_b, normal_b, joint point) of the cut through ``point``, or None
+    where the cut there does not leave a joint line in two arms."""
     segments, face_index = trimesh.intersections.mesh_plane(mesh, tangent, point, return_faces=True)
     if len(segments) == 0:
         return None
@@ -168,7 +171,7 @@ def _arms_at(mesh: trimesh.Trimesh, point: np.ndarray, tangent: np.ndarray, reac
         for v in (direction, normal):
             v -= tangent * (v @ tangent)
             arms.append(v / max(np.linalg.norm(v), 1e-12))
-    return arms[0], arms[1], arms[2], arms[3]
+    return arms[0], arms[1], arms[2], arms[3], joint
 
 
 def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_m: float = 0.004
@@ -185,10 +188,12 @@ def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_
     local = mesh.submesh([np.nonzero(in_box)[0]], append=True, repair=False)
     n = len(seam.points_m)
     arms = np.full((n, 4, 3), np.nan)
+    joint = seam.points_m.copy()
     for i, (p, t) in enumerate(zip(seam.points_m, seam.tangents)):
         found = _arms_at(local, p, t, reach_m)
         if found is not None:
-            arms[i] = np.stack(found)
+            arms[i] = np.stack(found[:4])
+            joint[i] = found[4]
     ok = ~np.isnan(arms[:, 0, 0])
     if ok.mean() < 0.8:
         raise SceneError(f"the seam does not run along a joint of the part at {1 - ok.mean():.0%} of its length: "
@@ -203,12 +208,19 @@ def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_
                                 < arms[i, 0] @ arms[j, 2] + arms[i, 2] @ arms[j, 0]):
             arms[i] = arms[i, [2, 3, 0, 1]]
     idx = np.arange(n)
-    for k in range(4):
-        for c in range(3):
-            arms[~ok, k, c] = np.interp(idx[~ok], idx[ok], arms[ok, k, c], period=n if seam.closed else None)
+    period = n if seam.closed else None
+    for c in range(3):
+        for k in range(4):
+            arms[~ok, k, c] = np.interp(idx[~ok], idx[ok], arms[ok, k, c], period=period)
+        # where no joint was read, the seam's offset from it is taken from the stations around
+        offset = joint[ok, c] - seam.points_m[ok, c]
+        joint[~ok, c] = seam.points_m[~ok, c] + np.interp(idx[~ok], idx[ok], offset, period=period)
     spacing = seam.length_m / max(n - (0 if seam.closed else 1), 1)
     sigma = max(smoothing_m / spacing, 0.5)
-    arms = ndimage.gaussian_filter1d(arms, sigma, axis=0, mode="wrap" if seam.closed else "nearest")
+    mode = "wrap" if seam.closed else "nearest"
+    arms = ndimage.gaussian_filter1d(arms, sigma, axis=0, mode=mode)
+    # the joint line is smoothed like the faces: the cut's corner jumps between a facet's vertices
+    joint = seam.points_m + ndimage.gaussian_filter1d(joint - seam.points_m, sigma, axis=0, mode=mode)
     arms /= np.maximum(np.linalg.norm(arms, axis=2, keepdims=True), 1e-12)
     along_a, normal_a, along_b, normal_b = (arms[:, k] for k in range(4))
     opening = np.arccos(np.clip(np.einsum("ij,ij->i", along_a, along_b), -1.0, 1.0))
@@ -216,4 +228,4 @@ def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_
     air = normal_a + normal_b
     outside = np.einsum("ij,ij->i", air, along_a + along_b) < 0
     opening = np.where(outside, 2 * np.pi - opening, opening)
-    return JointSections(along_a, along_b, normal_a, normal_b, opening)
+    return JointSections(along_a, along_b, normal_a, normal_b, opening, joint)

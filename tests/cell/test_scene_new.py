@@ -232,3 +232,22 @@ def test_a_given_bead_mesh_gives_its_own_crown_line(tmp_path):
     crown = _bead_from_mesh(path, "mm", np.eye(4), seam, joint.air_direction, BeadSpec().fillet_leg_m)
     # the ray along the bisector meets the bead face near the generated crown (ripples and meander aside)
     assert np.median(np.linalg.norm(crown - bead.crown_m, axis=1)) < 3e-4
+
+
+def test_a_seam_drawn_a_little_off_the_corner_gives_the_bead_in_the_corner():
+    part_mm, seam_mm = t_joint_mm()
+    part = part_mm.copy()
+    part.apply_scale(0.001)
+    beads = []
+    for offset_mm in ([0.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, -1.0, 0.5]):  # exact, in the air, in the web
+        seam = resample_seam((seam_mm + offset_mm) / 1000, 0.0005, closed=False)
+        joint = read_joint(part, seam, BeadSpec().fillet_leg_m)
+        beads.append(build_bead(seam, joint, BeadSpec(), np.random.default_rng(4)))
+    corner = np.array([WEB_MM[1] / 2, BASE_MM[2]]) / 1000  # (y, z) of the web's +y foot
+    for bead in beads[1:]:
+        # out of the corner along its bisector as the exact seam's bead; sideways within the meander
+        # (which face the meander favours depends on how each cut's arms were labelled)
+        dy, dz = (bead.crown_m[:, 1:] - corner).T
+        dy0, dz0 = (beads[0].crown_m[:, 1:] - corner).T
+        assert np.abs((dy + dz) - (dy0 + dz0)).max() / np.sqrt(2) < 5e-5
+        assert np.abs(dy - dz).max() / np.sqrt(2) <= BeadSpec().meander_m * 1.01
