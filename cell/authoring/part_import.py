@@ -125,6 +125,12 @@ def placement_transform(mesh: trimesh.Trimesh, placement: Placement) -> np.ndarr
     return shift @ T
 
 
+def write_user_seam(polylines: tuple[np.ndarray, ...], path: Path) -> None:
+    """A seam CSV as ``read_user_seam`` reads it: ``seam_id,x,y,z``, seam k being polylines[k]."""
+    rows = [f"{k},{x:.7f},{y:.7f},{z:.7f}" for k, line in enumerate(polylines) for x, y, z in line]
+    Path(path).write_text("seam_id,x,y,z\n" + "\n".join(rows) + "\n")
+
+
 def read_user_seam(path: Path, units: str, T_workpiece_cad: np.ndarray) -> UserSeam:
     """The seam CSV (``seam_id,x,y,z``, CAD frame and units) in the workpiece frame, metres."""
     path = Path(path)
@@ -176,8 +182,9 @@ def distance_to_surface_m(mesh: trimesh.Trimesh, points_m: np.ndarray) -> np.nda
 
 def check_seam_on_part(mesh: trimesh.Trimesh, seam: UserSeam, seam_path: Path) -> None:
     """SceneError where a seam point lies farther than MAX_SEAM_OFFSET_M from the part."""
+    scene = raycasting_scene(mesh)
     for seam_id, pts in zip(seam.ids, seam.polylines_m):
-        dist = distance_to_surface_m(mesh, pts)
+        dist = scene.compute_distance(o3d.core.Tensor(pts.astype(np.float32))).numpy().astype(float)
         worst = int(np.argmax(dist))
         if dist[worst] > MAX_SEAM_OFFSET_M:
             raise SceneError(f"{seam_path}: seam {seam_id} runs {dist[worst] * 1000:.1f} mm from the part's surface "

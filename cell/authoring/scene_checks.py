@@ -20,7 +20,7 @@ from cell.camera_tool import CameraSpec
 from cell.errors import SceneError
 from cell.reachability import ReachChecker
 from cell.render import CellRenderer
-from cell.scene import WELD_PREFIX, WORKPIECE_PREFIX, Cell, load_cell
+from cell.scene import Cell, load_cell
 from cell.transforms import apply, invert
 from cell.viewpoints import Orbit, _view_at
 from cell.visibility import visible_points
@@ -32,6 +32,7 @@ SEAM_ON_BEAD_TOL_M = 0.0002  # the crown line must lie on the bead's surface to 
 TAG_CORNER_TOL_PX = 2.0  # rendered tag corners against markers.json's, projected
 MASK_SHARE_MIN = 0.95  # of the seam points a view sees, this share must fall on weld pixels
 HOME_MARGIN_M = 0.01  # the clearance ReachChecker keeps for every view
+KEY_CLEARANCE_CAP_M = 0.05  # keyframe clearances are measured up to this; beyond, they are all clear
 STEPS = 50  # simulation steps at home: enough for MuJoCo to warn about a bad contact or inertia
 CHECK_CAMERA = CameraSpec(width_px=960, height_px=540)
 
@@ -48,17 +49,23 @@ def compiles_without_warnings(cell: Cell) -> dict:
     return _check(", ".join(f"{k}: {v}" for k, v in warnings.items()) or f"none in {STEPS} steps", not warnings)
 
 
+def key_clearances(cell: Cell, keys: tuple[str, ...]) -> dict[str, tuple[float, str]]:
+    """Clearance (m, measured up to KEY_CLEARANCE_CAP_M) of the arm and tools from the rest of the
+    cell at each named keyframe, with the closest pair of geoms."""
+    checker = ReachChecker(cell, margin_m=KEY_CLEARANCE_CAP_M)
+    return {key: checker.clearance(cell.make_data(key).qpos[cell.qpos_indices].copy()) for key in keys}
+
+
 def home_clearance(cell: Cell) -> dict:
     """The arm at home against the cell: raises SceneError where they touch, fails the check
     where they are closer than HOME_MARGIN_M (the README then says so)."""
-    checker = ReachChecker(cell, margin_m=0.05)
-    q_home = cell.make_data().qpos[cell.qpos_indices].copy()
-    clearance, pair = checker.clearance(q_home)
+    clearance, pair = key_clearances(cell, (cell.home_key(),))[cell.home_key()]
     if clearance <= 0:
         raise SceneError(f"the part collides with the robot at its home pose ({pair}): it is too tall or too wide "
                          "for this cell; check --units, or lay it down (--placement stable)")
     # closer than the views' own margin, the first move from home may touch the part
-    return _check(f"{clearance * 1000:.0f} mm ({pair})" if np.isfinite(clearance) else "> 50 mm",
+    return _check(f"{clearance * 1000:.0f} mm ({pair})" if np.isfinite(clearance)
+                  else f"> {KEY_CLEARANCE_CAP_M * 1000:.0f} mm",
                   clearance >= HOME_MARGIN_M)
 
 
@@ -118,7 +125,8 @@ def tags_where_listed(cell: Cell, scene_dir: Path, renderer: CellRenderer) -> di
                   found == expected and worst <= TAG_CORNER_TOL_PX)
 
 
-def _seam_views(cell: Cell, scene_dir: Path, data: mujoco.MjData) -> tuple[Orbit, np.ndarray]:
+def _seam_views(scene_dir: Path) -> tuple[Orbit, np.ndarray]:
+    """Views around the seam's visible stretch, and its points (N, 3) in the workpiece frame."""
     truth = read_seam_csv(scene_dir / "seam.csv")
     visible = truth.points_m[~truth.hidden]
     target = visible.mean(axis=0) if len(visible) else truth.points_m.mean(axis=0)
@@ -129,7 +137,7 @@ def _seam_views(cell: Cell, scene_dir: Path, data: mujoco.MjData) -> tuple[Orbit
 def seam_in_weld_mask(cell: Cell, scene_dir: Path, renderer: CellRenderer) -> dict:
     """In views around the seam, the seam points each view sees fall on rendered weld pixels."""
     data = cell.make_parked_data()
-    orbit, visible = _seam_views(cell, scene_dir, data)
+    orbit, visible = _seam_views(scene_dir)
     T_world_wp = cell.T_world_workpiece(data)
     seam_world = apply(T_world_wp, visible)
     on_weld, seen_total = 0, 0
@@ -145,10 +153,10 @@ def seam_in_weld_mask(cell: Cell, scene_dir: Path, renderer: CellRenderer) -> di
                   seen_total > 0 and share >= MASK_SHARE_MIN)
 
 
-def reachable_coverage(scene_dir: Path, cell: Cell) -> dict:
+def reachable_coverage(scene_dir: Path) -> dict:
     """The layout study's figure for the cell's own mount: the share of the visible seam that
     reachable views around the seam see (at least once, and at least twice)."""
-    orbit, _ = _seam_views(cell, scene_dir, cell.make_parked_data())
+    orbit, _ = _seam_views(scene_dir)
     orbit = Orbit(radii_m=(0.35, 0.45), elevations_deg=(20.0, 40.0, 60.0), views_per_ring=8,
                   target_wp_m=orbit.target_wp_m)
     result = study(scene_dir, MOUNTS[0], orbit)
@@ -167,5 +175,5 @@ def run_checks(scene_dir: Path) -> dict[str, dict]:
     with CellRenderer(cell) as renderer:
         checks["tags where markers.json puts them"] = tags_where_listed(cell, scene_dir, renderer)
         checks["visible seam inside the weld mask"] = seam_in_weld_mask(cell, scene_dir, renderer)
-    checks["seam covered by reachable views"] = reachable_coverage(scene_dir, cell)
+    checks["seam covered by reachable views"] = reachable_coverage(scene_dir)
     return checks

@@ -21,7 +21,6 @@ import mujoco
 import numpy as np
 import open3d as o3d
 import trimesh
-from PIL import Image
 from scipy import ndimage
 
 from cell import textures
@@ -127,12 +126,10 @@ def _sheet_centres(mesh: trimesh.Trimesh, table: TableTopSpec) -> tuple[tuple[fl
                      "beside it; turn it with --yaw-deg or check --units")
 
 
-def _bead_from_mesh(bead_path: Path, units: str, T_wp_cad: np.ndarray, seam: SeamPath,
-                    air_direction: np.ndarray, reach_m: float) -> np.ndarray:
-    """The crown line (S, 3) of a given bead mesh: where a ray towards the joint along the air
-    direction first meets the bead, at every station."""
-    bead = load_part(bead_path, units)
-    bead.apply_transform(T_wp_cad)
+def _bead_from_mesh(bead: trimesh.Trimesh, bead_path: Path, seam: SeamPath, air_direction: np.ndarray,
+                    reach_m: float) -> np.ndarray:
+    """The crown line (S, 3) of a given bead mesh (workpiece frame, metres, read from bead_path):
+    where a ray towards the joint along the air direction first meets the bead, at every station."""
     scene = raycasting_scene(bead)
     origins = seam.points_m + 3 * reach_m * air_direction
     rays = np.concatenate([origins, -air_direction], axis=1).astype(np.float32)
@@ -192,15 +189,13 @@ def _write_scene_xml(out_tmp: Path, out_final: Path, name: str) -> None:
 def _choose_home(scene_dir: Path, summary: SceneSummary) -> None:
     """A part that comes close to the hanging arm's home pose gets the park pose (folded up under
     the beam) as home instead, where that is clear of it; both clearances go into the README."""
-    from cell.authoring.scene_checks import CHECK_CAMERA, HOME_MARGIN_M
-    from cell.reachability import ReachChecker
+    from cell.authoring.scene_checks import CHECK_CAMERA, HOME_MARGIN_M, KEY_CLEARANCE_CAP_M, key_clearances
     from cell.scene import load_cell
 
-    cell = load_cell(scene_dir, CHECK_CAMERA)
-    checker = ReachChecker(cell, margin_m=0.05)
-    clear = {key: checker.clearance(cell.make_data(key).qpos[cell.qpos_indices].copy())[0] for key in ("home", "park")}
+    clear = {key: m for key, (m, _) in key_clearances(load_cell(scene_dir, CHECK_CAMERA), ("home", "park")).items()}
+    cap_mm = KEY_CLEARANCE_CAP_M * 1000
     summary.home = (f"home pose clearance {clear['home'] * 1000:.0f} mm, park pose {clear['park'] * 1000:.0f} mm "
-                    "(50 mm and more shown as 50)")
+                    f"({cap_mm:.0f} mm and more shown as {cap_mm:.0f})")
     if clear["home"] >= HOME_MARGIN_M or clear["park"] < HOME_MARGIN_M:
         return
     tree = _parse_xml(scene_dir / "scene.xml")
@@ -292,25 +287,29 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
     spec = request.bead_spec
 
     t = time.perf_counter()
+    given = None
+    if request.bead is not None:
+        given = load_part(request.bead, request.units)
+        given.apply_transform(T_wp_cad)
+    reach = BEAD_REACH_FACTOR * max(spec.fillet_leg_m, spec.butt_half_width_m)
     beads, rows, toes = [], [], []
     for seam_id, pts, closed in zip(user_seam.ids, user_seam.polylines_m, user_seam.closed):
         path = resample_seam(pts, SEAM_SPACING_M, closed)
-        reach = BEAD_REACH_FACTOR * max(spec.fillet_leg_m, spec.butt_half_width_m)
         joint = read_joint(mesh, path, reach)
-        if request.bead is None:
+        opening = float(np.median(joint.opening_rad))
+        if given is None:
             bead = build_bead(path, joint, spec, rng)
             crown = bead.crown_m
             beads.append(bead)
             toes.append(bead.toes_m.reshape(-1, 3))
-            kind = joint_kind(float(np.median(joint.opening_rad)))
+            kind = joint_kind(opening)
         else:
-            crown = _bead_from_mesh(request.bead, request.units, T_wp_cad, path, joint.air_direction, reach)
+            crown = _bead_from_mesh(given, request.bead, path, joint.air_direction, reach)
             toes.append(crown)
             kind = "given mesh"
         rows.append(_seam_rows(seam_id, crown, joint.air_direction))
-        opening_deg = float(np.rad2deg(np.median(joint.opening_rad)))
         summary.seams.append({"seam_id": seam_id, "closed": closed, "length_mm": round(path.length_m * 1000, 1),
-                              "bead": kind, "opening_deg_median": round(opening_deg, 1)})
+                              "bead": kind, "opening_deg_median": round(float(np.rad2deg(opening)), 1)})
     summary.seconds["bead"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -320,14 +319,12 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
                            collide=False)
     summary.part_texture_px = (image.shape[1], image.shape[0])
     summary.part_texels_per_m = atlas.texels_per_m
-    if request.bead is None:
+    if given is None:
         for k, bead in enumerate(beads):
             # weld metal is bright and specular: the reflections that make weld segmentation hard
             part.add_textured_geom(f"weld_bead_{k}", bead_mesh(bead), _bead_texture(bead, request, rng),
                                    specular=1.0, shininess=0.8, collide=False)
     else:
-        given = load_part(request.bead, request.units)
-        given.apply_transform(T_wp_cad)
         bead_atlas = build_atlas(np.asarray(given.vertices), np.asarray(given.faces), request.bead_texels_per_m)
         part.add_textured_geom("weld_bead_0", bead_atlas.mesh, paint(bead_atlas, WELD_METAL, request.seed + 1),
                                specular=1.0, shininess=0.8, collide=False)

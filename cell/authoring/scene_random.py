@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from cell.authoring.families import random_part
+from cell.authoring.part_import import write_user_seam
 from cell.authoring.scene_new import SceneRequest, SceneSummary, generate_scene
 
 
@@ -18,8 +19,7 @@ def generate_random_scene(family: str, seed: int, out: Path, template: SceneRequ
     with tempfile.TemporaryDirectory() as tmp:
         part_path, seam_path = Path(tmp) / f"{family}_{seed}.stl", Path(tmp) / f"{family}_{seed}_seam.csv"
         part.mesh.export(part_path)
-        rows = [f"{k},{x:.7f},{y:.7f},{z:.7f}" for k, seam in enumerate(part.seams_m) for x, y, z in seam]
-        seam_path.write_text("seam_id,x,y,z\n" + "\n".join(rows) + "\n")
+        write_user_seam(part.seams_m, seam_path)
         base = template or SceneRequest(part=part_path, seam=seam_path, out=Path(out))
         request = replace(base, part=part_path, seam=seam_path, out=Path(out), units="m", finish=part.finish,
                           seed=seed, bead_spec=part.bead,

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from cell.authoring.part_import import write_user_seam
+
 BASE_MM = (200.0, 120.0, 8.0)  # T-joint base plate: length (x), width (y), thickness (z)
 WEB_MM = (200.0, 8.0, 50.0)  # the standing web plate on its middle
 PIPE_MM = (45.0, 40.0, 90.0)  # pipe on a plate: outer radius, inner radius, height
@@ -43,12 +45,11 @@ def pipe_on_plate_mm(sections: int = 96) -> tuple[trimesh.Trimesh, np.ndarray]:
     return part, seam
 
 
-def write_part(folder: Path, name: str, part: trimesh.Trimesh, seam_mm: np.ndarray, seam_id: int = 0,
+def write_part(folder: Path, name: str, part: trimesh.Trimesh, seam_mm: np.ndarray,
                suffix: str = ".stl") -> tuple[Path, Path]:
     """The part mesh and its seam CSV, as a user brings them."""
     folder.mkdir(parents=True, exist_ok=True)
     part_path, seam_path = folder / f"{name}{suffix}", folder / f"{name}_seam.csv"
     part.export(part_path)
-    rows = [f"{seam_id},{x:.4f},{y:.4f},{z:.4f}" for x, y, z in seam_mm]
-    seam_path.write_text("seam_id,x,y,z\n" + "\n".join(rows) + "\n")
+    write_user_seam((seam_mm,), seam_path)
     return part_path, seam_path

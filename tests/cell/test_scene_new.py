@@ -218,6 +218,7 @@ def test_the_same_family_seed_gives_the_same_part_and_another_seed_another():
 
 
 def test_a_given_bead_mesh_gives_its_own_crown_line(tmp_path):
+    from cell.authoring.part_import import load_part
     from cell.authoring.scene_new import _bead_from_mesh
 
     part_mm, seam_mm = t_joint_mm()
@@ -229,7 +230,7 @@ def test_a_given_bead_mesh_gives_its_own_crown_line(tmp_path):
     given = bead_mesh(bead)
     path = tmp_path / "bead.stl"
     trimesh.Trimesh(given.vertices_m * 1000, given.faces).export(path)  # the user's bead, in mm
-    crown = _bead_from_mesh(path, "mm", np.eye(4), seam, joint.air_direction, BeadSpec().fillet_leg_m)
+    crown = _bead_from_mesh(load_part(path, "mm"), path, seam, joint.air_direction, BeadSpec().fillet_leg_m)
     # the ray along the bisector meets the bead face near the generated crown (ripples and meander aside)
     assert np.median(np.linalg.norm(crown - bead.crown_m, axis=1)) < 3e-4
 
