@@ -29,8 +29,9 @@ $(STAMP): pyproject.toml
 episode: $(STAMP)
 	$(VENV)/bin/cell episode --preset default --out recordings/default
 
+# one worker per core; tests that share a fixture run on the same worker (tests/conftest.py)
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n auto --dist loadgroup
 
 clean:
 	rm -rf $(VENV)

@@ -4,6 +4,11 @@ Capture folder (DESIGN.md): ``images/``, ``cameras.json``, ``poses.json`` (what 
 reports), ``markers.json`` (the printed tag layout, which the user knows), ``capture.json``
 (what produced it), and ``gt/`` (true poses, depth, weld masks, seam, scene placement) kept
 apart for evaluation.
+
+``capture.json`` is the completion record: it is written last, and only when the session ended.
+Until then (and after a failure or an interrupt) ``capture_incomplete.json`` says what was
+captured and why it stopped; a capture into such a folder starts over, a finished capture is
+never written into, and a folder holding anything else is refused.
 """
 
 from __future__ import annotations
@@ -39,6 +44,8 @@ from weldmap.markers import MarkerLayout
 from weldmap.tags import detect_tags, detector_for
 
 CAMERA_NAME = "camera"  # the one camera of a simulated capture, as keyed in cameras.json
+COMPLETION_RECORD = "capture.json"
+INCOMPLETE_RECORD = "capture_incomplete.json"
 
 
 @dataclass
@@ -211,20 +218,27 @@ class CaptureSession:
     def run(self) -> dict:
         """The whole session; writes the capture folder and returns the summary of capture.json."""
         started = time.time()
-        self.out.mkdir(parents=True, exist_ok=True)
-        for sub in ("images", "gt/depth", "gt/masks"):
-            (self.out / sub).mkdir(parents=True, exist_ok=True)
         views = self.plan_views()
         records = [ViewRecord(v.name) for v in views]
+        prepare_capture_folder(self.out)
+        incomplete = self.out / INCOMPLETE_RECORD
+        incomplete.write_text(json.dumps({"stopped": "still running"}) + "\n")
         summary: dict = {}
         try:
             reached = self.reach(views, records)
             legs = self.plan_route(reached, records)
             summary = self._simulate(legs, records)
-        finally:
-            # whatever happened, what was captured is described
+        except BaseException as err:
+            # what was captured is described, and the folder says it is not a finished capture
             summary.update(self._describe(views, records, started))
-            (self.out / "capture.json").write_text(json.dumps(summary, indent=1) + "\n")
+            summary["stopped"] = f"{type(err).__name__}: {err}"
+            incomplete.write_text(json.dumps(summary, indent=1) + "\n")
+            raise
+        summary.update(self._describe(views, records, started))
+        partial = self.out / f".{COMPLETION_RECORD}.partial"
+        partial.write_text(json.dumps(summary, indent=1) + "\n")
+        partial.replace(self.out / COMPLETION_RECORD)
+        incomplete.unlink()
         return summary
 
     def _simulate(self, legs: list[Leg], records: list[ViewRecord]) -> dict:
@@ -360,6 +374,24 @@ class CaptureSession:
             "wall_time_s": time.time() - started,
             "views": [asdict(r) for r in records],
         }
+
+
+def prepare_capture_folder(out: Path) -> None:
+    """Make ``out`` ready for a capture: new or empty, or an interrupted capture (cleared to start
+    over); refuse a finished capture and a folder holding anything else."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise CellError(f"{out} is a file: give a folder for the capture")
+    if (out / COMPLETION_RECORD).is_file():
+        raise CellError(f"{out} already holds a finished capture ({COMPLETION_RECORD}): choose a new --out, or "
+                        "delete the folder to capture again")
+    if out.is_dir() and any(out.iterdir()):
+        if not (out / INCOMPLETE_RECORD).is_file():
+            raise CellError(f"{out} is not empty and holds no capture: choose a new or empty --out")
+        for sub in ("images", "gt"):
+            shutil.rmtree(out / sub, ignore_errors=True)
+    for sub in ("images", "gt/depth", "gt/masks"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
 
 
 def capture(config: CaptureConfig, out: Path, progress: Callable[[str, int, int], None] | None = None) -> dict:

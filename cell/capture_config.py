@@ -13,6 +13,7 @@ from cell.errors import CellError
 from cell.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
 
 SEAM_PRIOR_FILE = "seam_prior.json"  # in the scene folder: the user's CAD-level guess of the welds
+MAX_VIEWS = 500  # seven times the paper's 68 photos: more is a typing error, and hours of rendering
 
 
 @dataclass(frozen=True)
@@ -37,9 +38,18 @@ class StrategyConfig:
     """When positive, every reached view gets a partner moved this far along the image x axis
     with the same orientation: pairs for dense stereo. 0: no partners."""
 
+    def __post_init__(self) -> None:
+        if not 1 <= self.n_views <= MAX_VIEWS:
+            raise CellError(f"n_views must be between 1 and {MAX_VIEWS}, got {self.n_views}")
+        if not self.radius_m > 0:
+            raise CellError(f"radius_m must be positive, got {self.radius_m}")
+        if not self.elevations_deg or not all(0.0 < e <= 90.0 for e in self.elevations_deg):
+            raise CellError(f"elevations_deg {self.elevations_deg}: give one or more elevations in (0, 90] deg")
+        if not (self.stereo_baseline_m >= 0 and self.jitter_deg >= 0):
+            raise CellError(f"stereo_baseline_m ({self.stereo_baseline_m}) and jitter_deg ({self.jitter_deg}) must "
+                            "be 0 or more (0: no stereo partners, no jitter)")
+
     def strategy(self, scene_dir: Path) -> Orbit | Hemisphere | SeamAware:
-        if self.n_views < 1:
-            raise CellError(f"n_views is {self.n_views}: plan at least one view")
         if self.name == "orbit":
             per_ring = math.ceil(self.n_views / len(self.elevations_deg))
             return Orbit(radii_m=(self.radius_m,), elevations_deg=self.elevations_deg, views_per_ring=per_ring,
@@ -93,6 +103,24 @@ class CaptureConfig:
     """Standard deviation of the hand-eye rotation error per axis, deg."""
     seed: int = 0
     """Seeds every random choice of the capture."""
+
+    def __post_init__(self) -> None:
+        if self.width_px < 1 or self.height_px < 1:
+            raise CellError(f"the image size {self.width_px}x{self.height_px} px must be positive")
+        if not 0.0 < self.hfov_deg < 180.0:
+            raise CellError(f"hfov_deg must lie between 0 and 180, got {self.hfov_deg}")
+        if self.seed < 0:
+            raise CellError(f"seed must be 0 or more, got {self.seed}")
+        nonnegative = {"noise_scale": self.noise_scale, "clearance_m": self.clearance_m,
+                       "motion_clearance_m": self.motion_clearance_m, "max_settle_s": self.max_settle_s,
+                       "hand_eye_translation_m": self.hand_eye_translation_m,
+                       "hand_eye_rotation_deg": self.hand_eye_rotation_deg}
+        negative = {k: v for k, v in nonnegative.items() if not v >= 0}
+        if negative:
+            raise CellError(f"{', '.join(f'{k} = {v}' for k, v in negative.items())}: must be 0 or more")
+        if self.blur_subframes < 1 or not 0.0 < self.fly_speed_fraction <= 1.0:
+            raise CellError(f"blur_subframes ({self.blur_subframes}) must be at least 1 and fly_speed_fraction "
+                            f"({self.fly_speed_fraction}) in (0, 1]")
 
 
 # Every preset shoots each view twice, 40 mm apart along the image x axis: the pairs give the

@@ -15,7 +15,7 @@ from rich.console import Console
 from rich.table import Table
 
 from cell.errors import CellError
-from weldmap.errors import WeldmapError
+from weldmap.errors import WeldmapError, interrupted_message, os_error_message
 from weldmap.progress import StageProgress
 
 MIN_VIEWS_WITH_TAGS = 3  # views that see 4+ tags, for a metric scale with some redundancy
@@ -33,9 +33,13 @@ def render(scene: Path = Path("scenes/tube_butt_joint"), out: Path = Path("recor
         hfov_deg: horizontal field of view in degrees.
     """
     from cell.camera_tool import CameraSpec
+    from cell.capture import COMPLETION_RECORD, INCOMPLETE_RECORD
     from cell.preview import render_preview
     from cell.scene import load_cell
 
+    if any((out / record).is_file() for record in (COMPLETION_RECORD, INCOMPLETE_RECORD)):
+        raise CellError(f"{out} is a capture folder: rendering there would replace its cameras.json; choose "
+                        "another --out")
     cell = load_cell(scene, CameraSpec(width_px=width, height_px=height, horizontal_fov_deg=hfov_deg))
     views, written = render_preview(cell, out)
     K = cell.camera.intrinsics().K
@@ -328,7 +332,8 @@ def sweep_report(out: tyro.conf.Positional[Path], target_rmse_mm: float = 1.0) -
 
 def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
               units: Literal["mm", "cm", "m", "in"] = "mm", placement: Literal["as_drawn", "stable"] = "as_drawn",
-              yaw_deg: float = 0.0, finish: Literal["mill_scale", "ground", "brushed", "primer", "galvanized",
+              yaw_deg: float = 0.0, offset_mm: tuple[float, float] = (0.0, 0.0),
+              finish: Literal["mill_scale", "ground", "brushed", "primer", "galvanized",
                                                     "stainless", "rusty"] = "mill_scale",
               seed: int = 0, leg_mm: float | None = None, butt_width_mm: float | None = None,
               crown_mm: float | None = None, texels_per_mm: float = 4.0, checks: bool = True) -> None:
@@ -344,6 +349,7 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
         units: units of the part, the seam and the bead.
         placement: as_drawn (the CAD frame's z up) or stable (the face it most probably rests on).
         yaw_deg: turn about the vertical before centring on the table.
+        offset_mm: shift (x, y) from the table's centre after centring, mm (room for a fixture or clamps).
         finish: the part's surface finish.
         seed: seeds the bead's variation and every texture.
         leg_mm: fillet leg (default 6 mm).
@@ -367,12 +373,14 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
         raise CellError(f"--texels-per-mm must be positive, got {texels_per_mm}")
     remake = (f"cell scene new --part source/{part.name} --seam source/{seam.name} --out NEW"
               + (f" --bead source/{bead.name}" if bead is not None else "")
-              + f" --units {units} --placement {placement} --yaw-deg {yaw_deg:g} --finish {finish} --seed {seed}"
+              + f" --units {units} --placement {placement} --yaw-deg {yaw_deg:g}"
+              + f" --offset-mm {offset_mm[0]:g} {offset_mm[1]:g} --finish {finish} --seed {seed}"
               + "".join(f" --{flag} {value:g}" for flag, value in (("leg-mm", leg_mm), ("butt-width-mm", butt_width_mm),
                                                                    ("crown-mm", crown_mm)) if value is not None)
               + f" --texels-per-mm {texels_per_mm:g}")
-    request = SceneRequest(part=part, seam=seam, out=out, bead=bead, units=units,
-                           placement=Placement(mode=placement, yaw_deg=yaw_deg), finish=finish, seed=seed,
+    on_table = Placement(mode=placement, yaw_deg=yaw_deg, offset_xy_m=(offset_mm[0] / 1000, offset_mm[1] / 1000))
+    request = SceneRequest(part=part, seam=seam, out=out, bead=bead, units=units, placement=on_table,
+                           finish=finish, seed=seed,
                            bead_spec=bead_spec, part_texels_per_m=texels_per_mm * 1000, checks=checks, remake=remake)
     with Console().status(f"generating {out}"):
         summary = generate_scene(request)
@@ -480,6 +488,12 @@ def main(argv: list[str] | None = None) -> int:
                                              args=argv, prog="cell")
     except (CellError, WeldmapError, ValueError) as err:
         print(f"cell: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(interrupted_message("cell"), file=sys.stderr)
+        return 130
+    except OSError as err:  # a path that is a file, not writable, or a full disk: named, with what to do
+        print(f"cell: error: {os_error_message(err)}", file=sys.stderr)
         return 2
     return 0
 

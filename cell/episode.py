@@ -24,10 +24,12 @@ import numpy as np
 
 from cell.capture_config import CAPTURE_PRESETS, CaptureConfig
 from cell.errors import CellError
+from weldmap.stage_record import is_done, stage_key, write_record
 
 STAGES = ("capture", "reconstruct", "segment", "localize", "scan_plan", "scan")
 STRATEGIES = ("orbit", "hemisphere", "seam_aware")
 SCAN_EXECUTIONS = ("robot", "placed")
+SCAN_PLAN_RECORD = "scan_plan.json"  # what scan_path.json was planned from
 
 
 @dataclass(frozen=True)
@@ -73,9 +75,22 @@ def _stage_capture(config: EpisodeConfig, run: Path) -> None:
         capture(config.capture, run / "capture")
 
 
+def _stage_scan_plan(run: Path) -> None:
+    from weldmap.scanplan import plan_scan, write_scan_path
+    from weldmap.seam_map import read_seam_json
+
+    key = stage_key({}, [run / "seam.json"])
+    if (run / "scan_path.json").is_file() and is_done(run / SCAN_PLAN_RECORD, key):
+        return
+    write_scan_path(plan_scan(read_seam_json(run / "seam.json")), run / "scan_path.json", run / "scan_path.csv")
+    write_record(run / SCAN_PLAN_RECORD, {"from": "seam.json"}, key)
+
+
 def _stage_scan(config: EpisodeConfig, run: Path) -> dict:
     path = run / "scan.json"
-    if path.is_file():
+    key = stage_key({"scene": str(config.capture.scene), "seed": config.seed, "execution": config.scan_execution},
+                    [run / "scan_path.json"])
+    if is_done(path, key):
         return json.loads(path.read_text())
     if config.scan_execution == "robot":
         from cell.scan_run import run_scan
@@ -84,7 +99,7 @@ def _stage_scan(config: EpisodeConfig, run: Path) -> dict:
         scan = {**executed, "duration_s": executed["scan_time_s"]}
     else:
         scan = _placed_scan(config, run)
-    path.write_text(json.dumps(scan, indent=1) + "\n")
+    write_record(path, scan, key)
     return scan
 
 
@@ -174,7 +189,6 @@ def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -
     from weldmap.evaluate import evaluate_reconstruction, evaluate_segmentation
     from weldmap.localize import LocalizeOptions, localize
     from weldmap.reconstruct import reconstruct
-    from weldmap.scanplan import plan_scan, write_scan_path
     from weldmap.seam_eval import evaluate_seam_files
     from weldmap.seam_map import read_seam_json
     from weldmap.segment import segment
@@ -185,11 +199,7 @@ def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -
     timed("segment", lambda: segment(capture_dir, run))
     timed("localize", lambda: localize(run, LocalizeOptions(capture=capture_dir)))
 
-    def scan_plan() -> None:
-        if not (run / "scan_path.json").is_file():
-            write_scan_path(plan_scan(read_seam_json(run / "seam.json")), run / "scan_path.json", run / "scan_path.csv")
-
-    timed("scan_plan", scan_plan)
+    timed("scan_plan", lambda: _stage_scan_plan(run))
     scan = timed("scan", lambda: _stage_scan(config, run))
     summary = json.loads((capture_dir / "capture.json").read_text())
     seam = evaluate_seam_files(capture_dir, read_seam_json(run / "seam.json"))

@@ -23,12 +23,13 @@ class Frame:
 
     rgb: (H, W, 3) uint8. depth_m: (H, W) float32, distance along the optical axis in metres,
     inf where nothing was hit. weld_mask: (H, W) bool, pixels whose nearest surface is weld
-    metal. T_world_cam: OpenCV camera to world. intrinsics: OpenCV pinhole model.
+    metal. T_world_cam: OpenCV camera to world. intrinsics: OpenCV pinhole model. rgb and
+    weld_mask are None where the render skipped their passes.
     """
 
-    rgb: np.ndarray
+    rgb: np.ndarray | None
     depth_m: np.ndarray
-    weld_mask: np.ndarray
+    weld_mask: np.ndarray | None
     T_world_cam: np.ndarray
     intrinsics: PinholeCamera
 
@@ -65,10 +66,12 @@ class CellRenderer:
         self.close()
 
     def render(self, data: mujoco.MjData, camera: str | None = None, T_world_cam: np.ndarray | None = None,
-               shadows: bool = True) -> Frame:
+               shadows: bool = True, colour: bool = True, weld_mask: bool = True) -> Frame:
         """Render from the named camera (default: the tool camera) or from an OpenCV pose T_world_cam.
 
         shadows=False is for geometry checks, where a shadow edge would only bias a detector.
+        colour=False and weld_mask=False skip those passes (a third of the cost each): what a
+        view sees needs the depth alone.
         """
         model = self.cell.model
         if T_world_cam is not None:
@@ -82,19 +85,22 @@ class CellRenderer:
         if camera not in names_of(model, "camera"):
             raise NameNotFoundError("camera", camera, names_of(model, "camera"))
         r = self._renderer
-        r.update_scene(data, camera=camera)
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
-        rgb = r.render().copy()
+        rgb = weld = None
+        if colour:
+            r.update_scene(data, camera=camera)
+            r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
+            rgb = r.render().copy()
         r.enable_depth_rendering()
         r.update_scene(data, camera=camera)
         depth = r.render().astype(np.float32)
         r.disable_depth_rendering()
-        r.enable_segmentation_rendering()
-        r.update_scene(data, camera=camera)
-        seg = r.render()
-        r.disable_segmentation_rendering()
+        if weld_mask:
+            r.enable_segmentation_rendering()
+            r.update_scene(data, camera=camera)
+            seg = r.render()
+            r.disable_segmentation_rendering()
+            weld = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], self._weld_ids)
         far = model.vis.map.zfar * model.stat.extent
         depth[depth >= far * 0.999] = np.inf
-        weld = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], self._weld_ids)
         return Frame(rgb=rgb, depth_m=depth, weld_mask=weld, T_world_cam=T_world_cam_of(model, data, camera),
                      intrinsics=self.intrinsics)

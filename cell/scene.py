@@ -40,7 +40,54 @@ def _robot_of(spec: mujoco.MjSpec, scene_xml: Path) -> RobotDescription:
     if ROBOT_TEXT not in texts:
         raise SceneError(f"{scene_xml} does not say which robot it carries: add "
                          f'<custom><text name="{ROBOT_TEXT}" data="ur5e"/></custom>')
-    return RobotDescription.load(ROBOTS_DIR / texts[ROBOT_TEXT])
+    name = texts[ROBOT_TEXT]
+    known = sorted(p.name for p in ROBOTS_DIR.iterdir() if p.is_dir())
+    if name not in known:  # a name, never a path: the robot comes from robots/ and nowhere else
+        raise SceneError(f"{scene_xml} names the robot {name!r}, which is no folder of {ROBOTS_DIR}; robots "
+                         f"available: {', '.join(known)}")
+    return RobotDescription.load(ROBOTS_DIR / name)
+
+
+PATH_ATTRIBUTES = ("file", "meshdir", "texturedir", "assetdir")
+ASSET_DIR_OF = {"mesh": "meshdir", "hfield": "meshdir", "skin": "meshdir", "texture": "texturedir"}
+
+
+def check_scene_paths(scene_xml: Path) -> None:
+    """Every file a scene's MJCF names (meshes, textures, included and attached models) lies in the
+    scene folder or in a robots/ folder: a scene folder is self-contained, and never reads elsewhere."""
+    import xml.etree.ElementTree as ET
+
+    scene_dir = scene_xml.parent.resolve()
+    # robots/ of the project, or the one beside the scenes/ folder of a copied tree (scenes/NAME/../../robots)
+    allowed = (scene_dir, ROBOTS_DIR.resolve(), scene_dir.parent.parent / "robots")
+    todo, seen = [scene_xml.resolve()], set()
+    while todo:
+        xml = todo.pop()
+        if xml in seen or not xml.is_file():
+            continue
+        seen.add(xml)
+        try:
+            root = ET.parse(xml).getroot()
+        except ET.ParseError as err:
+            raise SceneError(f"{xml} is not valid XML: {err}") from err
+        compiler = root.find("compiler")
+        dirs = {} if compiler is None else {k: compiler.get(k) or compiler.get("assetdir") or ""
+                                             for k in ("meshdir", "texturedir")}
+        for element in root.iter():
+            for attribute in PATH_ATTRIBUTES:
+                value = element.get(attribute)
+                if value is None:
+                    continue
+                # as MuJoCo reads them: meshes and textures under the compiler's folders for them
+                under = dirs.get(ASSET_DIR_OF.get(element.tag, ""), "") if attribute == "file" else ""
+                target = (xml.parent / under / value).resolve()
+                if not any(target == base or base in target.parents for base in allowed):
+                    raise SceneError(f"{xml} names {value!r} ({element.tag} {attribute}), outside the scene folder "
+                                     f"{scene_dir} and robots/: copy the file into the scene folder and name it "
+                                     "relative to it")
+                # models and includes of the scene itself are read too; the robots' own files are trusted
+                if element.tag in ("include", "model") and scene_dir in target.parents:
+                    todo.append(target)
 
 
 @dataclass
@@ -195,6 +242,7 @@ def load_cell(scene_dir: Path, camera: CameraSpec = CameraSpec(),
     """
     scene_dir = check_scene_folder(scene_dir)
     scene_xml = scene_dir / "scene.xml"
+    check_scene_paths(scene_xml)
     spec = _load_spec(scene_xml)
     if edit is not None:
         edit(spec)

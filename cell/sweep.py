@@ -43,24 +43,36 @@ class SweepOptions:
     """Retries of a task whose worker was lost."""
     faults: dict[str, str] = field(default_factory=dict)
     """episode id: one of FAULTS."""
+    episode: Callable[[EpisodeConfig, Path], dict] | None = None
+    """What runs one cell (default ``cell.episode.run_episode``): a module-level function the workers
+    can import, writing ``config.json`` and ``metrics.json`` into its run folder as run_episode does."""
+
+    def __post_init__(self) -> None:
+        if self.workers is not None and self.workers < 1:
+            raise CellError(f"workers must be at least 1 (episodes at once), got {self.workers}")
+        if self.max_retries < 0:
+            raise CellError(f"max_retries must be 0 or more, got {self.max_retries}")
 
 
-def _run_child(config: EpisodeConfig, run: str, fault: str | None) -> None:
-    from cell.episode import run_episode
-
+def _run_child(config: EpisodeConfig, run: str, fault: str | None,
+               episode: Callable[[EpisodeConfig, Path], dict] | None) -> None:
+    if episode is None:
+        from cell.episode import run_episode as episode
     if fault == "raise":
         raise RuntimeError("injected fault")
     if fault == "hang":
         time.sleep(1e6)
-    run_episode(config, Path(run))
+    episode(config, Path(run))
 
 
-def run_supervised(config: EpisodeConfig, run: str, timeout_s: float, fault: str | None = None) -> dict:
+def run_supervised(config: EpisodeConfig, run: str, timeout_s: float, fault: str | None = None,
+                   episode: Callable[[EpisodeConfig, Path], dict] | None = None) -> dict:
     """The episode in a child process with a time limit; returns its status record."""
     if fault == "crash_worker":
         os._exit(17)  # the Ray worker itself dies: a lost worker
     started = time.perf_counter()
-    child = multiprocessing.get_context("spawn").Process(target=_run_child, args=(config, run, fault), daemon=True)
+    child = multiprocessing.get_context("spawn").Process(target=_run_child, args=(config, run, fault, episode),
+                                                         daemon=True)
     child.start()
     child.join(timeout_s)
     wall = time.perf_counter() - started
@@ -142,7 +154,8 @@ def run_sweep(grid: SweepGrid, out: Path, options: SweepOptions = SweepOptions()
 
         try:
             task = ray.remote(num_cpus=1, max_retries=options.max_retries, retry_exceptions=False)(run_supervised)
-            pending = {task.remote(config, str(out / "episodes" / name), grid.timeout_s, options.faults.get(name)): name
+            pending = {task.remote(config, str(out / "episodes" / name), grid.timeout_s, options.faults.get(name),
+                                   options.episode): name
                        for name, config in todo.items()}
             update(len(pending))
             while pending:

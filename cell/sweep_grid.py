@@ -58,6 +58,10 @@ class SweepGrid:
         for name, values in axes.items():
             if not isinstance(values, list) or not values:
                 raise CellError(f"{where}: axis {name} is {values!r}; give a non-empty list of values")
+        for scene in axes.get("scene", []):
+            if not (Path(str(scene)) / "scene.xml").is_file():
+                raise CellError(f"{where}: scene {scene!r} is not a scene folder (no scene.xml there); give the path "
+                                "of a folder under scenes/, or make one with `cell scene new`")
         grid = cls(preset=str(doc.get("preset", "ci")), axes=tuple((k, tuple(v)) for k, v in axes.items()),
                    timeout_s=float(doc.get("timeout_s", 1800.0)), error_budget=bool(doc.get("error_budget", False)),
                    scan_execution=str(doc.get("scan_execution", "robot")))

@@ -9,7 +9,7 @@ from typing import Literal
 
 import tyro
 
-from weldmap.errors import WeldmapError
+from weldmap.errors import WeldmapError, interrupted_message, os_error_message
 
 
 def _merge_metrics(run: Path, block: str, values: dict) -> None:
@@ -28,7 +28,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
         out: run folder.
         markers: marker layout file (default: the capture's markers.json).
         no_pose_priors: match exhaustively even when poses.json exists.
-        refine_intrinsics: refine focal length and distortion in bundle adjustment.
+        refine_intrinsics: refine focal length and distortion in bundle adjustment even where cameras.json
+            gives them (they are refined anyway where there is no cameras.json).
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_reconstruction
@@ -36,7 +37,7 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
     from weldmap.reconstruct import reconstruct as run_stage
 
     options = ReconstructOptions(markers=markers, use_pose_priors=not no_pose_priors,
-                                 refine_intrinsics=refine_intrinsics, overwrite=overwrite)
+                                 refine_intrinsics=True if refine_intrinsics else None, overwrite=overwrite)
     folder = run_stage(capture, out, options)
     report = json.loads((folder / "reconstruction.json").read_text())
     print(f"registered {report['n_registered']} of {report['n_images']} images, reprojection error "
@@ -234,8 +235,14 @@ def main(argv: list[str] | None = None) -> int:
         tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "segment": segment, "localize": localize,
                                               "run": run, "budget": budget, "plan-scan": plan_scan, "train": train},
                                              args=argv, prog="weldmap")
-    except WeldmapError as err:
+    except (WeldmapError, ValueError) as err:  # ValueError: an option's own check (TrainConfig, Inference)
         print(f"weldmap: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(interrupted_message("weldmap"), file=sys.stderr)
+        return 130
+    except OSError as err:  # a path that is a file, not writable, or a full disk: named, with what to do
+        print(f"weldmap: error: {os_error_message(err)}", file=sys.stderr)
         return 2
     return 0
 

@@ -72,14 +72,6 @@ def write_position_priors(database: Path, positions_m: dict[str, np.ndarray], si
         db.close()
 
 
-def has_verified_pairs(database: Path) -> bool:
-    db = pycolmap.Database.open(database)
-    try:
-        return db.num_verified_image_pairs() > 0
-    finally:
-        db.close()
-
-
 def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: float = 1.0) -> None:
     """SIFT matching and geometric verification: exhaustive, or among the nearest neighbours of
     each image by its pose prior when spatial_neighbors is given."""

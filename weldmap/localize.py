@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
@@ -25,6 +25,7 @@ from weldmap.fuse import FusionOptions, fuse
 from weldmap.hybrid import raise_to_surface
 from weldmap.lift import DepthMap, TriangulationOptions, lift_by_triangulation, lift_with_depth
 from weldmap.seam_map import SeamMap, write_seam_json, write_seam_ply
+from weldmap.stage_record import is_done, options_doc, stage_key, write_record
 from weldmap.views import RegisteredImage, read_oracle_views, read_views
 
 LIFTING_METHODS = ("depth", "triangulation", "hybrid")
@@ -96,11 +97,14 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     """Run the stage; returns None when its outputs exist and overwrite is off."""
     run = Path(run_dir)
     out = run / "localize"
-    if (run / "seam.json").is_file() and (out / "localize.json").is_file() and not options.overwrite:
+    rec = run / "reconstruction"
+    # the reports of the stages before carry their own keys: a new reconstruction or new masks redo this one
+    inputs = [p for p in (rec / "reconstruction.json", run / "masks" / "segment.json") if p.is_file()]
+    key = stage_key(options, inputs)
+    if (run / "seam.json").is_file() and is_done(out / "localize.json", key) and not options.overwrite:
         return None
     timings: dict[str, float] = {}
     started = time.perf_counter()
-    rec = run / "reconstruction"
     views = read_oracle_views(_oracle_capture(options)) if options.poses == "oracle" else read_views(rec)
     probabilities, unmasked = _read_masks(run / "masks", sorted(views))
     warnings = []
@@ -167,7 +171,7 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
                        "seams": [{"n_points": len(s.points_m), "closed": s.closed, "length_m": s.length_m}
                                  for s in seam_maps[m].seams]} for m in LIFTING_METHODS},
         "warnings": warnings, "timings": timings,
-        "options": json.loads(json.dumps(asdict(options), default=str)),
+        "options": options_doc(options),
     }
-    (out / "localize.json").write_text(json.dumps(report, indent=1) + "\n")
+    write_record(out / "localize.json", report, key)
     return LocalizeResult(seam_maps, chosen, report)

@@ -106,7 +106,9 @@ def fit_marker_frame(corners: dict[tuple[int, int], TriangulatedCorner], layout:
             worst = sorted(per_tag.items(), key=lambda kv: -kv[1])[:5]
             raise WeldmapError("the marker file disagrees with the detections: after the fit the tags are off by "
                                + ", ".join(f"tag {t}: {r * 1000:.1f} mm" for t, r in worst)
-                               + "; check tag size, pitch and ids in the marker file")
+                               + "; check tag size, pitch and ids in the marker file, and the lens: with "
+                               "cameras.json from another camera (or wrong), the reconstruction's shape bends "
+                               "(remove it, or pass --refine-intrinsics)")
         mask = np.array([k[0] in used for k in keys])
         T = colmap.fit_similarity(src[mask], tgt[mask])
     residual = np.linalg.norm(src @ T[:3, :3].T + T[:3, 3] - tgt, axis=1)

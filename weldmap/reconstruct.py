@@ -28,6 +28,8 @@ from weldmap.dense import (DenseOptions, backproject, choose_partner, drop_depth
 from weldmap.errors import InputFileError, WeldmapError
 from weldmap.markers import MarkerLayout
 from weldmap.metric_frame import fit_marker_frame, triangulate_tag_corners
+from weldmap.segdata import truncation_of
+from weldmap.stage_record import file_digest, is_done, stage_key, write_record
 from weldmap.tags import TagDetections, detect_tags, detector_for
 from weldmap.views import RegisteredImage
 
@@ -46,8 +48,10 @@ class ReconstructOptions:
     """Neighbours per image for pose-prior matching."""
     mapper: Literal["incremental", "global"] = "incremental"
     """COLMAP's incremental mapper, or its global one (rotation averaging and global positioning)."""
-    refine_intrinsics: bool = False
-    """Refine focal length and distortion in bundle adjustment (off: trust cameras.json)."""
+    refine_intrinsics: bool | None = None
+    """Refine focal length and distortion in bundle adjustment; None: where there is no cameras.json
+    (photos whose lens nobody measured: COLMAP's first guess from the image size or EXIF is
+    centimetres off at the tags), and trust cameras.json where there is one."""
     max_image_size: int = 3200
     """SIFT runs on images downscaled to this longest side, px."""
     dense: bool = True
@@ -68,6 +72,9 @@ def check_images(capture: Capture) -> tuple[int, int]:
         img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if img is None:
             raise InputFileError(f"{path} cannot be read (truncated or not an image); remove or replace it")
+        cut = truncation_of(path)
+        if cut:
+            raise InputFileError(f"{path}: {cut}; copy it again from the camera or remove it")
         sizes.setdefault((img.shape[1], img.shape[0]), []).append(path.name)
     if len(sizes) > 1:
         listing = "; ".join(f"{w}x{h}: {', '.join(names[:3])}{'...' if len(names) > 3 else ''}"
@@ -97,48 +104,86 @@ def _detect_all(capture: Capture, layout: MarkerLayout, out: Path, overwrite: bo
     return detections
 
 
+DATABASE = "database.db"
+DATABASE_RECORD = "database.json"
+"""What the features and matches in database.db were made from: the images' bytes, the camera,
+the matching; the database is reused only when these agree, and it is renamed into place only
+once its matching finished, so an interrupted or stale one is never trusted."""
+
+
+def _database_key(capture: Capture, names: list[str], camera, options: ReconstructOptions, use_priors: bool) -> dict:
+    images = {name: file_digest(capture.folder / "images" / name) for name in names}
+    priors = ({name: np.round(T[:3, 3], 6).tolist() for name, T in sorted(capture.poses_world_cam.items())}
+              if use_priors else None)
+    lens = json.loads(json.dumps(asdict(camera), default=str)) if camera is not None else None
+    return {"images": images, "camera": lens,
+            "max_image_size": options.max_image_size, "pose_priors": priors,
+            "spatial_neighbors": options.spatial_neighbors if use_priors else None}
+
+
+def _features_and_matches(capture: Capture, names: list[str], camera, options: ReconstructOptions, use_priors: bool,
+                          out: Path, timings: dict[str, float]) -> Path:
+    """SIFT features and verified matches of the images in out/database.db, made anew unless the
+    database's record says it was made from the same input."""
+    database, record = out / DATABASE, out / DATABASE_RECORD
+    key = _database_key(capture, names, camera, options, use_priors)
+    if database.is_file() and record.is_file() and json.loads(record.read_text()) == key:
+        timings["features_s"] = timings["matching_s"] = 0.0
+        return database
+    database.unlink(missing_ok=True)
+    record.unlink(missing_ok=True)
+    partial = out / f".{DATABASE}.partial"
+    partial.unlink(missing_ok=True)
+    started = time.perf_counter()
+    colmap.extract_sift(partial, capture.folder / "images", names, camera, options.max_image_size)
+    timings["features_s"] = time.perf_counter() - started
+    started = time.perf_counter()
+    if use_priors:
+        centres = {name: T[:3, 3] for name, T in capture.poses_world_cam.items()}
+        # the robot's poses are good to a few mm; the prior only picks which pairs to match
+        colmap.write_position_priors(partial, centres, sigma_m=0.01)
+        colmap.match(partial, spatial_neighbors=min(options.spatial_neighbors, len(names) - 1), max_distance_m=10.0)
+    else:
+        colmap.match(partial)
+    timings["matching_s"] = time.perf_counter() - started
+    partial.replace(database)
+    record.write_text(json.dumps(key) + "\n")
+    return database
+
+
 def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = ReconstructOptions()) -> Path:
     """Run the stage; returns ``run_dir / 'reconstruction'``."""
     capture = read_capture(capture_dir)
     out = Path(run_dir) / "reconstruction"
     report_path = out / "reconstruction.json"
-    if report_path.is_file() and not options.overwrite:
-        return out
-    if options.overwrite and out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
-    timings: dict[str, float] = {}
-    check_images(capture)
     marker_file = options.markers or capture.folder / "markers.json"
     if not Path(marker_file).is_file():
         raise InputFileError(f"no marker layout: {marker_file} does not exist; pass the tag family, size and layout "
                              "as a markers.json (see weldmap/markers.py)")
+    inputs = [*capture.images, Path(marker_file),
+              *(p for p in (capture.folder / "cameras.json", capture.folder / "poses.json") if p.is_file())]
+    key = stage_key(options, inputs)
+    if is_done(report_path, key) and not options.overwrite:
+        return out
+    if options.overwrite and out.exists():
+        shutil.rmtree(out)
+    elif out.exists():  # interrupted, failed or made from other input: redone, keeping a database that still fits
+        for entry in out.iterdir():
+            if entry.name not in (DATABASE, DATABASE_RECORD):
+                shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+    timings: dict[str, float] = {}
+    check_images(capture)
     layout = MarkerLayout.from_json(marker_file)
     camera = capture.camera_of(capture.images[0])
     names = [p.name for p in capture.images]
-    database = out / "database.db"
-
-    started = time.perf_counter()
-    if not database.is_file():
-        colmap.extract_sift(database, capture.folder / "images", names, camera, options.max_image_size)
-    timings["features_s"] = time.perf_counter() - started
-
-    started = time.perf_counter()
     use_priors = options.use_pose_priors and bool(capture.poses_world_cam)
-    if colmap.has_verified_pairs(database):
-        pass  # matched by an earlier run
-    elif use_priors:
-        centres = {name: T[:3, 3] for name, T in capture.poses_world_cam.items()}
-        # the robot's poses are good to a few mm; the prior only picks which pairs to match
-        colmap.write_position_priors(database, centres, sigma_m=0.01)
-        colmap.match(database, spatial_neighbors=min(options.spatial_neighbors, len(names) - 1), max_distance_m=10.0)
-    else:
-        colmap.match(database)
-    timings["matching_s"] = time.perf_counter() - started
+    database = _features_and_matches(capture, names, camera, options, use_priors, out, timings)
 
     started = time.perf_counter()
     mapping = colmap.map_incremental if options.mapper == "incremental" else colmap.map_global
-    models = mapping(database, capture.folder / "images", out / "models", options.refine_intrinsics, options.seed)
+    refine = options.refine_intrinsics if options.refine_intrinsics is not None else camera is None
+    models = mapping(database, capture.folder / "images", out / "models", refine, options.seed)
     timings["mapping_s"] = time.perf_counter() - started
     if not models:
         raise WeldmapError(f"COLMAP registered no images of {capture.folder}: the views share too little texture or "
@@ -183,7 +228,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
         "n_images": len(names), "n_registered": len(registered), "unregistered": missing,
         "n_models": len(models), "mean_reprojection_error_px": colmap.mean_reprojection_error_px(model),
         "n_points": int(len(xyz)), "matching": "spatial (pose priors)" if use_priors else "exhaustive",
-        "mapper": options.mapper,
+        "mapper": options.mapper, "intrinsics": "refined" if refine else "from cameras.json",
         "marker_frame": {"frame": layout.frame, "scale": fit.scale, "residual_mm": fit.residual_mm,
                          "tags_used": list(fit.used), "tags_rejected": list(fit.rejected),
                          "unknown_tag_ids": list(fit.unknown_ids),
@@ -191,7 +236,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
         "dense": dense_report,
         "options": json.loads(json.dumps(asdict(options), default=str)), "timings": timings,
     }
-    report_path.write_text(json.dumps(report, indent=1) + "\n")
+    write_record(report_path, report, key)
     return out
 
 

@@ -23,6 +23,7 @@ from scipy.spatial.transform import Rotation
 from weldmap.errors import InputFileError
 from weldmap.seam_map import SeamMap
 
+MIN_STEP_M = 1e-6  # consecutive seam points closer than this are one point
 UP = np.array([0.0, 0.0, 1.0])  # the marker frame's z: the table's normal, where a seam has no normals
 
 
@@ -166,9 +167,13 @@ def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions()) -
         raise InputFileError("the seam map has no seams: nothing to scan (localize found no weld; see its warnings)")
     segments = []
     for seam_id, seam in enumerate(seam_map.seams):
-        if len(seam.points_m) < 2:
-            warnings.append(f"seam {seam_id} has fewer than 2 points: skipped")
+        # repeated points (a seam written twice over a stretch) give no direction: dropped
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(seam.points_m, axis=0), axis=1) > MIN_STEP_M])
+        if keep.sum() < 2:
+            warnings.append(f"seam {seam_id} has fewer than 2 distinct points: skipped")
             continue
+        if not keep.all():
+            seam = seam.subset(keep)
         normals = seam.normals
         if normals is None or not np.isfinite(normals).all():
             warnings.append(f"seam {seam_id} has no surface normals (no depth maps): the scanner looks down the "
@@ -215,6 +220,8 @@ def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions()) -
             a = arc[part] - arc[part[0]]
             segments.append(ScanSegment(seam_id, poses[part], a / options.speed_m_s, arc[part], approach, retract,
                                         margin[part]))
+    if not segments:
+        raise InputFileError("no seam of the map has 2 distinct points: nothing to scan (" + "; ".join(warnings) + ")")
     return ScanPlan(tuple(segments), options, tuple(warnings))
 
 

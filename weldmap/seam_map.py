@@ -26,6 +26,10 @@ import numpy as np
 from weldmap.errors import InputFileError
 
 
+MAX_SEAM_SPAN_M = 5.0
+"""Longer than any part the cell holds: a seam map this large is in the wrong units."""
+
+
 @dataclass(frozen=True)
 class SeamPolyline:
     """One seam: points_m (N, 3) ordered, in the marker frame; per-point confidences (N,);
@@ -42,6 +46,11 @@ class SeamPolyline:
     def length_m(self) -> float:
         pts = np.vstack([self.points_m, self.points_m[:1]]) if self.closed else self.points_m
         return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+    def subset(self, keep: np.ndarray) -> SeamPolyline:
+        """The seam through the points where keep (N,) is set, with their confidences and normals."""
+        return SeamPolyline(self.points_m[keep], self.closed, self.support_views[keep], self.agreement[keep],
+                            self.spread_m[keep], None if self.normals is None else self.normals[keep])
 
 
 @dataclass(frozen=True)
@@ -83,9 +92,18 @@ def read_seam_json(path: Path) -> SeamMap:
                                       np.asarray(entry.get("spread_m", [0.0] * n), float),
                                       np.asarray(entry["normals"], float).reshape(-1, 3) if "normals" in entry
                                       else None))
-        return SeamMap(tuple(seams), str(doc.get("method", "unknown")), tuple(doc.get("warnings", ())))
+        seam_map = SeamMap(tuple(seams), str(doc.get("method", "unknown")), tuple(doc.get("warnings", ())))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
         raise InputFileError(f"{path} is not a seam map ({err}); see weldmap/seam_map.py for the format") from err
+    for k, seam in enumerate(seam_map.seams):
+        bad = np.flatnonzero(~np.isfinite(seam.points_m).all(axis=1))
+        if len(bad):
+            raise InputFileError(f"{path}: seam {k} has {len(bad)} point(s) that are not finite (the first is point "
+                                 f"{bad[0]}); remove them or localize again")
+        if len(seam.points_m) and np.ptp(seam.points_m, axis=0).max() > MAX_SEAM_SPAN_M:
+            raise InputFileError(f"{path}: seam {k} spans {np.ptp(seam.points_m, axis=0).max():.1f} m; a seam map is "
+                                 "in metres (was it written in millimetres?)")
+    return seam_map
 
 
 def write_seam_ply(seam_map: SeamMap, path: Path) -> None:

@@ -46,11 +46,33 @@ def list_split(split_dir: Path) -> list[Sample]:
     return [Sample(images[k], masks[k]) for k in sorted(images)]
 
 
+def truncation_of(path: Path) -> str | None:
+    """Why a JPEG or PNG file is cut short (decoders fill the missing rows with grey and go on), or None."""
+    suffix = Path(path).suffix.lower()
+    with open(path, "rb") as f:
+        f.seek(0, 2)
+        f.seek(max(f.tell() - 64, 0))
+        tail = f.read()
+    if suffix in (".jpg", ".jpeg") and b"\xff\xd9" not in tail:
+        return "its JPEG data ends without an end-of-image marker (a truncated file)"
+    if suffix == ".png" and b"IEND" not in tail:
+        return "its PNG data ends before the IEND chunk (a truncated file)"
+    return None
+
+
 def read_image(path: Path) -> np.ndarray:
-    """RGB uint8 (H, W, 3); grey images are expanded, tiny or unreadable ones refused."""
+    """RGB uint8 (H, W, 3); grey images are expanded, 16-bit ones scaled to 8 bits, truncated, tiny or
+    unreadable ones refused."""
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise InputFileError(f"{path} cannot be read as an image")
+    cut = truncation_of(path)
+    if cut:
+        raise InputFileError(f"{path}: {cut}; copy it again from the camera or remove it")
+    if img.dtype == np.uint16:
+        img = np.round(img / 257.0).astype(np.uint8)
+    elif img.dtype != np.uint8:
+        raise InputFileError(f"{path} holds {img.dtype} pixels; give 8- or 16-bit images (JPEG or PNG)")
     if img.ndim == 2:
         img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
     elif img.shape[2] == 4:

@@ -10,10 +10,9 @@ output; the pipeline's default is the learned model.
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -25,6 +24,7 @@ from weldmap.capture import read_capture
 from weldmap.errors import InputFileError
 from weldmap.segdata import read_image
 from weldmap.segmodel import Inference, load_checkpoint, predict_mean_probability, use_bf16
+from weldmap.stage_record import is_done, options_doc, stage_key, write_record
 
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "segformer_b0_weld.safetensors"
 
@@ -44,47 +44,77 @@ class SegmentOptions:
     overwrite: bool = False
 
 
+PROGRESS_RECORD = ".segment_progress.json"
+"""The images already segmented by a run that has not finished, with its key: a rerun with the
+same key goes on from the next image."""
+
+
+def _write_png(path: Path, image: np.ndarray) -> None:
+    partial = path.with_name(f".{path.name}.partial.png")
+    if not cv2.imwrite(str(partial), image):
+        raise OSError(f"could not write {partial}")
+    partial.replace(path)
+
+
 def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentOptions(),
             progress: Callable[[str, int, int], None] | None = None) -> Path:
     progress = progress or (lambda stage, done, total: None)
     capture = read_capture(capture_dir)
     out = Path(run_dir) / "masks"
     report_path = out / "segment.json"
-    if report_path.is_file() and not options.overwrite:
-        return out
-    out.mkdir(parents=True, exist_ok=True)
-    started = time.perf_counter()
-    bf16 = None  # the oracle runs no model
+    weights = options.weights or SHIPPED_WEIGHTS
+    truth = Path(capture_dir) / "gt" / "masks"
     if options.segmenter == "oracle":
-        truth = Path(capture_dir) / "gt" / "masks"
         if not truth.is_dir():
             raise InputFileError(f"the oracle segmenter needs {truth}: only simulated captures have true masks")
-        for i, image in enumerate(capture.images):
-            source = truth / f"{image.stem}.png"
+        sources = {image: truth / f"{image.stem}.png" for image in capture.images}
+        for image, source in sources.items():
             if not source.is_file():
                 raise InputFileError(f"{source} is missing for image {image.name}")
-            shutil.copy(source, out / f"{image.stem}.png")
-            shutil.copy(source, out / f"{image.stem}_prob.png")
-            progress("segment", i + 1, len(capture.images))
+        inputs = [*capture.images, *sources.values()]
     else:
-        weights = options.weights or SHIPPED_WEIGHTS
         if not Path(weights).is_file():
             raise InputFileError(f"no segmentation weights at {weights}: train them with `weldmap train` and pass "
                                  "--weights, or use the oracle segmenter on simulated captures")
+        inputs = [*capture.images, Path(weights)]
+    key = stage_key(options, inputs)
+    if is_done(report_path, key) and not options.overwrite:
+        return out
+    # an unfinished run with the same key goes on; anything else of ours in the folder is stale
+    progress_path = out / PROGRESS_RECORD
+    done: list[str] = []
+    if not options.overwrite and is_done(progress_path, key):
+        done = json.loads(progress_path.read_text())["done"]
+    elif out.is_dir():
+        for path in [*out.glob("*.png"), report_path, progress_path]:
+            path.unlink(missing_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    bf16 = None  # the oracle runs no model
+    model = device = None
+    if options.segmenter == "model":
         model = load_checkpoint(weights)
         device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
         model.to(device)
         bf16 = use_bf16(options.bf16, device)
-        for i, image in enumerate(capture.images):
-            probability = predict_mean_probability(model, read_image(image), device, options.inference, bf16)
-            weld = probability > options.inference.threshold
-            cv2.imwrite(str(out / f"{image.stem}.png"), weld.astype(np.uint8) * 255)
-            cv2.imwrite(str(out / f"{image.stem}_prob.png"), np.round(probability * 255).astype(np.uint8))
-            progress("segment", i + 1, len(capture.images))
+    for i, image in enumerate(capture.images):
+        if image.stem not in done:
+            if options.segmenter == "oracle":
+                weld = cv2.imread(str(sources[image]), cv2.IMREAD_UNCHANGED)
+                probability_u8 = weld
+            else:
+                probability = predict_mean_probability(model, read_image(image), device, options.inference, bf16)
+                weld = (probability > options.inference.threshold).astype(np.uint8) * 255
+                probability_u8 = np.round(probability * 255).astype(np.uint8)
+            _write_png(out / f"{image.stem}.png", weld)
+            _write_png(out / f"{image.stem}_prob.png", probability_u8)
+            done.append(image.stem)
+            write_record(progress_path, {"done": done}, key)
+        progress("segment", i + 1, len(capture.images))
     report = {"segmenter": options.segmenter, "n_images": len(capture.images),
-              "weights": str(options.weights or SHIPPED_WEIGHTS) if options.segmenter == "model" else None,
+              "weights": str(weights) if options.segmenter == "model" else None,
               "oracle": options.segmenter == "oracle", "seconds": time.perf_counter() - started,
-              "bf16": bf16,
-              "options": json.loads(json.dumps(asdict(options), default=str))}
-    report_path.write_text(json.dumps(report, indent=1) + "\n")
+              "bf16": bf16, "options": options_doc(options)}
+    write_record(report_path, report, key)
+    progress_path.unlink(missing_ok=True)
     return out

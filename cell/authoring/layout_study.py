@@ -75,7 +75,7 @@ def study(scene_dir: Path, mount: Mount, orbit: Orbit, seed: int = 0) -> LayoutR
     with CellRenderer(cell) as renderer:
         for view in views:
             # visibility without the arm in the way: the arm is parked for the free camera
-            frame = renderer.render(data, T_world_cam=view.T_world_cam)
+            frame = renderer.render(data, T_world_cam=view.T_world_cam, colour=False, weld_mask=False)
             seen, _ = visible_points(frame, seam_world)
             seen_any |= seen
             seen_count_all += seen

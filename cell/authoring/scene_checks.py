@@ -109,7 +109,7 @@ def tags_where_listed(cell: Cell, scene_dir: Path, renderer: CellRenderer) -> di
         # shadow edge through a corner pulls its refinement off by about a pixel
         outwards = np.array([centre[0], centre[1], 0.0]) / max(np.linalg.norm(centre[:2]), 1e-9)
         view = _view_at(T_world_wp, "sheet", centre + 0.08 * outwards + np.array([0.0, 0.0, 0.35]), centre)
-        frame = renderer.render(data, T_world_cam=view.T_world_cam, shadows=False)
+        frame = renderer.render(data, T_world_cam=view.T_world_cam, shadows=False, weld_mask=False)
         gray = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2GRAY)
         corners, ids, _ = detector.detectMarkers(gray)
         detected = {} if ids is None else {int(i): c.reshape(4, 2) for c, i in zip(corners, ids.ravel())}
@@ -142,7 +142,7 @@ def seam_in_weld_mask(cell: Cell, scene_dir: Path, renderer: CellRenderer) -> di
     seam_world = apply(T_world_wp, visible)
     on_weld, seen_total = 0, 0
     for view in orbit.views(T_world_wp):
-        frame = renderer.render(data, T_world_cam=view.T_world_cam)
+        frame = renderer.render(data, T_world_cam=view.T_world_cam, colour=False)
         seen, px = visible_points(frame, seam_world)
         # one pixel of slack: the crown point rounds onto the mask's edge at grazing angles
         mask = cv2.dilate(frame.weld_mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
@@ -170,7 +170,7 @@ def run_checks(scene_dir: Path) -> dict[str, dict]:
     """Every check on the scene folder, in order; the first two raise where the cell is unusable."""
     cell = load_cell(scene_dir, CHECK_CAMERA)
     checks = {"compiles and steps without warnings": compiles_without_warnings(cell),
-              "robot at home clears the part": home_clearance(cell),
+              "robot at home clears the cell and itself": home_clearance(cell),
               "seam on the bead": seam_on_bead(cell, scene_dir)}
     with CellRenderer(cell) as renderer:
         checks["tags where markers.json puts them"] = tags_where_listed(cell, scene_dir, renderer)

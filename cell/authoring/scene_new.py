@@ -360,7 +360,9 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
              *([request.description, ""] if request.description else []),
              "## The part",
              f"- {ex[0] * 1000:.1f} x {ex[1] * 1000:.1f} x {ex[2] * 1000:.1f} mm, placed {request.placement.mode}, "
-             f"turned {request.placement.yaw_deg:g} deg about z, resting on the table (z = 0) and centred.",
+             f"turned {request.placement.yaw_deg:g} deg about z, resting on the table (z = 0) and centred"
+             + (" then shifted by ({:g}, {:g}) mm.".format(*(1000 * v for v in request.placement.offset_xy_m))
+                if any(request.placement.offset_xy_m) else "."),
              f"- Finish `{request.finish}`; one texture atlas {summary.part_texture_px[0]} x "
              f"{summary.part_texture_px[1]} px (xatlas charts) at {summary.part_texels_per_m / 1000:.2f} texels per "
              "mm, painted from solid noise so nothing repeats; heat tint and spatter beside the bead.",
@@ -373,12 +375,15 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
         lines.append(f"- seam {seam['seam_id']}: {'closed' if seam['closed'] else 'open'}, {seam['length_mm']} mm, "
                      f"bead {seam['bead']}, faces opening {seam['opening_deg_median']} deg (median).")
     b = request.bead_spec
-    lines += [f"- Generated beads: fillet leg {b.fillet_leg_m * 1000:.2f} mm with {b.fillet_convexity_m * 1000:.2f} mm "
-              f"convexity; butt bead {2 * b.butt_half_width_m * 1000:.2f} mm wide, {b.butt_crown_m * 1000:.2f} mm "
-              f"crown; leg +-{b.leg_variation:.0%}, crown +-{b.crown_variation:.0%}, meander "
-              f"{b.meander_m * 1000:.2f} mm, ripples {b.ripple_pitch_m * 1000:.2f} mm pitch, craters over "
-              f"{b.crater_m * 1000:.0f} mm at open ends.",
-              "- `seam.csv` is the bead's crown line every 0.5 mm in the workpiece frame (`touches_table` marks "
+    if request.bead is None:
+        lines.append(f"- Generated beads: fillet leg {b.fillet_leg_m * 1000:.2f} mm with "
+                     f"{b.fillet_convexity_m * 1000:.2f} mm convexity; butt bead {2 * b.butt_half_width_m * 1000:.2f} "
+                     f"mm wide, {b.butt_crown_m * 1000:.2f} mm crown; leg +-{b.leg_variation:.0%}, crown +-{b.crown_variation:.0%}, meander "
+                     f"{b.meander_m * 1000:.2f} mm, ripples {b.ripple_pitch_m * 1000:.2f} mm pitch, craters over "
+                     f"{b.crater_m * 1000:.0f} mm at open ends.")
+    else:
+        lines.append(f"- The bead is the given mesh `{SOURCE_DIR}/{Path(request.bead).name}`, placed with the part.")
+    lines += ["- `seam.csv` is the bead's crown line every 0.5 mm in the workpiece frame (`touches_table` marks "
               "stretches facing down or lying on the table); `seam_prior.json` is the given joint line.",
               "", "## Frames",
               "Workpiece frame: origin on the table top at the centre of the part's footprint, z up. The table "

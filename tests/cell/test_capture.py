@@ -127,9 +127,13 @@ def _digest(folder: Path) -> dict[str, str]:
 
 @pytest.mark.slow
 def test_same_seed_gives_the_same_capture_byte_for_byte(tmp_path):
-    small = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=3, elevations_deg=(50.0,)),
-                    scene=DEFAULT_SCENE, seed=7)
-    capture(small, tmp_path / "a")
+    from cell.cli import main
+
+    preset = CAPTURE_PRESETS["ci"]
+    small = replace(preset, strategy=replace(preset.strategy, n_views=3), scene=DEFAULT_SCENE, seed=7)
+    # the command line gives the same folder as the API with the same settings
+    assert main(["capture", "--preset", "ci", "--n-views", "3", "--seed", "7", "--scene", str(DEFAULT_SCENE),
+                 "--out", str(tmp_path / "a")]) == 0
     capture(small, tmp_path / "b")
     capture(replace(small, seed=8), tmp_path / "c")
     assert _digest(tmp_path / "a") == _digest(tmp_path / "b")
@@ -169,17 +173,62 @@ def test_fly_mode_blurs_what_stop_mode_keeps_sharp(tmp_path):
         assert sharpness(tmp_path / "fly", v["image"]) < 0.9 * sharpness(tmp_path / "stop", twin["image"])
 
 
-def test_zero_views_is_refused(tmp_path):
-    config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=0), scene=DEFAULT_SCENE)
-    with pytest.raises(CellError, match="n_views is 0"):
-        capture(config, tmp_path / "out")
+@pytest.mark.parametrize("argv, message", [
+    (["--n-views", "0"], "n_views must be between 1 and 500, got 0"),
+    (["--n-views", "100000"], "n_views must be between 1 and 500"),
+    (["--stereo-baseline-m", "-1"], "stereo_baseline_m .* must be 0 or more"),
+    (["--seed", "-3"], "seed must be 0 or more"),
+])
+def test_impossible_capture_settings_are_refused_before_anything_is_written(tmp_path, capsys, argv, message):
+    from cell.cli import main
+
+    assert main(["capture", "--preset", "ci", "--out", str(tmp_path / "out"), *argv]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and __import__("re").search(message, err), err
+    assert not (tmp_path / "out").exists()
 
 
 def test_no_reachable_view_says_what_to_change(tmp_path):
     config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=3, radius_m=3.0), scene=DEFAULT_SCENE)
     with pytest.raises(CellError, match="none of the 3 views is reachable.*radius"):
         capture(config, tmp_path / "out")
-    assert json.loads((tmp_path / "out" / "capture.json").read_text())["n_views_captured"] == 0
+    # described, and not a finished capture: an episode resuming in this folder captures again
+    stopped = json.loads((tmp_path / "out" / "capture_incomplete.json").read_text())
+    assert stopped["n_views_captured"] == 0 and "none of the 3 views" in stopped["stopped"]
+    assert not (tmp_path / "out" / "capture.json").exists()
+
+
+@pytest.mark.slow
+def test_an_interrupted_capture_is_started_over_and_a_finished_one_never_written_into(tmp_path, monkeypatch):
+    import cell.capture as capture_module
+
+    real_encode = capture_module.encode
+    calls = {"n": 0}
+
+    def interrupted_encode(model, rgb):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real_encode(model, rgb)
+
+    config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=3, elevations_deg=(50.0,)),
+                     scene=DEFAULT_SCENE)
+    monkeypatch.setattr(capture_module, "encode", interrupted_encode)
+    with pytest.raises(KeyboardInterrupt):
+        capture(config, tmp_path / "out")
+    assert not (tmp_path / "out" / "capture.json").exists()
+    assert "KeyboardInterrupt" in json.loads((tmp_path / "out" / "capture_incomplete.json").read_text())["stopped"]
+    monkeypatch.setattr(capture_module, "encode", real_encode)
+    summary = capture(config, tmp_path / "out")
+    assert not (tmp_path / "out" / "capture_incomplete.json").exists()
+    assert len(read_capture(tmp_path / "out").images) == summary["n_views_captured"] == summary["n_views_reachable"]
+    with pytest.raises(CellError, match="already holds a finished capture"):
+        capture(config, tmp_path / "out")
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("user data")
+    with pytest.raises(CellError, match="not empty and holds no capture"):
+        capture(config, tmp_path / "mine")
+    assert [p.name for p in (tmp_path / "mine").iterdir()] == ["notes.txt"]
 
 
 def test_resolution_beyond_the_offscreen_buffer_is_refused(tmp_path):

@@ -28,3 +28,13 @@ def test_render_command_writes_pictures(tmp_path, capsys):
         assert 0 < (mask > 0).mean() < 0.1  # the bead is in view and small
         assert np.any(overlay[mask > 0] != rgb[mask > 0]) and np.array_equal(overlay[mask == 0], rgb[mask == 0])
     assert (out / "cameras.json").is_file()
+
+
+def test_render_into_a_capture_folder_is_refused(tmp_path, capsys):
+    capture = tmp_path / "capture"
+    capture.mkdir()
+    (capture / "capture.json").write_text("{}\n")
+    (capture / "cameras.json").write_text('{"mine": 1}\n')
+    assert main(["render", "--scene", str(DEFAULT_SCENE), "--out", str(capture)]) == 2
+    assert "is a capture folder" in capsys.readouterr().err
+    assert (capture / "cameras.json").read_text() == '{"mine": 1}\n'

@@ -20,16 +20,9 @@ from ..conftest import DEFAULT_SCENE
 RERUN = str(Path(sys.executable).parent / "rerun")
 
 
-@pytest.fixture(scope="module")
-def ci_run(tmp_path_factory):
-    run = tmp_path_factory.mktemp("episode") / "run"
-    config = EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE)
-    return config, run, run_episode(config, run)
-
-
 @pytest.mark.slow
-def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_run):
-    config, run, metrics = ci_run
+def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_episode):
+    config, run, metrics = ci_episode
     for key in ("n_views_planned", "n_views_captured", "acquisition_time_s", "reconstruction", "segmentation",
                 "seam", "scan", "stage_wall_s"):
         assert key in metrics
@@ -51,8 +44,8 @@ def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_run):
 
 
 @pytest.mark.slow
-def test_the_recording_verifies_and_holds_the_seams_cameras_and_scan_path(ci_run):
-    _, run, _ = ci_run
+def test_the_recording_verifies_and_holds_the_seams_cameras_and_scan_path(ci_episode):
+    _, run, _ = ci_episode
     rrd = run / "episode.rrd"
     verify = subprocess.run([RERUN, "rrd", "verify", str(rrd)], capture_output=True, text=True)
     assert verify.returncode == 0, verify.stderr
@@ -74,8 +67,8 @@ def test_the_recording_verifies_and_holds_the_seams_cameras_and_scan_path(ci_run
 
 
 @pytest.mark.slow
-def test_the_report_sets_the_run_against_the_paper_with_its_plots(ci_run):
-    _, run, metrics = ci_run
+def test_the_report_sets_the_run_against_the_paper_with_its_plots(ci_episode):
+    _, run, metrics = ci_episode
     report = (run / "report.md").read_text()
     assert f"{metrics['seam']['rmse_mm']:.2f} mm | 4.2 mm" in report
     assert "## Error budget" in report and "oracle_depth" in report

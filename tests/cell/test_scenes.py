@@ -101,3 +101,13 @@ def test_cli_reports_bad_scene_without_traceback(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2
     assert "does not exist" in err and "Traceback" not in err
+
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ('file="table_top.obj"', 'file="../../../../elsewhere/x.obj"', "outside the scene folder"),
+    ('data="ur5e"', 'data="../../etc"', "names the robot '../../etc'"),
+], ids=["mesh_elsewhere", "robot_as_a_path"])
+def test_a_scene_reaching_outside_its_folder_is_refused(tmp_path, old, new, message):
+    with pytest.raises(SceneError, match=message):
+        load_cell(_edited_scene(tmp_path, old, new))

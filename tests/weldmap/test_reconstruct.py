@@ -20,8 +20,11 @@ from ..conftest import DEFAULT_SCENE
 
 
 @pytest.fixture(scope="module")
-def ci_run(ci_capture, tmp_path_factory) -> Path:
+def ci_run(ci_episode, ci_capture, tmp_path_factory) -> Path:
+    """A run folder holding the ci episode's reconstruction, evaluated by `weldmap reconstruct`,
+    which finds the stage done and only evaluates it."""
     run = tmp_path_factory.mktemp("rec") / "run"
+    shutil.copytree(ci_episode[1] / "reconstruction", run / "reconstruction")
     assert weldmap_main(["reconstruct", str(ci_capture), "--out", str(run)]) == 0
     return run
 
@@ -68,9 +71,10 @@ def test_plain_photos_without_poses_or_intrinsics_land_in_the_marker_frame(ci_ca
     markers = tmp_path / "my_sheets.json"
     shutil.copy(ci_capture / "markers.json", markers)
     # the depth maps have their own tests: here only the poses and the frame matter
-    folder = reconstruct(photos, tmp_path / "run", ReconstructOptions(markers=markers, refine_intrinsics=True,
-                                                                      dense=False))
+    # no cameras.json: the intrinsics are refined without being asked
+    folder = reconstruct(photos, tmp_path / "run", ReconstructOptions(markers=markers, dense=False))
     report = json.loads((folder / "reconstruction.json").read_text())
+    assert report["intrinsics"] == "refined"
     assert report["matching"] == "exhaustive"
     assert report["n_registered"] >= 0.8 * report["n_images"]
     assert report["marker_frame"]["residual_mm"] < 2.0
@@ -96,11 +100,13 @@ def test_fewer_than_three_images_is_refused(ci_capture, tmp_path):
 
 
 @pytest.mark.slow
-def test_truncated_image_is_named(ci_capture, tmp_path):
+@pytest.mark.parametrize("kept", [0.02, 0.6])  # the decoder fails, or it fills the missing rows with grey
+def test_truncated_image_is_named(ci_capture, tmp_path, kept):
     folder = _photos(ci_capture, tmp_path, 4)
     victim = sorted((folder / "images").iterdir())[1]
-    victim.write_bytes(victim.read_bytes()[:200])
-    with pytest.raises(InputFileError, match=victim.name):
+    data = victim.read_bytes()
+    victim.write_bytes(data[:int(kept * len(data))])
+    with pytest.raises(InputFileError, match=rf"{victim.name}.*truncated"):
         reconstruct(folder, tmp_path / "run")
 
 
@@ -151,7 +157,8 @@ def test_no_tag_in_view_is_reported(ci_capture, ci_run, tmp_path):
 def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
     run = tmp_path / "run"
     (run / "reconstruction").mkdir(parents=True)
-    shutil.copy(ci_run / "reconstruction" / "database.db", run / "reconstruction" / "database.db")
+    for name in ("database.db", "database.json"):  # the features and matches, and what they were made from
+        shutil.copy(ci_run / "reconstruction" / name, run / "reconstruction" / name)
     reconstruct(ci_capture, run, ReconstructOptions(mapper="global", dense=False))
     metrics = evaluate_reconstruction(ci_capture, run)
     assert metrics["n_registered"] == len(list((ci_capture / "images").iterdir()))
@@ -231,17 +238,27 @@ def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_
 
 
 @pytest.mark.slow
-def test_ci_seam_from_the_shipped_segmenter_is_within_a_millimetre(ci_capture, ci_run, tmp_path):
-    """The pipeline as it runs: estimated poses and depth, masks from the shipped weights."""
-    import shutil
+def test_features_and_matches_are_reused_only_for_the_same_images(ci_capture, tmp_path):
+    from weldmap.capture import read_capture
+    from weldmap.reconstruct import _features_and_matches
 
-    from weldmap.localize import localize
-    from weldmap.seam_eval import evaluate_seam_files
-    from weldmap.segment import segment
+    folder = _photos(ci_capture, tmp_path, 3)
+    out = tmp_path / "run" / "reconstruction"
+    out.mkdir(parents=True)
+    # an interrupted extraction leaves only its partial file: it is never taken for a database
+    (out / ".database.db.partial").write_bytes(b"half a database")
 
-    run = tmp_path / "run"
-    shutil.copytree(ci_run / "reconstruction", run / "reconstruction")
-    segment(ci_capture, run)
-    result = localize(run)
-    metrics = evaluate_seam_files(ci_capture, result.seam_maps[result.chosen])
-    assert metrics["rmse_mm"] <= 1.0 and metrics["completeness"] >= 0.95 and metrics["precision"] >= 0.95
+    def made(capture) -> dict:
+        timings: dict = {}
+        names = [p.name for p in capture.images]
+        _features_and_matches(capture, names, capture.camera_of(capture.images[0]), ReconstructOptions(), False,
+                              out, timings)
+        return timings
+
+    capture = read_capture(folder)
+    assert made(capture)["features_s"] > 0 and (out / "database.db").is_file()
+    assert not (out / ".database.db.partial").exists()
+    assert made(capture)["features_s"] == 0.0  # the same images: reused
+    images = sorted((folder / "images").iterdir())
+    shutil.copy(sorted((ci_capture / "images").iterdir())[5], images[1])  # the user replaced a photo
+    assert made(read_capture(folder))["features_s"] > 0

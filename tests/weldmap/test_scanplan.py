@@ -104,3 +104,37 @@ def test_a_seam_low_on_a_wall_is_scanned_from_above_the_table():
         assert (origins[:, 2] >= options.scanner_height_m - 1e-9).all()
         assert targets[:, 2].min() >= options.min_target_height_m - 1e-9  # the run-out stops above the table
         assert np.abs(targets[:, 1] - 0.05).max() < 1e-9  # still aimed at the seam on the wall
+
+
+def _write_seam(run, points, closed=False) -> None:
+    import json
+
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "seam.json").write_text(json.dumps({"frame": "marker", "units": "m", "method": "hybrid",
+                                                "seams": [{"closed": closed, "points_m": points}]}))
+
+
+@pytest.mark.parametrize("points, message", [
+    ([[0.0, 0.0, 0.02]], "fewer than 2 distinct points"),
+    ([[0.0, 0.0, 0.02]] * 5, "fewer than 2 distinct points"),
+    ([[0.0, 0.0, 0.02], [float("nan"), 0.0, 0.02], [0.02, 0.0, 0.02]], "seam 0 has 1 point.*not finite.*point 1"),
+    ([[0.0, 0.0, 20.0], [150.0, 0.0, 20.0]], "spans 150.0 m.*millimetres"),
+])
+def test_a_seam_map_that_cannot_be_scanned_is_refused_by_the_command(tmp_path, capsys, points, message):
+    from weldmap.cli import main
+
+    _write_seam(tmp_path / "run", points)
+    assert main(["plan-scan", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and __import__("re").search(message, err), err
+    assert not (tmp_path / "run" / "scan_path.json").exists()
+
+
+def test_repeated_seam_points_are_one_point(tmp_path):
+    from weldmap.seam_map import read_seam_json
+
+    line = [[x, 0.0, 0.02] for x in np.linspace(0.0, 0.05, 26)]
+    _write_seam(tmp_path / "a", line)
+    _write_seam(tmp_path / "b", line[:10] + [line[9]] * 3 + line[10:])
+    a, b = (plan_scan(read_seam_json(tmp_path / f / "seam.json"), ScanPlanOptions(run_out_m=0.0)) for f in "ab")
+    assert np.allclose(a.segments[0].poses, b.segments[0].poses)

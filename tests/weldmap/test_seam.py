@@ -205,6 +205,9 @@ def test_localize_stage_writes_a_seam_map_from_poses_and_masks(tmp_path):
     assert (tmp_path / "seam.ply").is_file()
     assert any("unregistered.png" in w for w in result.report["warnings"])
     assert localize(tmp_path) is None  # re-running skips the done stage
+    # new masks (their stage's report changed) make the seam stale: the stage runs again, once
+    (tmp_path / "masks" / "segment.json").write_text('{"made_from": "other masks"}\n')
+    assert localize(tmp_path) is not None and localize(tmp_path) is None
 
 
 def test_no_weld_anywhere_gives_an_empty_valid_seam_map(tmp_path):

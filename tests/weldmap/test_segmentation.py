@@ -37,6 +37,10 @@ def _sample(rng: np.random.Generator, h: int = 96, w: int = 160, weld: bool = Tr
     return np.clip(img, 0, 255).astype(np.uint8), mask
 
 
+# validation at the samples' own size in one pass: the stage's plan would score 96x160 px samples at 960 px
+NATIVE = Inference(long_sides_px=(None,), hflip=False, vflip=False)
+
+
 def _dataset(root: Path, n_train: int = 8, n_val: int = 2, seed: int = 0) -> Path:
     rng = np.random.default_rng(seed)
     for split, n in (("train", n_train), ("val", n_val)):
@@ -57,7 +61,7 @@ def test_short_training_lowers_the_loss_and_leaves_plain_steel_empty(tmp_path):
     y = torch.from_numpy(np.stack([m for _, m in samples]).astype(np.int64))
     torch.manual_seed(0)
     config = TrainConfig(data=data, out=tmp_path / "run", epochs=6, batch_size=4, crop_hw=(64, 96),
-                         scale_range=(0.8, 1.0), learning_rate=2e-3, warmup_steps=0, seed=0)
+                         scale_range=(0.8, 1.0), learning_rate=2e-3, warmup_steps=0, seed=0, inference=NATIVE)
     torch.manual_seed(config.seed)  # train() builds its model after the same seeding
     with torch.no_grad():
         before = float(weighted_loss(build_model().eval()(pixel_values=x).logits, y, config.weld_weight))
@@ -212,7 +216,7 @@ def test_resized_masks_keep_the_bead_edge_where_the_resized_image_has_it(width_p
 
 def test_training_resumes_where_it_stopped(tmp_path):
     data = _dataset(tmp_path / "data", n_train=4, n_val=1)
-    common = dict(data=data, batch_size=4, crop_hw=(64, 96), scale_range=(0.8, 1.0), seed=3)
+    common = dict(data=data, batch_size=4, crop_hw=(64, 96), scale_range=(0.8, 1.0), seed=3, inference=NATIVE)
     straight = train(TrainConfig(out=tmp_path / "a", epochs=2, **common))
     train(TrainConfig(out=tmp_path / "b", epochs=1, **common))
     resumed = train(TrainConfig(out=tmp_path / "b", epochs=2, **common))
@@ -264,6 +268,17 @@ def test_corrupt_and_foreign_checkpoints_are_named(tmp_path):
     save_file({k: v.contiguous() for k, v in three.state_dict().items()}, str(tmp_path / "three.safetensors"))
     with pytest.raises(InputFileError, match="for 3 classes"):
         load_checkpoint(tmp_path / "three.safetensors")
+
+
+def test_a_16_bit_image_is_read_as_8_bits_and_a_cut_one_is_refused(tmp_path):
+    rgb, _ = _sample(np.random.default_rng(5))
+    cv2.imwrite(str(tmp_path / "deep.png"), rgb[..., ::-1].astype(np.uint16) * 257)
+    assert np.array_equal(read_image(tmp_path / "deep.png"), rgb)
+    cv2.imwrite(str(tmp_path / "photo.jpg"), rgb[..., ::-1])
+    data = (tmp_path / "photo.jpg").read_bytes()
+    (tmp_path / "photo.jpg").write_bytes(data[:len(data) * 2 // 3])
+    with pytest.raises(InputFileError, match="photo.jpg.*truncated"):
+        read_image(tmp_path / "photo.jpg")
 
 
 def test_tiny_image_is_refused_before_torch(tmp_path):
@@ -349,6 +364,39 @@ def test_segment_command_runs_and_records_the_four_pass_plan(tmp_path):
                                               "guided_radius_px": FOUR_PASS.guided_radius_px,
                                               "guided_eps": FOUR_PASS.guided_eps}
     assert cv2.imread(str(tmp_path / "run" / "masks" / "view_000_prob.png"), cv2.IMREAD_UNCHANGED).shape == (108, 192)
+
+
+def test_segment_resumes_an_interrupted_run_and_redoes_masks_made_another_way(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    import weldmap.segment as stage
+
+    capture, run = _fake_capture(tmp_path / "capture", n=3), tmp_path / "run"
+    torch.manual_seed(0)
+    save_checkpoint(build_model().eval(), tmp_path / "w.safetensors", {})
+    options = stage.SegmentOptions(weights=tmp_path / "w.safetensors", inference=NATIVE)
+    real = stage.predict_mean_probability
+    state = {"calls": 0, "interrupt_at": 2}
+
+    def counted(*args):
+        state["calls"] += 1
+        if state["calls"] == state["interrupt_at"]:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(stage, "predict_mean_probability", counted)
+    with pytest.raises(KeyboardInterrupt):
+        stage.segment(capture, run, options)
+    assert not (run / "masks" / "segment.json").exists() and (run / "masks" / "view_000.png").is_file()
+    state.update(calls=0, interrupt_at=0)
+    stage.segment(capture, run, options)
+    assert state["calls"] == 2  # from the image it stopped at
+    stage.segment(capture, run, options)
+    assert state["calls"] == 2  # done: nothing again
+    # another inference plan (as `--four-pass` on an existing run): every mask is made again
+    stage.segment(capture, run, replace(options, inference=replace(NATIVE, hflip=True)))
+    assert state["calls"] == 5
+    assert json.loads((run / "masks" / "segment.json").read_text())["options"]["inference"]["hflip"] is True
 
 
 def test_oracle_segmenter_reproduces_the_truth_and_says_it_is_an_oracle(tmp_path):
