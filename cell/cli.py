@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -15,7 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from cell.errors import CellError
-from weldmap.errors import WeldmapError, interrupted_message, os_error_message
+from weldmap.errors import WeldmapError, run_command
 from weldmap.progress import StageProgress
 
 MIN_VIEWS_WITH_TAGS = 3  # views that see 4+ tags, for a metric scale with some redundancy
@@ -171,27 +170,12 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes
         scene: scene folder: where the robot's base is against the workpiece.
         out: script file (default: scan_path.script beside the path).
     """
-    from cell.kinematics import ArmKinematics
-    from cell.scanner import ScannerSpec
-    from cell.scene import load_cell
-    from cell.urscript import check_urscript, scan_program
+    from cell.urscript import program_for_scan_path
 
-    doc = json.loads(Path(path).read_text())
-    cell = load_cell(scene, scanner=ScannerSpec())
-    kin = ArmKinematics.from_cell(cell)
-    data = cell.make_data()
-    q = data.qpos[cell.qpos_indices].copy()
-    T_flange_scanner = np.linalg.inv(kin.forward(q, "flange")) @ kin.forward(q, "scanner")
-    T_base_marker = np.linalg.inv(kin.T_world_base) @ cell.T_world_workpiece(data)
-    passes = [(np.asarray(seg["approach"]), np.asarray(seg["poses"]).reshape(-1, 4, 4), np.asarray(seg["retract"]))
-              for seg in doc["segments"]]
-    text = scan_program(passes, T_base_marker, T_flange_scanner, float(doc["options"]["speed_m_s"]))
-    problems = check_urscript(text)
-    if problems:
-        raise CellError("the generated URScript fails its check: " + "; ".join(problems[:5]))
+    text, n_passes, n_poses = program_for_scan_path(path, scene)
     target = out or Path(path).with_name("scan_path.script")
     target.write_text(text)
-    print(f"wrote {target}: {len(passes)} passes, {sum(len(p[1]) for p in passes)} movel poses; not yet checked "
+    print(f"wrote {target}: {n_passes} passes, {n_poses} movel poses; not yet checked "
           "against the robot's reach (run the scan in the twin for that)")
 
 
@@ -476,27 +460,17 @@ def markers(out: Path, sheets: int = 2, spacing_mm: float = 360.0) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    try:
+    commands = {"render": render, "capture": capture, "dataset": dataset, "validate-scan": validate_scan,
+                "export-urscript": export_urscript, "episode": episode, "scan": scan, "view": view, "sweep": sweep,
+                "sweep-report": sweep_report, "scene": scene, "markers": markers}
+
+    def command() -> None:
         if argv[:1] == ["scene"]:
             tyro.extras.subcommand_cli_from_dict(SCENE_COMMANDS, args=argv[1:], prog="cell scene")
-            return 0
-        tyro.extras.subcommand_cli_from_dict({"render": render, "capture": capture, "dataset": dataset,
-                                              "validate-scan": validate_scan, "export-urscript": export_urscript,
-                                              "episode": episode, "scan": scan, "view": view, "sweep": sweep,
-                                              "sweep-report": sweep_report,
-                                              "scene": scene, "markers": markers},
-                                             args=argv, prog="cell")
-    except (CellError, WeldmapError, ValueError) as err:
-        print(f"cell: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(interrupted_message("cell"), file=sys.stderr)
-        return 130
-    except OSError as err:  # a path that is a file, not writable, or a full disk: named, with what to do
-        print(f"cell: error: {os_error_message(err)}", file=sys.stderr)
-        return 2
-    return 0
+        else:
+            tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="cell")
 
+    return run_command("cell", command, (CellError, WeldmapError, ValueError))
 
 if __name__ == "__main__":
     sys.exit(main())

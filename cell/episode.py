@@ -75,14 +75,17 @@ def _stage_capture(config: EpisodeConfig, run: Path) -> None:
         capture(config.capture, run / "capture")
 
 
-def _stage_scan_plan(run: Path) -> None:
+def _stage_scan_plan(run: Path, scene: Path) -> None:
+    from cell.urscript import program_for_scan_path
     from weldmap.scanplan import plan_scan, write_scan_path
     from weldmap.seam_map import read_seam_json
 
-    key = stage_key({}, [run / "seam.json"])
+    key = stage_key({"scene": str(scene)}, [run / "seam.json"])
     if (run / "scan_path.json").is_file() and is_done(run / SCAN_PLAN_RECORD, key):
         return
     write_scan_path(plan_scan(read_seam_json(run / "seam.json")), run / "scan_path.json", run / "scan_path.csv")
+    # the robot program a real cell would run, as `cell export-urscript` writes it
+    (run / "scan_path.script").write_text(program_for_scan_path(run / "scan_path.json", scene)[0])
     write_record(run / SCAN_PLAN_RECORD, {"from": "seam.json"}, key)
 
 
@@ -177,7 +180,8 @@ def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None
     except Exception as err:
         from cell.report import write_report
 
-        failed = {"failed_stage": current[0], "error": f"{type(err).__name__}: {err}", "stage_wall_s": _stage_times(wall)}
+        failed = {"failed_stage": current[0], "error": f"{type(err).__name__}: {err}",
+                  **_figures(run, failed_stage=current[0])[0], "stage_wall_s": _stage_times(wall)}
         (run / "metrics.json").write_text(json.dumps(failed, indent=1) + "\n")
         write_report(run)
         raise
@@ -186,11 +190,8 @@ def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None
 
 
 def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -> tuple[dict, dict]:
-    from weldmap.evaluate import evaluate_reconstruction, evaluate_segmentation
     from weldmap.localize import LocalizeOptions, localize
     from weldmap.reconstruct import reconstruct
-    from weldmap.seam_eval import evaluate_seam_files
-    from weldmap.seam_map import read_seam_json
     from weldmap.segment import segment
 
     capture_dir = run / "capture"
@@ -198,28 +199,66 @@ def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -
     timed("reconstruct", lambda: reconstruct(capture_dir, run))
     timed("segment", lambda: segment(capture_dir, run))
     timed("localize", lambda: localize(run, LocalizeOptions(capture=capture_dir)))
-
-    timed("scan_plan", lambda: _stage_scan_plan(run))
-    scan = timed("scan", lambda: _stage_scan(config, run))
-    summary = json.loads((capture_dir / "capture.json").read_text())
-    seam = evaluate_seam_files(capture_dir, read_seam_json(run / "seam.json"))
-    reconstruction = evaluate_reconstruction(capture_dir, run)
-    metrics = {
-        "n_views_planned": summary["n_views_planned"], "n_views_captured": summary["n_views_captured"],
-        "acquisition_time_s": summary["acquisition_time_s"],
-        # the calibration error this capture drew (its poses.json carries it), for sweeps over it
-        "hand_eye_error_mm": summary["hand_eye_error"]["translation_mm"],
-        "reconstruction": {k: reconstruction[k] for k in ("n_registered", "mean_reprojection_error_px",
-                                                           "camera_center_error_mm", "dimension_error_mm")},
-        "segmentation": evaluate_segmentation(capture_dir, run),
-        "seam": {k: seam[k] for k in ("rmse_mm", "max_error_mm", "completeness", "precision")},
-        "scan": {k: scan[k] for k in ("coverage", "refined_rmse_mm", "refined_completeness", "duration_s",
-                                      "effort_ratio_vs_full_scan", "full_scan_s", "executed_by", "collision",
-                                      "within_joint_limits", "min_clearance_mm") if k in scan},
-        "stage_wall_s": _stage_times(wall),
-    }
+    timed("scan_plan", lambda: _stage_scan_plan(run, config.capture.scene))
+    timed("scan", lambda: _stage_scan(config, run))
+    figures, seam = _figures(run)
+    metrics = {**figures, "stage_wall_s": _stage_times(wall)}
     (run / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
     return metrics, seam
+
+
+def _figures(run: Path, failed_stage: str | None = None) -> tuple[dict, dict | None]:
+    """metrics.json's figures of every stage (after a whole run) and the seam's evaluation; after a
+    failure, those of the stages before the failed one that can be evaluated (outputs of the stages
+    after it are another run's)."""
+    from weldmap.evaluate import evaluate_reconstruction, evaluate_segmentation
+    from weldmap.seam_eval import evaluate_seam_files
+    from weldmap.seam_map import read_seam_json
+
+    capture_dir = run / "capture"
+    figures: dict = {}
+    seam: dict | None = None
+
+    def capture_figures() -> None:
+        summary = json.loads((capture_dir / "capture.json").read_text())
+        figures.update({"n_views_planned": summary["n_views_planned"], "n_views_captured": summary["n_views_captured"],
+                        "acquisition_time_s": summary["acquisition_time_s"],
+                        # the calibration error this capture drew (its poses.json carries it), for sweeps over it
+                        "hand_eye_error_mm": summary["hand_eye_error"]["translation_mm"]})
+
+    def reconstruction_figures() -> None:
+        reconstruction = evaluate_reconstruction(capture_dir, run)
+        figures["reconstruction"] = {k: reconstruction[k] for k in ("n_registered", "mean_reprojection_error_px",
+                                                                    "camera_center_error_mm", "dimension_error_mm")}
+
+    def segmentation_figures() -> None:
+        figures["segmentation"] = evaluate_segmentation(capture_dir, run)
+
+    def seam_figures() -> None:
+        nonlocal seam
+        seam = evaluate_seam_files(capture_dir, read_seam_json(run / "seam.json"))
+        figures["seam"] = {k: seam[k] for k in ("rmse_mm", "max_error_mm", "completeness", "precision")}
+
+    def scan_figures() -> None:
+        scan = json.loads((run / "scan.json").read_text())
+        figures["scan"] = {k: scan[k] for k in ("coverage", "refined_rmse_mm", "refined_completeness", "duration_s",
+                                                "effort_ratio_vs_full_scan", "full_scan_s", "executed_by",
+                                                "collision", "within_joint_limits", "min_clearance_mm") if k in scan}
+
+    evaluations = (("capture", capture_figures), ("reconstruct", reconstruction_figures),
+                   ("segment", segmentation_figures), ("localize", seam_figures), ("scan", scan_figures))
+    finished = STAGES[:STAGES.index(failed_stage)] if failed_stage in STAGES else ()
+    for stage, evaluate in evaluations:
+        if failed_stage is None:
+            evaluate()
+            continue
+        if stage not in finished:
+            break
+        try:
+            evaluate()
+        except Exception:  # an output the failure left unreadable: its figures are left out
+            continue
+    return figures, seam
 
 
 def _finish(config: EpisodeConfig, run: Path, metrics: dict, seam: dict, progress: Callable[[str], None]) -> None:

@@ -9,7 +9,9 @@ was built from, which is the frame the UR controller calls 'base'.
 
 from __future__ import annotations
 
+import json
 import re
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -115,3 +117,28 @@ def check_urscript(text: str) -> list[str]:
     if depth != 0:
         problems.append("def and end do not balance")
     return problems
+
+
+def program_for_scan_path(scan_path: Path, scene: Path) -> tuple[str, int, int]:
+    """The checked URScript program that runs scan_path.json on the scene's robot, with its numbers
+    of passes and movel poses; a program failing its check raises CellError."""
+    from cell.errors import CellError
+    from cell.kinematics import ArmKinematics
+    from cell.scanner import ScannerSpec
+    from cell.scene import load_cell
+
+    doc = json.loads(Path(scan_path).read_text())
+    cell = load_cell(scene, scanner=ScannerSpec())
+    kin = ArmKinematics.from_cell(cell)
+    data = cell.make_data()
+    q = data.qpos[cell.qpos_indices].copy()
+    T_flange_scanner = np.linalg.inv(kin.forward(q, "flange")) @ kin.forward(q, "scanner")
+    T_base_marker = np.linalg.inv(kin.T_world_base) @ cell.T_world_workpiece(data)
+    passes = [(np.asarray(seg["approach"]), np.asarray(seg["poses"]).reshape(-1, 4, 4), np.asarray(seg["retract"]))
+              for seg in doc["segments"]]
+    text = scan_program(passes, T_base_marker, T_flange_scanner, float(doc["options"]["speed_m_s"]))
+    problems = check_urscript(text)
+    if problems:
+        raise CellError("the generated URScript fails its check: " + "; ".join(problems[:5]))
+    return text, len(passes), sum(len(p[1]) for p in passes)
+

@@ -4,17 +4,11 @@ only reads them."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
-# under pytest-xdist, each worker's math libraries get their share of the cores, not all of them
-if "PYTEST_XDIST_WORKER_COUNT" in os.environ:
-    os.environ.setdefault("OMP_NUM_THREADS",
-                          str(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"]))))
-
-import cell  # noqa: E402,F401  (chooses the OpenGL backend before MuJoCo is imported)
+import cell  # noqa: F401  (chooses the OpenGL backend before MuJoCo is imported)
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_SCENE = REPO / "scenes" / "tube_butt_joint"

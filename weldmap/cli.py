@@ -9,7 +9,7 @@ from typing import Literal
 
 import tyro
 
-from weldmap.errors import WeldmapError, interrupted_message, os_error_message
+from weldmap.errors import run_command
 
 
 def _merge_metrics(run: Path, block: str, values: dict) -> None:
@@ -231,21 +231,9 @@ def budget(capture: tyro.conf.Positional[Path], run: tyro.conf.Positional[Path])
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
-        tyro.extras.subcommand_cli_from_dict({"reconstruct": reconstruct, "segment": segment, "localize": localize,
-                                              "run": run, "budget": budget, "plan-scan": plan_scan, "train": train},
-                                             args=argv, prog="weldmap")
-    except (WeldmapError, ValueError) as err:  # ValueError: an option's own check (TrainConfig, Inference)
-        print(f"weldmap: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(interrupted_message("weldmap"), file=sys.stderr)
-        return 130
-    except OSError as err:  # a path that is a file, not writable, or a full disk: named, with what to do
-        print(f"weldmap: error: {os_error_message(err)}", file=sys.stderr)
-        return 2
-    return 0
-
+    commands = {"reconstruct": reconstruct, "segment": segment, "localize": localize, "run": run, "budget": budget,
+                "plan-scan": plan_scan, "train": train}
+    return run_command("weldmap", lambda: tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="weldmap"))
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -72,11 +72,20 @@ def write_position_priors(database: Path, positions_m: dict[str, np.ndarray], si
         db.close()
 
 
-def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: float = 1.0) -> None:
+MATCHING_THREADS = 1
+"""COLMAP's threaded matching verifies pairs in an order that varies from run to run, and the
+mapping that follows varies with it (camera centres by 0.1-0.2 mm); on one thread the same
+images give the same matches and model, for 2.2 s more on the ci capture (7.7 s instead of 5.5 s
+on 2 cores)."""
+
+
+def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: float = 1.0,
+          num_threads: int = MATCHING_THREADS) -> None:
     """SIFT matching and geometric verification: exhaustive, or among the nearest neighbours of
     each image by its pose prior when spatial_neighbors is given."""
     matching = pycolmap.FeatureMatchingOptions()
     matching.use_gpu = False
+    matching.num_threads = num_threads
     if spatial_neighbors is None:
         pycolmap.match_exhaustive(database, matching_options=matching, device=pycolmap.Device.cpu)
         return

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -98,9 +98,16 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     run = Path(run_dir)
     out = run / "localize"
     rec = run / "reconstruction"
-    # the reports of the stages before carry their own keys: a new reconstruction or new masks redo this one
+    # the reports of the stages before carry their own keys: a new reconstruction or new masks redo this one;
+    # the capture folder counts by what the oracle switches read from it, not by where it lies
     inputs = [p for p in (rec / "reconstruction.json", run / "masks" / "segment.json") if p.is_file()]
-    key = stage_key(options, inputs)
+    if options.poses == "oracle":
+        truth = _oracle_capture(options)
+        inputs.extend(p for p in (truth / "gt" / "poses.json", truth / "gt" / "scene.json", truth / "cameras.json")
+                      if p.is_file())
+    if options.depth == "oracle":
+        inputs.extend(sorted((_oracle_capture(options) / "gt" / "depth").glob("*.png")))
+    key = stage_key(replace(options, capture=None), inputs)
     if (run / "seam.json").is_file() and is_done(out / "localize.json", key) and not options.overwrite:
         return None
     timings: dict[str, float] = {}

@@ -198,27 +198,33 @@ def test_no_reachable_view_says_what_to_change(tmp_path):
     assert not (tmp_path / "out" / "capture.json").exists()
 
 
-@pytest.mark.slow
-def test_an_interrupted_capture_is_started_over_and_a_finished_one_never_written_into(tmp_path, monkeypatch):
+def _second_image_fails(monkeypatch, error: BaseException):
+    """Encoding the capture's second image raises error; returns what puts the encoder back."""
     import cell.capture as capture_module
 
     real_encode = capture_module.encode
     calls = {"n": 0}
 
-    def interrupted_encode(model, rgb):
+    def failing_encode(model, rgb):
         calls["n"] += 1
         if calls["n"] == 2:
-            raise KeyboardInterrupt
+            raise error
         return real_encode(model, rgb)
 
+    monkeypatch.setattr(capture_module, "encode", failing_encode)
+    return lambda: monkeypatch.setattr(capture_module, "encode", real_encode)
+
+
+@pytest.mark.slow
+def test_an_interrupted_capture_is_started_over_and_a_finished_one_never_written_into(tmp_path, monkeypatch):
     config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=3, elevations_deg=(50.0,)),
                      scene=DEFAULT_SCENE)
-    monkeypatch.setattr(capture_module, "encode", interrupted_encode)
+    restore = _second_image_fails(monkeypatch, KeyboardInterrupt())
     with pytest.raises(KeyboardInterrupt):
         capture(config, tmp_path / "out")
     assert not (tmp_path / "out" / "capture.json").exists()
     assert "KeyboardInterrupt" in json.loads((tmp_path / "out" / "capture_incomplete.json").read_text())["stopped"]
-    monkeypatch.setattr(capture_module, "encode", real_encode)
+    restore()
     summary = capture(config, tmp_path / "out")
     assert not (tmp_path / "out" / "capture_incomplete.json").exists()
     assert len(read_capture(tmp_path / "out").images) == summary["n_views_captured"] == summary["n_views_reachable"]
@@ -250,18 +256,7 @@ def test_scene_without_markers_is_refused(tmp_path):
 
 @pytest.mark.slow
 def test_a_view_that_fails_is_reported_and_the_others_kept(tmp_path, monkeypatch):
-    import cell.capture as capture_module
-
-    real_encode = capture_module.encode
-    calls = {"n": 0}
-
-    def flaky_encode(model, rgb):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise OSError("disk full")
-        return real_encode(model, rgb)
-
-    monkeypatch.setattr(capture_module, "encode", flaky_encode)
+    _second_image_fails(monkeypatch, OSError("disk full"))
     config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=4, elevations_deg=(50.0,)),
                      scene=DEFAULT_SCENE)
     summary = capture(config, tmp_path / "out")

@@ -36,6 +36,11 @@ def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_episode):
     assert not scan["collision"] and scan["min_clearance_mm"] > 0 and scan["within_joint_limits"]
     assert scan["refined_rmse_mm"] <= 0.1  # the bead in the laser profiles: 0.08 mm on this path
     assert json.loads((run / "config.json").read_text())["preset"] == "ci"
+    # the robot program of the planned scan, as a real cell would run it
+    from cell.urscript import check_urscript
+
+    script = (run / "scan_path.script").read_text()
+    assert script.count("movel(") >= 10 and check_urscript(script) == []
     # resuming skips every stage: only the evaluation runs again, with the same result
     started = time.perf_counter()
     again = run_episode(config, run)
@@ -103,3 +108,23 @@ def test_a_failing_stage_is_named_in_metrics_and_keeps_what_was_made(tmp_path):
     assert metrics["failed_stage"] == "reconstruct" and metrics["error"]
     assert (run / "capture" / "capture.json").is_file() and (run / "config.json").is_file()
     assert "failed in stage `reconstruct`" in (run / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_a_changed_seam_map_is_planned_again_and_a_failure_keeps_the_figures_before_it(ci_episode, tmp_path):
+    import shutil
+
+    config, done, metrics = ci_episode
+    run = tmp_path / "run"
+    shutil.copytree(done, run, ignore=shutil.ignore_patterns("budget", "episode.rrd"))
+    # another seam map than the one the scan was planned from: an empty one, which cannot be scanned
+    seam = json.loads((run / "seam.json").read_text())
+    (run / "seam.json").write_text(json.dumps({**seam, "seams": []}) + "\n")
+    with pytest.raises(Exception, match="no seams"):
+        run_episode(config, run)
+    failed = json.loads((run / "metrics.json").read_text())
+    assert failed["failed_stage"] == "scan_plan"
+    # what the stages before it made is still evaluated: the same capture, reconstruction and masks
+    for key in ("n_views_captured", "reconstruction", "segmentation"):
+        assert failed[key] == metrics[key], key
+    assert failed["seam"]["completeness"] == 0.0 and "scan" not in failed
