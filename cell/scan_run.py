@@ -25,6 +25,7 @@ from cell.scanner import ScannerSpec
 from cell.scene import load_cell
 from weldmap.ground_truth import read_seam_csv
 from weldmap.profiles import refine_seam
+from weldmap.scanplan import read_scan_path_doc
 from weldmap.seam_eval import rmse_to_truth_mm
 
 
@@ -34,9 +35,7 @@ def run_scan(run: Path, scene_dir: Path, seed: int = 0, spec: ScannerSpec = Scan
     max_segments: only the first segments (a quick check of a long path)."""
     run = Path(run)
     path = run / "scan_path.json"
-    if not path.is_file():
-        raise CellError(f"{path} does not exist: run `weldmap plan-scan {run}` first")
-    doc = json.loads(path.read_text())
+    doc = read_scan_path_doc(path)
     segments = doc["segments"][:max_segments]
     if not segments:
         raise CellError(f"{path} holds no scan segment: the seam map had no seam to scan")

@@ -11,7 +11,6 @@ are checked when the scan is executed.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,7 +22,7 @@ from cell.scanner import ScannerSpec, scan_profile
 from cell.scene import Cell
 from weldmap.ground_truth import SeamTruth, read_seam_csv
 from weldmap.profiles import refine_seam
-from weldmap.scanplan import read_scan_path
+from weldmap.scanplan import read_scan_path, read_scan_path_doc
 from weldmap.seam_eval import rmse_to_truth_mm
 
 
@@ -111,7 +110,7 @@ def scan_report(cell: Cell, scene_dir: Path, scan_path: Path, spec: ScannerSpec,
                 rng: np.random.Generator | None = None) -> tuple[ScanValidation, dict]:
     """A scan_path.json validated in the scene, with metrics.json's ``scan`` figures: coverage,
     refined RMSE, the plan's duration and its effort against a full raster of the part."""
-    doc = json.loads(Path(scan_path).read_text())
+    doc = read_scan_path_doc(scan_path)
     result = validate_scan(cell, scene_dir, read_scan_path(scan_path), spec, rng=rng)
     duration = float(doc["duration_s"])
     area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))

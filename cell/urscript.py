@@ -9,7 +9,6 @@ was built from, which is the frame the UR controller calls 'base'.
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 
@@ -126,8 +125,9 @@ def program_for_scan_path(scan_path: Path, scene: Path) -> tuple[str, int, int]:
     from cell.kinematics import ArmKinematics
     from cell.scanner import ScannerSpec
     from cell.scene import load_cell
+    from weldmap.scanplan import read_scan_path_doc
 
-    doc = json.loads(Path(scan_path).read_text())
+    doc = read_scan_path_doc(scan_path)
     cell = load_cell(scene, scanner=ScannerSpec())
     kin = ArmKinematics.from_cell(cell)
     data = cell.make_data()

@@ -51,6 +51,16 @@ class ScanPlanOptions:
     about the seam's direction towards the table's normal, up to max_tilt_deg."""
     max_tilt_deg: float = 60.0
 
+    def __post_init__(self) -> None:
+        bad = {k: getattr(self, k) for k in ("standoff_m", "line_length_m", "speed_m_s", "spacing_m")
+               if not getattr(self, k) > 0}
+        bad.update({k: getattr(self, k) for k in ("approach_m", "run_out_m", "uncertainty_sigmas", "scanner_height_m",
+                                                  "bead_half_width_m", "min_uncertainty_m")
+                    if not getattr(self, k) >= 0})
+        if bad:
+            raise ValueError("scan plan options out of range: " + ", ".join(f"{k} = {v}" for k, v in bad.items())
+                             + " (lengths and the speed must be positive, margins 0 or more)")
+
 
 @dataclass(frozen=True)
 class ScanSegment:
@@ -246,12 +256,23 @@ def write_scan_path(plan: ScanPlan, json_path: Path, csv_path: Path) -> None:
     Path(csv_path).write_text("\n".join(rows) + "\n")
 
 
-def read_scan_path(path: Path) -> list[np.ndarray]:
-    """The scanning poses (K, 4, 4) of every segment of a ``scan_path.json``."""
+def read_scan_path_doc(path: Path) -> dict:
+    """A ``scan_path.json`` as written by write_scan_path, its segments' poses checked."""
     path = Path(path)
     if not path.is_file():
         raise InputFileError(f"scan path {path} does not exist: run `weldmap plan-scan` first")
     try:
-        return [np.asarray(seg["poses"], float).reshape(-1, 4, 4) for seg in json.loads(path.read_text())["segments"]]
+        doc = json.loads(path.read_text())
+        for seg in doc["segments"]:
+            for key in ("approach", "retract", "poses"):
+                if not np.isfinite(np.asarray(seg[key], float).reshape(-1, 4, 4)).all():
+                    raise ValueError(f"a segment's {key} is not finite")
+        float(doc["options"]["speed_m_s"]), float(doc["duration_s"])
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
         raise InputFileError(f"{path} is not a scan path ({err}); see weldmap/scanplan.py for the format") from err
+    return doc
+
+
+def read_scan_path(path: Path) -> list[np.ndarray]:
+    """The scanning poses (K, 4, 4) of every segment of a ``scan_path.json``."""
+    return [np.asarray(seg["poses"], float).reshape(-1, 4, 4) for seg in read_scan_path_doc(path)["segments"]]
