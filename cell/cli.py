@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -181,11 +182,13 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes
 
 def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", scene: Path | None = None,
             strategy: Literal["orbit", "hemisphere", "seam_aware"] | None = None, seed: int | None = None,
-            error_budget: bool = True, scan_execution: Literal["robot", "placed"] = "robot") -> None:
+            error_budget: bool = True, scan_execution: Literal["robot", "placed"] = "robot",
+            config: Path | None = None) -> None:
     """Run an episode: capture, reconstruct, segment, localize, plan the scan, check it, evaluate.
 
     Writes config.json, metrics.json, report.md and episode.rrd into OUT; re-running into the
-    same folder resumes it (finished stages are skipped).
+    same folder resumes it (finished stages are skipped). With --config, the episode another
+    run's config.json describes, into a new OUT.
 
     Args:
         out: run folder (capture/, reconstruction/, masks/, seam.json, scan_path.*, metrics.json, ...).
@@ -196,13 +199,24 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
         error_budget: also localize with oracle poses, depth and masks for the report's error budget.
         scan_execution: robot (the simulated robot runs the scan, as `cell scan`) or placed (the
             scanner alone at every planned pose, robot parked: a quicker check of the path).
+        config: an episode's config.json: run exactly that episode (the other options are then ignored).
     """
     from cell.episode import EpisodeConfig, run_episode
 
-    config = EpisodeConfig.from_preset(preset, scene=scene, seed=seed, strategy=strategy, error_budget=error_budget,
-                                       scan_execution=scan_execution)
+    if config is not None:
+        if not config.is_file():
+            raise CellError(f"--config {config} does not exist: give an episode's RUN/config.json")
+        try:
+            doc = json.loads(config.read_text())
+        except json.JSONDecodeError as err:
+            raise CellError(f"{config} is not valid JSON: {err}") from err
+        chosen = EpisodeConfig.from_json(doc, str(config))
+        preset = chosen.preset
+    else:
+        chosen = EpisodeConfig.from_preset(preset, scene=scene, seed=seed, strategy=strategy,
+                                           error_budget=error_budget, scan_execution=scan_execution)
     with Console().status("episode") as status:
-        metrics = run_episode(config, out, progress=lambda stage: (status.update(f"[bold]{stage}[/bold]"),
+        metrics = run_episode(chosen, out, progress=lambda stage: (status.update(f"[bold]{stage}[/bold]"),
                                                                    print(f"[{stage}]", flush=True)))
     table = Table(title=f"episode {out} ({preset})")
     table.add_column("metric")

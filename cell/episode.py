@@ -67,6 +67,28 @@ class EpisodeConfig:
     def to_json(self) -> dict:
         return json.loads(json.dumps(asdict(self), default=str))
 
+    @classmethod
+    def from_json(cls, doc: dict, where: str = "config") -> EpisodeConfig:
+        """The config an episode's ``config.json`` holds (to_json's inverse): ``cell episode --config``
+        reruns exactly it."""
+        from cell.capture_config import StrategyConfig
+
+        try:
+            capture = dict(doc["capture"])
+            strategy = dict(capture.pop("strategy"))
+            strategy["elevations_deg"] = tuple(float(e) for e in strategy["elevations_deg"])
+            if strategy.get("seam_prior") is not None:
+                strategy["seam_prior"] = Path(strategy["seam_prior"])
+            config = cls(capture=CaptureConfig(**{**capture, "scene": Path(capture["scene"]),
+                                                  "strategy": StrategyConfig(**strategy)}),
+                         **{k: v for k, v in doc.items() if k != "capture"})
+        except (KeyError, TypeError, ValueError) as err:
+            raise CellError(f"{where} is not an episode's config.json ({type(err).__name__}: {err}); write one with "
+                            "`cell episode` and edit its values") from err
+        if config.to_json() != json.loads(json.dumps(doc, default=str)):
+            raise CellError(f"{where}: some values do not read back as they are written (check their types)")
+        return config
+
 
 def _stage_capture(config: EpisodeConfig, run: Path) -> None:
     from cell.capture import capture

@@ -81,6 +81,38 @@ def test_the_report_sets_the_run_against_the_paper_with_its_plots(ci_episode):
         assert (run / png).stat().st_size > 1000 and f"({png})" in report
 
 
+@pytest.mark.parametrize("preset, strategy", [("ci", None), ("default", "seam_aware"), ("paper", "hemisphere")])
+def test_a_config_json_reads_back_as_the_episode_that_wrote_it(preset, strategy, tmp_path):
+    config = EpisodeConfig.from_preset(preset, scene=DEFAULT_SCENE, seed=3, strategy=strategy, error_budget=False,
+                                       scan_execution="placed")
+    (tmp_path / "config.json").write_text(json.dumps(config.to_json()))
+    assert EpisodeConfig.from_json(json.loads((tmp_path / "config.json").read_text())) == config
+
+
+@pytest.mark.slow
+def test_the_episodes_config_json_is_the_episode(ci_episode):
+    config, run, _ = ci_episode
+    # `cell episode --config RUN/config.json --out NEW` runs exactly this episode again
+    assert EpisodeConfig.from_json(json.loads((run / "config.json").read_text())) == config
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda doc: doc.pop("capture"), "not an episode's config.json"),
+    (lambda doc: doc["capture"].update(colour="red"), "not an episode's config.json.*colour"),
+    (lambda doc: doc["capture"]["strategy"].update(n_views=0), "n_views must be between"),
+])
+def test_a_config_json_that_is_not_an_episodes_is_refused(edit, message, tmp_path, capsys):
+    from cell.cli import main
+
+    doc = EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE).to_json()
+    edit(doc)
+    (tmp_path / "config.json").write_text(json.dumps(doc))
+    assert main(["episode", "--config", str(tmp_path / "config.json"), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and "Traceback" not in err, err
+    assert not (tmp_path / "run").exists()
+
+
 def test_an_unknown_preset_or_strategy_is_refused():
     with pytest.raises(CellError, match="unknown preset 'fast'"):
         EpisodeConfig.from_preset("fast")
