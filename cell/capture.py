@@ -41,6 +41,7 @@ from cell.viewpoints import View
 from weldmap.camera import write_cameras_json
 from weldmap.dense import DEPTH_UNIT_M, write_depth_png
 from weldmap.markers import MarkerLayout
+from weldmap.stage_record import write_record
 from weldmap.tags import detect_tags, detector_for
 
 CAMERA_NAME = "camera"  # the one camera of a simulated capture, as keyed in cameras.json
@@ -235,9 +236,7 @@ class CaptureSession:
             incomplete.write_text(json.dumps(summary, indent=1) + "\n")
             raise
         summary.update(self._describe(views, records, started))
-        partial = self.out / f".{COMPLETION_RECORD}.partial"
-        partial.write_text(json.dumps(summary, indent=1) + "\n")
-        partial.replace(self.out / COMPLETION_RECORD)
+        write_record(self.out / COMPLETION_RECORD, summary)
         incomplete.unlink()
         return summary
 

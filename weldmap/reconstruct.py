@@ -147,7 +147,7 @@ def _features_and_matches(capture: Capture, names: list[str], camera, options: R
         colmap.match(partial)
     timings["matching_s"] = time.perf_counter() - started
     partial.replace(database)
-    record.write_text(json.dumps(key) + "\n")
+    write_record(record, key)
     return database
 
 
