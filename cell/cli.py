@@ -284,7 +284,7 @@ def view(run: tyro.conf.Positional[Path], web: bool = False, port: int = 9090) -
 
 
 def sweep(grid: Path, out: Path, address: str | None = None, workers: int | None = None) -> None:
-    """Run every episode of a grid (TOML or JSON; see cell/sweep_grid.py) as Ray tasks.
+    """Run every episode of a grid (TOML or JSON; see cell/sweep/grid.py) as Ray tasks.
 
     Without --address a local Ray instance is started with one worker per core (or --workers);
     with it the sweep joins that cluster. Re-running skips finished episodes and retries
@@ -298,21 +298,64 @@ def sweep(grid: Path, out: Path, address: str | None = None, workers: int | None
     """
     from rich.live import Live
 
-    from cell.sweep import SweepOptions, run_sweep
-    from cell.sweep_grid import SweepGrid
+    from cell.sweep.run import SweepOptions, run_sweep
+    from cell.sweep.grid import SweepGrid
 
     parsed = SweepGrid.from_file(grid)  # every error in the grid is found before Ray starts
 
-    def line(counts: dict) -> str:
-        return (f"{counts['done']} done, {counts['running']} running, {counts['queued']} queued, "
-                f"{counts['failed']} failed, {counts['skipped']} already finished (of {counts['total']})")
-
     with Live("starting", refresh_per_second=2) as live:
         rows = run_sweep(parsed, out, SweepOptions(address=address, workers=workers),
-                         progress=lambda counts: live.update(line(counts)))
+                         progress=lambda counts: live.update(_progress_line(counts)))
+    _print_results(out, rows)
+
+
+def _progress_line(counts: dict) -> str:
+    return (f"{counts['done']} done, {counts['running']} running, {counts['queued']} queued, "
+            f"{counts['failed']} failed, {counts['skipped']} already finished (of {counts['total']})")
+
+
+def _print_results(out: Path, rows: list[dict]) -> None:
     failed = [r for r in rows if r["status"] != "done"]
     print(f"wrote {Path(out) / 'results.parquet'} and results.csv: {len(rows)} episodes, {len(failed)} failed"
           + "".join(f"\n  {r['episode']}: {r['error']}" for r in failed))
+
+
+def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ...] | None = None,
+              preset: Literal["ci", "default", "paper"] = "ci", address: str | None = None, workers: int | None = None,
+              timeout_s: float = 1800.0, texels_per_mm: float = 4.0) -> None:
+    """The generalization benchmark: the episode on PARTS random parts of every family, never seen
+    in training (seeds from the evaluation range), as Ray tasks like `cell sweep`.
+
+    Each part's scene is made as `cell scene random` makes it, then the episode runs. Re-running
+    skips finished parts and retries failed ones. Writes OUT/scenes/, OUT/episodes/,
+    OUT/results.parquet, OUT/results.csv and OUT/benchmark.md (targets, families, parts, plots,
+    failures with their stage).
+
+    Args:
+        out: benchmark folder.
+        parts: how many parts; they cycle over the families, so 10 or more cover every one.
+        seed: the benchmark's seed: it orders the families and picks the parts' seeds.
+        families: only these families (default: all).
+        preset: the episode preset.
+        address: a Ray cluster ("auto", "host:port", "ray://host:port").
+        workers: episodes at once on the local instance.
+        timeout_s: per part, its scene included.
+        texels_per_mm: texture density of the parts' scenes.
+    """
+    from rich.live import Live
+
+    from cell.authoring.families import FAMILIES
+    from cell.sweep.benchmark import BenchmarkRequest, run_benchmark
+    from cell.sweep.benchmark_report import write_benchmark_report
+    from cell.sweep.run import SweepOptions
+
+    request = BenchmarkRequest(n_parts=parts, seed=seed, families=tuple(families or FAMILIES), preset=preset,
+                               timeout_s=timeout_s, part_texels_per_mm=texels_per_mm)
+    options = SweepOptions(address=address, workers=workers)
+    with Live("starting", refresh_per_second=2) as live:
+        rows = run_benchmark(request, out, options, progress=lambda counts: live.update(_progress_line(counts)))
+    _print_results(out, rows)
+    print(f"wrote {write_benchmark_report(out)}")
 
 
 def sweep_report(out: tyro.conf.Positional[Path], target_rmse_mm: float = 1.0) -> None:
@@ -323,7 +366,7 @@ def sweep_report(out: tyro.conf.Positional[Path], target_rmse_mm: float = 1.0) -
         out: sweep folder of `cell sweep`.
         target_rmse_mm: the seam accuracy asked for.
     """
-    from cell.sweep_report import write_sweep_report
+    from cell.sweep.report import write_sweep_report
 
     print(f"wrote {write_sweep_report(out, target_rmse_mm)}")
 
@@ -476,7 +519,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     commands = {"render": render, "capture": capture, "dataset": dataset, "validate-scan": validate_scan,
                 "export-urscript": export_urscript, "episode": episode, "scan": scan, "view": view, "sweep": sweep,
-                "sweep-report": sweep_report, "scene": scene, "markers": markers}
+                "sweep-report": sweep_report, "benchmark": benchmark, "scene": scene, "markers": markers}
 
     def command() -> None:
         if argv[:1] == ["scene"]:

@@ -110,6 +110,8 @@ CASES = [
     ("grid_bad", "cell sweep --grid GRID.toml --out OUT", r"n_views"),
     ("grid_json_bad", "cell sweep --grid GRID.json --out OUT", r"unknown key"),
     ("empty", "cell sweep-report OUT", r"cell sweep"),
+    ("empty", "cell benchmark --parts 0 --out OUT", r"--parts"),
+    ("empty", "cell benchmark --parts 2 --families plate_butt teapot --out OUT", r"teapot"),
     ("empty", "cell markers --out OUT --sheets 0", r"sheets"),
     ("empty", "cell markers --out OUT --spacing-mm -5", r"spacing"),
     ("user_folder", "cell markers --out OUT", r"OUT"),

@@ -20,6 +20,9 @@ from cell.errors import CellError
 PIPE_SECTIONS = 96  # facets around a pipe: within 0.03 mm of the round pipe at 60 mm radius
 FINISH_WEIGHTS = {"mill_scale": 0.3, "ground": 0.15, "brushed": 0.1, "primer": 0.1, "galvanized": 0.1,
                   "stainless": 0.1, "rusty": 0.15}
+EVALUATION_SEEDS_FROM = 1_000_000
+"""Part seeds from here on are kept for evaluation (``cell benchmark``): training data draws its
+parts below it, so a benchmark part is one no trained model has seen."""
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from cell.plots import saved_figure
-from cell.sweep_results import read_results
+from cell.sweep.results import read_results
 
 RMSE = "seam.rmse_mm"
 TIME = "acquisition_time_s"

@@ -25,8 +25,8 @@ from pathlib import Path
 
 from cell.episode import EpisodeConfig
 from cell.errors import CellError
-from cell.sweep_grid import SweepGrid, episode_id
-from cell.sweep_results import STATUS_FILE, write_results
+from cell.sweep.grid import SweepGrid, episode_id
+from cell.sweep.results import STATUS_FILE, write_results
 
 FAULTS = ("crash_worker", "raise", "hang")
 """Fault injection, for tests of the sweep itself: the task's worker process dies (Ray retries it,
@@ -123,11 +123,67 @@ def _start_ray(options: SweepOptions) -> None:
                  log_to_driver=False)
 
 
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One episode for a Ray worker: its config, its run folder and what runs it."""
+
+    config: EpisodeConfig
+    run: Path
+    episode: Callable[[EpisodeConfig, Path], dict] | None = None
+    """A picklable callable (module-level function or frozen dataclass); None: ``run_episode``."""
+    fault: str | None = None
+
+
+def run_tasks(tasks: dict[str, EpisodeTask], timeout_s: float, options: SweepOptions,
+              record: Callable[[str, dict], None], counts: dict,
+              progress: Callable[[dict], None] | None = None) -> None:
+    """Every task as a Ray task, each supervised with the time limit; ``record(name, status)``
+    as each ends, ``counts`` (done, failed, running, queued) kept and reported as they change."""
+    import ray
+
+    report = progress or (lambda counts: None)
+    if not tasks:
+        report(dict(counts))
+        return
+    _start_ray(options)
+    slots = max(int(ray.cluster_resources().get("CPU", 1)), 1)
+
+    def update(n_pending: int) -> None:
+        counts["running"] = min(n_pending, slots)
+        counts["queued"] = n_pending - counts["running"]
+        report(dict(counts))
+
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=options.max_retries, retry_exceptions=False)(run_supervised)
+        pending = {remote.remote(task.config, str(task.run), timeout_s, task.fault, task.episode): name
+                   for name, task in tasks.items()}
+        update(len(pending))
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=2.0)
+            for ref in ready:
+                name = pending.pop(ref)
+                try:
+                    status = ray.get(ref)
+                except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as err:
+                    status = {"status": "failed", "error": f"worker lost ({options.max_retries} retries): "
+                              f"{type(err).__name__}", "wall_s": None}
+                except ray.exceptions.RayTaskError as err:  # the supervisor itself raised
+                    status = {"status": "failed", "error": f"the task raised {err.cause!r}", "wall_s": None}
+                record(name, status)
+                counts["done" if status["status"] == "done" else "failed"] += 1
+                update(len(pending))
+    finally:
+        ray.shutdown()
+
+
+def write_status(folder: Path, status: dict) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / STATUS_FILE).write_text(json.dumps(status, default=str) + "\n")
+
+
 def run_sweep(grid: SweepGrid, out: Path, options: SweepOptions = SweepOptions(),
               progress: Callable[[dict], None] | None = None) -> list[dict]:
     """Run every unfinished episode of the grid; returns the results table's rows."""
-    import ray
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "grid.json").write_text(json.dumps({"preset": grid.preset, "timeout_s": grid.timeout_s,
@@ -138,44 +194,13 @@ def run_sweep(grid: SweepGrid, out: Path, options: SweepOptions = SweepOptions()
     unknown_faults = sorted(set(options.faults) - set(cells)) + sorted(set(options.faults.values()) - set(FAULTS))
     if unknown_faults:
         raise CellError(f"fault injection names no episode or fault of this grid: {', '.join(unknown_faults)}")
-    todo = {name: grid.episode_config(cell) for name, cell in cells.items()
-            if not is_finished(out / "episodes" / name, grid.episode_config(cell))}
+    tasks = {name: EpisodeTask(grid.episode_config(cell), out / "episodes" / name, options.episode,
+                               options.faults.get(name))
+             for name, cell in cells.items()}
+    todo = {name: task for name, task in tasks.items() if not is_finished(task.run, task.config)}
     counts = {"total": len(cells), "skipped": len(cells) - len(todo), "done": 0, "failed": 0, "running": 0,
               "queued": len(todo)}
-    report = progress or (lambda counts: None)
-    if todo:
-        _start_ray(options)
-        slots = max(int(ray.cluster_resources().get("CPU", 1)), 1)
-
-        def update(n_pending: int) -> None:
-            counts["running"] = min(n_pending, slots)
-            counts["queued"] = n_pending - counts["running"]
-            report(dict(counts))
-
-        try:
-            task = ray.remote(num_cpus=1, max_retries=options.max_retries, retry_exceptions=False)(run_supervised)
-            pending = {task.remote(config, str(out / "episodes" / name), grid.timeout_s, options.faults.get(name),
-                                   options.episode): name
-                       for name, config in todo.items()}
-            update(len(pending))
-            while pending:
-                ready, _ = ray.wait(list(pending), num_returns=1, timeout=2.0)
-                for ref in ready:
-                    name = pending.pop(ref)
-                    try:
-                        status = ray.get(ref)
-                    except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as err:
-                        status = {"status": "failed", "error": f"worker lost ({options.max_retries} retries): "
-                                  f"{type(err).__name__}", "wall_s": None}
-                    except ray.exceptions.RayTaskError as err:  # the supervisor itself raised
-                        status = {"status": "failed", "error": f"the task raised {err.cause!r}", "wall_s": None}
-                    folder = out / "episodes" / name
-                    folder.mkdir(parents=True, exist_ok=True)
-                    (folder / STATUS_FILE).write_text(json.dumps({**status, "cell": cells[name]}, default=str) + "\n")
-                    counts["done" if status["status"] == "done" else "failed"] += 1
-                    update(len(pending))
-        finally:
-            ray.shutdown()
-    else:
-        report(dict(counts))
+    run_tasks(todo, grid.timeout_s, options, lambda name, status: write_status(todo[name].run,
+                                                                                {**status, "cell": cells[name]}),
+              counts, progress)
     return write_results(out, cells)
