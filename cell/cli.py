@@ -183,7 +183,7 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes
 def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", scene: Path | None = None,
             strategy: Literal["orbit", "hemisphere", "seam_aware"] | None = None, seed: int | None = None,
             error_budget: bool = True, scan_execution: Literal["robot", "placed"] = "robot",
-            config: Path | None = None) -> None:
+            scan_untrusted: bool = False, config: Path | None = None) -> None:
     """Run an episode: capture, reconstruct, segment, localize, plan the scan, check it, evaluate.
 
     Writes config.json, metrics.json, report.md and episode.rrd into OUT; re-running into the
@@ -199,6 +199,8 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
         error_budget: also localize with oracle poses, depth and masks for the report's error budget.
         scan_execution: robot (the simulated robot runs the scan, as `cell scan`) or placed (the
             scanner alone at every planned pose, robot parked: a quicker check of the path).
+        scan_untrusted: scan seams the localization does not trust (without it the episode stops at
+            scan_plan, naming the seam and why).
         config: an episode's config.json: run exactly that episode (the other options are then ignored).
     """
     from cell.episode import EpisodeConfig, run_episode
@@ -214,7 +216,8 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
         preset = chosen.preset
     else:
         chosen = EpisodeConfig.from_preset(preset, scene=scene, seed=seed, strategy=strategy,
-                                           error_budget=error_budget, scan_execution=scan_execution)
+                                           error_budget=error_budget, scan_execution=scan_execution,
+                                           scan_untrusted=scan_untrusted)
     with Console().status("episode") as status:
         metrics = run_episode(chosen, out, progress=lambda stage: (status.update(f"[bold]{stage}[/bold]"),
                                                                    print(f"[{stage}]", flush=True)))

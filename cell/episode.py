@@ -43,11 +43,14 @@ class EpisodeConfig:
     """robot: the simulated robot executes the scan (cell.scan_run); placed: the scanner is put
     at every planned pose with the robot parked (cell.scan_validation), a check of the path
     alone that skips the robot's IK, transitions and servo simulation (a minute or two)."""
+    scan_untrusted: bool = False
+    """Plan and run the scan along seams the localization does not trust (``plan-scan --force``);
+    without it the episode stops at scan_plan and names the seam and why."""
 
     @classmethod
     def from_preset(cls, preset: str, scene: Path | None = None, seed: int | None = None,
                     strategy: str | None = None, error_budget: bool = True,
-                    scan_execution: str = "robot") -> EpisodeConfig:
+                    scan_execution: str = "robot", scan_untrusted: bool = False) -> EpisodeConfig:
         if preset not in CAPTURE_PRESETS:
             raise CellError(f"unknown preset {preset!r}: choose one of {', '.join(CAPTURE_PRESETS)}")
         config = CAPTURE_PRESETS[preset]
@@ -62,7 +65,7 @@ class EpisodeConfig:
         if scan_execution not in SCAN_EXECUTIONS:
             raise CellError(f"unknown scan execution {scan_execution!r}: choose one of {', '.join(SCAN_EXECUTIONS)}")
         return cls(capture=config, preset=preset, seed=config.seed, error_budget=error_budget,
-                   scan_execution=scan_execution)
+                   scan_execution=scan_execution, scan_untrusted=scan_untrusted)
 
     def to_json(self) -> dict:
         return json.loads(json.dumps(asdict(self), default=str))
@@ -97,15 +100,16 @@ def _stage_capture(config: EpisodeConfig, run: Path) -> None:
         capture(config.capture, run / "capture")
 
 
-def _stage_scan_plan(run: Path, scene: Path) -> None:
+def _stage_scan_plan(run: Path, scene: Path, force: bool) -> None:
     from cell.urscript import program_for_scan_path
     from weldmap.scanplan import plan_scan, write_scan_path
     from weldmap.seam_map import read_seam_json
 
-    key = stage_key({"scene": str(scene)}, [run / "seam.json"])
+    key = stage_key({"scene": str(scene), "force": force}, [run / "seam.json"])
     if (run / "scan_path.json").is_file() and is_done(run / SCAN_PLAN_RECORD, key):
         return
-    write_scan_path(plan_scan(read_seam_json(run / "seam.json")), run / "scan_path.json", run / "scan_path.csv")
+    write_scan_path(plan_scan(read_seam_json(run / "seam.json"), force=force), run / "scan_path.json",
+                    run / "scan_path.csv")
     # the robot program a real cell would run, as `cell export-urscript` writes it
     (run / "scan_path.script").write_text(program_for_scan_path(run / "scan_path.json", scene)[0])
     write_record(run / SCAN_PLAN_RECORD, {"from": "seam.json"}, key)
@@ -221,7 +225,7 @@ def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -
     timed("reconstruct", lambda: reconstruct(capture_dir, run))
     timed("segment", lambda: segment(capture_dir, run))
     timed("localize", lambda: localize(run, LocalizeOptions(capture=capture_dir)))
-    timed("scan_plan", lambda: _stage_scan_plan(run, config.capture.scene))
+    timed("scan_plan", lambda: _stage_scan_plan(run, config.capture.scene, config.scan_untrusted))
     timed("scan", lambda: _stage_scan(config, run))
     figures, seam = _figures(run)
     metrics = {**figures, "stage_wall_s": _stage_times(wall)}
@@ -259,7 +263,8 @@ def _figures(run: Path, failed_stage: str | None = None) -> tuple[dict, dict | N
     def seam_figures() -> None:
         nonlocal seam
         seam = evaluate_seam_files(capture_dir, read_seam_json(run / "seam.json"))
-        figures["seam"] = {k: seam[k] for k in ("rmse_mm", "max_error_mm", "completeness", "precision")}
+        figures["seam"] = {k: seam[k] for k in ("rmse_mm", "max_error_mm", "completeness", "precision",
+                                                "n_seams", "untrusted_seams", "wrong_seams", "confident_wrong_seams")}
 
     def scan_figures() -> None:
         scan = json.loads((run / "scan.json").read_text())

@@ -191,7 +191,7 @@ def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["mode
 
 
 def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = 0.100, line_length_m: float = 0.050,
-              speed_m_s: float = 0.02, tilt_deg: float = 0.0) -> None:
+              speed_m_s: float = 0.02, tilt_deg: float = 0.0, force: bool = False) -> None:
     """Scanner poses along the run's seam map; writes RUN/scan_path.json and RUN/scan_path.csv.
 
     Args:
@@ -200,6 +200,7 @@ def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = 0.100, line_l
         line_length_m: laser line length at the standoff.
         speed_m_s: constant scan speed along the seam.
         tilt_deg: tilt of the laser about the seam's direction, away from the surface normal.
+        force: plan along seams that localize does not trust (refused without it).
     """
     from weldmap.scanplan import ScanPlanOptions, write_scan_path
     from weldmap.scanplan import plan_scan as run_planner
@@ -207,7 +208,7 @@ def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = 0.100, line_l
 
     plan = run_planner(read_seam_json(Path(run) / "seam.json"),
                        ScanPlanOptions(standoff_m=standoff_m, line_length_m=line_length_m, speed_m_s=speed_m_s,
-                                       tilt_deg=tilt_deg))
+                                       tilt_deg=tilt_deg), force=force)
     write_scan_path(plan, Path(run) / "scan_path.json", Path(run) / "scan_path.csv")
     for warning in plan.warnings:
         print(f"warning: {warning}")

@@ -14,6 +14,9 @@ class InputFileError(WeldmapError):
     """A file is missing or does not hold what its contract says."""
 
 
+class UntrustedSeamError(WeldmapError):
+    """The seam map holds a seam its own evidence does not support; planning on it needs --force."""
+
 
 def run_command(prog: str, command: Callable[[], object],
                 user_errors: tuple[type[Exception], ...] = (WeldmapError, ValueError)) -> int:

@@ -47,6 +47,21 @@ class FusionOptions:
     closed_gap_m: float = 0.01
 
 
+def visible_projections(points_m: np.ndarray, image: RegisteredImage, depth: DepthMap | None,
+                        shape_hw: tuple[int, int], occlusion_tolerance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(px (N, 2), sees (N,)): where the points project in the view, and whether they land in the
+    image in front of the camera and (with a depth map) are not hidden behind a nearer surface."""
+    px, z = image.project_px(points_m)
+    h, w = shape_hw
+    u, v = np.round(px[:, 0]), np.round(px[:, 1])
+    sees = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    if depth is not None:
+        px_seen = np.where(sees[:, None], px, 0.0)
+        d = sample_depth(depth, image, px_seen, undistort_px(image.camera, px_seen))
+        sees &= ~(np.isfinite(d) & (z > d + occlusion_tolerance_m))
+    return px, sees
+
+
 def multiview_support(points_m: np.ndarray, views: dict[str, RegisteredImage], masks: dict[str, np.ndarray],
                       depths: dict[str, DepthMap], options: FusionOptions) -> tuple[np.ndarray, np.ndarray]:
     """(support, seeing) per point: views whose (dilated) mask covers it, and views that see it."""
@@ -57,14 +72,8 @@ def multiview_support(points_m: np.ndarray, views: dict[str, RegisteredImage], m
         if name not in masks:
             continue
         mask = cv2.dilate(masks[name].astype(np.uint8), kernel) > 0
-        px, z = image.project_px(points_m)
-        h, w = mask.shape
+        px, sees = visible_projections(points_m, image, depths.get(name), mask.shape, options.occlusion_tolerance_m)
         u, v = np.round(px[:, 0]), np.round(px[:, 1])
-        sees = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
-        if name in depths:
-            px_seen = np.where(sees[:, None], px, 0.0)
-            d = sample_depth(depths[name], image, px_seen, undistort_px(image.camera, px_seen))
-            sees &= ~(np.isfinite(d) & (z > d + options.occlusion_tolerance_m))
         idx = np.flatnonzero(sees)
         seeing[idx] += 1
         support[idx[mask[v[idx].astype(int), u[idx].astype(int)]]] += 1

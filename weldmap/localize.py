@@ -24,19 +24,44 @@ from weldmap.errors import InputFileError
 from weldmap.fuse import FusionOptions, fuse
 from weldmap.hybrid import raise_to_surface
 from weldmap.lift import DepthMap, TriangulationOptions, lift_by_triangulation, lift_with_depth
-from weldmap.seam_map import SeamMap, write_seam_json, write_seam_ply
+from weldmap.seam.confidence import Evidence, TrustOptions, assess
+from weldmap.seam_map import SeamMap, untrusted_warnings, write_seam_json, write_seam_ply
 from weldmap.stage_record import is_done, options_doc, stage_key, write_record
 from weldmap.views import RegisteredImage, read_oracle_views, read_views
 
 LIFTING_METHODS = ("depth", "triangulation", "hybrid")
+SECOND_OPINION = {"depth": ("hybrid",), "triangulation": ("depth",), "hybrid": ("depth",)}
+"""The lifting each method's seams are compared with: another route to the seam (the hybrid is the
+triangulation raised to the depth surface, so it is compared with the depth maps' seam alone)."""
+PREFERENCE_SHARE = 0.8
+"""auto keeps the preferred lifting unless another's trusted seams are longer by more than this share."""
+
+
+def choose_lifting(seam_maps: dict[str, SeamMap], has_depth: bool) -> str:
+    """The method ``auto`` takes: in the order of preference (hybrid, depth, triangulation; the
+    triangulation first without depth maps), the first whose trusted seams are at least
+    PREFERENCE_SHARE as long as the longest method's; with no trusted seam anywhere, the same by
+    the seams' whole length, so a non-empty seam map is never passed over for an empty one."""
+    order = ("hybrid", "depth", "triangulation") if has_depth else ("triangulation", "hybrid", "depth")
+
+    def length(method: str, trusted_only: bool) -> float:
+        return sum(s.length_m for s in seam_maps[method].seams
+                   if not trusted_only or s.confidence is None or s.confidence.trusted)
+
+    for trusted_only in (True, False):
+        lengths = {m: length(m, trusted_only) for m in order}
+        best = max(lengths.values())
+        if best > 0:
+            return next(m for m in order if lengths[m] >= PREFERENCE_SHARE * best)
+    return order[0]
 
 
 @dataclass(frozen=True)
 class LocalizeOptions:
     lifting: Literal["auto", "depth", "triangulation", "hybrid"] = "auto"
-    """Which lifting gives seam.json; 'auto' takes hybrid (the triangulated seam raised to the
-    depth maps' surface) where the reconstruction has depth maps for at least two views, else
-    triangulation. All are always computed and kept."""
+    """Which lifting gives seam.json; 'auto' chooses by the seams' evidence (``choose_lifting``):
+    the hybrid (the triangulated seam raised to the depth maps' surface) unless another method's
+    trusted seams are clearly longer. All are always computed and kept."""
     poses: Literal["estimated", "oracle"] = "estimated"
     depth: Literal["estimated", "oracle"] = "estimated"
     capture: Path | None = None
@@ -44,6 +69,7 @@ class LocalizeOptions:
     centerline: CenterlineOptions = field(default_factory=CenterlineOptions)
     triangulation: TriangulationOptions = field(default_factory=TriangulationOptions)
     fusion: FusionOptions = field(default_factory=FusionOptions)
+    trust: TrustOptions = field(default_factory=TrustOptions)
     overwrite: bool = False
 
 
@@ -150,14 +176,22 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     seam_maps["hybrid"] = raise_to_surface(seam_maps["triangulation"], lifted["depth"], options.fusion.window_m)
     lifted["hybrid"] = lifted["triangulation"]
     fusion_info["hybrid"] = fusion_info["triangulation"]
+    t = time.perf_counter()
+    evidence = Evidence(views, probabilities, masks,
+                        {n: np.concatenate([line.points_px for line in pieces]) for n, pieces in lines.items() if pieces},
+                        depths, options.fusion.occlusion_tolerance_m)
+    seam_maps = {method: assess(seam_map, [seam_maps[m] for m in SECOND_OPINION[method]], evidence, options.trust)
+                 for method, seam_map in seam_maps.items()}
+    timings["confidence"] = time.perf_counter() - t
     chosen = options.lifting
     if chosen == "auto":
-        chosen = "hybrid" if len(depths) >= 2 else "triangulation"
-        if chosen == "triangulation" and with_weld:
+        chosen = choose_lifting(seam_maps, has_depth=len(depths) >= 2)
+        if chosen == "triangulation" and with_weld and len(depths) < 2:
             warnings.append("no depth maps: the seam map is the triangulated line between the bead's toes, about "
                             "a crown height below its crown; capture stereo partners (cell capture "
                             "--stereo-baseline-m) or give depth to lift it onto the bead")
     seam_map = seam_maps[chosen]
+    warnings.extend(untrusted_warnings(seam_map))
     seam_map = SeamMap(seam_map.seams, seam_map.method, tuple(warnings) + seam_map.warnings)
     seam_maps[chosen] = seam_map
     for w in seam_map.warnings:
@@ -175,7 +209,8 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
         "n_depth_maps": len(depths), "poses": options.poses, "depth": options.depth,
         "lifted": {m: {"n_points": len(lifted[m]), **{k: v for k, v in fusion_info[m].items() if k != "warnings"},
                        "warnings": fusion_info[m].get("warnings", []),
-                       "seams": [{"n_points": len(s.points_m), "closed": s.closed, "length_m": s.length_m}
+                       "seams": [{"n_points": len(s.points_m), "closed": s.closed, "length_m": s.length_m,
+                                  **({"confidence": s.confidence.to_json()} if s.confidence else {})}
                                  for s in seam_maps[m].seams]} for m in LIFTING_METHODS},
         "warnings": warnings, "timings": timings,
         "options": options_doc(options),

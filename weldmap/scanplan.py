@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from weldmap.errors import InputFileError
-from weldmap.seam_map import SeamMap
+from weldmap.errors import InputFileError, UntrustedSeamError
+from weldmap.seam_map import SeamMap, untrusted_warnings
 
 MIN_STEP_M = 1e-6  # consecutive seam points closer than this are one point
 UP = np.array([0.0, 0.0, 1.0])  # the marker frame's z: the table's normal, where a seam has no normals
@@ -170,11 +170,18 @@ def _resample(points: np.ndarray, closed: bool, spacing_m: float) -> tuple[np.nd
     return pts[idx] * (1 - f) + pts[idx + 1] * f, s, idx
 
 
-def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions()) -> ScanPlan:
-    """Scanner poses along every seam of the map."""
+def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions(), force: bool = False) -> ScanPlan:
+    """Scanner poses along every seam of the map; a seam localize did not trust is refused unless
+    ``force`` (a robot sent along a wrong seam wastes the scan, or worse)."""
     warnings = []
     if not seam_map.seams:
         raise InputFileError("the seam map has no seams: nothing to scan (localize found no weld; see its warnings)")
+    untrusted = untrusted_warnings(seam_map)
+    if untrusted and not force:
+        raise UntrustedSeamError("; ".join(untrusted) + ". Look at the seam map (seam.ply, `cell view`) against the "
+                                 "part; plan the scan anyway with --force, or photograph the part again (more views, "
+                                 "better light)")
+    warnings.extend(untrusted)
     segments = []
     for seam_id, seam in enumerate(seam_map.seams):
         # repeated points (a seam written twice over a stretch) give no direction: dropped

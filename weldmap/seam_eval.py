@@ -17,6 +17,9 @@ from scipy.spatial import cKDTree
 from weldmap.ground_truth import SeamTruth, read_seam_csv
 from weldmap.seam_map import SeamMap
 
+WRONG_SEAM_M = 0.005
+"""A seam whose median distance to the true seam exceeds this is a wrong seam (another feature
+found, not the weld found imprecisely)."""
 DENSIFY_STEP_M = 5e-5  # truth sampled 10x finer than the tolerances that matter
 
 
@@ -62,6 +65,22 @@ def rmse_to_truth_mm(points_m: np.ndarray, truth: SeamTruth) -> float | None:
     return float(np.sqrt(np.mean(distance_to_truth_m(points_m, truth) ** 2)) * 1000)
 
 
+def seam_verdicts(seam_map: SeamMap, error_m: np.ndarray) -> dict:
+    """Per seam of the map (``error_m``: every point's distance to the truth, in the map's order):
+    its median error, whether it is wrong (median farther than WRONG_SEAM_M) and whether localize
+    trusted it; and the counts metrics.json keeps."""
+    rows, start = [], 0
+    for seam in seam_map.seams:
+        errors = error_m[start:start + len(seam.points_m)]
+        start += len(seam.points_m)
+        trusted = seam.confidence is None or seam.confidence.trusted
+        rows.append({"length_mm": seam.length_m * 1000, "median_error_mm": float(np.median(errors) * 1000),
+                     "wrong": bool(np.median(errors) > WRONG_SEAM_M), "trusted": trusted})
+    return {"n_seams": len(rows), "untrusted_seams": sum(not r["trusted"] for r in rows),
+            "wrong_seams": sum(r["wrong"] for r in rows),
+            "confident_wrong_seams": sum(r["wrong"] and r["trusted"] for r in rows), "seams": rows}
+
+
 def evaluate_seam(seam_map: SeamMap, truth: SeamTruth, tolerance_m: float = 0.002) -> dict:
     """metrics.json's ``seam`` block plus the per-point errors (``error_along_seam``) for plots."""
     true_pts, hidden, true_arc = _truth_curves(truth)
@@ -70,7 +89,8 @@ def evaluate_seam(seam_map: SeamMap, truth: SeamTruth, tolerance_m: float = 0.00
     estimate = seam_map.points_m
     if not len(estimate):
         return {"rmse_mm": None, "max_error_mm": None, "completeness": 0.0, "precision": None, "n_points": 0,
-                "visible_length_m": visible_length, "hidden_length_m": hidden_length, "error_along_seam": []}
+                "visible_length_m": visible_length, "hidden_length_m": hidden_length, "error_along_seam": [],
+                **seam_verdicts(seam_map, np.zeros(0))}
     error, nearest = cKDTree(true_pts).query(estimate)
     dense_estimate = np.concatenate([densify(s.points_m, s.closed, 2.5e-4) for s in seam_map.seams])
     gap = cKDTree(dense_estimate).query(true_pts[~hidden])[0]
@@ -79,7 +99,8 @@ def evaluate_seam(seam_map: SeamMap, truth: SeamTruth, tolerance_m: float = 0.00
             "completeness": float(np.mean(gap <= tolerance_m)), "precision": float(np.mean(error <= tolerance_m)),
             "tolerance_mm": tolerance_m * 1000, "n_points": int(len(estimate)),
             "visible_length_m": visible_length, "hidden_length_m": hidden_length,
-            "error_along_seam": np.column_stack([true_arc[nearest], error * 1000]).round(4).tolist()}
+            "error_along_seam": np.column_stack([true_arc[nearest], error * 1000]).round(4).tolist(),
+            **seam_verdicts(seam_map, error)}
 
 
 def evaluate_seam_files(capture_dir: Path, seam_map: SeamMap) -> dict:

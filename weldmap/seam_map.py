@@ -8,8 +8,15 @@
                 "support_views": [...],               # views whose masks agree with the point
                 "agreement": [...],                   # support_views / views that see the point
                 "spread_m": [...],                    # RMS distance of the raw lifted points
-                "normals": [[nx, ny, nz], ...]}],     # surface normal at each point (optional)
+                "normals": [[nx, ny, nz], ...],       # surface normal at each point (optional)
+                "mask_probability": [...],            # the segmenter's probability where it projects
+                "reprojection_px": [...],             # distance to the supporting views' centrelines
+                "lifting_offset_m": [...],            # distance to another lifting method's seam
+                "confidence": {"trusted": true, "reasons": [], "support_views": 5, ...}}],
      "warnings": [...]}
+
+The last four are written by localize (``weldmap.seam.confidence``); a seam map without them (one
+a user wrote) has no verdict and is taken as it is.
 
 ``seam.ply`` holds the same points as vertices (with their support and agreement) and the
 polylines as edges, readable by Open3D, MeshLab and CloudCompare.
@@ -30,10 +37,45 @@ MAX_SEAM_SPAN_M = 5.0
 """Longer than any part the cell holds: a seam map this large is in the wrong units."""
 
 
+POINT_EVIDENCE = ("mask_probability", "reprojection_px", "lifting_offset_m")
+"""Per-point evidence fields of a seam beyond support and agreement (see weldmap.seam.confidence)."""
+
+
+@dataclass(frozen=True)
+class SeamConfidence:
+    """A seam's verdict: the medians over its points of the evidence, and the gates it failed."""
+
+    trusted: bool
+    reasons: tuple[str, ...]
+    support_views: float
+    agreement: float
+    mask_probability: float
+    reprojection_px: float
+    lifting_agreement: float
+    """Share of the points near another lifting method's seam; NaN where there was none to compare."""
+
+    def to_json(self) -> dict:
+        return {"trusted": self.trusted, "reasons": list(self.reasons),
+                **{k: _finite_or_none(getattr(self, k)) for k in ("support_views", "agreement", "mask_probability",
+                                                                  "reprojection_px", "lifting_agreement")}}
+
+    @classmethod
+    def from_json(cls, doc: dict) -> SeamConfidence:
+        return cls(trusted=bool(doc["trusted"]), reasons=tuple(str(r) for r in doc["reasons"]),
+                   **{k: float("nan") if doc.get(k) is None else float(doc[k])
+                      for k in ("support_views", "agreement", "mask_probability", "reprojection_px",
+                                "lifting_agreement")})
+
+
+def _finite_or_none(value: float) -> float | None:
+    return round(float(value), 4) if np.isfinite(value) else None
+
+
 @dataclass(frozen=True)
 class SeamPolyline:
     """One seam: points_m (N, 3) ordered, in the marker frame; per-point confidences (N,);
-    normals (N, 3): unit surface normals facing away from the part, where the depth maps gave them."""
+    normals (N, 3): unit surface normals facing away from the part, where the depth maps gave them;
+    the per-point evidence and the verdict of ``weldmap.seam.confidence`` where it was assessed."""
 
     points_m: np.ndarray
     closed: bool
@@ -41,6 +83,10 @@ class SeamPolyline:
     agreement: np.ndarray
     spread_m: np.ndarray
     normals: np.ndarray | None = None
+    mask_probability: np.ndarray | None = None
+    reprojection_px: np.ndarray | None = None
+    lifting_offset_m: np.ndarray | None = None
+    confidence: SeamConfidence | None = None
 
     @property
     def length_m(self) -> float:
@@ -49,8 +95,12 @@ class SeamPolyline:
 
     def subset(self, keep: np.ndarray) -> SeamPolyline:
         """The seam through the points where keep (N,) is set, with their confidences and normals."""
+        def cut(values: np.ndarray | None) -> np.ndarray | None:
+            return None if values is None else values[keep]
+
         return SeamPolyline(self.points_m[keep], self.closed, self.support_views[keep], self.agreement[keep],
-                            self.spread_m[keep], None if self.normals is None else self.normals[keep])
+                            self.spread_m[keep], cut(self.normals), cut(self.mask_probability),
+                            cut(self.reprojection_px), cut(self.lifting_offset_m), self.confidence)
 
 
 @dataclass(frozen=True)
@@ -64,6 +114,12 @@ class SeamMap:
         return np.concatenate([s.points_m for s in self.seams]) if self.seams else np.zeros((0, 3))
 
 
+def untrusted_warnings(seam_map: SeamMap) -> list[str]:
+    """One line per seam whose verdict is "not trustworthy", naming why."""
+    return [f"seam {k} ({seam.length_m * 1000:.0f} mm) is not trustworthy: {'; '.join(seam.confidence.reasons)}"
+            for k, seam in enumerate(seam_map.seams) if seam.confidence is not None and not seam.confidence.trusted]
+
+
 def write_seam_json(seam_map: SeamMap, path: Path) -> None:
     doc = {"frame": "marker", "units": "m", "method": seam_map.method, "warnings": list(seam_map.warnings),
            "seams": [{"id": i, "closed": s.closed, "length_m": s.length_m,
@@ -71,7 +127,10 @@ def write_seam_json(seam_map: SeamMap, path: Path) -> None:
                       "support_views": s.support_views.astype(int).tolist(),
                       "agreement": np.round(s.agreement, 4).tolist(),
                       "spread_m": np.round(s.spread_m, 7).tolist(),
-                      **({"normals": np.round(s.normals, 6).tolist()} if s.normals is not None else {})}
+                      **({"normals": np.round(s.normals, 6).tolist()} if s.normals is not None else {}),
+                      **{k: [_finite_or_none(v) for v in getattr(s, k)] for k in POINT_EVIDENCE
+                         if getattr(s, k) is not None},
+                      **({"confidence": s.confidence.to_json()} if s.confidence is not None else {})}
                      for i, s in enumerate(seam_map.seams)]}
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
 
@@ -91,6 +150,10 @@ def read_seam_json(path: Path) -> SeamMap:
                                       np.asarray(entry.get("agreement", [1.0] * n), float),
                                       np.asarray(entry.get("spread_m", [0.0] * n), float),
                                       np.asarray(entry["normals"], float).reshape(-1, 3) if "normals" in entry
+                                      else None,
+                                      *(np.array([np.nan if v is None else v for v in entry[k]], float)
+                                        if k in entry else None for k in POINT_EVIDENCE),
+                                      SeamConfidence.from_json(entry["confidence"]) if "confidence" in entry
                                       else None))
         seam_map = SeamMap(tuple(seams), str(doc.get("method", "unknown")), tuple(doc.get("warnings", ())))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
@@ -100,6 +163,12 @@ def read_seam_json(path: Path) -> SeamMap:
         if len(bad):
             raise InputFileError(f"{path}: seam {k} has {len(bad)} point(s) that are not finite (the first is point "
                                  f"{bad[0]}); remove them or localize again")
+        per_point = {"support_views": seam.support_views, "agreement": seam.agreement, "spread_m": seam.spread_m,
+                     "normals": seam.normals, **{name: getattr(seam, name) for name in POINT_EVIDENCE}}
+        uneven = [name for name, values in per_point.items() if values is not None and len(values) != len(seam.points_m)]
+        if uneven:
+            raise InputFileError(f"{path}: seam {k} has {len(seam.points_m)} points but {len(per_point[uneven[0]])} "
+                                 f"{uneven[0]}; every per-point list has one entry per point")
         if len(seam.points_m) and np.ptp(seam.points_m, axis=0).max() > MAX_SEAM_SPAN_M:
             raise InputFileError(f"{path}: seam {k} spans {np.ptp(seam.points_m, axis=0).max():.1f} m; a seam map is "
                                  "in metres (was it written in millimetres?)")

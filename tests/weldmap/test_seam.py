@@ -202,6 +202,7 @@ def test_localize_stage_writes_a_seam_map_from_poses_and_masks(tmp_path):
     # the seam is found to a fraction of a millimetre; the centrelines' corners cost the rest
     assert metrics["median_error_mm"] < 0.3 and metrics["rmse_mm"] < 1.5
     assert metrics["completeness"] > 0.85 and metrics["precision"] > 0.85
+    assert all(seam.confidence.trusted for seam in seam_map.seams) and metrics["confident_wrong_seams"] == 0
     assert (tmp_path / "seam.ply").is_file()
     assert any("unregistered.png" in w for w in result.report["warnings"])
     assert localize(tmp_path) is None  # re-running skips the done stage

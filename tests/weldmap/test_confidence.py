@@ -1,0 +1,111 @@
+"""The seam map's own confidence: a seam on the weld every view shows is trusted, one a bead's
+width beside it is not and says why; auto lifting never passes a seam over for an empty map; the
+scan plan refuses an untrusted seam without force; the evaluation counts confident wrong seams.
+Synthetic views of a U-shaped seam (test_seam.py's), so the right answer is known exactly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from weldmap.errors import UntrustedSeamError
+from weldmap.fuse import FusionOptions, multiview_support
+from weldmap.ground_truth import SeamTruth
+from weldmap.localize import choose_lifting
+from weldmap.scanplan import plan_scan
+from weldmap.seam.confidence import Evidence, TrustOptions, assess
+from weldmap.seam_eval import densify, evaluate_seam
+from weldmap.seam_map import SeamConfidence, SeamMap, SeamPolyline, read_seam_json, write_seam_json
+
+from .test_seam import U_SEAM, _masks, _projected_lines, _views
+
+VIEWS = _views(6)
+MASKS = _masks(VIEWS)
+EVIDENCE = Evidence(VIEWS, {n: m.astype(np.float32) for n, m in MASKS.items()}, MASKS,
+                    {n: np.concatenate([line.points_px for line in pieces])
+                     for n, pieces in _projected_lines(VIEWS).items()}, {}, 0.004)
+
+
+def _seam(points_m: np.ndarray) -> SeamPolyline:
+    support, seeing = multiview_support(points_m, VIEWS, MASKS, {}, FusionOptions())
+    return SeamPolyline(points_m, False, support, support / np.maximum(seeing, 1), np.zeros(len(points_m)))
+
+
+TRUE = densify(U_SEAM, closed=False, step_m=0.001)
+BESIDE = TRUE + [0.0, 0.0, 0.012]  # 12 mm up the part: about 20 px off every view's bead
+LINE = densify(np.array([[0.0, -0.05, 0.02], [0.0, 0.05, 0.02]]), closed=False, step_m=0.001)
+
+
+def test_a_seam_on_the_weld_is_trusted_and_one_beside_it_is_not():
+    other = SeamMap((_seam(TRUE + [0.0005, 0.0, 0.0]),), "depth")  # a second lifting, half a mm away
+    right = assess(SeamMap((_seam(TRUE),), "triangulation"), [other], EVIDENCE).seams[0]
+    assert right.confidence.trusted, right.confidence.reasons
+    assert right.confidence.support_views == 6 and right.confidence.lifting_agreement == 1.0
+    assert np.nanmedian(right.reprojection_px) < 1.0 and np.nanmedian(right.mask_probability) == 1.0
+    wrong = assess(SeamMap((_seam(BESIDE),), "triangulation"), [other], EVIDENCE).seams[0]
+    assert not wrong.confidence.trusted
+    reasons = " ".join(wrong.confidence.reasons)
+    assert "views support it" in reasons and "probability" in reasons and "another lifting" in reasons
+
+
+def test_without_a_second_lifting_the_comparison_is_waived():
+    alone = assess(SeamMap((_seam(TRUE),), "triangulation"), [SeamMap((), "depth")], EVIDENCE).seams[0]
+    assert alone.confidence.trusted and np.isnan(alone.confidence.lifting_agreement)
+
+
+def test_a_stricter_gate_turns_the_verdict():
+    strict = TrustOptions(min_support_views=7)  # more views than there are
+    seam = assess(SeamMap((_seam(TRUE),), "triangulation"), [], EVIDENCE, strict).seams[0]
+    assert not seam.confidence.trusted and seam.confidence.reasons == ("6 views support it (at least 7)",)
+
+
+def _verdict(trusted: bool) -> SeamConfidence:
+    return SeamConfidence(trusted, () if trusted else ("a reason",), 5, 1.0, 0.9, 1.0, 1.0)
+
+
+def _map(method: str, *seams: tuple[np.ndarray, bool]) -> SeamMap:
+    return SeamMap(tuple(SeamPolyline(p, False, np.full(len(p), 5), np.ones(len(p)), np.zeros(len(p)),
+                                      confidence=_verdict(t)) for p, t in seams), method)
+
+
+def test_auto_lifting_prefers_the_hybrid_but_never_an_empty_map():
+    seam = (TRUE, True)
+    assert choose_lifting({"hybrid": _map("hybrid", seam), "depth": _map("depth", seam),
+                           "triangulation": _map("triangulation", seam)}, has_depth=True) == "hybrid"
+    assert choose_lifting({"hybrid": _map("hybrid"), "depth": _map("depth", seam),
+                           "triangulation": _map("triangulation")}, has_depth=True) == "depth"
+    # trusted seams outweigh longer untrusted ones; with none trusted the length decides
+    assert choose_lifting({"hybrid": _map("hybrid", (TRUE, False)), "depth": _map("depth", (TRUE[:50], True)),
+                           "triangulation": _map("triangulation")}, has_depth=True) == "depth"
+    assert choose_lifting({"hybrid": _map("hybrid"), "depth": _map("depth"),
+                           "triangulation": _map("triangulation", (TRUE, False))}, has_depth=True) == "triangulation"
+    assert choose_lifting({m: _map(m) for m in ("hybrid", "depth", "triangulation")}, has_depth=False) == "triangulation"
+
+
+def test_the_scan_plan_refuses_an_untrusted_seam_unless_forced():
+    with pytest.raises(UntrustedSeamError, match="seam 1 .* not trustworthy: a reason.*--force"):
+        plan_scan(_map("hybrid", (LINE, True), (LINE + [0.2, 0, 0], False)))
+    forced = plan_scan(_map("hybrid", (LINE, True), (LINE + [0.2, 0, 0], False)), force=True)
+    assert len(forced.segments) == 2 and any("not trustworthy" in w for w in forced.warnings)
+    n = len(LINE)  # a seam map without verdicts (one written by hand) is planned as it is
+    assert len(plan_scan(SeamMap((SeamPolyline(LINE, False, np.ones(n), np.ones(n), np.zeros(n)),), "user")).segments)
+
+
+def test_the_verdict_and_the_evidence_survive_seam_json(tmp_path):
+    seam = assess(SeamMap((_seam(BESIDE),), "triangulation"), [SeamMap((_seam(TRUE),), "depth")], EVIDENCE)
+    write_seam_json(seam, tmp_path / "seam.json")
+    back = read_seam_json(tmp_path / "seam.json").seams[0]
+    assert back.confidence.reasons == seam.seams[0].confidence.reasons and not back.confidence.trusted
+    assert np.allclose(back.lifting_offset_m, seam.seams[0].lifting_offset_m, atol=1e-6)
+    text = (tmp_path / "seam.json").read_text().replace('"lifting_offset_m": [', '"lifting_offset_m": [0.1, ', 1)
+    (tmp_path / "bad.json").write_text(text)
+    with pytest.raises(Exception, match="bad.json.*lifting_offset_m"):
+        read_seam_json(tmp_path / "bad.json")
+
+
+def test_the_evaluation_counts_wrong_seams_and_the_confident_ones():
+    truth = SeamTruth(np.zeros(len(TRUE), int), TRUE, np.zeros(len(TRUE), bool))
+    far = TRUE + [0.0, 0.0, 0.03]
+    metrics = evaluate_seam(_map("hybrid", (TRUE, True), (far, True), (far + [0, 0, 0.01], False)), truth)
+    assert (metrics["n_seams"], metrics["wrong_seams"], metrics["untrusted_seams"]) == (3, 2, 1)
+    assert metrics["confident_wrong_seams"] == 1

@@ -1,0 +1,139 @@
+"""How sure the seam map is, per point and per seam, from what the pipeline itself sees.
+
+No ground truth enters: every figure comes from the views, the masks, the centrelines and the
+other lifting methods. Per point:
+
+- ``mask_probability``: the segmenter's weld probability where the point projects, averaged over
+  the views that see it (a seam on a faint or doubtful bead scores low everywhere);
+- ``reprojection_px``: how far the point projects from the nearest centreline of the views whose
+  masks support it, the median over those views (a point the views place differently, or one the
+  fusion smoothed away from every centreline, lies far);
+- ``lifting_offset_m``: distance to the nearest point another lifting method put on a seam (the
+  depth maps and the triangulation reach the seam by different evidence; where they part, at
+  least one is wrong).
+
+Per seam, the medians of these and of the fused support and agreement, checked against
+``TrustOptions``: a seam failing any gate is not trustworthy, and its reasons say which.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from weldmap.seam_map import SeamConfidence, SeamMap, SeamPolyline
+
+
+@dataclass(frozen=True)
+class TrustOptions:
+    """The gates a seam must pass to be trusted (medians over its points)."""
+
+    min_support_views: float = 3.0
+    """Views whose masks agree with the point."""
+    min_agreement: float = 0.5
+    """Of the views that see the point, the share that agree."""
+    min_mask_probability: float = 0.5
+    max_reprojection_px: float = 4.0
+    """At the segmenter's resolution (the masks' pixels)."""
+    lifting_tolerance_m: float = 0.003
+    min_lifting_agreement: float = 0.5
+    """Share of the seam's points within lifting_tolerance_m of another lifting's seam; waived when
+    no other lifting has a seam to compare with (one method alone gives no second opinion)."""
+    mask_slack_px: int = 3
+    """The probability is read as the largest within this many pixels (pose error)."""
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """What localize saw, per view (names as keys): probability maps, centrelines, visibility."""
+
+    views: dict
+    """name: RegisteredImage"""
+    probabilities: dict[str, np.ndarray]
+    masks: dict[str, np.ndarray]
+    centerlines_px: dict[str, np.ndarray]
+    """name: (M, 2) every centreline point of the view"""
+    depths: dict
+    """name: DepthMap"""
+    occlusion_tolerance_m: float
+
+
+def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(mask_probability, reprojection_px) per point; NaN where no view sees (or supports) it."""
+    from weldmap.fuse import visible_projections
+
+    kernel = np.ones((2 * options.mask_slack_px + 1,) * 2, np.uint8)
+    prob_sum, seen = np.zeros(len(points_m)), np.zeros(len(points_m), int)
+    distances = [[] for _ in range(len(points_m))]
+    for name, image in evidence.views.items():
+        if name not in evidence.probabilities:
+            continue
+        prob = cv2.dilate(evidence.probabilities[name], kernel)  # the largest within the slack
+        px, sees = visible_projections(points_m, image, evidence.depths.get(name), prob.shape,
+                                       evidence.occlusion_tolerance_m)
+        idx = np.flatnonzero(sees)
+        if not len(idx):
+            continue
+        u, v = np.round(px[idx, 0]).astype(int), np.round(px[idx, 1]).astype(int)
+        prob_sum[idx] += prob[v, u]
+        seen[idx] += 1
+        line = evidence.centerlines_px.get(name)
+        mask = cv2.dilate(evidence.masks[name].astype(np.uint8), kernel) > 0
+        supported = idx[mask[v, u]]
+        if line is None or not len(line) or not len(supported):
+            continue
+        d, _ = cKDTree(line).query(px[supported])
+        for i, di in zip(supported, d):
+            distances[i].append(di)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        probability = np.where(seen > 0, prob_sum / np.maximum(seen, 1), np.nan)
+    reprojection = np.array([np.median(d) if d else np.nan for d in distances])
+    return probability, reprojection
+
+
+def _median(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.median(finite)) if len(finite) else float("nan")
+
+
+def judge(seam: SeamPolyline, options: TrustOptions, compared: bool) -> SeamConfidence:
+    """The seam's medians and the gates it fails."""
+    figures = {"support_views": _median(seam.support_views.astype(float)), "agreement": _median(seam.agreement),
+               "mask_probability": _median(seam.mask_probability), "reprojection_px": _median(seam.reprojection_px),
+               "lifting_agreement": (float(np.mean(seam.lifting_offset_m <= options.lifting_tolerance_m))
+                                     if compared else float("nan"))}
+    reasons = []
+    if not figures["support_views"] >= options.min_support_views:
+        reasons.append(f"{figures['support_views']:.0f} views support it (at least {options.min_support_views:.0f})")
+    if not figures["agreement"] >= options.min_agreement:
+        reasons.append(f"{figures['agreement']:.2f} of the views that see it agree (at least {options.min_agreement})")
+    if not figures["mask_probability"] >= options.min_mask_probability:
+        reasons.append(f"the segmenter's probability along it is {figures['mask_probability']:.2f} (at least "
+                       f"{options.min_mask_probability})")
+    if not figures["reprojection_px"] <= options.max_reprojection_px:
+        reasons.append(f"it projects {figures['reprojection_px']:.1f} px from the views' centrelines (at most "
+                       f"{options.max_reprojection_px})")
+    if compared and not figures["lifting_agreement"] >= options.min_lifting_agreement:
+        reasons.append(f"{figures['lifting_agreement']:.2f} of it lies within "
+                       f"{options.lifting_tolerance_m * 1000:.0f} mm of another lifting's seam (at least "
+                       f"{options.min_lifting_agreement})")
+    return SeamConfidence(trusted=not reasons, reasons=tuple(reasons), **figures)
+
+
+def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options: TrustOptions = TrustOptions()
+           ) -> SeamMap:
+    """The seam map with every seam's per-point evidence and its verdict; ``others`` are the seam
+    maps of the other lifting methods, the second opinions."""
+    reference = [m.points_m for m in others if len(m.points_m)]
+    tree = cKDTree(np.concatenate(reference)) if reference else None
+    seams = []
+    for seam in seam_map.seams:
+        probability, reprojection = _per_point(seam.points_m, evidence, options)
+        offset = tree.query(seam.points_m)[0] if tree is not None else np.full(len(seam.points_m), np.nan)
+        seam = replace(seam, mask_probability=probability, reprojection_px=reprojection, lifting_offset_m=offset)
+        seams.append(replace(seam, confidence=judge(seam, options, compared=tree is not None)))
+    return replace(seam_map, seams=tuple(seams))
