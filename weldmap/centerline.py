@@ -1,15 +1,19 @@
 """Seam centrelines in one image: from a weld mask (and its probabilities) to ordered 2D polylines.
 
-The paper's method per connected component: principal direction by PCA, slices across it, the
-centre of each slice. A butt weld around a rectangular tube shows as an L or a U in one image,
-where one direction per component is wrong, so components are split where their slice
-centres leave the straight line (recursively, like Douglas-Peucker), and every straight piece
-is sliced along its own direction. Slice centres are probability-weighted, so sub-pixel.
+Each connected weld region that is confident, large and elongated enough gives its centrelines.
+By default (``method="skeleton"``) they are traced along the region's skeleton, which follows any
+shape a bead shows: arcs, closed loops, S-curves, branches (weldmap.seam.skeleton). The paper's
+method, kept as ``method="pieces"``: principal direction by PCA, slices across it, the centre of
+each slice; a component that bends (an L or a U around a rectangular tube) is split where its
+slice centres leave the straight line (recursively, like Douglas-Peucker), and every straight
+piece is sliced along its own direction. Both centre the line on the probability across the
+bead, so sub-pixel.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -31,6 +35,10 @@ class CenterlineOptions:
     precision 1.000 rather than 0.995), the reconstruction and masks reused; 0.35 gave 0.51."""
     min_elongation: float = 3.0
     """Components shorter than this many widths are blobs, not beads."""
+    method: Literal["skeleton", "pieces"] = "skeleton"
+    """skeleton: the region's medial axis traced into paths, any shape (weldmap.seam.skeleton);
+    pieces: the region cut into straight pieces sliced along their axes (beads that are straight
+    or bend at corners)."""
     min_mean_probability: float = 0.75
     """Components the segmenter is unsure of are dropped: on the ci capture the bead's components
     averaged 0.92-0.94, false welds (heat-tint edges beside the bead) 0.53-0.72."""
@@ -173,6 +181,20 @@ def weld_mask(probability: np.ndarray, threshold: float, low_threshold: float) -
     return confident[labels]
 
 
+def _skeleton_lines(region: np.ndarray, prob: np.ndarray, box: np.ndarray, width_px: float,
+                    min_length_px: float) -> list[Centerline]:
+    """The region's skeleton paths (in the crop around it, for speed), closed loops ending where they start."""
+    from weldmap.seam.skeleton import skeleton_paths
+
+    pad = int(np.ceil(width_px)) + 2
+    x0, y0 = max(int(box[cv2.CC_STAT_LEFT]) - pad, 0), max(int(box[cv2.CC_STAT_TOP]) - pad, 0)
+    x1 = min(int(box[cv2.CC_STAT_LEFT] + box[cv2.CC_STAT_WIDTH]) + pad, region.shape[1])
+    y1 = min(int(box[cv2.CC_STAT_TOP] + box[cv2.CC_STAT_HEIGHT]) + pad, region.shape[0])
+    crop = region[y0:y1, x0:x1]
+    paths = skeleton_paths(crop, np.where(crop, prob[y0:y1, x0:x1], 0.0).astype(np.float32), width_px, min_length_px)
+    return [Centerline(path.points_px + [x0, y0], path.weight) for path in paths]
+
+
 def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = CenterlineOptions(),
                         mask: np.ndarray | None = None) -> list[Centerline]:
     """Ordered centrelines of every weld region of a probability map (H, W) in [0, 1] (or a bool
@@ -196,6 +218,9 @@ def extract_centerlines(probability: np.ndarray, options: CenterlineOptions = Ce
         if length < options.min_elongation * width:
             continue
         min_length = max(options.min_piece_length_px, 2.5 * width)
+        if options.method == "skeleton":
+            lines.extend(_skeleton_lines(labels == label, prob, stats[label], width, min_length))
+            continue
         pieces = _pieces(xy, prob[ys, xs].astype(float), options, min_length)
         if len(pieces) > 1:
             # where two pieces meet at a bend, the slices of each run into the other's corner

@@ -1,4 +1,5 @@
-"""Centrelines stay on the bead: straight, bent into an L or a U, noisy, and on rendered masks."""
+"""Centrelines stay on the bead: straight, bent into an L or a U, curved into an ellipse, an S or a
+branch, noisy, and on rendered masks."""
 
 from __future__ import annotations
 
@@ -38,6 +39,49 @@ def _arc_length_of(p: np.ndarray, line: np.ndarray) -> np.ndarray:
     d = np.linalg.norm(p[:, None] - (a + t[..., None] * ab), axis=-1)
     k = d.argmin(axis=1)
     return start[k] + t[np.arange(len(p)), k] * lengths[k]
+
+
+def _shape_truth(shape: str) -> tuple[np.ndarray, list[np.ndarray], bool]:
+    """A bead of the shape (bool mask) with its true centreline polylines (x, y) and whether it closes."""
+    mask = np.zeros((300, 400), np.uint8)
+    t = np.linspace(0.0, 1.0, 2000)
+    if shape == "ellipse":  # a pipe's ring seen obliquely, turned 15 degrees
+        a = np.radians(15)
+        u, v = 150 * np.cos(2 * np.pi * t), 60 * np.sin(2 * np.pi * t)
+        lines = [np.column_stack([200 + u * np.cos(a) - v * np.sin(a), 150 + u * np.sin(a) + v * np.cos(a)])]
+        cv2.ellipse(mask, (200, 150), (150, 60), 15, 0, 360, 1, 11)
+        return mask.astype(bool), lines, True
+    if shape == "s_curve":
+        lines = [np.column_stack([50 + 300 * t, 150 + 80 * np.sin(2 * np.pi * t)])]
+    else:  # a branch: a seam ending on another one
+        lines = [np.column_stack([40 + 320 * t, np.full_like(t, 200.0)]), np.column_stack([np.full_like(t, 200.0),
+                                                                                          200 - 150 * t])]
+    for line in lines:
+        cv2.polylines(mask, [np.round(line * 16).astype(np.int32)], False, 1, 11, cv2.LINE_8, shift=4)
+    return mask.astype(bool), lines, False
+
+
+@pytest.mark.parametrize("shape", ["ellipse", "s_curve", "branch"])
+def test_curved_closed_and_branching_beads_are_followed_whole(shape):
+    from scipy.spatial import cKDTree
+
+    mask, truth, closed = _shape_truth(shape)
+    lines = extract_centerlines(mask)
+    found = np.concatenate([line.points_px for line in lines])
+    truth_pts = np.concatenate(truth)
+    ends = np.array([end for line in truth for end in (line[0], line[-1])]) if not closed else np.zeros((0, 2))
+    middle = found if closed else found[cKDTree(ends).query(found)[0] > 8.0]  # the drawn ends are round caps
+    error = cKDTree(truth_pts).query(middle)[0]
+    assert np.median(error) < 0.3 and np.percentile(error, 99) < 1.5
+    # along the whole bead; a branch leaves out a bead width of each arm at the junction, where the
+    # arms' cross-sections run into each other
+    covered = np.mean(cKDTree(found).query(truth_pts)[0] < 2.0)
+    assert covered > (0.88 if shape == "branch" else 0.97)
+    if closed:
+        assert len(lines) == 1 and np.allclose(lines[0].points_px[0], lines[0].points_px[-1])
+        # cutting into straight pieces is no way to follow a ring
+        pieces = extract_centerlines(mask, CenterlineOptions(method="pieces"))
+        assert cKDTree(truth_pts).query(np.concatenate([line.points_px for line in pieces]))[0].max() > 3.0
 
 
 def test_straight_band_gives_its_centre_line():
