@@ -102,12 +102,13 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
 def dataset(out: Path, scenes: tuple[Path, ...] = (Path("scenes/tube_butt_joint"), Path("scenes/t_joint_fillet"),
                                                     Path("scenes/lap_joint")), n_train: int = 400, n_val: int = 40,
             n_test: int = 60, n_test_unseen: int = 40, width: int = 960, height: int = 540, supersample: int = 2,
-            seed: int = 0, workers: int = 1) -> None:
+            seed: int = 0, workers: int = 1, family_parts: int = 0, families: tuple[str, ...] = (),
+            part_texels_per_mm: float = 2.0) -> None:
     """Render a randomized weld-segmentation dataset (images and 0/255 masks per split).
 
     Args:
         out: dataset folder (train/, val/, test/, test_unseen/, dataset.json).
-        scenes: scene folders to render; every sample picks one.
+        scenes: scene folders to render; the samples are spread over them and the family parts.
         n_train: training samples.
         n_val: validation samples.
         n_test: held-out test samples, drawn like training.
@@ -118,11 +119,16 @@ def dataset(out: Path, scenes: tuple[Path, ...] = (Path("scenes/tube_butt_joint"
             the segment stage reduces a 1920x1080 capture (1: store the render as the camera encoded it).
         seed: seeds every draw; splits use disjoint streams.
         workers: render in this many processes (the samples are the same as with one).
+        family_parts: random members of the part families (seeds 0 .. N-1, never a benchmark's) made
+            into scenes under OUT/parts/ and rendered beside SCENES.
+        families: the families those parts come from (default: all).
+        part_texels_per_mm: texture density of the family parts' scenes.
     """
     from cell.dataset import DatasetConfig, generate_dataset
 
     config = DatasetConfig(scenes=tuple(scenes), width_px=width, height_px=height, n_train=n_train, n_val=n_val,
-                           n_test=n_test, n_test_unseen=n_test_unseen, supersample=supersample, seed=seed)
+                           n_test=n_test, n_test_unseen=n_test_unseen, supersample=supersample, seed=seed,
+                           family_parts=family_parts, families=tuple(families), part_texels_per_mm=part_texels_per_mm)
     with StageProgress() as progress:
         card = generate_dataset(config, out, progress=progress.update, workers=workers)
     print(f"wrote {sum(card['counts'].values())} samples to {out}: {card['counts']}")

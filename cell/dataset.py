@@ -1,7 +1,9 @@
 """Synthetic weld-segmentation data: randomized renders of a scene with exact weld masks.
 
-Each sample draws one of the scenes (several workpiece shapes, so the model learns welds
-and not one part), the steel's and the bead's tint and gloss, the lights (how many, where,
+The samples are spread over the scenes (several workpiece shapes, so the model learns welds
+and not one part): the given scene folders and, with ``family_parts``, random members of the
+part families made into scenes for the purpose. Each sample draws the steel's and the bead's
+tint and gloss, the lights (how many, where,
 what colour, how bright), clutter on the table, the camera's distance, direction and roll
 (aimed near a random point of the seam), and the lens and sensor of the realistic camera,
 then renders RGB and the weld mask from segmentation. Like a capture, a sample is rendered
@@ -16,7 +18,6 @@ sees. Written in weldmap's dataset layout
 
 from __future__ import annotations
 
-import atexit
 import json
 import multiprocessing
 from collections.abc import Callable
@@ -73,7 +74,16 @@ reduced as the segment stage reduces one."""
 @dataclass(frozen=True)
 class DatasetConfig:
     scenes: tuple[Path, ...] = SCENES
-    """Scene folders; every sample picks one at random."""
+    """Scene folders rendered, beside the family parts'."""
+    family_parts: int = 0
+    """Random members of the part families made into scenes (``parts/`` in the dataset folder) and
+    rendered beside ``scenes``: part j is of the j-th of ``families``, cycling, with seed j (every
+    seed below EVALUATION_SEEDS_FROM, so no benchmark part is ever trained on)."""
+    families: tuple[str, ...] = ()
+    """The families the parts are drawn from (default: all); leave one out to measure on a family
+    training never saw."""
+    part_texels_per_mm: float = 2.0
+    """Texture density of the family parts' scenes."""
     width_px: int = 960
     height_px: int = 540
     supersample: int = SUPERSAMPLE
@@ -84,6 +94,28 @@ class DatasetConfig:
     n_test: int = 60
     n_test_unseen: int = 40
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        from cell.authoring.families import EVALUATION_SEEDS_FROM, FAMILIES
+
+        if not 0 <= self.family_parts <= EVALUATION_SEEDS_FROM:
+            raise CellError(f"family_parts must lie between 0 and {EVALUATION_SEEDS_FROM} (the seeds below the "
+                            f"evaluation range), got {self.family_parts}")
+        unknown = sorted(set(self.families) - set(FAMILIES))
+        if unknown:
+            raise CellError(f"unknown part famil{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown)}; "
+                            f"families: {', '.join(FAMILIES)}")
+        if not self.scenes and not self.family_parts:
+            raise CellError("a dataset needs scenes to render: give scene folders or family_parts")
+        if self.part_texels_per_mm <= 0:
+            raise CellError(f"part_texels_per_mm must be positive, got {self.part_texels_per_mm}")
+
+    def family_members(self) -> list[tuple[str, int]]:
+        """(family, seed) of every family part."""
+        from cell.authoring.families import FAMILIES
+
+        families = self.families or tuple(FAMILIES)
+        return [(families[j % len(families)], j) for j in range(self.family_parts)]
 
 
 def _add_clutter(spec: mujoco.MjSpec) -> None:
@@ -120,7 +152,8 @@ class SampleRenderer:
                            "light_active")}
         names = [model.material(i).name for i in range(model.nmat)]
         self._bead_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith("weld")]
-        self._steel_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith(("tube", "plate"))]
+        # the part's own materials: the generated parts' tubes and plates, an imported part's "part"
+        self._steel_mats = [i for i, n in enumerate(names) if n.split("/")[-1].startswith(("tube", "plate", "part"))]
         self._clutter = [model.body(f"{CLUTTER_PREFIX}{k}").mocapid[0] for k in range(N_CLUTTER)]
         self._clutter_geoms = [model.geom(f"{CLUTTER_PREFIX}{k}_geom").id for k in range(N_CLUTTER)]
         lo, hi = self.cell.part_bounds_workpiece(self.data)
@@ -222,49 +255,62 @@ def image_suffix(supersample: int) -> str:
 
 _SPLITS = {"train": (TRAIN, 0), "val": (TRAIN, 1), "test": (TRAIN, 2), "test_unseen": (UNSEEN, 3)}
 """Each split's ranges and random stream."""
-_CHUNK = 16  # samples a worker renders per task: enough to hide the hand-over, few enough for progress
-
-_worker_renderers: list[SampleRenderer] = []
-"""A worker process's renderers, one per scene, opened once for all its tasks."""
+PARTS_DIR = "parts"  # in the dataset folder: the family parts' scenes
 
 
-def _open_renderers(config: DatasetConfig) -> list[SampleRenderer]:
-    return [SampleRenderer(scene, config.width_px, config.height_px, config.supersample) for scene in config.scenes]
+def make_part_scene(family: str, seed: int, out: Path, texels_per_mm: float) -> Path:
+    """The family member's scene for rendering only: no checks, its convex hull for collisions."""
+    from cell.authoring.scene_new import SceneRequest
+    from cell.authoring.scene_random import generate_random_scene
+
+    if not (out / "scene.xml").is_file():
+        generate_random_scene(family, seed, out, SceneRequest(part=Path(), seam=Path(), out=out, checks=False,
+                                                              collision_pieces=1,
+                                                              part_texels_per_m=texels_per_mm * 1000.0))
+    return out
 
 
-def _open_worker(config: DatasetConfig) -> None:
-    _worker_renderers[:] = _open_renderers(config)
-    atexit.register(lambda: [renderer.close() for renderer in _worker_renderers])
+def _scene_samples(config: DatasetConfig, sizes: dict[str, int], n_scenes: int, k: int) -> dict[str, range]:
+    """The sample indices of every split that scene k renders: every n_scenes-th from k."""
+    return {split: range(k, n, n_scenes) for split, n in sizes.items()}
 
 
-def _write_samples(renderers: list[SampleRenderer], config: DatasetConfig, out: Path, split: str,
-                   indices: range) -> None:
-    """Render and write the samples of these indices that are not on disk yet."""
-    ranges, stream = _SPLITS[split]
-    for i in indices:
-        name = f"{split}_{i:05d}"
-        image_path = out / split / "images" / f"{name}{image_suffix(config.supersample)}"
-        mask_path = out / split / "masks" / f"{name}.png"
-        # disjoint streams: (seed, split, index) never repeats across splits, and a sample is the
-        # same whichever process renders it
-        rng = np.random.default_rng([config.seed, stream, i])
-        if image_path.is_file() and mask_path.is_file():
-            continue
-        renderer = renderers[int(rng.integers(len(renderers)))]
-        payload, mask = renderer.sample(ranges, rng)
-        image_path.write_bytes(payload)
-        cv2.imwrite(str(mask_path), mask.astype(np.uint8) * 255)
-
-
-def _in_worker(config: DatasetConfig, out: Path, split: str, indices: range) -> None:
-    _write_samples(_worker_renderers, config, out, split, indices)
+def _write_scene_samples(config: DatasetConfig, out: Path, scene: Path | tuple[str, int],
+                         samples: dict[str, range]) -> int:
+    """Render and write the samples of one scene that are not on disk yet (a family part's scene
+    is made first when it is not there); returns how many samples the scene holds."""
+    if isinstance(scene, tuple):
+        family, seed = scene
+        scene = make_part_scene(family, seed, out / PARTS_DIR / f"{family}_{seed}", config.part_texels_per_mm)
+    todo = []
+    for split, indices in samples.items():
+        for i in indices:
+            name = f"{split}_{i:05d}"
+            image_path = out / split / "images" / f"{name}{image_suffix(config.supersample)}"
+            mask_path = out / split / "masks" / f"{name}.png"
+            if not (image_path.is_file() and mask_path.is_file()):
+                todo.append((split, i, image_path, mask_path))
+    if todo:
+        renderer = SampleRenderer(scene, config.width_px, config.height_px, config.supersample)
+        try:
+            for split, i, image_path, mask_path in todo:
+                ranges, stream = _SPLITS[split]
+                # disjoint streams: (seed, split, index) never repeats across splits, and a sample is the
+                # same whichever process renders it
+                payload, mask = renderer.sample(ranges, np.random.default_rng([config.seed, stream, i]))
+                image_path.write_bytes(payload)
+                cv2.imwrite(str(mask_path), mask.astype(np.uint8) * 255)
+        finally:
+            renderer.close()
+    return sum(len(indices) for indices in samples.values())
 
 
 def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, int, int], None] | None = None,
                      workers: int = 1) -> dict:
     """Write every split; samples already on disk are kept (re-running completes a dataset).
-    workers > 1 renders in that many processes (each with its own renderers and GL context);
-    the samples are the same as with one."""
+    Sample i of a split is rendered from scene i modulo the number of scenes (the given scenes,
+    then the family parts'). workers > 1 renders in that many processes (one scene per task, each
+    with its own renderer and GL context); the samples are the same as with one."""
     if workers < 1:
         raise CellError(f"workers is {workers}: render in at least one process")
     progress = progress or (lambda stage, done, total: None)
@@ -273,32 +319,23 @@ def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, 
     for split in sizes:
         (out / split / "images").mkdir(parents=True, exist_ok=True)
         (out / split / "masks").mkdir(parents=True, exist_ok=True)
-    tasks = [(split, range(start, min(start + _CHUNK, n))) for split, n in sizes.items() for start in range(0, n, _CHUNK)]
-    done = dict.fromkeys(sizes, 0)
-
-    def finished(split: str, indices: range) -> None:
-        done[split] += len(indices)
-        progress(split, done[split], sizes[split])
-
+    (out / PARTS_DIR).mkdir(exist_ok=True)
+    scenes: list[Path | tuple[str, int]] = [*config.scenes, *config.family_members()]
+    tasks = [(scene, _scene_samples(config, sizes, len(scenes), k)) for k, scene in enumerate(scenes)]
+    total, done = sum(sizes.values()), 0
     if workers == 1:
-        renderers = _open_renderers(config)
-        try:
-            for split, indices in tasks:
-                _write_samples(renderers, config, out, split, indices)
-                finished(split, indices)
-        finally:
-            for renderer in renderers:
-                renderer.close()
+        for scene, samples in tasks:
+            done += _write_scene_samples(config, out, scene, samples)
+            progress("samples", done, total)
     else:
         # spawned, not forked: a GL context does not survive a fork
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=_open_worker, initargs=(config,)) as pool:
-            futures = {pool.submit(_in_worker, config, out, split, indices): (split, indices)
-                       for split, indices in tasks}
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [pool.submit(_write_scene_samples, config, out, scene, samples) for scene, samples in tasks]
             for future in as_completed(futures):
-                future.result()  # a worker's error is raised here
-                finished(*futures[future])
+                done += future.result()  # a worker's error is raised here
+                progress("samples", done, total)
     card = {"config": json.loads(json.dumps(asdict(config), default=str)), "counts": sizes,
+            "family_parts": [f"{family}_{seed}" for family, seed in config.family_members()],
             "randomization": {"train_val_test": asdict(TRAIN), "test_unseen": asdict(UNSEEN)},
             "layout": f"SPLIT/images/NAME{image_suffix(config.supersample)} and SPLIT/masks/NAME.png "
                       "(0 background, 255 weld)"}

@@ -77,6 +77,9 @@ class SceneRequest:
     table_texels_per_m: float = 1000.0
     checks: bool = True
     """render and check the scene at the end (tags, weld mask, reach)."""
+    collision_pieces: int = COLLISION_HULLS
+    """most convex pieces of the part's collision proxy (CoACD); 1: the part's convex hull, at once but
+    filling the part's concave insides, for scenes that are only rendered (training data)."""
     description: str = ""
     """a paragraph for the README on where the part comes from."""
     remake: str = ""
@@ -153,15 +156,18 @@ def _bead_texture(bead: Bead, spec: SceneRequest, rng: np.random.Generator) -> n
     return np.flipud(textures.weld_bead(phase_img.shape, rng, phase_img))
 
 
-def _collision_hulls(mesh: trimesh.Trimesh, seed: int) -> list[TexturedMesh]:
+def _collision_hulls(mesh: trimesh.Trimesh, seed: int, max_pieces: int = COLLISION_HULLS) -> list[TexturedMesh]:
     """Convex pieces of the part (CoACD) for MuJoCo's collisions, which take each mesh's hull."""
-    # imported here, after open3d: once coacd's library is loaded, importing open3d fails (std::bad_cast)
-    import coacd
+    if max_pieces == 1:
+        parts = [(mesh.vertices, mesh.faces)]
+    else:
+        # imported here, after open3d: once coacd's library is loaded, importing open3d fails (std::bad_cast)
+        import coacd
 
-    coacd.set_log_level("error")
-    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=COLLISION_THRESHOLD,
-                            max_convex_hull=COLLISION_HULLS, preprocess_mode="auto", seed=seed,
-                            mcts_iterations=COLLISION_SEARCH[0], mcts_nodes=COLLISION_SEARCH[1])
+        coacd.set_log_level("error")
+        parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=COLLISION_THRESHOLD,
+                                max_convex_hull=max_pieces, preprocess_mode="auto", seed=seed,
+                                mcts_iterations=COLLISION_SEARCH[0], mcts_nodes=COLLISION_SEARCH[1])
     hulls = []
     for vertices, faces in parts:
         hull = trimesh.Trimesh(vertices, faces).convex_hull
@@ -238,6 +244,8 @@ def generate_scene(request: SceneRequest) -> SceneSummary:
         raise SceneError(f"unknown finish {request.finish!r}; finishes: {', '.join(FINISHES)}")
     if not out.parent.is_dir():
         raise SceneError(f"the folder {out.parent} for the new scene does not exist")
+    if request.collision_pieces < 1:
+        raise SceneError(f"collision_pieces is {request.collision_pieces}: the part needs at least one convex piece")
     finish = FINISHES[request.finish]
     rng = np.random.default_rng(request.seed)
 
@@ -331,7 +339,7 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
     summary.seconds["textures"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    hulls = _collision_hulls(mesh, request.seed)
+    hulls = _collision_hulls(mesh, request.seed, request.collision_pieces)
     for k, hull in enumerate(hulls):
         write_obj(hull, part.assets / f"part_collision_{k}.obj")
         part.spec.add_mesh(name=f"part_collision_{k}", file=f"part_collision_{k}.obj")

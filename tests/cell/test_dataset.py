@@ -92,3 +92,24 @@ def test_no_worker_is_refused_before_anything_is_written(tmp_path):
     with pytest.raises(CellError, match="workers is 0"):
         generate_dataset(DatasetConfig(n_train=1), tmp_path / "d", workers=0)
     assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.slow
+def test_family_parts_are_made_into_scenes_and_rendered_with_their_welds(tmp_path):
+    from cell.authoring.families import EVALUATION_SEEDS_FROM
+
+    config = DatasetConfig(scenes=(), family_parts=2, families=("plate_butt", "pipe_on_plate"), width_px=320,
+                           height_px=180, n_train=4, n_val=2, n_test=0, n_test_unseen=0, part_texels_per_mm=1.0)
+    assert config.family_members() == [("plate_butt", 0), ("pipe_on_plate", 1)]
+    card = generate_dataset(config, tmp_path / "d", workers=2)
+    assert card["family_parts"] == ["plate_butt_0", "pipe_on_plate_1"]
+    for name in card["family_parts"]:  # made for rendering only: no checks, the part's hull for collisions
+        assert len(list((tmp_path / "d" / "parts" / name / "assets").glob("part_collision_*.obj"))) == 1
+    samples = list_split(tmp_path / "d" / "train") + list_split(tmp_path / "d" / "val")
+    assert len(samples) == 6
+    for sample in samples:  # every sample shows some of its part's weld
+        assert read_mask(sample.mask, (180, 320)).sum() > 20
+    with pytest.raises(CellError, match="evaluation range"):
+        DatasetConfig(family_parts=EVALUATION_SEEDS_FROM + 1)
+    with pytest.raises(CellError, match="teapot"):
+        DatasetConfig(family_parts=2, families=("teapot",))
