@@ -52,9 +52,24 @@ PATH_ATTRIBUTES = ("file", "meshdir", "texturedir", "assetdir")
 ASSET_DIR_OF = {"mesh": "meshdir", "hfield": "meshdir", "skin": "meshdir", "texture": "texturedir"}
 
 
+def _is_robot_model(element, robot: str | None) -> bool:
+    """The scene's ``<model>`` of its robot: a file in a ``robots/ROBOT/`` folder, wherever that lay
+    when the scene was made; it is loaded from this project's robots/ (see _load_spec)."""
+    if element.tag != "model" or robot is None or element.get("file") is None:
+        return False
+    path = Path(element.get("file"))
+    return len(path.parts) >= 3 and path.parts[-3] == "robots" and path.parts[-2] == robot
+
+
+def _robot_name(root) -> str | None:
+    text = root.find(f"custom/text[@name='{ROBOT_TEXT}']")
+    return None if text is None else text.get("data")
+
+
 def check_scene_paths(scene_xml: Path) -> None:
     """Every file a scene's MJCF names (meshes, textures, included and attached models) lies in the
-    scene folder or in a robots/ folder: a scene folder is self-contained, and never reads elsewhere."""
+    scene folder or in a robots/ folder: a scene folder is self-contained, and never reads elsewhere.
+    The robot's own model is the project's, by its name (see _is_robot_model)."""
     import xml.etree.ElementTree as ET
 
     scene_dir = scene_xml.parent.resolve()
@@ -73,7 +88,10 @@ def check_scene_paths(scene_xml: Path) -> None:
         compiler = root.find("compiler")
         dirs = {} if compiler is None else {k: compiler.get(k) or compiler.get("assetdir") or ""
                                              for k in ("meshdir", "texturedir")}
+        robot = _robot_name(root)
         for element in root.iter():
+            if _is_robot_model(element, robot):
+                continue
             for attribute in PATH_ATTRIBUTES:
                 value = element.get(attribute)
                 if value is None:
@@ -217,8 +235,34 @@ class Cell:
 
 
 def _load_spec(path: Path) -> mujoco.MjSpec:
+    """The scene's spec with its robot's model from this project's robots/, whichever robots/ folder
+    the scene named when it was made (a scene made outside the project names the robot through a
+    path into the checkout of that day). Every other path is made absolute from the scene folder, as
+    MuJoCo would read it, so that the spec can be parsed from the edited text."""
+    import xml.etree.ElementTree as ET
+
+    path = Path(path).resolve()
     try:
-        return mujoco.MjSpec.from_file(str(path))
+        root = ET.parse(path).getroot()
+    except ET.ParseError as err:
+        raise SceneError(f"{path} is not valid XML: {err}") from err
+    robot = _robot_name(root)
+    compiler = root.find("compiler")
+    if compiler is None:
+        compiler = ET.SubElement(root, "compiler")
+    base = compiler.get("assetdir") or ""
+    for key in ("meshdir", "texturedir"):
+        compiler.set(key, str(path.parent / (compiler.get(key) or base)))
+    compiler.attrib.pop("assetdir", None)
+    for element in root.iter():
+        if element.tag not in ("model", "include") or element.get("file") is None:
+            continue
+        if _is_robot_model(element, robot):
+            element.set("file", str(ROBOTS_DIR.resolve() / robot / Path(element.get("file")).name))
+        else:
+            element.set("file", str(path.parent / element.get("file")))
+    try:
+        return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
     except ValueError as err:
         raise SceneError(f"{path} does not compile: {err}") from err
 

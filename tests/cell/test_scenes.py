@@ -111,3 +111,12 @@ def test_cli_reports_bad_scene_without_traceback(tmp_path, capsys):
 def test_a_scene_reaching_outside_its_folder_is_refused(tmp_path, old, new, message):
     with pytest.raises(SceneError, match=message):
         load_cell(_edited_scene(tmp_path, old, new))
+
+
+def test_a_scene_made_beside_another_checkout_takes_this_project_s_robot(tmp_path):
+    """A scene made outside the project names the robot by a path into the checkout of that day;
+    moved or read by another checkout, it loads this project's robot of the same name."""
+    scene = _edited_scene(tmp_path, 'file="../../robots/ur5e/ur5e.xml"',
+                          'file="../../../../old/checkout/robots/ur5e/ur5e.xml"')
+    cell = load_cell(scene)
+    assert cell.robot.name == "ur5e" and cell.model.njnt == 6
