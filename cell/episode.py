@@ -88,9 +88,22 @@ class EpisodeConfig:
         except (KeyError, TypeError, ValueError) as err:
             raise CellError(f"{where} is not an episode's config.json ({type(err).__name__}: {err}); write one with "
                             "`cell episode` and edit its values") from err
-        if config.to_json() != json.loads(json.dumps(doc, default=str)):
+        # an option added since the file was written takes its default
+        if config.to_json() != as_written(json.loads(json.dumps(doc, default=str)), config):
             raise CellError(f"{where}: some values do not read back as they are written (check their types)")
         return config
+
+
+def _defaults_beside(config: EpisodeConfig) -> dict:
+    """The episode options (all but capture, preset and seed) at their defaults, as config.json holds them."""
+    return {k: v for k, v in EpisodeConfig(capture=config.capture, preset=config.preset).to_json().items()
+            if k not in ("capture", "preset", "seed")}
+
+
+def as_written(stored: dict, config: EpisodeConfig) -> dict:
+    """A config.json's content with the options added since it was written at their defaults, to
+    compare with ``config.to_json()``."""
+    return {**_defaults_beside(config), **stored}
 
 
 def _stage_capture(config: EpisodeConfig, run: Path) -> None:
@@ -169,7 +182,8 @@ def _check_run_folder(config: EpisodeConfig, run: Path) -> None:
     check_scene_folder(config.capture.scene)  # a broken scene is refused before anything is written
     stored_path, wanted = run / "config.json", config.to_json()
     if stored_path.is_file():
-        stored = json.loads(stored_path.read_text())
+        # an option added since the folder was written counts as it was then: at its default
+        stored = as_written(json.loads(stored_path.read_text()), config)
         if stored != wanted:
             differ = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
             raise CellError(f"{run} holds another episode (its config.json differs in {', '.join(differ)}): "

@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cell.episode import EpisodeConfig
+from cell.episode import EpisodeConfig, as_written
 from cell.errors import CellError
 from cell.sweep.grid import SweepGrid, episode_id
 from cell.sweep.results import STATUS_FILE, write_results
@@ -54,15 +54,32 @@ class SweepOptions:
             raise CellError(f"max_retries must be 0 or more, got {self.max_retries}")
 
 
+CHILD_ERROR_FILE = ".episode_error.json"
+"""Written into the run folder by a child whose episode raised: the error, whether or not the episode
+got as far as writing metrics.json (a metrics.json from an earlier attempt must not stand in for it)."""
+
+
 def _run_child(config: EpisodeConfig, run: str, fault: str | None,
                episode: Callable[[EpisodeConfig, Path], dict] | None) -> None:
     if episode is None:
         from cell.episode import run_episode as episode
-    if fault == "raise":
-        raise RuntimeError("injected fault")
-    if fault == "hang":
-        time.sleep(1e6)
-    episode(config, Path(run))
+    try:
+        if fault == "raise":
+            raise RuntimeError("injected fault")
+        if fault == "hang":
+            time.sleep(1e6)
+        episode(config, Path(run))
+    except Exception as err:
+        Path(run).mkdir(parents=True, exist_ok=True)
+        metrics_path = Path(run) / "metrics.json"
+        stage = json.loads(metrics_path.read_text()).get("failed_stage") if metrics_path.is_file() and \
+            metrics_path.stat().st_mtime >= _started_at else None
+        (Path(run) / CHILD_ERROR_FILE).write_text(json.dumps({"stage": stage, "error": f"{type(err).__name__}: {err}"})
+                                                  + "\n")
+        raise
+
+
+_started_at = time.time()  # in a child: when its process began
 
 
 def run_supervised(config: EpisodeConfig, run: str, timeout_s: float, fault: str | None = None,
@@ -71,6 +88,7 @@ def run_supervised(config: EpisodeConfig, run: str, timeout_s: float, fault: str
     if fault == "crash_worker":
         os._exit(17)  # the Ray worker itself dies: a lost worker
     started = time.perf_counter()
+    (Path(run) / CHILD_ERROR_FILE).unlink(missing_ok=True)
     child = multiprocessing.get_context("spawn").Process(target=_run_child, args=(config, run, fault, episode),
                                                          daemon=True)
     child.start()
@@ -82,10 +100,10 @@ def run_supervised(config: EpisodeConfig, run: str, timeout_s: float, fault: str
         return {"status": "timeout", "error": f"no result within {timeout_s:.0f} s; the episode was stopped",
                 "wall_s": wall}
     if child.exitcode != 0:
-        metrics_path = Path(run) / "metrics.json"
-        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
-        error = metrics.get("error") or f"the episode's process ended with exit code {child.exitcode}"
-        stage = metrics.get("failed_stage")
+        error_path = Path(run) / CHILD_ERROR_FILE
+        raised = json.loads(error_path.read_text()) if error_path.is_file() else {}
+        error = raised.get("error") or f"the episode's process ended with exit code {child.exitcode}"
+        stage = raised.get("stage")
         return {"status": "failed", "error": f"{stage}: {error}" if stage else error, "wall_s": wall}
     return {"status": "done", "error": "", "wall_s": wall}
 
@@ -94,7 +112,8 @@ def is_finished(run: Path, config: EpisodeConfig) -> bool:
     metrics, stored = run / "metrics.json", run / "config.json"
     if not (metrics.is_file() and stored.is_file()):
         return False
-    return "failed_stage" not in json.loads(metrics.read_text()) and json.loads(stored.read_text()) == config.to_json()
+    return ("failed_stage" not in json.loads(metrics.read_text())
+            and as_written(json.loads(stored.read_text()), config) == config.to_json())
 
 
 def _check_address(address: str) -> None:

@@ -8,6 +8,7 @@ import re
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -160,3 +161,31 @@ def test_a_changed_seam_map_is_planned_again_and_a_failure_keeps_the_figures_bef
     for key in ("n_views_captured", "reconstruction", "segmentation"):
         assert failed[key] == metrics[key], key
     assert failed["seam"]["completeness"] == 0.0 and "scan" not in failed
+
+
+def test_a_config_json_written_before_an_option_existed_takes_its_default(tmp_path):
+    config = EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE, seed=1)
+    older = config.to_json()
+    older.pop("scan_untrusted")  # as a folder made before the option was added holds it
+    assert EpisodeConfig.from_json(older) == config
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps(older))
+    with pytest.raises(CellError, match="holds another episode .*scan_untrusted"):
+        run_episode(replace(config, scan_untrusted=True), run)  # not the default: another episode
+
+
+def test_an_untrusted_seam_stops_the_episode_before_the_robot_scans_it(ci_episode, tmp_path):
+    import shutil
+
+    config, done, _ = ci_episode
+    run = tmp_path / "run"
+    shutil.copytree(done, run, ignore=shutil.ignore_patterns("budget", "episode.rrd"))
+    seam = json.loads((run / "seam.json").read_text())
+    seam["seams"][0]["confidence"] = {**seam["seams"][0]["confidence"], "trusted": False,
+                                      "reasons": ["2 views support it (at least 3)"]}
+    (run / "seam.json").write_text(json.dumps(seam) + "\n")
+    with pytest.raises(Exception, match="seam 0 .* not trustworthy: 2 views support it.*--force"):
+        run_episode(config, run)
+    failed = json.loads((run / "metrics.json").read_text())
+    assert failed["failed_stage"] == "scan_plan" and failed["seam"]["untrusted_seams"] == 1

@@ -83,6 +83,18 @@ def test_a_hanging_episode_is_stopped_at_its_timeout(tmp_path):
     assert rows[0]["status"] == "timeout" and "within 10 s" in rows[0]["error"]
 
 
+def test_a_failure_is_reported_as_raised_not_as_an_earlier_attempt_s_metrics(tmp_path):
+    from cell.episode import EpisodeConfig
+    from cell.sweep.run import run_supervised
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "metrics.json").write_text(json.dumps({"failed_stage": "scan_plan", "error": "an earlier attempt's"}))
+    status = run_supervised(EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE), str(run), 60, fault="raise",
+                            episode=run_probe_episode)
+    assert status["status"] == "failed" and status["error"] == "RuntimeError: injected fault"
+
+
 def test_the_sweep_report_names_the_fastest_settings_meeting_the_target(probe_sweep):
     out, _, _ = probe_sweep
     # 6 views at noise 1 (0.6 mm, 18 s) is the fastest within 0.6 mm; within 0.4 mm only 12 views at noise 1
