@@ -34,19 +34,29 @@ SECOND_OPINION = {"depth": ("hybrid",), "triangulation": ("depth",), "hybrid": (
 """The lifting each method's seams are compared with: another route to the seam (the hybrid is the
 triangulation raised to the depth surface, so it is compared with the depth maps' seam alone)."""
 PREFERENCE_SHARE = 0.8
-"""auto keeps the preferred lifting unless another's trusted seams are longer by more than this share."""
+"""auto keeps the preferred lifting unless another's trusted seams reach this much farther."""
+FOOTPRINT_VOXEL_M = 0.003
+"""The extent of a seam map is counted in voxels of this size its points occupy: a seam that winds
+or doubles back within the bead's width is not longer for it."""
+
+
+def _footprint_m(seams: list) -> float:
+    if not seams:
+        return 0.0
+    points = np.concatenate([s.points_m for s in seams])
+    return len(np.unique(np.floor(points / FOOTPRINT_VOXEL_M).astype(np.int64), axis=0)) * FOOTPRINT_VOXEL_M
 
 
 def choose_lifting(seam_maps: dict[str, SeamMap], has_depth: bool) -> str:
     """The method ``auto`` takes: in the order of preference (hybrid, depth, triangulation; the
-    triangulation first without depth maps), the first whose trusted seams are at least
-    PREFERENCE_SHARE as long as the longest method's; with no trusted seam anywhere, the same by
-    the seams' whole length, so a non-empty seam map is never passed over for an empty one."""
+    triangulation first without depth maps), the first whose trusted seams' extent is at least
+    PREFERENCE_SHARE of the widest method's; with no trusted seam anywhere, the same over all
+    seams, so a non-empty seam map is never passed over for an empty one."""
     order = ("hybrid", "depth", "triangulation") if has_depth else ("triangulation", "hybrid", "depth")
 
     def length(method: str, trusted_only: bool) -> float:
-        return sum(s.length_m for s in seam_maps[method].seams
-                   if not trusted_only or s.confidence is None or s.confidence.trusted)
+        return _footprint_m([s for s in seam_maps[method].seams
+                             if not trusted_only or s.confidence is None or s.confidence.trusted])
 
     for trusted_only in (True, False):
         lengths = {m: length(m, trusted_only) for m in order}
