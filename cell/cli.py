@@ -205,8 +205,8 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
         error_budget: also localize with oracle poses, depth and masks for the report's error budget.
         scan_execution: robot (the simulated robot runs the scan, as `cell scan`) or placed (the
             scanner alone at every planned pose, robot parked: a quicker check of the path).
-        scan_untrusted: scan seams the localization does not trust (without it the episode stops at
-            scan_plan, naming the seam and why).
+        scan_untrusted: scan seams the localization does not trust as well (without it they are left
+            out, and a map with no trusted seam stops the episode at scan_plan, naming why).
         config: an episode's config.json: run exactly that episode (the other options are then ignored).
     """
     from cell.episode import EpisodeConfig, run_episode

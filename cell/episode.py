@@ -44,8 +44,9 @@ class EpisodeConfig:
     at every planned pose with the robot parked (cell.scan_validation), a check of the path
     alone that skips the robot's IK, transitions and servo simulation (a minute or two)."""
     scan_untrusted: bool = False
-    """Plan and run the scan along seams the localization does not trust (``plan-scan --force``);
-    without it the episode stops at scan_plan and names the seam and why."""
+    """Plan and run the scan along seams the localization does not trust as well (``plan-scan
+    --force``); without it they are left out, and a seam map with no trusted seam stops the episode
+    at scan_plan, naming the seams and why."""
 
     @classmethod
     def from_preset(cls, preset: str, scene: Path | None = None, seed: int | None = None,

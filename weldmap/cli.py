@@ -200,7 +200,8 @@ def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = 0.100, line_l
         line_length_m: laser line length at the standoff.
         speed_m_s: constant scan speed along the seam.
         tilt_deg: tilt of the laser about the seam's direction, away from the surface normal.
-        force: plan along seams that localize does not trust (refused without it).
+        force: plan along seams that localize does not trust too (left out without it; a map with
+            no trusted seam is refused).
     """
     from weldmap.scanplan import ScanPlanOptions, write_scan_path
     from weldmap.scanplan import plan_scan as run_planner

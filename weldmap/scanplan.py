@@ -171,19 +171,25 @@ def _resample(points: np.ndarray, closed: bool, spacing_m: float) -> tuple[np.nd
 
 
 def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions(), force: bool = False) -> ScanPlan:
-    """Scanner poses along every seam of the map; a seam localize did not trust is refused unless
-    ``force`` (a robot sent along a wrong seam wastes the scan, or worse)."""
+    """Scanner poses along every seam of the map. A seam localize did not trust is left out (a robot
+    sent along a wrong seam wastes the scan, or worse), and a map with no trusted seam is refused,
+    unless ``force``."""
     warnings = []
     if not seam_map.seams:
         raise InputFileError("the seam map has no seams: nothing to scan (localize found no weld; see its warnings)")
     untrusted = untrusted_warnings(seam_map)
-    if untrusted and not force:
+    skipped = set() if force else {k for k, seam in enumerate(seam_map.seams)
+                                   if seam.confidence is not None and not seam.confidence.trusted}
+    if len(skipped) == len(seam_map.seams):
         raise UntrustedSeamError("; ".join(untrusted) + ". Look at the seam map (seam.ply, `cell view`) against the "
                                  "part; plan the scan anyway with --force, or photograph the part again (more views, "
                                  "better light)")
-    warnings.extend(untrusted)
+    warnings.extend(f"{line}: {'scanned as --force asks' if force else 'left out of the scan (--force scans it)'}"
+                    for line in untrusted)
     segments = []
     for seam_id, seam in enumerate(seam_map.seams):
+        if seam_id in skipped:
+            continue
         # repeated points (a seam written twice over a stretch) give no direction: dropped
         keep = np.concatenate([[True], np.linalg.norm(np.diff(seam.points_m, axis=0), axis=1) > MIN_STEP_M])
         if keep.sum() < 2:

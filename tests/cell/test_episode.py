@@ -175,7 +175,7 @@ def test_a_config_json_written_before_an_option_existed_takes_its_default(tmp_pa
         run_episode(replace(config, scan_untrusted=True), run)  # not the default: another episode
 
 
-def test_an_untrusted_seam_stops_the_episode_before_the_robot_scans_it(ci_episode, tmp_path):
+def test_a_seam_map_of_untrusted_seams_stops_the_episode_before_the_robot_scans(ci_episode, tmp_path):
     import shutil
 
     config, done, _ = ci_episode

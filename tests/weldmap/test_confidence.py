@@ -1,6 +1,6 @@
 """The seam map's own confidence: a seam on the weld every view shows is trusted, one a bead's
 width beside it is not and says why; auto lifting never passes a seam over for an empty map; the
-scan plan refuses an untrusted seam without force; the evaluation counts confident wrong seams.
+scan plan leaves untrusted seams out and refuses a map of them without force; the evaluation counts confident wrong seams.
 Synthetic views of a U-shaped seam (test_seam.py's), so the right answer is known exactly."""
 
 from __future__ import annotations
@@ -82,11 +82,16 @@ def test_auto_lifting_prefers_the_hybrid_but_never_an_empty_map():
     assert choose_lifting({m: _map(m) for m in ("hybrid", "depth", "triangulation")}, has_depth=False) == "triangulation"
 
 
-def test_the_scan_plan_refuses_an_untrusted_seam_unless_forced():
-    with pytest.raises(UntrustedSeamError, match="seam 1 .* not trustworthy: a reason.*--force"):
-        plan_scan(_map("hybrid", (LINE, True), (LINE + [0.2, 0, 0], False)))
-    forced = plan_scan(_map("hybrid", (LINE, True), (LINE + [0.2, 0, 0], False)), force=True)
-    assert len(forced.segments) == 2 and any("not trustworthy" in w for w in forced.warnings)
+def test_the_scan_plan_leaves_out_untrusted_seams_and_refuses_a_map_of_them_unless_forced():
+    mixed = _map("hybrid", (LINE, True), (LINE + [0.2, 0, 0], False))
+    plan = plan_scan(mixed)
+    assert {s.seam_id for s in plan.segments} == {0}
+    assert any("seam 1 " in w and "not trustworthy: a reason" in w and "left out" in w for w in plan.warnings)
+    forced = plan_scan(mixed, force=True)
+    assert {s.seam_id for s in forced.segments} == {0, 1} and any("not trustworthy" in w for w in forced.warnings)
+    with pytest.raises(UntrustedSeamError, match="seam 0 .* not trustworthy: a reason.*--force"):
+        plan_scan(_map("hybrid", (LINE, False)))
+    assert len(plan_scan(_map("hybrid", (LINE, False)), force=True).segments) == 1
     n = len(LINE)  # a seam map without verdicts (one written by hand) is planned as it is
     assert len(plan_scan(SeamMap((SeamPolyline(LINE, False, np.ones(n), np.ones(n), np.zeros(n)),), "user")).segments)
 
