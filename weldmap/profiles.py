@@ -39,18 +39,36 @@ class BeadInProfile:
     across_scanner: np.ndarray
 
 
-def _robust_line(x: np.ndarray, z: np.ndarray, iterations: int = 3) -> np.ndarray | None:
-    """(slope, intercept) of z(x), refitted on the points within 3 MADs of the previous fit."""
+MIN_CURVE_SPAN_M = 0.008
+"""A side's surface is fitted as a parabola where its points span at least this much along the line
+(a pipe's wall under the laser curves by a few tenths of a millimetre over 15 mm, as much as the
+bead's height varies), else as a line."""
+
+
+def _robust_fit(x: np.ndarray, z: np.ndarray, degree: int, iterations: int = 3) -> np.ndarray | None:
+    """Polynomial coefficients of z(x), refitted on the points within 3 MADs of the previous fit."""
     keep = np.ones(len(x), bool)
     coef = None
     for _ in range(iterations):
-        if keep.sum() < 5:
+        if keep.sum() < 5 + degree:
             return coef
-        coef = np.polyfit(x[keep], z[keep], 1)
+        coef = np.polyfit(x[keep], z[keep], degree)
         r = z - np.polyval(coef, x)
         mad = np.median(np.abs(r[keep])) + 1e-7
         keep = np.abs(r) < 3 * 1.4826 * mad
     return coef
+
+
+def _side_surface(x: np.ndarray, z: np.ndarray) -> np.ndarray | None:
+    degree = 2 if len(x) and np.ptp(x) >= MIN_CURVE_SPAN_M else 1
+    return _robust_fit(x, z, degree)
+
+
+def _height_above(surface: np.ndarray, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Height of the points towards the scanner (smaller depth) above the side's surface, measured
+    square to it (by its local slope)."""
+    slope = np.polyval(np.polyder(surface), x)
+    return (np.polyval(surface, x) - z) / np.sqrt(1 + slope**2)
 
 
 def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m: float = 0.0002,
@@ -58,25 +76,26 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     """The bead of one profile ((P, 3), NaN rows for missing points), or None when there is no
     surface on both sides, nothing stands out of it, or the bead has a hole: samples along it
     (and to the first sample beyond either end) more than max_gap_ratio times the profile's
-    median spacing apart."""
+    median spacing apart. Each side's parent surface is a line or, where the profile holds enough
+    of it, a parabola: on a saddle (a branch pipe on a header) lines put the bead's middle 0.4 mm
+    off the seam (median over the profiles of one scan), parabolas 0.15 mm, as on flat plates."""
     p = points_scanner_m[np.all(np.isfinite(points_scanner_m), axis=1)]
     if len(p) < 20:
         return None
     x, z = p[:, 0], p[:, 2]
-    left, right = _robust_line(x[x < -side_m], z[x < -side_m]), _robust_line(x[x > side_m], z[x > side_m])
+    left, right = _side_surface(x[x < -side_m], z[x < -side_m]), _side_surface(x[x > side_m], z[x > side_m])
     if left is None or right is None:
         return None
-    # height towards the scanner (smaller depth) above each side's line, measured square to it
-    h_left = (np.polyval(left, x) - z) / np.sqrt(1 + left[0] ** 2)
-    h_right = (np.polyval(right, x) - z) / np.sqrt(1 + right[0] ** 2)
-    height = np.minimum(h_left, h_right)
+    height = np.minimum(_height_above(left, x, z), _height_above(right, x, z))
     middle = np.abs(x) < side_m
     if not middle.any() or height[middle].max() < min_height_m:
         return None
-    # positions along the parent surfaces' mean direction, not along the line: seen at an angle
-    # (the scanner tilted about the seam) the bead's cross-section is turned in the profile, and
-    # a centre taken along the line would lean towards the scanner by its height times the tilt
-    directions = [np.array([1.0, c[0]]) / np.hypot(1.0, c[0]) for c in (left, right)]
+    # positions along the parent surfaces' mean direction (at the bead's edges), not along the
+    # line: seen at an angle (the scanner tilted about the seam) the bead's cross-section is turned
+    # in the profile, and a centre taken along the line would lean towards the scanner by its
+    # height times the tilt
+    slopes = (np.polyval(np.polyder(left), -side_m), np.polyval(np.polyder(right), side_m))
+    directions = [np.array([1.0, slope]) / np.hypot(1.0, slope) for slope in slopes]
     along = directions[0] + directions[1]
     along /= np.linalg.norm(along)
     s = x * along[0] + z * along[1]

@@ -48,6 +48,35 @@ def test_fillet_face_middle_is_found_between_two_plates():
     assert bead.crown_scanner_m[2] == pytest.approx(0.1 - a - 0.0008, abs=3e-5)
 
 
+@pytest.mark.parametrize("radii_m", [(0.03, 0.055), (0.055, 0.03)])
+def test_the_middle_of_a_bead_between_curved_parents_is_found(radii_m):
+    """A fillet in the saddle where a branch pipe meets its header: each parent is an arc of its
+    own radius (the branch's, the header's) curving away from the scanner, the inside corner opens
+    to 110 degrees, the bead's face bulges 0.9 mm over the chord between its toes. Straight lines
+    fitted to the arcs miss the bead or put its middle towards the tighter arc; the parents'
+    curvature is read instead."""
+    slope = 1 / np.tan(np.radians(110) / 2)  # each parent rises from the corner at this slope
+
+    def parent(x):
+        radius = np.where(x < 0, radii_m[0], radii_m[1])
+        return slope * np.abs(x) - x**2 / (2 * radius)
+
+    toes = np.array([-0.0045, 0.0045])
+    base_z = parent(toes)  # the face's base: the straight line between the toes on the parents
+
+    def z(x):
+        inside = (x > toes[0]) & (x < toes[1])
+        bulge = 0.0009 * np.clip(1 - (x / 0.0045) ** 2, 0, None) ** 0.6
+        face = np.where(inside, np.interp(x, toes, base_z) + bulge, -np.inf)
+        return np.maximum(parent(x), face)
+
+    bead = find_bead(_profile(z, noise_m=1e-5))
+    assert bead is not None
+    assert abs(bead.crown_scanner_m[0]) < 1e-4
+    crown_z = np.interp(bead.crown_scanner_m[0], toes, base_z) + 0.0009
+    assert bead.crown_scanner_m[2] == pytest.approx(0.1 - crown_z, abs=1e-4)
+
+
 def test_flat_steel_and_one_sided_profiles_have_no_bead():
     assert find_bead(_profile(lambda x: 0.001 * x)) is None
     half = _profile(_butt())
