@@ -52,7 +52,8 @@ def main() -> None:
     print(f"{'':32s} {'pose priors':>12s} {'exhaustive':>12s} {'global SfM':>12s}")
     for key in keys:
         if key in spatial:
-            print(f"{key:32s} {spatial[key]:12.3f} {exhaustive[key]:12.3f} {global_sfm.get(key, float('nan')):12.3f}")
+            values = [run.get(key) for run in (spatial, exhaustive, global_sfm)]
+            print(f"{key:32s} " + " ".join(f"{float('nan') if v is None else v:12.3f}" for v in values))
     print(f"matching speed-up of pose priors over exhaustive: {exhaustive['matching_s'] / spatial['matching_s']:.2f}x")
     if "dimension_method" in spatial:
         print("dimensions (pose priors) measured by: " + "; ".join(spatial["dimension_method"]))

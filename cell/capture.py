@@ -23,6 +23,7 @@ from pathlib import Path
 import cv2
 import mujoco
 import numpy as np
+import trimesh
 
 from cell.camera_model import (CAMERA_PRESETS, LensWarp, apply_camera, encode, lens_warp, linear_light,
                                required_padding_px, srgb_uint8, warp_nearest)
@@ -40,6 +41,7 @@ from cell.trajectory import JointLimits, JointTrajectory, check_limits, plan_mot
 from cell.viewpoints import View
 from weldmap.camera import write_cameras_json
 from weldmap.dense import DEPTH_UNIT_M, write_depth_png
+from weldmap.ground_truth import PART_SURFACE_FILE
 from weldmap.markers import MarkerLayout
 from weldmap.stage_record import write_record
 from weldmap.tags import detect_tags, detector_for
@@ -356,6 +358,8 @@ class CaptureSession:
         shutil.copy(scene / "markers.json", self.out / "gt" / "markers.json")
         T_world_wp = self.cell.T_world_workpiece(data)
         lo, hi = self.cell.part_bounds_workpiece(data)
+        vertices, faces = self.cell.part_surface_workpiece(data)
+        trimesh.Trimesh(vertices, faces, process=False).export(self.out / "gt" / PART_SURFACE_FILE)
         (self.out / "gt" / "scene.json").write_text(json.dumps({
             "T_world_workpiece": T_world_wp.round(12).tolist(),
             "part_bounds_workpiece_m": {"min": lo.round(9).tolist(), "max": hi.round(9).tolist()},

@@ -270,7 +270,9 @@ def _figures(run: Path, failed_stage: str | None = None) -> tuple[dict, dict | N
     def reconstruction_figures() -> None:
         reconstruction = evaluate_reconstruction(capture_dir, run)
         figures["reconstruction"] = {k: reconstruction[k] for k in ("n_registered", "mean_reprojection_error_px",
-                                                                    "camera_center_error_mm", "dimension_error_mm")}
+                                                                    "camera_center_error_mm", "dimension_error_mm",
+                                                                    "surface_error_median_mm", "surface_error_p95_mm")
+                                     if k in reconstruction}
 
     def segmentation_figures() -> None:
         figures["segmentation"] = evaluate_segmentation(capture_dir, run)

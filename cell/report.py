@@ -46,6 +46,8 @@ def _metrics_table(metrics: dict) -> list[str]:
         ("mean reprojection error", _fmt(rec.get("mean_reprojection_error_px"), " px", 2), "-"),
         ("camera centre error", _fmt(rec.get("camera_center_error_mm"), " mm", 2), "-"),
         ("largest part dimension error", _fmt(rec.get("dimension_error_mm"), " mm", 2), "-"),
+        ("reconstruction to the part's surface, median / 95 %",
+         f"{_fmt(rec.get('surface_error_median_mm'), ' mm', 2)} / {_fmt(rec.get('surface_error_p95_mm'), ' mm', 2)}", "-"),
         ("segmentation IoU / F1", f"{_fmt(seg.get('iou'))} / {_fmt(seg.get('f1'))}", "-"),
         ("scan coverage of the visible seam", _fmt(scan.get("coverage")), "no scan"),
         ("refined seam RMSE (laser profiles)", _fmt(scan.get("refined_rmse_mm"), " mm"), "no scan"),

@@ -213,6 +213,27 @@ class Cell:
         T[:3, 3] = body.xpos
         return T
 
+    def part_surface_workpiece(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices (V, 3) in the workpiece frame, faces (F, 3)) of what a camera sees of the part:
+        its visual meshes and the weld beads, without the marker sheets and the collision proxies."""
+        model = self.model
+        T_wp_world = np.linalg.inv(self.T_world_workpiece(data))
+        vertices, faces, offset = [], [], 0
+        for g in range(model.ngeom):
+            name = model.geom(g).name
+            if (not name.startswith(WORKPIECE_PREFIX) or name[len(WORKPIECE_PREFIX):].startswith("marker")
+                    or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or model.geom_group[g] >= 3):
+                continue
+            mesh = model.geom_dataid[g]
+            start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+            local = model.mesh_vert[start:start + count]
+            world = local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+            vertices.append(world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
+            first, n_faces = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
+            faces.append(model.mesh_face[first:first + n_faces] + offset)
+            offset += count
+        return np.concatenate(vertices), np.concatenate(faces)
+
     def part_bounds_workpiece(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds (m) in the workpiece frame of the part's mesh geoms, without the
         marker sheets and the weld beads: the dimensions of the parent parts as drawn."""

@@ -59,10 +59,33 @@ def face_positions_m(points_m: np.ndarray, box_min_m: np.ndarray, box_max_m: np.
     return out
 
 
+MIN_FACE_AREA_M2 = 1e-4
+"""A side of the part's bounding box counts as a face to measure at when the true surface has at
+least this much flat area there (1 cm^2: a plate's edge or a pipe's end does, a pipe's round side,
+touching the box along a line, does not)."""
+
+
+def faces_to_measure(vertices_m: np.ndarray, faces: np.ndarray, box_min_m: np.ndarray, box_max_m: np.ndarray,
+                     tolerance_m: float = 1e-4) -> set[str]:
+    """The sides of the box ("xmin", ..., "zmax") where the true surface (vertices, faces) is flat
+    over at least MIN_FACE_AREA_M2: the dimensions between them can be measured."""
+    tri = vertices_m[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    normal = cross / np.maximum(2 * area[:, None], 1e-15)
+    out = set()
+    for axis, label in enumerate("xyz"):
+        for side, value in (("min", box_min_m[axis]), ("max", box_max_m[axis])):
+            on = (np.abs(tri[:, :, axis] - value).max(axis=1) < tolerance_m) & (np.abs(normal[:, axis]) > 0.99)
+            if area[on].sum() >= MIN_FACE_AREA_M2:
+                out.add(f"{label}{side}")
+    return out
+
+
 def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, box_max_m: np.ndarray,
                       exclude_m: np.ndarray | None = None,
-                      posed_images: tuple[dict[str, RegisteredImage], dict[str, np.ndarray]] | None = None
-                      ) -> tuple[np.ndarray, list[str]]:
+                      posed_images: tuple[dict[str, RegisteredImage], dict[str, np.ndarray]] | None = None,
+                      measurable: set[str] | None = None) -> tuple[np.ndarray, list[str]]:
     """(length, width, height) of a part standing on the table (z = 0 of the marker frame) from
     its reconstructed faces, and how each was measured: between two opposite faces; else (for
     the length, e.g. open tube ends) between the top face's ends found in the posed images
@@ -71,7 +94,10 @@ def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, bo
 
     clouds_m holds the reconstruction's clouds in order of preference (the sparse SfM points,
     triangulated over every view that sees them, then the dense stereo cloud): each face is
-    taken from the first cloud with enough points on it, the top face's extent from the last."""
+    taken from the first cloud with enough points on it, the top face's extent from the last.
+
+    measurable: the sides of the box where the part has a face (``faces_to_measure``); a length
+    between sides without faces (a pipe's round sides) is not measured (NaN, "no faces")."""
     faces: dict[str, float] = {}
     source: dict[str, str] = {}
     for name, points in clouds_m.items():
@@ -82,6 +108,10 @@ def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, bo
     dims, how = [], []
     for axis, label in ((0, "x"), (1, "y")):
         lo_face, hi_face = f"{label}min", f"{label}max"
+        if measurable is not None and not {lo_face, hi_face} <= measurable:
+            dims.append(np.nan)
+            how.append("no faces to measure at")
+            continue
         if lo_face in faces and hi_face in faces:
             dims.append(faces[hi_face] - faces[lo_face])
             how.append(f"faces ({source[lo_face]}, {source[hi_face]})")
@@ -99,8 +129,12 @@ def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, bo
         lo, hi = np.percentile(top[:, axis], [0.2, 99.8]) if len(top) else (np.nan, np.nan)
         dims.append(hi - lo)
         how.append(f"top-face extent ({fill_name})")
-    dims.append(faces.get("zmax", np.nan))
-    how.append(f"top face ({source.get('zmax', 'none')})")
+    if measurable is not None and "zmax" not in measurable:
+        dims.append(np.nan)
+        how.append("no top face to measure at")
+    else:
+        dims.append(faces.get("zmax", np.nan))
+        how.append(f"top face ({source.get('zmax', 'none')})")
     return np.array(dims), how
 
 
@@ -119,7 +153,8 @@ def _ends_in_images(posed_images, height_m: float | None, axis: int, box_min_m: 
 
 def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
     """metrics.json's ``reconstruction`` block: registered views, reprojection error, camera
-    centre error (mm) and the part's dimensional error (mm)."""
+    centre error (mm), the part's dimensional error (mm) and the distance of the reconstructed
+    points to the part's true surface (mm, where the capture holds it)."""
     import open3d as o3d
 
     truth, T_world_wp = _gt(capture_dir)
@@ -142,21 +177,66 @@ def evaluate_reconstruction(capture_dir: Path, run_dir: Path) -> dict:
     seam_file = Path(capture_dir) / "gt" / "seam.csv"
     seam = read_seam_csv(seam_file).points_m if seam_file.is_file() else None
     grey = {name: cv2.imread(str(Path(capture_dir) / "images" / name), cv2.IMREAD_GRAYSCALE) for name in views}
+    surface = _true_surface(capture_dir)
     measured, how = part_dimensions_m(clouds, box_min, box_max, exclude_m=seam,
-                                      posed_images=(views, {k: v for k, v in grey.items() if v is not None}))
+                                      posed_images=(views, {k: v for k, v in grey.items() if v is not None}),
+                                      measurable=None if surface is None else faces_to_measure(*surface, box_min,
+                                                                                                box_max))
     dimension_error_mm = (measured - true_extent) * 1000
+    measured_axes = np.isfinite(dimension_error_mm)
     return {
         "n_registered": report["n_registered"],
         "mean_reprojection_error_px": report["mean_reprojection_error_px"],
         "camera_center_error_mm": float(errors_mm.mean()),
         "camera_center_error_max_mm": float(errors_mm.max()),
-        "dimension_error_mm": float(np.abs(dimension_error_mm).max()),
-        "dimension_error_per_axis_mm": dimension_error_mm.round(3).tolist(),
+        # over the dimensions the part has faces for; None where it has none (a pipe on its own)
+        "dimension_error_mm": float(np.abs(dimension_error_mm[measured_axes]).max()) if measured_axes.any() else None,
+        "dimension_error_per_axis_mm": [None if not np.isfinite(e) else round(float(e), 3)
+                                        for e in dimension_error_mm],
         "marker_fit_residual_mm": report["marker_frame"]["residual_mm"],
         "dimension_method": how,
-        "dimensions_mm": (measured * 1000).round(3).tolist(),
+        "dimensions_mm": [None if not np.isfinite(d) else round(float(d) * 1000, 3) for d in measured],
+        **_surface_errors(surface, clouds, box_min, box_max),
         **_depth_errors(capture_dir, rec_dir),
     }
+
+
+SURFACE_MARGIN_M = 0.005  # cloud points this far around the part's bounds count as the part's
+TABLE_CLEARANCE_M = 0.002  # and only those this high above the table (the table is no part)
+
+
+def _true_surface(capture_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """(vertices, faces) of gt/part_surface.ply; None for a capture made before it was written."""
+    import trimesh
+
+    from weldmap.ground_truth import PART_SURFACE_FILE
+
+    path = Path(capture_dir) / "gt" / PART_SURFACE_FILE
+    if not path.is_file():
+        return None
+    mesh = trimesh.load(path, process=False)
+    return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
+
+
+def _surface_errors(surface: tuple[np.ndarray, np.ndarray] | None, clouds_m: dict[str, np.ndarray],
+                    box_min_m: np.ndarray, box_max_m: np.ndarray) -> dict:
+    """Distance of the reconstruction's points (the dense cloud, else the sparse one) around the
+    part to its true surface, median and 95th percentile in mm: how well the reconstruction
+    holds the part's shape, whatever the shape (the dimensions need faces)."""
+    import open3d as o3d
+
+    if surface is None or not clouds_m:
+        return {}
+    name, points = list(clouds_m.items())[-1]
+    lo, hi = box_min_m - SURFACE_MARGIN_M, box_max_m + SURFACE_MARGIN_M
+    near = np.all((points >= lo) & (points <= hi), axis=1) & (points[:, 2] > TABLE_CLEARANCE_M)
+    if not near.any():
+        return {}
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(surface[0].astype(np.float32)), o3d.core.Tensor(surface[1].astype(np.uint32)))
+    distance = scene.compute_distance(o3d.core.Tensor(points[near].astype(np.float32))).numpy() * 1000
+    return {"surface_error_median_mm": float(np.median(distance)), "surface_error_p95_mm":
+            float(np.percentile(distance, 95)), "surface_points": int(near.sum()), "surface_cloud": name}
 
 
 def _depth_errors(capture_dir: Path, rec_dir: Path) -> dict:

@@ -1,4 +1,5 @@
-"""Ground-truth seams as scenes store them (``seam.csv``); read only by evaluation and tests."""
+"""Ground truth as simulated captures store it: the seams (``seam.csv``, as scenes store them) and
+the part's surface (``gt/part_surface.ply``); read only by evaluation and tests."""
 
 from __future__ import annotations
 
@@ -10,6 +11,9 @@ import numpy as np
 from weldmap.errors import InputFileError
 
 SEAM_COLUMNS = ("seam_id", "x", "y", "z")
+PART_SURFACE_FILE = "part_surface.ply"
+"""In a capture's gt/: the part's visible surface (its meshes and weld beads, no marker sheets) in
+the workpiece frame, metres."""
 
 
 @dataclass(frozen=True)
