@@ -213,45 +213,39 @@ class Cell:
         T[:3, 3] = body.xpos
         return T
 
-    def part_surface_workpiece(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """(vertices (V, 3) in the workpiece frame, faces (F, 3)) of what a camera sees of the part:
-        its visual meshes and the weld beads, without the marker sheets and the collision proxies."""
+    def _workpiece_meshes(self, data: mujoco.MjData, beads: bool) -> list[tuple[int, np.ndarray]]:
+        """(mesh id, its vertices in the workpiece frame) of every visible mesh geom of the part,
+        without the marker sheets and the collision proxies (group 3), and the beads where asked."""
         model = self.model
         T_wp_world = np.linalg.inv(self.T_world_workpiece(data))
-        vertices, faces, offset = [], [], 0
+        skip = ("marker",) if beads else (WELD_PREFIX, "marker")
+        out = []
         for g in range(model.ngeom):
             name = model.geom(g).name
-            if (not name.startswith(WORKPIECE_PREFIX) or name[len(WORKPIECE_PREFIX):].startswith("marker")
+            if (not name.startswith(WORKPIECE_PREFIX) or name[len(WORKPIECE_PREFIX):].startswith(skip)
                     or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or model.geom_group[g] >= 3):
                 continue
             mesh = model.geom_dataid[g]
             start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-            local = model.mesh_vert[start:start + count]
-            world = local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
-            vertices.append(world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
-            first, n_faces = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
-            faces.append(model.mesh_face[first:first + n_faces] + offset)
-            offset += count
+            world = model.mesh_vert[start:start + count] @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+            out.append((mesh, world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3]))
+        return out
+
+    def part_surface_workpiece(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices (V, 3) in the workpiece frame, faces (F, 3)) of what a camera sees of the part:
+        its visual meshes and the weld beads."""
+        vertices, faces, offset = [], [], 0
+        for mesh, points in self._workpiece_meshes(data, beads=True):
+            first, n_faces = self.model.mesh_faceadr[mesh], self.model.mesh_facenum[mesh]
+            faces.append(self.model.mesh_face[first:first + n_faces] + offset)
+            vertices.append(points)
+            offset += len(points)
         return np.concatenate(vertices), np.concatenate(faces)
 
     def part_bounds_workpiece(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned bounds (m) in the workpiece frame of the part's mesh geoms, without the
-        marker sheets and the weld beads: the dimensions of the parent parts as drawn."""
-        model = self.model
-        T_wp_world = np.linalg.inv(self.T_world_workpiece(data))
-        points = []
-        for g in range(model.ngeom):
-            name = model.geom(g).name
-            own_name = name[len(WORKPIECE_PREFIX):]
-            if (not name.startswith(WORKPIECE_PREFIX) or own_name.startswith((WELD_PREFIX, "marker"))
-                    or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH):
-                continue
-            mesh = model.geom_dataid[g]
-            start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-            local = model.mesh_vert[start:start + count]
-            world = local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
-            points.append(world @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
-        stacked = np.concatenate(points)
+        """Axis-aligned bounds (m) in the workpiece frame of the part's visible meshes, without the
+        weld beads: the dimensions of the parent parts as drawn."""
+        stacked = np.concatenate([points for _, points in self._workpiece_meshes(data, beads=False)])
         return stacked.min(axis=0), stacked.max(axis=0)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from cell.plots import saved_figure
-from cell.sweep.results import read_results
+from cell.sweep.results import failures_section, read_results
 
 FAMILY = "grid.family"
 COLUMNS = (  # (results column, heading, format)
@@ -114,10 +114,7 @@ def write_benchmark_report(out: Path, targets: BenchmarkTargets = BenchmarkTarge
                                   "share of the seam the refined scan describes")):
         if _plot_by_family(table, column, ylabel, out / name):
             lines += [f"![{ylabel}]({name})", ""]
-    if not failed.empty:
-        lines += ["## Failures", "", "| part | status | stage: error |", "|---|---|---|"]
-        lines += [f"| {r['episode']} | {r['status']} | {str(r['error'])[:300]} |" for _, r in failed.iterrows()]
-        lines.append("")
+    lines += failures_section(failed, "Failures", "part", 300)  # errors read "stage: message"
     path = out / "benchmark.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from cell.plots import saved_figure
-from cell.sweep.results import read_results
+from cell.sweep.results import failures_section, read_results
 
 RMSE = "seam.rmse_mm"
 TIME = "acquisition_time_s"
@@ -122,10 +122,7 @@ def write_sweep_report(out: Path, target_rmse_mm: float = 1.0) -> Path:
              _plot_coverage_vs_hand_eye(done, out / "coverage_vs_hand_eye.png"))):
         if made:
             lines += [f"## {title}", "", f"![{title}]({name})", ""]
-    if not failed.empty:
-        lines += ["## Failed episodes", "", "| episode | status | error |", "|---|---|---|"]
-        lines += [f"| {r['episode']} | {r['status']} | {str(r['error'])[:200]} |" for _, r in failed.iterrows()]
-        lines.append("")
+    lines += failures_section(failed, "Failed episodes", "episode", 200)
     path = out / "sweep_report.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -42,3 +42,12 @@ def read_results(out: Path):
     if not path.is_file():
         raise CellError(f"{path} does not exist: run `cell sweep --out {out}` first")
     return pd.read_parquet(path)
+
+
+def failures_section(failed, title: str, row_label: str, error_chars: int) -> list[str]:
+    """A report's Markdown table of the rows that did not finish: their name, status and error."""
+    if failed.empty:
+        return []
+    return ([f"## {title}", "", f"| {row_label} | status | error |", "|---|---|---|"]
+            + [f"| {r['episode']} | {r['status']} | {str(r['error'])[:error_chars]} |" for _, r in failed.iterrows()]
+            + [""])
