@@ -17,6 +17,7 @@ from typing import Literal
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from weldmap.centerline import Centerline, CenterlineOptions, extract_centerlines, weld_mask
 from weldmap.dense import read_depth_png
@@ -33,36 +34,38 @@ LIFTING_METHODS = ("depth", "triangulation", "hybrid")
 SECOND_OPINION = {"depth": ("hybrid",), "triangulation": ("depth",), "hybrid": ("depth",)}
 """The lifting each method's seams are compared with: another route to the seam (the hybrid is the
 triangulation raised to the depth surface, so it is compared with the depth maps' seam alone)."""
-PREFERENCE_SHARE = 0.8
-"""auto keeps the preferred lifting unless another's trusted seams reach this much farther."""
-FOOTPRINT_VOXEL_M = 0.003
-"""The extent of a seam map is counted in voxels of this size its points occupy: a seam that winds
-or doubles back within the bead's width is not longer for it."""
+UNCOVERED_SHARE = 0.2
+"""auto keeps the preferred lifting unless more than this share of another's seam points lie
+farther than COVER_M from every point of it: the other found seam where it found none."""
+COVER_M = 0.005
 
 
-def _footprint_m(seams: list) -> float:
-    if not seams:
+def _uncovered(points_m: np.ndarray, by_m: np.ndarray) -> float:
+    """The share of points farther than COVER_M from every point of by_m (1 where by_m is empty)."""
+    if not len(points_m):
         return 0.0
-    points = np.concatenate([s.points_m for s in seams])
-    return len(np.unique(np.floor(points / FOOTPRINT_VOXEL_M).astype(np.int64), axis=0)) * FOOTPRINT_VOXEL_M
+    if not len(by_m):
+        return 1.0
+    return float(np.mean(cKDTree(by_m).query(points_m)[0] > COVER_M))
 
 
 def choose_lifting(seam_maps: dict[str, SeamMap], has_depth: bool) -> str:
     """The method ``auto`` takes: in the order of preference (hybrid, depth, triangulation; the
-    triangulation first without depth maps), the first whose trusted seams' extent is at least
-    PREFERENCE_SHARE of the widest method's; with no trusted seam anywhere, the same over all
-    seams, so a non-empty seam map is never passed over for an empty one."""
+    triangulation first without depth maps), the first whose trusted seams leave no more than
+    UNCOVERED_SHARE of any other method's trusted seam points uncovered; failing that, the one
+    leaving the least; with no trusted seam anywhere, the same over all seams, so a non-empty seam
+    map is never passed over for an empty one. (Lengths would not do: a seam that winds within
+    the bead, as depth-lifted seams can, is longer without reaching farther.)"""
     order = ("hybrid", "depth", "triangulation") if has_depth else ("triangulation", "hybrid", "depth")
-
-    def length(method: str, trusted_only: bool) -> float:
-        return _footprint_m([s for s in seam_maps[method].seams
-                             if not trusted_only or s.confidence is None or s.confidence.trusted])
-
     for trusted_only in (True, False):
-        lengths = {m: length(m, trusted_only) for m in order}
-        best = max(lengths.values())
-        if best > 0:
-            return next(m for m in order if lengths[m] >= PREFERENCE_SHARE * best)
+        points = {m: np.concatenate([s.points_m for s in seam_maps[m].seams
+                                     if not trusted_only or s.confidence is None or s.confidence.trusted]
+                                    or [np.zeros((0, 3))]) for m in order}
+        if not any(len(p) for p in points.values()):
+            continue
+        leaves = {m: max(_uncovered(points[o], points[m]) for o in order if o != m) for m in order}
+        fits = [m for m in order if len(points[m]) and leaves[m] <= UNCOVERED_SHARE]
+        return fits[0] if fits else min(order, key=lambda m: (leaves[m], order.index(m)))
     return order[0]
 
 
