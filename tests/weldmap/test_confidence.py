@@ -80,6 +80,13 @@ def test_auto_lifting_prefers_the_hybrid_but_never_an_empty_map():
     assert choose_lifting({"hybrid": _map("hybrid"), "depth": _map("depth"),
                            "triangulation": _map("triangulation", (TRUE, False))}, has_depth=True) == "triangulation"
     assert choose_lifting({m: _map(m) for m in ("hybrid", "depth", "triangulation")}, has_depth=False) == "triangulation"
+    # a depth seam winding 1.5 mm either side of the bead is longer, but finds no seam the hybrid lacks
+    winding = TRUE + np.outer(np.sin(np.arange(len(TRUE))), [0.0015, 0.0, 0.0])
+    assert choose_lifting({"hybrid": _map("hybrid", (TRUE[5:-5], True)), "depth": _map("depth", (winding, True)),
+                           "triangulation": _map("triangulation")}, has_depth=True) == "hybrid"
+    # one that goes on where the hybrid stops does
+    assert choose_lifting({"hybrid": _map("hybrid", (TRUE[:len(TRUE) // 2], True)), "depth": _map("depth", seam),
+                           "triangulation": _map("triangulation")}, has_depth=True) == "depth"
 
 
 def test_the_scan_plan_leaves_out_untrusted_seams_and_refuses_a_map_of_them_unless_forced():
