@@ -331,7 +331,7 @@ def _print_results(out: Path, rows: list[dict]) -> None:
 
 def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ...] | None = None,
               preset: Literal["ci", "default", "paper"] = "ci", address: str | None = None, workers: int | None = None,
-              timeout_s: float = 1800.0, texels_per_mm: float = 4.0) -> None:
+              timeout_s: float = 1800.0, texels_per_mm: float = 4.0, scene_checks: bool = True) -> None:
     """The generalization benchmark: the episode on PARTS random parts of every family, never seen
     in training (seeds from the evaluation range), as Ray tasks like `cell sweep`.
 
@@ -350,6 +350,7 @@ def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ..
         workers: episodes at once on the local instance.
         timeout_s: per part, its scene included.
         texels_per_mm: texture density of the parts' scenes.
+        scene_checks: check each part's scene as it is made (a failed check fails the part at "scene").
     """
     from rich.live import Live
 
@@ -359,7 +360,7 @@ def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ..
     from cell.sweep.run import SweepOptions
 
     request = BenchmarkRequest(n_parts=parts, seed=seed, families=tuple(families or FAMILIES), preset=preset,
-                               timeout_s=timeout_s, part_texels_per_mm=texels_per_mm)
+                               timeout_s=timeout_s, part_texels_per_mm=texels_per_mm, scene_checks=scene_checks)
     options = SweepOptions(address=address, workers=workers)
     with Live("starting", refresh_per_second=2) as live:
         rows = run_benchmark(request, out, options, progress=lambda counts: live.update(_progress_line(counts)))

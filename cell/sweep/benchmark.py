@@ -55,6 +55,9 @@ class BenchmarkRequest:
     scan_execution: str = "robot"
     part_texels_per_mm: float = 4.0
     """texture density of the parts' scenes (``cell scene random --texels-per-mm``)"""
+    scene_checks: bool = True
+    """check every part's scene as it is made (``cell scene random`` does; a failed check is the part's
+    failure at the stage "scene")"""
 
     def __post_init__(self) -> None:
         if not 1 <= self.n_parts <= MAX_PARTS:
@@ -87,6 +90,7 @@ class PartEpisode:
 
     part: BenchmarkPart
     part_texels_per_mm: float
+    scene_checks: bool = True
     episode: Callable[[EpisodeConfig, Path], dict] | None = None
     """the episode proper (default ``cell.episode.run_episode``), as ``SweepOptions.episode``"""
 
@@ -97,7 +101,7 @@ class PartEpisode:
         scene = Path(config.capture.scene)
         if not (scene / "scene.xml").is_file():
             try:
-                template = SceneRequest(part=Path(), seam=Path(), out=scene,
+                template = SceneRequest(part=Path(), seam=Path(), out=scene, checks=self.scene_checks,
                                         part_texels_per_m=self.part_texels_per_mm * 1000.0)
                 generate_random_scene(self.part.family, self.part.seed, scene, template)
             except Exception as err:
@@ -125,7 +129,7 @@ def run_benchmark(request: BenchmarkRequest, out: Path, options: SweepOptions = 
     stored_path.write_text(json.dumps(wanted, indent=1) + "\n")
     parts = {part.name: part for part in request.parts()}
     tasks = {name: EpisodeTask(request.episode_config(part, out), out / "episodes" / name,
-                               PartEpisode(part, request.part_texels_per_mm, options.episode))
+                               PartEpisode(part, request.part_texels_per_mm, request.scene_checks, options.episode))
              for name, part in parts.items()}
     todo = {name: task for name, task in tasks.items() if not is_finished(task.run, task.config)}
     counts = {"total": len(parts), "skipped": len(parts) - len(todo), "done": 0, "failed": 0, "running": 0,

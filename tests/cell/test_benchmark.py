@@ -20,9 +20,10 @@ from cell.sweep.run import run_supervised
 
 from .probe_episode import run_probe_episode
 
-# two cheap families at a draft texture density: the scenes are real, their detail is not under test
+# two cheap families at a draft texture density, unchecked: the scenes are real, their detail is not
+# under test here (test_scene_new.py checks every family's)
 REQUEST = BenchmarkRequest(n_parts=2, seed=3, families=("plate_butt", "lap_joint"), part_texels_per_mm=1.0,
-                           timeout_s=600)
+                           timeout_s=600, scene_checks=False)
 OPTIONS = SweepOptions(workers=2, episode=run_probe_episode)
 
 
@@ -83,7 +84,7 @@ def test_a_part_whose_scene_cannot_be_made_fails_at_the_scene_stage(tmp_path):
     part = BenchmarkPart("plate_butt", EVALUATION_SEEDS_FROM)
     config = REQUEST.episode_config(part, tmp_path / "no_such_folder")  # its scenes/ folder does not exist
     run = tmp_path / "episodes" / part.name
-    status = run_supervised(config, str(run), 120, episode=PartEpisode(part, 1.0, run_probe_episode))
+    status = run_supervised(config, str(run), 120, episode=PartEpisode(part, 1.0, False, run_probe_episode))
     assert status["status"] == "failed" and status["error"].startswith("scene: SceneError")
     assert "does not exist" in status["error"]
 
