@@ -37,6 +37,8 @@ class BeadInProfile:
     height_m: float
     toes_x_m: np.ndarray
     across_scanner: np.ndarray
+    on_step: bool = False
+    """found between parents that form a step (a lap joint; see _bead_on_a_step)"""
 
 
 MIN_CURVE_SPAN_M = 0.008
@@ -71,6 +73,45 @@ def _height_above(surface: np.ndarray, x: np.ndarray, z: np.ndarray) -> np.ndarr
     return (np.polyval(surface, x) - z) / np.sqrt(1 + slope**2)
 
 
+MIN_STEP_M = 0.0025
+"""Parent surfaces that meet the line's middle this far apart in depth form a step, not a corner:
+a lap joint, the upper plate's edge standing on the lower plate (see _bead_on_a_step)."""
+
+
+def _bead_on_a_step(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: float, toe_height_m: float,
+                    min_height_m: float, max_gap_ratio: float) -> BeadInProfile | None:
+    """The bead of a profile across a step, where the bead lies between the lower parent and the
+    upper one's edge and so stands above neither surface as a whole: the samples near the middle
+    on neither surface, out to the last sample on each (the toes); the seam point is the one
+    halfway between the toes along the bead's face (on a robot-executed lap-joint scan 0.33 mm
+    from the crown line, median; the height above the two surfaces found no bead there)."""
+    p = p[np.argsort(p[:, 0])]
+    x, z = p[:, 0], p[:, 2]
+    off_left, off_right = np.abs(_height_above(left, x, z)), np.abs(_height_above(right, x, z))
+    off = np.minimum(off_left, off_right)
+    middle = np.flatnonzero(np.abs(x) < side_m)
+    if not len(middle) or off[middle].max() < min_height_m:
+        return None
+    k = middle[np.argmax(off[middle])]
+    lo, hi = k, k
+    while lo > 0 and off_left[lo - 1] >= toe_height_m:
+        lo -= 1
+    while hi < len(x) - 1 and off_right[hi + 1] >= toe_height_m:
+        hi += 1
+    if lo == 0 or hi == len(x) - 1:
+        return None  # the line ends before one of the parents is reached again
+    spacing = np.diff(x)
+    if spacing[lo - 1:hi + 1].max() > max_gap_ratio * float(np.median(spacing)):
+        return None
+    toe_a, toe_b = p[lo - 1], p[hi + 1]
+    chord = (toe_b - toe_a)[[0, 2]]
+    length = float(np.linalg.norm(chord))
+    along = ((p[lo:hi + 1] - toe_a)[:, [0, 2]] @ chord) / length
+    crown = p[lo + int(np.argmin(np.abs(along - 0.5 * length)))]
+    return BeadInProfile(crown, float(off[k]), np.array([toe_a[0], toe_b[0]]),
+                         np.array([chord[0], 0.0, chord[1]]) / length, on_step=True)
+
+
 def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m: float = 0.0002,
               min_height_m: float = 0.0003, max_gap_ratio: float = 15.0) -> BeadInProfile | None:
     """The bead of one profile ((P, 3), NaN rows for missing points), or None when there is no
@@ -86,6 +127,8 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     left, right = _side_surface(x[x < -side_m], z[x < -side_m]), _side_surface(x[x > side_m], z[x > side_m])
     if left is None or right is None:
         return None
+    if abs(np.polyval(left, 0.0) - np.polyval(right, 0.0)) > MIN_STEP_M:
+        return _bead_on_a_step(p, left, right, side_m, toe_height_m, min_height_m, max_gap_ratio)
     height = np.minimum(_height_above(left, x, z), _height_above(right, x, z))
     middle = np.abs(x) < side_m
     if not middle.any() or height[middle].max() < min_height_m:
@@ -193,6 +236,10 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     beads = [(b, T) for b, T in beads if b is not None]
     if not beads:
         return np.zeros((0, 3))
+    # a seam is a step (a lap joint) along most of its length or nowhere: the few step profiles of
+    # another joint are its ends, where the line runs off a plate onto the table
+    on_step = np.mean([b.on_step for b, _ in beads]) > 0.5
+    beads = [(b, T) for b, T in beads if b.on_step == on_step]
     crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
     incidence = incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
                               np.array([T[:3, 2] for _, T in beads]))

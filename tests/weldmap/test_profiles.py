@@ -77,6 +77,29 @@ def test_the_middle_of_a_bead_between_curved_parents_is_found(radii_m):
     assert bead.crown_scanner_m[2] == pytest.approx(0.1 - crown_z, abs=1e-4)
 
 
+def _lap(x):
+    """A lap joint seen from above: the lower plate (z = 0), the upper plate's 6 mm edge at x = 2 mm,
+    a fillet with 5 mm legs in the corner, its face bulging 0.5 mm over the chord of its toes."""
+    t = np.clip((x + 0.003) / 0.005, 0, 1)  # along the face, from the lower toe to the upper one
+    face = 0.005 * t + 0.0005 * np.sin(np.pi * t)
+    return np.where(x < -0.003, 0.0, np.where(x < 0.002, face, 0.006))
+
+
+def test_the_bead_of_a_lap_joint_is_found_on_the_step():
+    bead = find_bead(_profile(_lap))
+    assert bead is not None and bead.on_step
+    # halfway along the face between the toes (-3, 0) and (2, 6) mm: about (-0.3, 3.1) mm
+    assert bead.crown_scanner_m[0] == pytest.approx(-0.0003, abs=5e-4)
+    assert 0.1 - bead.crown_scanner_m[2] == pytest.approx(0.0031, abs=5e-4)
+
+
+def test_a_few_step_profiles_in_a_scan_of_another_joint_are_left_out():
+    T = np.eye(4)
+    butt = [(_profile(_butt(), seed=k), T) for k in range(8)]
+    assert len(refine_seam(butt + [(_profile(_lap, seed=9), T)] * 2)) == len(refine_seam(butt)) == 8
+    assert len(refine_seam([(_profile(_lap, seed=k), T) for k in range(6)])) == 6
+
+
 def test_flat_steel_and_one_sided_profiles_have_no_bead():
     assert find_bead(_profile(lambda x: 0.001 * x)) is None
     half = _profile(_butt())
