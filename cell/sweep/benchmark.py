@@ -122,7 +122,9 @@ def run_benchmark(request: BenchmarkRequest, out: Path, options: SweepOptions = 
     out = Path(out)
     stored_path = out / REQUEST_FILE
     wanted = json.loads(json.dumps(asdict(request)))
-    if stored_path.is_file() and json.loads(stored_path.read_text()) != wanted:
+    # a setting added since the folder was written counts as it was then: at its default
+    defaults = json.loads(json.dumps(asdict(BenchmarkRequest(n_parts=request.n_parts))))
+    if stored_path.is_file() and {**defaults, **json.loads(stored_path.read_text())} != wanted:
         raise CellError(f"{out} holds another benchmark ({stored_path} differs): choose a new --out, or delete "
                         "the folder to start over")
     (out / "scenes").mkdir(parents=True, exist_ok=True)
