@@ -74,7 +74,7 @@ class LocalizeOptions:
     lifting: Literal["auto", "depth", "triangulation", "hybrid"] = "auto"
     """Which lifting gives seam.json; 'auto' chooses by the seams' evidence (``choose_lifting``):
     the hybrid (the triangulated seam raised to the depth maps' surface) unless another method's
-    trusted seams are clearly longer. All are always computed and kept."""
+    trusted seams reach where its own do not. All are always computed and kept."""
     poses: Literal["estimated", "oracle"] = "estimated"
     depth: Literal["estimated", "oracle"] = "estimated"
     capture: Path | None = None

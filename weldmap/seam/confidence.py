@@ -37,7 +37,7 @@ class TrustOptions:
     """Of the views that see the point, the share that agree."""
     min_mask_probability: float = 0.5
     max_reprojection_px: float = 4.0
-    """At the segmenter's resolution (the masks' pixels)."""
+    """In the images' pixels (the masks are at the images' size)."""
     lifting_tolerance_m: float = 0.003
     min_lifting_agreement: float = 0.5
     """Share of the seam's points within lifting_tolerance_m of another lifting's seam; waived when
