@@ -27,6 +27,9 @@ from scipy.spatial import cKDTree
 from weldmap.seam_map import SeamConfidence, SeamMap, SeamPolyline
 
 
+REFERENCE_WIDTH_PX = 960
+
+
 @dataclass(frozen=True)
 class TrustOptions:
     """The gates a seam must pass to be trusted (medians over its points)."""
@@ -37,7 +40,9 @@ class TrustOptions:
     """Of the views that see the point, the share that agree."""
     min_mask_probability: float = 0.5
     max_reprojection_px: float = 4.0
-    """In the images' pixels (the masks are at the images' size)."""
+    """In pixels of an image REFERENCE_WIDTH_PX wide (distances in other images are scaled by their
+    width: the raised hybrid seam lies a bead height's projection off the silhouette's middle,
+    about 2 px at 960 px and twice that at 1920 px)."""
     lifting_tolerance_m: float = 0.003
     min_lifting_agreement: float = 0.5
     """Share of the seam's points within lifting_tolerance_m of another lifting's seam; waived when
@@ -87,6 +92,7 @@ def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
         if line is None or not len(line) or not len(supported):
             continue
         d, _ = cKDTree(line).query(px[supported])
+        d = d * REFERENCE_WIDTH_PX / image.camera.width_px
         for i, di in zip(supported, d):
             distances[i].append(di)
     with np.errstate(invalid="ignore", divide="ignore"):
