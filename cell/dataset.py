@@ -96,15 +96,12 @@ class DatasetConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        from cell.authoring.families import EVALUATION_SEEDS_FROM, FAMILIES
+        from cell.authoring.families import EVALUATION_SEEDS_FROM, check_family_names
 
         if not 0 <= self.family_parts <= EVALUATION_SEEDS_FROM:
             raise CellError(f"family_parts must lie between 0 and {EVALUATION_SEEDS_FROM} (the seeds below the "
                             f"evaluation range), got {self.family_parts}")
-        unknown = sorted(set(self.families) - set(FAMILIES))
-        if unknown:
-            raise CellError(f"unknown part famil{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown)}; "
-                            f"families: {', '.join(FAMILIES)}")
+        check_family_names(self.families)
         if not self.scenes and not self.family_parts:
             raise CellError("a dataset needs scenes to render: give scene folders or family_parts")
         if self.part_texels_per_mm <= 0:
@@ -270,7 +267,7 @@ def make_part_scene(family: str, seed: int, out: Path, texels_per_mm: float) -> 
     return out
 
 
-def _scene_samples(config: DatasetConfig, sizes: dict[str, int], n_scenes: int, k: int) -> dict[str, range]:
+def _scene_samples(sizes: dict[str, int], n_scenes: int, k: int) -> dict[str, range]:
     """The sample indices of every split that scene k renders: every n_scenes-th from k."""
     return {split: range(k, n, n_scenes) for split, n in sizes.items()}
 
@@ -321,7 +318,7 @@ def generate_dataset(config: DatasetConfig, out: Path, progress: Callable[[str, 
         (out / split / "masks").mkdir(parents=True, exist_ok=True)
     (out / PARTS_DIR).mkdir(exist_ok=True)
     scenes: list[Path | tuple[str, int]] = [*config.scenes, *config.family_members()]
-    tasks = [(scene, _scene_samples(config, sizes, len(scenes), k)) for k, scene in enumerate(scenes)]
+    tasks = [(scene, _scene_samples(sizes, len(scenes), k)) for k, scene in enumerate(scenes)]
     total, done = sum(sizes.values()), 0
     if workers == 1:
         for scene, samples in tasks:

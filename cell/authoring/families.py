@@ -256,6 +256,14 @@ FAMILIES: dict[str, Callable[[np.random.Generator], dict]] = {
 }
 
 
+def check_family_names(names: tuple[str, ...] | list[str]) -> None:
+    """A CellError naming every unknown family among names, and the families there are."""
+    unknown = sorted(set(names) - set(FAMILIES))
+    if unknown:
+        raise CellError(f"unknown part famil{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown)}; "
+                        f"families: {', '.join(FAMILIES)}")
+
+
 def random_part(family: str, seed: int) -> FamilyPart:
     """The family's member for ``seed``: the same seed gives the same part, finish and bead."""
     if family not in FAMILIES:

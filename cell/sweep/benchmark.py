@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cell.authoring.families import EVALUATION_SEEDS_FROM, FAMILIES
+from cell.authoring.families import EVALUATION_SEEDS_FROM, FAMILIES, check_family_names
 from cell.episode import EpisodeConfig
 from cell.errors import CellError
 from cell.sweep.results import write_results
@@ -64,10 +64,9 @@ class BenchmarkRequest:
             raise CellError(f"--parts must lie between 1 and {MAX_PARTS}, got {self.n_parts}")
         if self.seed < 0:
             raise CellError(f"--seed must be 0 or more, got {self.seed}")
-        unknown = sorted(set(self.families) - set(FAMILIES))
-        if unknown or not self.families:
-            raise CellError(f"unknown part famil{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown) or '(none)'};"
-                            f" families: {', '.join(FAMILIES)}")
+        if not self.families:
+            raise CellError(f"no part family given; families: {', '.join(FAMILIES)}")
+        check_family_names(self.families)
         if self.timeout_s <= 0 or self.part_texels_per_mm <= 0:
             raise CellError(f"timeout_s ({self.timeout_s}) and part_texels_per_mm ({self.part_texels_per_mm}) "
                             "must be positive")
