@@ -5,8 +5,8 @@ direction fixed, so no free roll), the first from several seeds and each next on
 predecessor, which keeps the arm on one branch; a joint step larger than ``max_joint_step_rad``
 between neighbouring poses (a wrist flip) or a pose without a solution ends the pass there and
 the rest is solved afresh, and both are reported. The pass is timed at the plan's constant
-speed (slowed, and reported, where a joint would exceed its velocity limit), interpolated with
-a cubic spline, and joined to the others and to the home pose by ruckig motions through the
+speed (slowed, and reported, where a joint would pass its velocity, acceleration or jerk
+limit), interpolated with a quintic spline at rest at its ends, and joined to the others and to the home pose by ruckig motions through the
 approach and retract poses, around the cell where the straight joint-space line is not clear
 (``cell.motion_planning``). MuJoCo then simulates the servos along the whole trajectory; every
 ``profile_every_steps`` simulation steps of a pass, the scanner ray-casts a profile from where
@@ -20,8 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.ndimage import maximum_filter1d
+from scipy.interpolate import BSpline, make_interp_spline
 from scipy.spatial.transform import Rotation
 
 from cell.errors import CellError
@@ -267,27 +266,61 @@ def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits:
         return None
 
 
-SLOWDOWN_SPREAD = 5
-"""Poses either side of a stretch that must be slowed down share its slowdown, so that the
-speed changes gradually and the spline between the poses keeps within the limits."""
+LIMIT_SHARE = 0.95
+"""The timed pass keeps every joint within this share of its velocity, acceleration and jerk
+limits: the spline is sampled every simulation step, and between the samples it may rise a
+little above them."""
+
+TIMING_ROUNDS = 20
+"""Rounds of local slowdown before what is left over slows the whole pass uniformly."""
 
 
 def _timed_pass(q: np.ndarray, t: np.ndarray, limits: JointLimits) -> tuple[JointTrajectory, float]:
-    """The pass sampled every simulation step by a cubic spline through the poses, slowed down
-    only where a joint would pass 90% of its velocity limit (and SLOWDOWN_SPREAD poses around
-    it); (trajectory, the largest slowdown)."""
+    """The pass through the poses at the plan's times, slowed down only between the poses where a
+    joint would pass LIMIT_SHARE of its velocity, acceleration or jerk limit; (trajectory
+    sampled every simulation step, the largest slowdown).
+
+    A quintic spline at rest at both ends, its acceleration zero there too: it joins the
+    rest-to-rest ruckig moves with continuous acceleration, which a jerk limit needs. Slowing
+    a stretch by s divides its velocity by s, its acceleration by s^2 and its jerk by s^3; the
+    spline's shape shifts when only some stretches slow down, so the rounds repeat, and a
+    uniform slowdown of the whole pass, which is exact, settles what is left."""
     if len(q) < 2:
         z = np.zeros((1, q.shape[1]))
         return JointTrajectory(np.zeros(1), q[:1], z, z), 1.0
     dt = np.diff(t)
-    need = np.maximum(1.0, (np.abs(np.diff(q, axis=0)) / dt[:, None] / (0.9 * limits.velocity)).max(axis=1))
-    spread = maximum_filter1d(need, size=2 * SLOWDOWN_SPREAD + 1, mode="nearest")
-    t = np.concatenate([[0.0], np.cumsum(dt * spread)])
-    spline = CubicSpline(t, q, bc_type="clamped")  # at rest at both ends: ruckig joins rest to rest
-    ts = np.arange(0.0, t[-1] + 1e-12, SAMPLE_PERIOD_S)
-    if ts[-1] < t[-1]:
-        ts = np.append(ts, t[-1])
-    return JointTrajectory(ts, spline(ts), spline(ts, 1), spline(ts, 2)), float(need.max())
+    stretch = np.ones(len(dt))
+    for round_ in range(TIMING_ROUNDS + 1):
+        spline, knots, ts = _rest_spline(q, dt * stretch)
+        need = _needed_slowdown(spline, knots, ts, limits)
+        if need.max() <= 1.0:
+            break
+        stretch *= need.max() if round_ == TIMING_ROUNDS else np.maximum(need, 1.0)
+    spline, _, ts = _rest_spline(q, dt * stretch)
+    return JointTrajectory(ts, spline(ts), spline(ts, 1), spline(ts, 2)), float(stretch.max())
+
+
+def _rest_spline(q: np.ndarray, dt: np.ndarray) -> tuple[BSpline, np.ndarray, np.ndarray]:
+    """(quintic spline through q at rest at both ends, its knot times, its samples' times): the
+    duration rounded up to whole simulation steps, so that every sample lies a period apart."""
+    knots = np.concatenate([[0.0], np.cumsum(dt)])
+    steps = max(1, int(np.ceil(knots[-1] / SAMPLE_PERIOD_S - 1e-9)))
+    knots = knots * (steps * SAMPLE_PERIOD_S / knots[-1])
+    rest = [(1, np.zeros(q.shape[1])), (2, np.zeros(q.shape[1]))]
+    spline = make_interp_spline(knots, q, k=5, bc_type=(rest, rest))
+    return spline, knots, np.arange(steps + 1) * SAMPLE_PERIOD_S
+
+
+def _needed_slowdown(spline: BSpline, knots: np.ndarray, ts: np.ndarray, limits: JointLimits) -> np.ndarray:
+    """Per stretch between poses, the slowdown that brings its worst sample within LIMIT_SHARE of
+    every limit (<= 1 where it is within already)."""
+    ratio = np.max(np.maximum.reduce([np.abs(spline(ts, 1)) / (LIMIT_SHARE * limits.velocity),
+                                      np.sqrt(np.abs(spline(ts, 2)) / (LIMIT_SHARE * limits.acceleration)),
+                                      np.cbrt(np.abs(spline(ts, 3)) / (LIMIT_SHARE * limits.jerk))]), axis=1)
+    stretch_of = np.clip(np.searchsorted(knots, ts, side="right") - 1, 0, len(knots) - 2)
+    need = np.zeros(len(knots) - 1)
+    np.maximum.at(need, stretch_of, ratio)
+    return need
 
 
 def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions = ScanExecutionOptions(),
@@ -358,7 +391,7 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
                 continue
             if slowdown > 1.0:
                 issues.append(f"segment {s}, poses {first}-{last}: scanned up to {slowdown:.2f} times slower than planned "
-                              "to keep the joints within their velocity limits")
+                              "to keep the joints within their limits")
             if between < options.clearance_m:
                 issues.append(f"segment {s}, poses {first}-{last}: the pass comes {between * 1000:.1f} mm from the cell")
             pieces.extend((m, False) for m in moves)

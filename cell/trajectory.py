@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,25 +118,36 @@ class LimitReport:
 
 
 def check_limits(traj: JointTrajectory, limits: JointLimits) -> LimitReport:
-    """Limits checked from the sampled positions alone, by finite differences.
+    """Limits checked from the sampled positions alone, by divided differences.
 
-    Divided differences of order k are bounded by the bound on the k-th derivative, so a
-    trajectory within its limits passes exactly; the sampled derivatives of ruckig are not
-    trusted here. position is the largest excursion beyond the range in rad (<= 0 when inside).
+    k! times a divided difference of order k equals the k-th derivative somewhere within its
+    points, so a trajectory within its limits passes on any grid: the whole trajectory is
+    checked, its joins and shorter final steps included. Samples closer than half a period to
+    the last kept one are left out (dividing by a vanishing step would only amplify rounding;
+    a subset of the samples is checked just as exactly). The sampled derivatives of ruckig are
+    not trusted here. position is the largest excursion beyond the range in rad (<= 0 when
+    inside).
     """
-    q, t = traj.q, traj.t_s
-    dt = np.diff(t)
-    if len(q) < 4:
-        return LimitReport(float(np.max(np.maximum(limits.lower - q, q - limits.upper))), 0.0, 0.0, 0.0)
-    # a uniform grid is needed for the divided differences: drop the shorter final step
-    uniform = np.isclose(dt, dt[0], rtol=1e-6)
-    h = dt[0]
-    last = len(q) if uniform.all() else int(np.argmin(uniform)) + 1
-    qu = q[:last]
-    v = np.diff(qu, axis=0) / h
-    a = np.diff(qu, n=2, axis=0) / h**2
-    j = np.diff(qu, n=3, axis=0) / h**3
+    q, t = np.asarray(traj.q, float), np.asarray(traj.t_s, float)
     position = float(np.max(np.maximum(limits.lower - q, q - limits.upper)))
-    return LimitReport(position, float(np.max(np.abs(v) / limits.velocity)),
-                       float(np.max(np.abs(a) / limits.acceleration)) if len(a) else 0.0,
-                       float(np.max(np.abs(j) / limits.jerk)) if len(j) else 0.0)
+    keep = _spaced(t, 0.5 * float(np.median(np.diff(t))) if len(t) > 1 else 0.0)
+    q, t = q[keep], t[keep]
+    ratios = [0.0, 0.0, 0.0]
+    difference = q
+    for order, bound in enumerate((limits.velocity, limits.acceleration, limits.jerk), start=1):
+        if len(difference) < 2:
+            break
+        difference = np.diff(difference, axis=0) / (t[order:] - t[:-order])[:, None]
+        ratios[order - 1] = float(np.max(np.abs(difference) * math.factorial(order) / bound))
+    return LimitReport(position, *ratios)
+
+
+def _spaced(t: np.ndarray, min_step_s: float) -> np.ndarray:
+    """Indices of samples at least min_step_s apart, the first and the last always among them."""
+    keep = [0]
+    for i in range(1, len(t)):
+        if t[i] - t[keep[-1]] >= min_step_s:
+            keep.append(i)
+    if len(t) > 1 and keep[-1] != len(t) - 1:
+        keep[-1] = len(t) - 1
+    return np.asarray(keep)

@@ -18,6 +18,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+from scipy.signal import savgol_filter
 from scipy.spatial.transform import Rotation
 
 from weldmap.errors import InputFileError, UntrustedSeamError
@@ -50,12 +52,16 @@ class ScanPlanOptions:
     looking along the normal would put it lower (a seam low on a wall), the laser is tilted
     about the seam's direction towards the table's normal, up to max_tilt_deg."""
     max_tilt_deg: float = 60.0
+    smoothing_m: float = 0.005
+    """The seam's direction, its normals and the tilt are smoothed along it over this length:
+    the reconstruction's normals vary by several degrees from one millimetre to the next, and a
+    scanner turning with them at every pose asks the wrist for accelerations far past its limits."""
 
     def __post_init__(self) -> None:
         bad = {k: getattr(self, k) for k in ("standoff_m", "line_length_m", "speed_m_s", "spacing_m")
                if not getattr(self, k) > 0}
         bad.update({k: getattr(self, k) for k in ("approach_m", "run_out_m", "uncertainty_sigmas", "scanner_height_m",
-                                                  "bead_half_width_m", "min_uncertainty_m")
+                                                  "bead_half_width_m", "min_uncertainty_m", "smoothing_m")
                     if not getattr(self, k) >= 0})
         if bad:
             raise ValueError("scan plan options out of range: " + ", ".join(f"{k} = {v}" for k, v in bad.items())
@@ -87,11 +93,9 @@ class ScanPlan:
         return float(sum(s.time_s[-1] for s in self.segments if len(s.time_s)))
 
 
-def _frames(points: np.ndarray, normals: np.ndarray, closed: bool, tilt_rad: float) -> np.ndarray:
+def _frames(tangent: np.ndarray, normals: np.ndarray, tilt_rad: float) -> np.ndarray:
     """Rotation matrices (N, 3, 3) scanner to marker: x across the seam, z against the normal."""
-    tangent = np.gradient(np.vstack([points[-1:], points, points[:1]]) if closed else points, axis=0)
-    tangent = tangent[1:-1] if closed else tangent
-    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+    tangent = tangent / np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
     n = normals - np.einsum("ij,ij->i", normals, tangent)[:, None] * tangent  # square to the seam
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     if tilt_rad:
@@ -111,36 +115,90 @@ def _run_out(end: np.ndarray, inner: np.ndarray, options: ScanPlanOptions) -> np
     return end + length * direction
 
 
-def _keep_above_table(points: np.ndarray, R: np.ndarray, options: ScanPlanOptions) -> tuple[np.ndarray, np.ndarray]:
-    """Tilt each frame about its x (the line: the laser then looks along the seam, as onto a
-    seam running down a wall) or its y (the seam's direction: it looks across, as onto a seam
-    along a wall), whichever needs the smaller angle, until the scanner origin, standoff_m back
-    along the laser through the seam point, is scanner_height_m above the table; (frames, tilted)."""
-    R = R.copy()
-    tilted = np.zeros(len(R), bool)
-    angles = np.radians(np.arange(2.0, options.max_tilt_deg + 1e-9, 2.0))
-    for k in range(len(R)):
-        def turned(axis: int, angle: float) -> np.ndarray:
-            return Rotation.from_rotvec(angle * R[k][:, axis]).as_matrix() @ R[k]
+def _keep_above_table(points: np.ndarray, R: np.ndarray, closed: bool,
+                      options: ScanPlanOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Tilt the frames about their x (the line: the laser then looks along the seam, as onto a
+    seam running down a wall) or their y (the seam's direction: it looks across, as onto a seam
+    along a wall) until the scanner origin, standoff_m back along the laser through the seam
+    point, is scanner_height_m above the table; (frames, tilted).
 
-        def height(Rk: np.ndarray) -> float:
-            return float(points[k, 2] - options.standoff_m * Rk[2, 2])
+    One axis and sense for each stretch that needs a tilt, the one needing the smallest largest
+    angle over it, and the angle eased in and out along the seam (the largest need nearby,
+    averaged over smoothing_m): chosen point by point, neighbouring poses may swing between
+    tilts tens of degrees apart."""
+    angles = np.radians(np.arange(0.0, options.max_tilt_deg + 1e-9, 1.0))
+    choices = [(axis, sense) for axis in (0, 1) for sense in (1.0, -1.0)]
+    # need[c, k]: the smallest tilt of choice c that lifts frame k high enough (inf: none does)
+    need = np.full((len(choices), len(R)), np.inf)
+    for c, (axis, sense) in enumerate(choices):
+        for angle in angles:
+            turned = Rotation.from_rotvec(sense * angle * R[:, :, axis]).as_matrix() @ R
+            high = points[:, 2] - options.standoff_m * turned[:, 2, 2] >= options.scanner_height_m
+            need[c] = np.where(np.isinf(need[c]) & high, angle, need[c])
+    low = need.min(axis=0) > 0
+    if not low.any():
+        return R.copy(), low
+    mode = "wrap" if closed else "nearest"
+    reach = max(1, int(round(2 * options.smoothing_m / options.spacing_m))) if options.smoothing_m else 0
+    angle_k = np.zeros(len(R))
+    choice_k = np.zeros(len(R), int)
+    # stretches less than twice the reach apart are one: the eased angles would meet between them
+    for stretch in _runs(maximum_filter1d(low, size=2 * reach + 1, mode=mode), closed):
+        inside = stretch[low[stretch]]
+        worst = np.where(np.isinf(need[:, inside]), angles[-1] + 1.0, need[:, inside]).max(axis=1)
+        c = int(np.argmin(worst))
+        choice_k[stretch] = c
+        angle_k[inside] = np.minimum(need[c, inside], angles[-1])
+    if reach:  # eased: the largest need within the reach, averaged over smoothing_m, never below the need
+        eased = gaussian_filter1d(maximum_filter1d(angle_k, size=2 * reach + 1, mode=mode),
+                                  options.smoothing_m / options.spacing_m, mode=mode)
+        angle_k = np.maximum(eased, angle_k)
+    # beyond a stretch, where the eased angle reaches, the nearest stretch's axis and sense
+    nearest = _nearest_in(low, closed)
+    axes = np.array([choices[choice_k[j]][0] for j in nearest])
+    senses = np.array([choices[choice_k[j]][1] for j in nearest])
+    rotvec = (senses * angle_k)[:, None] * R[np.arange(len(R)), :, axes]
+    tilted = angle_k > np.radians(0.5)
+    return np.where(tilted[:, None, None], Rotation.from_rotvec(rotvec).as_matrix() @ R, R), tilted
 
-        if height(R[k]) >= options.scanner_height_m:
-            continue
-        best = None
-        for angle in angles:  # smallest tilt first, either axis, either sense
-            for axis in (0, 1):
-                for signed in (angle, -angle):
-                    if best is None and height(turned(axis, signed)) >= options.scanner_height_m:
-                        best = turned(axis, signed)
-            if best is not None:
-                break
-        if best is None:
-            best = max((turned(a, sg * angles[-1]) for a in (0, 1) for sg in (1, -1)), key=height)
-        R[k] = best
-        tilted[k] = True
-    return R, tilted
+
+def _runs(mask: np.ndarray, closed: bool) -> list[np.ndarray]:
+    """Index arrays of the runs of True in mask; on a closed seam a run may wrap round the end."""
+    idx = np.flatnonzero(mask)
+    if not len(idx):
+        return []
+    runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+    if closed and len(runs) > 1 and runs[0][0] == 0 and runs[-1][-1] == len(mask) - 1:
+        runs = [np.concatenate([runs[-1], runs[0]])] + runs[1:-1]
+    return runs
+
+
+def _nearest_in(mask: np.ndarray, closed: bool) -> np.ndarray:
+    """For every index, the nearest index where mask holds (mask must hold somewhere)."""
+    idx = np.flatnonzero(mask)
+    k = np.arange(len(mask))
+    gap = np.abs(k[:, None] - idx[None])
+    if closed:
+        gap = np.minimum(gap, len(mask) - gap)
+    return idx[np.argmin(gap, axis=1)]
+
+
+def _smoothed(values: np.ndarray, closed: bool, options: ScanPlanOptions, derivative: int = 0) -> np.ndarray:
+    """Rows of values at the resampled seam's points (or their derivative along it, per sample)
+    from a local quadratic fit over about twice options.smoothing_m (Savitzky-Golay): on a
+    curved seam it follows the curve, up to its open ends, where a plain average would turn the
+    tangent by the curvature times the averaging length."""
+    window = 2 * int(round(2 * options.smoothing_m / options.spacing_m)) + 1
+    window = min(window, len(values) if len(values) % 2 else len(values) - 1)
+    if not options.smoothing_m or window < 5:
+        return np.gradient(values, axis=0) if derivative else values
+    return savgol_filter(values, window, 2, deriv=derivative, axis=0, mode="wrap" if closed else "interp")
+
+
+def _unit_rows(v: np.ndarray) -> np.ndarray:
+    """Rows scaled to unit length; a row averaged to nothing (opposite normals) becomes UP."""
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(length > 1e-6, v / np.maximum(length, 1e-12), UP)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -209,9 +267,11 @@ def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions(), f
             polyline = np.vstack([head, polyline, tail])
             normals = np.vstack([normals[:1], normals, normals[-1:]])
         points, arc, idx = _resample(polyline, seam.closed, options.spacing_m)
-        normals_k = normals[np.clip(idx, 0, len(normals) - 1)]
-        R = _frames(points, normals_k, seam.closed, np.radians(options.tilt_deg))
-        R, tilted = _keep_above_table(points, R, options)
+        # the tangent and the normals fitted over a few millimetres: from points a millimetre
+        # apart the tangent would swing with their localization noise
+        normals_k = _unit_rows(_smoothed(normals[np.clip(idx, 0, len(normals) - 1)], seam.closed, options))
+        R = _frames(_smoothed(points, seam.closed, options, derivative=1), normals_k, np.radians(options.tilt_deg))
+        R, tilted = _keep_above_table(points, R, seam.closed, options)
         if tilted.any():
             warnings.append(f"seam {seam_id}: over {tilted.mean() * 100:.0f}% of its length the laser is tilted "
                             f"towards the table's normal to keep the scanner {options.scanner_height_m * 1000:.0f} mm "

@@ -61,6 +61,20 @@ def test_limit_check_catches_a_trajectory_run_too_fast():
     assert check_limits(out_of_range, limits).position > 0
 
 
+def test_limit_check_covers_every_piece_of_a_joined_trajectory():
+    robot = RobotDescription.by_name("ur5e")
+    limits = JointLimits.of(robot, np.full(6, -2 * np.pi), np.full(6, 2 * np.pi))
+    first = plan_motion(np.zeros(6), np.full(6, 0.5), limits)
+    fast = plan_motion(np.full(6, 0.5), np.full(6, 1.5), limits)
+    # ruckig's last step is shorter than the period, so the joined grid is not uniform
+    assert not np.allclose(np.diff(first.then(fast).t_s), np.diff(first.t_s)[0])
+    assert check_limits(first.then(fast), limits).within(1e-6)
+    squeezed = JointTrajectory(fast.t_s * 0.8, fast.q, fast.qd, fast.qdd)
+    alone, joined = check_limits(squeezed, limits), check_limits(first.then(squeezed), limits)
+    assert not joined.within(1e-3) and joined.jerk == pytest.approx(alone.jerk, rel=1e-3)
+    assert joined.acceleration == pytest.approx(alone.acceleration, rel=1e-3)
+
+
 @pytest.mark.parametrize("delta", [[1.0, -0.5, 0.3, 2.0, -1.0, 0.1],
                                    # a move of the scan on the tube, which ruckig's phase synchronization
                                    # left by 0.085 rad (the UR5e's wrist accelerates faster than its arm)

@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path
-from cell.scan_execution import ScanExecutionOptions, Variant, choose_run, varied
+from cell.robot import RobotDescription
+from cell.scan_execution import ScanExecutionOptions, Variant, _timed_pass, choose_run, varied
 from cell.scan_run import run_scan
+from cell.trajectory import SAMPLE_PERIOD_S, JointLimits, check_limits, plan_motion
 from weldmap.ground_truth import read_seam_csv
 from weldmap.scanplan import plan_scan, write_scan_path
 from weldmap.seam_map import SeamMap, SeamPolyline
@@ -146,6 +148,27 @@ def _first_stretch(n_poses: int = 40):
     short = replace(first, poses=first.poses[:n_poses], time_s=first.time_s[:n_poses], arc_m=first.arc_m[:n_poses],
                     retract=retract, lateral_margin_m=first.lateral_margin_m[:n_poses])
     return plan, short
+
+
+@pytest.mark.parametrize("n_poses", [2, 5, 60])
+def test_a_timed_pass_keeps_every_limit_and_joins_the_moves_at_rest(n_poses):
+    """Poses 50 ms apart that the plan's times would drive far past the arm's acceleration and
+    jerk: the pass slows down, still meets every pose, and joined to ruckig's moves from and back
+    to home the whole trajectory keeps within the limits."""
+    robot = RobotDescription.by_name("ur5e")
+    limits = JointLimits.of(robot, np.full(6, -2 * np.pi), np.full(6, 2 * np.pi))
+    rng = np.random.default_rng(n_poses)
+    q = 0.5 + np.cumsum(rng.normal(0.0, 0.04, (n_poses, 6)), axis=0)
+    t = np.arange(n_poses) * 0.05
+    timed, slowdown = _timed_pass(q, t, limits)
+    assert slowdown > 1.0 and np.allclose(np.diff(timed.t_s), SAMPLE_PERIOD_S)
+    on_pose = [np.abs(timed.q - qk).max(axis=1).min() for qk in q]
+    assert max(on_pose) < 0.02 and np.abs(timed.q[[0, -1]] - q[[0, -1]]).max() < 1e-12
+    assert np.abs(timed.qd[[0, -1]]).max() < 1e-9 and np.abs(timed.qdd[[0, -1]]).max() < 1e-9
+    home = np.zeros(6)
+    whole = plan_motion(home, q[0], limits).then(timed).then(plan_motion(q[-1], home, limits))
+    report = check_limits(whole, limits)
+    assert report.within(1e-3) and report.acceleration > 0.5  # slowed to the limits, not far beyond
 
 
 @pytest.mark.slow

@@ -138,3 +138,52 @@ def test_repeated_seam_points_are_one_point(tmp_path):
     _write_seam(tmp_path / "b", line[:10] + [line[9]] * 3 + line[10:])
     a, b = (plan_scan(read_seam_json(tmp_path / f / "seam.json"), ScanPlanOptions(run_out_m=0.0)) for f in "ab")
     assert np.allclose(a.segments[0].poses, b.segments[0].poses)
+
+
+def test_poses_along_a_noisy_seam_turn_smoothly_and_still_cross_it():
+    """A localized seam's points scatter by a few tenths of a millimetre and its normals by a few
+    degrees: the frames follow the seam's shape, not the scatter, so the wrist is not asked to
+    turn by tens of degrees from one pose to the next."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, np.pi / 2, 160)  # a quarter circle of radius 0.1 m, a point every 1 mm
+    truth = np.column_stack([0.1 * np.cos(t), 0.1 * np.sin(t), np.full_like(t, 0.05)])
+    points = truth + rng.normal(0.0, 3e-4, truth.shape)
+    normals = np.tile([0.0, 0.0, 1.0], (len(t), 1)) + rng.normal(0.0, 0.05, truth.shape)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    n = len(t)
+    seam = SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 3e-4), normals),), "hybrid")
+    options = ScanPlanOptions(run_out_m=0.0)
+    (segment,) = plan_scan(seam, options).segments
+    R = segment.poses[:, :3, :3]
+    turn_deg = np.degrees(Rotation.from_matrix(np.einsum("kji,kjl->kil", R[:-1], R[1:])).magnitude())
+    assert turn_deg.max() < 2.0  # the circle itself turns 0.57 deg per mm
+    target = segment.poses[:, :3, 3] + options.standoff_m * R[:, :, 2]
+    tangent = np.column_stack([-target[:, 1], target[:, 0], np.zeros(len(target))])
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    assert np.degrees(np.arcsin(np.abs(np.einsum("ki,ki->k", R[:, :, 0], tangent)))).max() < 3.0  # line across
+    assert np.degrees(np.arccos(-R[:, 2, 2])).max() < 3.0  # looking down the true normal
+
+
+def test_a_seam_along_a_wall_low_over_the_table_is_tilted_one_way_and_gradually():
+    """Where the seam needs a tilt only over a stretch, the whole stretch tilts about one axis in
+    one sense, eased in and out, instead of each pose taking whichever tilt it needs least."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(4)
+    x = np.arange(0.0, 0.24, 0.001)
+    z = 0.07 - 0.015 * np.exp(-((x - 0.12) / 0.06) ** 2)  # dips below the scanner's 60 mm mid-way
+    points = np.column_stack([x, np.full_like(x, 0.05), z])
+    normals = np.tile([0.0, 1.0, 0.0], (len(x), 1)) + rng.normal(0.0, 0.03, points.shape)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    n = len(x)
+    seam = SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 2e-4), normals),), "hybrid")
+    options = ScanPlanOptions(scanner_height_m=0.06, run_out_m=0.0)
+    plan = plan_scan(seam, options)
+    assert any("tilted" in w for w in plan.warnings) and len(plan.segments) == 1
+    (segment,) = plan.segments
+    R = segment.poses[:, :3, :3]
+    assert (segment.poses[:, 2, 3] >= options.scanner_height_m - 1e-9).all()
+    turn_deg = np.degrees(Rotation.from_matrix(np.einsum("kji,kjl->kil", R[:-1], R[1:])).magnitude())
+    assert turn_deg.max() < 1.0
