@@ -31,7 +31,7 @@ episode: $(STAMP)
 
 # one worker per core; tests that share a fixture run on the same worker (tests/conftest.py)
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n auto --dist loadgroup
+	$(VENV)/bin/python -m pytest -q -n auto --dist loadgroup --durations=40
 
 clean:
 	rm -rf $(VENV)

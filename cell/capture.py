@@ -38,7 +38,7 @@ from cell.render import CellRenderer, T_world_cam_of
 from cell.scene import Cell, load_cell
 from cell.tour import order_views
 from cell.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
-from cell.viewpoints import View
+from cell.viewpoints import View, aim_point_wp
 from weldmap.camera import write_cameras_json
 from weldmap.dense import DEPTH_UNIT_M, write_depth_png
 from weldmap.ground_truth import PART_SURFACE_FILE
@@ -95,6 +95,7 @@ class CaptureSession:
             raise CellError(f"{Path(config.scene) / 'markers.json'} lists no tags: the pipeline needs AprilTags "
                             "for scale; add a marker sheet to the scene")
         self.rng = np.random.default_rng(config.seed)
+        self.aim_wp_m: np.ndarray | None = None  # where the views look: set when they are planned
         self.limits = JointLimits.of(self.cell.robot, *self.cell.joint_limits())
         self.q_home = self.cell.make_data().qpos[self.cell.qpos_indices].copy()
 
@@ -102,7 +103,9 @@ class CaptureSession:
 
     def plan_views(self) -> list[View]:
         data = self.cell.make_data()
-        strategy = self.config.strategy.strategy(self.config.scene)
+        self.aim_wp_m = aim_point_wp(self.config.strategy.prior(self.config.scene),
+                                     self.cell.part_bounds_workpiece(data))
+        strategy = self.config.strategy.strategy(self.config.scene, self.aim_wp_m)
         views = strategy.views(self.cell.T_world_workpiece(data), self.rng)[: self.config.strategy.n_views]
         if not views:
             raise CellError("the strategy produced no views; raise n_views")
@@ -372,6 +375,7 @@ class CaptureSession:
         return {
             "scene": str(self.config.scene), "strategy": self.config.strategy.name, "mode": self.config.mode,
             "camera": self.config.camera, "seed": self.config.seed, "config": json.loads(json.dumps(config, default=str)),
+            "aim_wp_m": None if self.aim_wp_m is None else self.aim_wp_m.round(6).tolist(),
             "n_views_planned": len(views), "n_views_reachable": sum(r.status not in ("unreachable",) for r in records),
             "n_views_captured": len(captured), "n_views_with_4_tags": with_scale,
             "wall_time_s": time.time() - started,

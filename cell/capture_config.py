@@ -10,7 +10,7 @@ from typing import Literal
 import numpy as np
 
 from cell.errors import CellError
-from cell.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
+from cell.viewpoints import DEFAULT_AIM_WP_M, Hemisphere, Orbit, SeamAware, SeamPrior
 
 SEAM_PRIOR_FILE = "seam_prior.json"  # in the scene folder: the user's CAD-level guess of the welds
 MAX_VIEWS = 500  # seven times the paper's 68 photos: more is a typing error, and hours of rendering
@@ -49,21 +49,32 @@ class StrategyConfig:
             raise CellError(f"stereo_baseline_m ({self.stereo_baseline_m}) and jitter_deg ({self.jitter_deg}) must "
                             "be 0 or more (0: no stereo partners, no jitter)")
 
-    def strategy(self, scene_dir: Path) -> Orbit | Hemisphere | SeamAware:
+    def prior(self, scene_dir: Path) -> SeamPrior | None:
+        """The seam prior this strategy reads: the one named, else the scene's, if it has one
+        (seam_aware cannot do without it: missing, it is an error)."""
+        path = self.seam_prior or Path(scene_dir) / SEAM_PRIOR_FILE
+        if self.seam_prior is None and self.name != "seam_aware" and not path.is_file():
+            return None
+        return SeamPrior.from_json(path)
+
+    def strategy(self, scene_dir: Path, aim_wp_m: np.ndarray = DEFAULT_AIM_WP_M) -> Orbit | Hemisphere | SeamAware:
+        """The strategy's generator, its views aimed at aim_wp_m (workpiece frame; see aim_point_wp)."""
+        aim = tuple(float(v) for v in aim_wp_m)
         if self.name == "orbit":
             per_ring = math.ceil(self.n_views / len(self.elevations_deg))
             return Orbit(radii_m=(self.radius_m,), elevations_deg=self.elevations_deg, views_per_ring=per_ring,
-                         jitter_deg=self.jitter_deg)
+                         jitter_deg=self.jitter_deg, target_wp_m=aim)
         if self.name == "hemisphere":
-            return Hemisphere(n_views=self.n_views, radius_m=self.radius_m, min_elevation_deg=self.min_elevation_deg)
-        prior = SeamPrior.from_json(self.seam_prior or Path(scene_dir) / SEAM_PRIOR_FILE)
+            return Hemisphere(n_views=self.n_views, radius_m=self.radius_m, min_elevation_deg=self.min_elevation_deg,
+                              target_wp_m=aim)
+        prior = self.prior(scene_dir)
         context = max(self.n_views // 3, 4)
         per_station = 2
         length = sum(float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum()) for line in prior.polylines_m)
         stations = max((self.n_views - context) // per_station, 1)
         return SeamAware(prior=prior, station_spacing_m=length / stations, views_per_station=per_station,
                          radius_m=0.75 * self.radius_m, min_elevation_deg=self.min_elevation_deg,
-                         context_views=context, context_radius_m=self.radius_m * 1.1)
+                         context_views=context, context_radius_m=self.radius_m * 1.1, axis_wp_m=aim)
 
 
 @dataclass(frozen=True)

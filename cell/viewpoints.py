@@ -17,6 +17,11 @@ from cell.errors import CellError
 from cell.transforms import apply, look_at
 
 
+DEFAULT_AIM_WP_M = np.array([0.0, 0.0, 0.03])
+"""Where views look when neither a seam prior nor the part's shape is known: 30 mm above the
+workpiece origin, the height of a plate's weld."""
+
+
 @dataclass(frozen=True)
 class View:
     """A camera pose to photograph from: T_world_cam (OpenCV camera to world) and a label."""
@@ -51,7 +56,7 @@ class Orbit:
     views_per_ring: int = 16
     azimuth_offset_deg: float = 0.0
     jitter_deg: float = 0.0
-    target_wp_m: tuple[float, float, float] = (0.0, 0.0, 0.03)
+    target_wp_m: tuple[float, float, float] = tuple(DEFAULT_AIM_WP_M)
 
     def __post_init__(self) -> None:
         if self.views_per_ring < 1 or not self.radii_m or not self.elevations_deg:
@@ -91,7 +96,7 @@ class Hemisphere:
     n_views: int = 24
     radius_m: float = 0.4
     min_elevation_deg: float = 20.0
-    target_wp_m: tuple[float, float, float] = (0.0, 0.0, 0.03)
+    target_wp_m: tuple[float, float, float] = tuple(DEFAULT_AIM_WP_M)
 
     def __post_init__(self) -> None:
         if self.n_views < 1:
@@ -160,7 +165,7 @@ class SeamAware:
     context_views: int = 8
     context_radius_m: float = 0.45
     context_elevation_deg: float = 50.0
-    axis_wp_m: tuple[float, float, float] = (0.0, 0.0, 0.03)
+    axis_wp_m: tuple[float, float, float] = tuple(DEFAULT_AIM_WP_M)
 
     def views(self, T_world_wp: np.ndarray, rng: np.random.Generator | None = None) -> list[View]:
         rng = rng or np.random.default_rng(0)
@@ -190,6 +195,19 @@ class SeamAware:
                     eye = station + self.radius_m * direction
                     out.append(_view_at(T_world_wp, f"seam{line_index}_s{k:02d}_v{j}", eye, station))
         return out
+
+
+def aim_point_wp(prior: SeamPrior | None, part_bounds_wp_m: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+    """The point the views look at (workpiece frame, m): the middle of the seam prior's bounds,
+    where the welds are expected, else the middle of the part's bounds, else DEFAULT_AIM_WP_M.
+    A fixed height frames a plate's weld but puts the weld of a tall part at the image's edge."""
+    if prior is not None and prior.polylines_m:
+        points = np.concatenate(prior.polylines_m)
+        return 0.5 * (points.min(axis=0) + points.max(axis=0))
+    if part_bounds_wp_m is not None:
+        lo, hi = (np.asarray(b, float) for b in part_bounds_wp_m)
+        return 0.5 * (lo + hi)
+    return DEFAULT_AIM_WP_M.copy()
 
 
 def _tilted(axis: np.ndarray, tilt_rad: float, spin_rad: float) -> np.ndarray:

@@ -82,3 +82,24 @@ def test_bad_strategy_parameters_are_refused():
         Orbit(views_per_ring=0)
     with pytest.raises(CellError):
         Hemisphere(n_views=0)
+
+
+def test_views_aim_at_the_seam_prior_else_the_part_else_a_plate_weld_height(tmp_path):
+    from cell.capture_config import StrategyConfig
+    from cell.viewpoints import DEFAULT_AIM_WP_M, aim_point_wp
+
+    tall = SeamPrior((np.array([[0.0, -0.05, 0.30], [0.0, 0.05, 0.30]]), np.array([[0.02, 0.0, 0.10]])), 0.01)
+    assert np.allclose(aim_point_wp(tall, None), [0.01, 0.0, 0.20])
+    bounds = (np.array([-0.1, -0.05, 0.0]), np.array([0.1, 0.05, 0.4]))
+    assert np.allclose(aim_point_wp(tall, bounds), [0.01, 0.0, 0.20])  # the prior wins: it is where the welds are
+    assert np.allclose(aim_point_wp(None, bounds), [0.0, 0.0, 0.2])
+    assert np.allclose(aim_point_wp(None, None), DEFAULT_AIM_WP_M)
+    # a scene without a prior: orbit and hemisphere do without it, seam_aware cannot
+    assert StrategyConfig(name="orbit").prior(tmp_path) is None
+    with pytest.raises(CellError, match="seam_aware needs one"):
+        StrategyConfig(name="seam_aware").prior(tmp_path)
+    aim = aim_point_wp(tall, bounds)
+    for name in ("orbit", "hemisphere"):
+        strategy = StrategyConfig(name=name, n_views=12).strategy(tmp_path, aim)
+        for view in strategy.views(T_WORLD_WP):
+            assert _distance_to_ray(view.T_world_cam, T_WORLD_WP[:3, 3] + aim) < 1e-9
