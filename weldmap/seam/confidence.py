@@ -18,7 +18,7 @@ Per seam, the medians of these and of the fused support and agreement, checked a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -64,6 +64,18 @@ class Evidence:
     depths: dict
     """name: DepthMap"""
     occlusion_tolerance_m: float
+    _slack: dict = field(default_factory=dict, repr=False, compare=False)
+    """(name, slack) -> the view's maps dilated by it, made once for every seam and lifting"""
+
+    def within_slack(self, name: str, slack_px: int) -> tuple[np.ndarray, np.ndarray]:
+        """(the largest probability, whether the mask holds) within slack_px pixels of each pixel of
+        the view: what a point projected with a pose error of that size may read."""
+        key = (name, slack_px)
+        if key not in self._slack:
+            kernel = np.ones((2 * slack_px + 1,) * 2, np.uint8)
+            self._slack[key] = (cv2.dilate(self.probabilities[name], kernel),
+                                cv2.dilate(self.masks[name].astype(np.uint8), kernel) > 0)
+        return self._slack[key]
 
 
 def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
@@ -71,13 +83,12 @@ def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
     """(mask_probability, reprojection_px) per point; NaN where no view sees (or supports) it."""
     from weldmap.fuse import visible_projections
 
-    kernel = np.ones((2 * options.mask_slack_px + 1,) * 2, np.uint8)
     prob_sum, seen = np.zeros(len(points_m)), np.zeros(len(points_m), int)
     distances = [[] for _ in range(len(points_m))]
     for name, image in evidence.views.items():
         if name not in evidence.probabilities:
             continue
-        prob = cv2.dilate(evidence.probabilities[name], kernel)  # the largest within the slack
+        prob, mask = evidence.within_slack(name, options.mask_slack_px)
         px, sees = visible_projections(points_m, image, evidence.depths.get(name), prob.shape,
                                        evidence.occlusion_tolerance_m)
         idx = np.flatnonzero(sees)
@@ -87,7 +98,6 @@ def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
         prob_sum[idx] += prob[v, u]
         seen[idx] += 1
         line = evidence.centerlines_px.get(name)
-        mask = cv2.dilate(evidence.masks[name].astype(np.uint8), kernel) > 0
         supported = idx[mask[v, u]]
         if line is None or not len(line) or not len(supported):
             continue
