@@ -13,7 +13,8 @@ import time
 import numpy as np
 import torch
 
-from weldmap.segmodel import (FOUR_PASS, Inference, bf16_supported, build_model, pass_input,
+from weldmap.segment_options import FOUR_PASS
+from weldmap.segmodel import (Inference, bf16_supported, build_model, pass_input,
                               predict_mean_probability, to_tensor)
 from weldmap.train import TrainConfig, weighted_loss
 

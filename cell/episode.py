@@ -17,14 +17,20 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from cell.capture_config import CAPTURE_PRESETS, CaptureConfig
+from cell.config_tree import ConfigTreeError, tree_differences, tree_from_json, tree_to_json
 from cell.errors import CellError
-from weldmap.stage_record import is_done, stage_key, write_record
+from cell.scan_execution import ScanExecutionOptions
+from weldmap.localize import LocalizeOptions
+from weldmap.reconstruct import ReconstructOptions
+from weldmap.scanplan import ScanPlanOptions
+from weldmap.segment_options import SegmentOptions
+from weldmap.stage_record import is_done, options_doc, stage_key, write_record
 
 STAGES = ("capture", "reconstruct", "segment", "localize", "scan_plan", "scan")
 STRATEGIES = ("orbit", "hemisphere", "seam_aware")
@@ -34,6 +40,9 @@ SCAN_PLAN_RECORD = "scan_plan.json"  # what scan_path.json was planned from
 
 @dataclass(frozen=True)
 class EpisodeConfig:
+    """Everything an episode runs with: the capture and every stage's options. ``config.json``
+    holds it whole, and ``cell episode --config RUN/config.json`` runs exactly it again."""
+
     capture: CaptureConfig
     preset: str
     seed: int = 0
@@ -47,6 +56,13 @@ class EpisodeConfig:
     """Plan and run the scan along seams the localization does not trust as well (``plan-scan
     --force``); without it they are left out, and a seam map with no trusted seam stops the episode
     at scan_plan, naming the seams and why."""
+    reconstruct: ReconstructOptions = field(default_factory=ReconstructOptions)
+    segment: SegmentOptions = field(default_factory=SegmentOptions)
+    localize: LocalizeOptions = field(default_factory=LocalizeOptions)
+    """Its capture folder is the episode's own: the value here is not used."""
+    scan_plan: ScanPlanOptions = field(default_factory=ScanPlanOptions)
+    scan: ScanExecutionOptions = field(default_factory=ScanExecutionOptions)
+    """The robot's execution of the scan; its seed is the episode's."""
 
     @classmethod
     def from_preset(cls, preset: str, scene: Path | None = None, seed: int | None = None,
@@ -66,45 +82,33 @@ class EpisodeConfig:
         if scan_execution not in SCAN_EXECUTIONS:
             raise CellError(f"unknown scan execution {scan_execution!r}: choose one of {', '.join(SCAN_EXECUTIONS)}")
         return cls(capture=config, preset=preset, seed=config.seed, error_budget=error_budget,
-                   scan_execution=scan_execution, scan_untrusted=scan_untrusted)
+                   scan_execution=scan_execution, scan_untrusted=scan_untrusted,
+                   scan=ScanExecutionOptions(seed=config.seed))
 
     def to_json(self) -> dict:
-        return json.loads(json.dumps(asdict(self), default=str))
+        return tree_to_json(self)
 
     @classmethod
     def from_json(cls, doc: dict, where: str = "config") -> EpisodeConfig:
-        """The config an episode's ``config.json`` holds (to_json's inverse): ``cell episode --config``
-        reruns exactly it."""
-        from cell.capture_config import StrategyConfig
-
+        """The config an episode's ``config.json`` holds (to_json's inverse); an option added since
+        the file was written takes its default."""
         try:
-            capture = dict(doc["capture"])
-            strategy = dict(capture.pop("strategy"))
-            strategy["elevations_deg"] = tuple(float(e) for e in strategy["elevations_deg"])
-            if strategy.get("seam_prior") is not None:
-                strategy["seam_prior"] = Path(strategy["seam_prior"])
-            config = cls(capture=CaptureConfig(**{**capture, "scene": Path(capture["scene"]),
-                                                  "strategy": StrategyConfig(**strategy)}),
-                         **{k: v for k, v in doc.items() if k != "capture"})
-        except (KeyError, TypeError, ValueError) as err:
-            raise CellError(f"{where} is not an episode's config.json ({type(err).__name__}: {err}); write one with "
-                            "`cell episode` and edit its values") from err
-        # an option added since the file was written takes its default
-        if config.to_json() != as_written(json.loads(json.dumps(doc, default=str)), config):
-            raise CellError(f"{where}: some values do not read back as they are written (check their types)")
-        return config
+            return tree_from_json(cls, doc)
+        except ConfigTreeError as err:
+            raise CellError(f"{where} is not an episode's config.json ({err}); write one with `cell episode` and "
+                            "edit its values") from None
 
 
-def _defaults_beside(config: EpisodeConfig) -> dict:
-    """The episode options (all but capture, preset and seed) at their defaults, as config.json holds them."""
-    return {k: v for k, v in EpisodeConfig(capture=config.capture, preset=config.preset).to_json().items()
-            if k not in ("capture", "preset", "seed")}
-
-
-def as_written(stored: dict, config: EpisodeConfig) -> dict:
-    """A config.json's content with the options added since it was written at their defaults, to
-    compare with ``config.to_json()``."""
-    return {**_defaults_beside(config), **stored}
+def stored_config(run: Path) -> EpisodeConfig | None:
+    """The config of the episode in the run folder (None where there is none yet)."""
+    path = Path(run) / "config.json"
+    if not path.is_file():
+        return None
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise CellError(f"{path} is not valid JSON ({err}): delete the folder to start over") from err
+    return EpisodeConfig.from_json(doc, str(path))
 
 
 def _stage_capture(config: EpisodeConfig, run: Path) -> None:
@@ -114,16 +118,18 @@ def _stage_capture(config: EpisodeConfig, run: Path) -> None:
         capture(config.capture, run / "capture")
 
 
-def _stage_scan_plan(run: Path, scene: Path, force: bool) -> None:
+def _stage_scan_plan(run: Path, config: EpisodeConfig) -> None:
     from cell.urscript import program_for_scan_path
     from weldmap.scanplan import plan_scan, write_scan_path
     from weldmap.seam_map import read_seam_json
 
-    key = stage_key({"scene": str(scene), "force": force}, [run / "seam.json"])
+    scene, force = config.capture.scene, config.scan_untrusted
+    key = stage_key({"scene": str(scene), "force": force, "options": options_doc(config.scan_plan)},
+                    [run / "seam.json"])
     if (run / "scan_path.json").is_file() and is_done(run / SCAN_PLAN_RECORD, key):
         return
-    write_scan_path(plan_scan(read_seam_json(run / "seam.json"), force=force), run / "scan_path.json",
-                    run / "scan_path.csv")
+    write_scan_path(plan_scan(read_seam_json(run / "seam.json"), config.scan_plan, force=force),
+                    run / "scan_path.json", run / "scan_path.csv")
     # the robot program a real cell would run, as `cell export-urscript` writes it
     (run / "scan_path.script").write_text(program_for_scan_path(run / "scan_path.json", scene)[0])
     write_record(run / SCAN_PLAN_RECORD, {"from": "seam.json"}, key)
@@ -131,14 +137,14 @@ def _stage_scan_plan(run: Path, scene: Path, force: bool) -> None:
 
 def _stage_scan(config: EpisodeConfig, run: Path) -> dict:
     path = run / "scan.json"
-    key = stage_key({"scene": str(config.capture.scene), "seed": config.seed, "execution": config.scan_execution},
-                    [run / "scan_path.json"])
+    key = stage_key({"scene": str(config.capture.scene), "seed": config.seed, "execution": config.scan_execution,
+                     "options": options_doc(config.scan)}, [run / "scan_path.json"])
     if is_done(path, key):
         return json.loads(path.read_text())
     if config.scan_execution == "robot":
         from cell.scan_run import run_scan
 
-        executed = run_scan(run, config.capture.scene, seed=config.seed)
+        executed = run_scan(run, config.capture.scene, options=replace(config.scan, seed=config.seed))
         scan = {**executed, "duration_s": executed["scan_time_s"]}
     else:
         scan = _placed_scan(config, run)
@@ -181,16 +187,15 @@ def _check_run_folder(config: EpisodeConfig, run: Path) -> None:
     from cell.scene import check_scene_folder
 
     check_scene_folder(config.capture.scene)  # a broken scene is refused before anything is written
-    stored_path, wanted = run / "config.json", config.to_json()
-    if stored_path.is_file():
-        # an option added since the folder was written counts as it was then: at its default
-        stored = as_written(json.loads(stored_path.read_text()), config)
-        if stored != wanted:
-            differ = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
-            raise CellError(f"{run} holds another episode (its config.json differs in {', '.join(differ)}): "
-                            "choose a new --out, or delete the folder to start over")
+    wanted = config.to_json()
+    stored = stored_config(run)
+    # an option added since the folder was written counts as it was then: at its default
+    if stored is not None and stored != config:
+        differ = tree_differences(stored.to_json(), wanted)
+        raise CellError(f"{run} holds another episode (its config.json differs in {', '.join(differ)}): "
+                        "choose a new --out, or delete the folder to start over")
     run.mkdir(parents=True, exist_ok=True)
-    stored_path.write_text(json.dumps(wanted, indent=1) + "\n")
+    (run / "config.json").write_text(json.dumps(wanted, indent=1) + "\n")
 
 
 def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None] | None = None) -> dict:
@@ -231,16 +236,16 @@ def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None
 
 
 def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -> tuple[dict, dict]:
-    from weldmap.localize import LocalizeOptions, localize
+    from weldmap.localize import localize
     from weldmap.reconstruct import reconstruct
     from weldmap.segment import segment
 
     capture_dir = run / "capture"
     timed("capture", lambda: _stage_capture(config, run))
-    timed("reconstruct", lambda: reconstruct(capture_dir, run))
-    timed("segment", lambda: segment(capture_dir, run))
-    timed("localize", lambda: localize(run, LocalizeOptions(capture=capture_dir)))
-    timed("scan_plan", lambda: _stage_scan_plan(run, config.capture.scene, config.scan_untrusted))
+    timed("reconstruct", lambda: reconstruct(capture_dir, run, config.reconstruct))
+    timed("segment", lambda: segment(capture_dir, run, config.segment))
+    timed("localize", lambda: localize(run, replace(config.localize, capture=capture_dir)))
+    timed("scan_plan", lambda: _stage_scan_plan(run, config))
     timed("scan", lambda: _stage_scan(config, run))
     figures, seam = _figures(run)
     metrics = {**figures, "stage_wall_s": _stage_times(wall)}

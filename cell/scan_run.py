@@ -30,9 +30,11 @@ from weldmap.seam_eval import rmse_to_truth_mm
 
 
 def run_scan(run: Path, scene_dir: Path, seed: int = 0, spec: ScannerSpec = ScannerSpec(),
-             max_segments: int | None = None) -> dict:
+             max_segments: int | None = None, options: ScanExecutionOptions | None = None) -> dict:
     """Execute RUN/scan_path.json in the scene; returns executed_scan.json's content.
-    max_segments: only the first segments (a quick check of a long path)."""
+    max_segments: only the first segments (a quick check of a long path); options: the
+    execution's (default: the defaults with this seed; given, their seed is used)."""
+    options = options or ScanExecutionOptions(seed=seed)
     run = Path(run)
     path = run / "scan_path.json"
     doc = read_scan_path_doc(path)
@@ -40,7 +42,7 @@ def run_scan(run: Path, scene_dir: Path, seed: int = 0, spec: ScannerSpec = Scan
     if not segments:
         raise CellError(f"{path} holds no scan segment: the seam map had no seam to scan")
     cell = load_cell(scene_dir, scanner=spec)
-    result = execute_scan(cell, segments, ScanExecutionOptions(seed=seed), np.random.default_rng(seed))
+    result = execute_scan(cell, segments, options, np.random.default_rng(options.seed))
     clouds = [points[np.isfinite(points[:, 0])] @ T[:3, :3].T + T[:3, 3] for points, T in result.profiles]
     points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
     owner = np.concatenate([np.full(len(c), k) for k, c in enumerate(clouds)]) if clouds else np.zeros(0, int)

@@ -69,7 +69,7 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
     from weldmap.progress import StageProgress
     from weldmap.segment import SegmentOptions
     from weldmap.segment import segment as run_stage
-    from weldmap.segmodel import FOUR_PASS, Inference
+    from weldmap.segment_options import FOUR_PASS, Inference
 
     options = SegmentOptions(segmenter=segmenter, weights=weights, inference=FOUR_PASS if four_pass else Inference(),
                              overwrite=overwrite)

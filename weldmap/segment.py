@@ -12,9 +12,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import cv2
 import numpy as np
@@ -23,25 +21,11 @@ import torch
 from weldmap.capture import read_capture
 from weldmap.errors import InputFileError
 from weldmap.segdata import read_image
-from weldmap.segmodel import Inference, load_checkpoint, predict_mean_probability, use_bf16
+from weldmap.segment_options import SegmentOptions
+from weldmap.segmodel import load_checkpoint, predict_mean_probability, use_bf16
 from weldmap.stage_record import is_done, options_doc, stage_key, write_record
 
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "segformer_b0_weld.safetensors"
-
-
-@dataclass(frozen=True)
-class SegmentOptions:
-    segmenter: Literal["model", "oracle"] = "model"
-    """model: the learned SegFormer; oracle: the simulation's true masks (error budgets only)."""
-    weights: Path | None = None
-    """Checkpoint to use; default: the shipped weights."""
-    inference: Inference = Inference()
-    """The passes of the model whose mean is the probability map, its edge refinement and the
-    mask's threshold: a pass at 960 px in four flips (as is, mirrored, upside down, both), refined,
-    by default; weldmap.segmodel.FOUR_PASS adds twice the scale, for narrow beads."""
-    bf16: bool | None = None
-    """bfloat16 autocast; None: where the hardware runs it fast (twice the speed with AMX)."""
-    overwrite: bool = False
 
 
 PROGRESS_RECORD = ".segment_progress.json"

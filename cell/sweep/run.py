@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cell.episode import EpisodeConfig, as_written
+from cell.episode import EpisodeConfig, stored_config
 from cell.errors import CellError
 from cell.sweep.grid import SweepGrid, episode_id
 from cell.sweep.results import STATUS_FILE, write_results
@@ -112,8 +112,11 @@ def is_finished(run: Path, config: EpisodeConfig) -> bool:
     metrics, stored = run / "metrics.json", run / "config.json"
     if not (metrics.is_file() and stored.is_file()):
         return False
-    return ("failed_stage" not in json.loads(metrics.read_text())
-            and as_written(json.loads(stored.read_text()), config) == config.to_json())
+    try:
+        same = stored_config(run) == config
+    except CellError:  # not an episode this version can read: run it again
+        return False
+    return same and "failed_stage" not in json.loads(metrics.read_text())
 
 
 def _check_address(address: str) -> None:

@@ -92,6 +92,24 @@ def test_a_config_json_reads_back_as_the_episode_that_wrote_it(preset, strategy,
     assert EpisodeConfig.from_json(json.loads((tmp_path / "config.json").read_text())) == config
 
 
+def test_every_stage_option_is_in_the_config_and_reads_back(tmp_path):
+    from weldmap.localize import LocalizeOptions
+    from weldmap.scanplan import ScanPlanOptions
+
+    config = replace(EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE, seed=4),
+                     scan_plan=ScanPlanOptions(speed_m_s=0.03, smoothing_m=0.0),
+                     localize=replace(LocalizeOptions(), lifting="depth"))
+    doc = config.to_json()
+    assert {"reconstruct", "segment", "localize", "scan_plan", "scan"} <= set(doc)
+    assert doc["scan_plan"]["speed_m_s"] == 0.03 and doc["scan"]["seed"] == 4
+    assert EpisodeConfig.from_json(json.loads(json.dumps(doc))) == config
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps(doc))
+    with pytest.raises(CellError, match=r"holds another episode .*scan_plan\.speed_m_s"):
+        run_episode(replace(config, scan_plan=ScanPlanOptions(smoothing_m=0.0)), run)
+
+
 @pytest.mark.slow
 def test_the_episodes_config_json_is_the_episode(ci_episode):
     config, run, _ = ci_episode
@@ -103,6 +121,9 @@ def test_the_episodes_config_json_is_the_episode(ci_episode):
     (lambda doc: doc.pop("capture"), "not an episode's config.json"),
     (lambda doc: doc["capture"].update(colour="red"), "not an episode's config.json.*colour"),
     (lambda doc: doc["capture"]["strategy"].update(n_views=0), "n_views must be between"),
+    # a misspelt stage option would run at its default without a word
+    (lambda doc: doc["localize"]["trust"].update(min_support=2), r"unknown option\(s\) localize\.trust\.min_support"),
+    (lambda doc: doc["scan_plan"].update(speed_m_s="fast"), r"scan_plan\.speed_m_s"),
 ])
 def test_a_config_json_that_is_not_an_episodes_is_refused(edit, message, tmp_path, capsys):
     from cell.cli import main

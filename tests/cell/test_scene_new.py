@@ -186,9 +186,10 @@ def test_a_part_in_the_robots_way_at_home_is_refused(user_files, capsys):
 DRAFT = dict(part_texels_per_m=1000.0, bead_texels_per_m=4000.0, marker_texels_per_m=4000.0, table_texels_per_m=250.0)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("family", list(FAMILIES))
-def test_every_family_member_passes_the_scene_checks(family, seed, tmp_path):
+# one member of every family, the seeds taken in turn (each check renders the scene: tens of
+# seconds); the geometry of three members of each is checked below without rendering
+@pytest.mark.parametrize("family, seed", [(family, k % 3) for k, family in enumerate(FAMILIES)])
+def test_every_family_passes_the_scene_checks(family, seed, tmp_path):
     summary = generate_random_scene(family, seed, tmp_path / family,
                                     SceneRequest(part=Path(), seam=Path(), out=tmp_path / family, **DRAFT))
     failed = {name: check["value"] for name, check in summary.checks.items() if not check["passed"]}

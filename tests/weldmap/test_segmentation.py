@@ -350,7 +350,7 @@ def test_segment_command_runs_and_records_the_four_pass_plan(tmp_path):
     import json
 
     from weldmap.cli import main
-    from weldmap.segmodel import FOUR_PASS
+    from weldmap.segment_options import FOUR_PASS
 
     capture = _fake_capture(tmp_path / "capture", n=1)
     torch.manual_seed(0)

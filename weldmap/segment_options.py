@@ -1,0 +1,105 @@
+"""What the segmentation stage runs with: the inference plan (passes, flips, edge refinement,
+threshold) and the stage's options, apart from the model so that a configuration can name
+them without loading torch."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from weldmap.segdata import MIN_SIDE_PX
+
+INFERENCE_LONG_SIDE_PX = 960
+"""One pass of the model sees an image with its longer side resized to this, the synthetic
+dataset's width. SegFormer predicts on a quarter-resolution grid; a perfect predictor on that
+grid would still score IoU 0.95 on the held-out beads at 960 px (0.98 at 1440), while a model
+sees more of the part around a bead at 960 px, which is what tells a fillet from the plate edge
+beside it (a model trained at 0.9-2x scored 0.71 at 960 px and 0.67 at 1440 on the validation
+split; stage 6 of the shipped weights, 0.875 at 960 there, scored 0.81, then 0.78, at 1440 after
+one and two epochs of fine-tuning at 1.1-1.9x on 432x768 crops). FOUR_PASS below takes both;
+edge_refined draws the grid's spread edges onto the image's."""
+OUTPUT_STRIDE_PX = 4
+"""SegFormer's logits come on a grid of this many input pixels; bilinear upsampling spreads a
+bead's edge over about one such cell."""
+
+
+@dataclass(frozen=True)
+class Inference:
+    """How the model is run on an image: the weld probability is the mean of one pass per longer
+    side in long_sides_px (None: the image as it is), each also on the image mirrored left-right
+    when hflip is set, and each of those also on the image turned upside down when vflip is set,
+    its edges then refined on the image (edge_refined) unless guided_radius_px is None; weld
+    where it exceeds threshold. The default is the trained scale in the four flips that training
+    also shows the model, refined: each flipped pass errs in places of its own, which the mean
+    partly cancels. On the 120 validation images the stage-9 weights gave IoU 0.9185 with one
+    pass, 0.9220 with it and its mirror, 0.9237 with all four flips (threshold 0.5; 0.45: 0.9228,
+    0.55: 0.9180), for four times the model's time of one pass. FOUR_PASS is the plan that also
+    looks at twice the scale."""
+
+    long_sides_px: tuple[int | None, ...] = (INFERENCE_LONG_SIDE_PX,)
+    hflip: bool = True
+    vflip: bool = True
+    threshold: float = 0.5
+    guided_radius_px: int | None = OUTPUT_STRIDE_PX
+    """Window radius of the guided filter, in pixels of the coarsest pass's input (None: no filter)."""
+    guided_eps: float = 1e-3
+    """The guided filter's regularization, in squared colour units (RGB in [0, 1]): the smaller,
+    the more closely the probability's edges follow faint colour edges."""
+
+    def __post_init__(self) -> None:
+        if not self.long_sides_px:
+            raise ValueError("Inference.long_sides_px is empty: give at least one longer side (px), or None")
+        small = [s for s in self.long_sides_px if s is not None and s < MIN_SIDE_PX]
+        if small:
+            raise ValueError(f"Inference.long_sides_px {small}: a pass needs at least {MIN_SIDE_PX} px a side")
+        if not 0.0 < self.threshold < 1.0:
+            raise ValueError(f"Inference.threshold {self.threshold} must lie strictly between 0 and 1")
+        if self.guided_radius_px is not None and self.guided_radius_px < 1:
+            raise ValueError(f"Inference.guided_radius_px {self.guided_radius_px} must be at least 1 "
+                             "(or None: no filter)")
+        if not self.guided_eps > 0.0:
+            raise ValueError(f"Inference.guided_eps {self.guided_eps} must be positive")
+
+    @property
+    def passes(self) -> tuple[tuple[int | None, bool, bool], ...]:
+        """(longer side px or None, mirrored, upside down) of every pass, in the order they run."""
+        mirrors = (False, True) if self.hflip else (False,)
+        turns = (False, True) if self.vflip else (False,)
+        return tuple((side, mirrored, upside_down) for side in self.long_sides_px
+                     for upside_down in turns for mirrored in mirrors)
+
+    @property
+    def n_passes(self) -> int:
+        return len(self.passes)
+
+
+FOUR_PASS = Inference(long_sides_px=(INFERENCE_LONG_SIDE_PX, 2 * INFERENCE_LONG_SIDE_PX), hflip=True, vflip=False,
+                      threshold=0.45)
+"""The trained scale and twice it, each also mirrored, refined at 960 px. SegFormer predicts on a
+quarter-resolution grid, so at 960 px a 12 px bead spans three cells; the pass at 1920 px places
+its edges on a grid twice as fine, while the pass at 960 px sees the part around the bead that
+tells a fillet from the plate edge beside it. The mean is less peaked than one pass, so its
+threshold (the best of 0.4, 0.45, 0.5 and 0.55 on the 120 validation images) is lower. Pooled
+IoU / F1 with the stage-8 weights on the 200 held-out test images: one refined pass at 960 px
+0.899 / 0.947, FOUR_PASS 0.902 / 0.949 (unrefined 0.870 / 0.931 and 0.890 / 0.942). On
+test_unseen, whose farther cameras see narrower beads, one pass at 960 px scores 0.619,
+FOUR_PASS 0.698 and one refined pass at 1920 px 0.765: the scale at which the bead is seen
+matters most there. The stage-9 weights (the shipped ones) miss more of the bead at 1920 px, and
+FOUR_PASS falls below the default plan with them: test IoU / F1 0.900 / 0.947 against 0.908 /
+0.952 (the card has the figures; benchmarks/segment_bench.py the times)."""
+
+
+@dataclass(frozen=True)
+class SegmentOptions:
+    segmenter: Literal["model", "oracle"] = "model"
+    """model: the learned SegFormer; oracle: the simulation's true masks (error budgets only)."""
+    weights: Path | None = None
+    """Checkpoint to use; default: the shipped weights."""
+    inference: Inference = Inference()
+    """The passes of the model whose mean is the probability map, its edge refinement and the
+    mask's threshold: a pass at 960 px in four flips (as is, mirrored, upside down, both), refined,
+    by default; weldmap.segmodel.FOUR_PASS adds twice the scale, for narrow beads."""
+    bf16: bool | None = None
+    """bfloat16 autocast; None: where the hardware runs it fast (twice the speed with AMX)."""
+    overwrite: bool = False
