@@ -47,6 +47,11 @@ class ScanExecutionOptions:
     """The arm and tools must keep this distance from the cell during the whole scan."""
     profile_every_steps: int = 2
     """Profiles every this many 2 ms simulation steps while scanning (250 Hz by default)."""
+    min_profile_spacing_m: float = 5e-5
+    """A profile is taken only once the middle of the laser line (standoff_m ahead of the scanner)
+    has moved this far since the last one: where a pass starts or ends at rest, or slows down, the
+    scanner would profile the same spot again and again, and the refined seam would count that
+    spot many times over. At the plan's 20 mm/s two steps move it 80 um."""
     check_every_steps: int = 10
     side_tilts_deg: tuple[float, ...] = (20.0, -20.0, 35.0, -35.0)
     lead_tilts_deg: tuple[float, ...] = (20.0, -20.0, 35.0, -35.0)
@@ -424,6 +429,7 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning
     site = model.site(SCANNER_SITE).id
     scanner_body = model.body(SCANNER_BODY).id
     scan_steps = 0
+    last_middle = None  # where the last profile's line crossed the seam (world frame)
     for k in range(len(traj.t_s) - 1):
         cell.command(data, traj.q[k], traj.qd[k], traj.qdd[k])
         mujoco.mj_step(model, data)
@@ -439,6 +445,10 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning
                 T_world_scanner = np.eye(4)
                 T_world_scanner[:3, :3] = data.site_xmat[site].reshape(3, 3)
                 T_world_scanner[:3, 3] = data.site_xpos[site]
+                line_middle = T_world_scanner[:3, 3] + cell.scanner.standoff_m * T_world_scanner[:3, 2]
+                if last_middle is not None and np.linalg.norm(line_middle - last_middle) < options.min_profile_spacing_m:
+                    continue
+                last_middle = line_middle
                 profile = scan_profile(model, data, T_world_scanner, cell.scanner, rng, exclude_body=scanner_body)
                 result.profiles.append((profile.points_scanner_m, T_wp_world @ T_world_scanner))
                 result.profile_times_s.append(float(data.time))
