@@ -103,9 +103,9 @@ class CaptureSession:
 
     def plan_views(self) -> list[View]:
         data = self.cell.make_data()
-        self.aim_wp_m = aim_point_wp(self.config.strategy.prior(self.config.scene),
-                                     self.cell.part_bounds_workpiece(data))
-        strategy = self.config.strategy.strategy(self.config.scene, self.aim_wp_m)
+        prior = self.config.strategy.prior(self.config.scene)
+        self.aim_wp_m = aim_point_wp(prior, self.cell.part_bounds_workpiece(data))
+        strategy = self.config.strategy.strategy(prior, self.aim_wp_m)
         views = strategy.views(self.cell.T_world_workpiece(data), self.rng)[: self.config.strategy.n_views]
         if not views:
             raise CellError("the strategy produced no views; raise n_views")

@@ -57,8 +57,10 @@ class StrategyConfig:
             return None
         return SeamPrior.from_json(path)
 
-    def strategy(self, scene_dir: Path, aim_wp_m: np.ndarray = DEFAULT_AIM_WP_M) -> Orbit | Hemisphere | SeamAware:
-        """The strategy's generator, its views aimed at aim_wp_m (workpiece frame; see aim_point_wp)."""
+    def strategy(self, prior: SeamPrior | None,
+                 aim_wp_m: np.ndarray = DEFAULT_AIM_WP_M) -> Orbit | Hemisphere | SeamAware:
+        """The strategy's generator, its views aimed at aim_wp_m (workpiece frame; see aim_point_wp);
+        prior: what `prior` read (seam_aware places its stations along it)."""
         aim = tuple(float(v) for v in aim_wp_m)
         if self.name == "orbit":
             per_ring = math.ceil(self.n_views / len(self.elevations_deg))
@@ -67,7 +69,8 @@ class StrategyConfig:
         if self.name == "hemisphere":
             return Hemisphere(n_views=self.n_views, radius_m=self.radius_m, min_elevation_deg=self.min_elevation_deg,
                               target_wp_m=aim)
-        prior = self.prior(scene_dir)
+        if prior is None:
+            raise CellError("seam_aware places its views along a seam prior: give one (see StrategyConfig.prior)")
         context = max(self.n_views // 3, 4)
         per_station = 2
         length = sum(float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum()) for line in prior.polylines_m)

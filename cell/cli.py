@@ -263,9 +263,10 @@ def scan(run: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_j
         seed: seeds IK restarts, the planner and the scanner noise.
         max_segments: only the first segments of the path.
     """
+    from cell.scan_execution import ScanExecutionOptions
     from cell.scan_run import run_scan
 
-    report = run_scan(run, scene, seed=seed, max_segments=max_segments)
+    report = run_scan(run, scene, ScanExecutionOptions(seed=seed), max_segments=max_segments)
     for issue in report["issues"]:
         print(f"  {issue}")
     print(f"coverage {report['coverage']:.3f}, refined seam RMSE "

@@ -6,11 +6,12 @@ predecessor, which keeps the arm on one branch; a joint step larger than ``max_j
 between neighbouring poses (a wrist flip) or a pose without a solution ends the pass there and
 the rest is solved afresh, and both are reported. The pass is timed at the plan's constant
 speed (slowed, and reported, where a joint would pass its velocity, acceleration or jerk
-limit), interpolated with a quintic spline at rest at its ends, and joined to the others and to the home pose by ruckig motions through the
-approach and retract poses, around the cell where the straight joint-space line is not clear
-(``cell.motion_planning``). MuJoCo then simulates the servos along the whole trajectory; every
-``profile_every_steps`` simulation steps of a pass, the scanner ray-casts a profile from where
-the simulated arm actually holds it (the pose its joint encoders report).
+limit), interpolated with a quintic spline at rest at its ends, and joined to the others and to
+the home pose by ruckig motions through the approach and retract poses, around the cell where
+the straight joint-space line is not clear (``cell.motion_planning``). MuJoCo then simulates the
+servos along the whole trajectory; every ``profile_every_steps`` simulation steps of a pass, the
+scanner ray-casts a profile from where the simulated arm actually holds it (the pose its joint
+encoders report).
 """
 
 from __future__ import annotations
@@ -301,7 +302,9 @@ def _timed_pass(q: np.ndarray, t: np.ndarray, limits: JointLimits) -> tuple[Join
         if need.max() <= 1.0:
             break
         stretch *= need.max() if round_ == TIMING_ROUNDS else np.maximum(need, 1.0)
-    spline, _, ts = _rest_spline(q, dt * stretch)
+    else:
+        # the last round's uniform slowdown is exact but not yet fitted
+        spline, _, ts = _rest_spline(q, dt * stretch)
     return JointTrajectory(ts, spline(ts), spline(ts, 1), spline(ts, 2)), float(stretch.max())
 
 

@@ -29,12 +29,10 @@ from weldmap.scanplan import read_scan_path_doc
 from weldmap.seam_eval import rmse_to_truth_mm
 
 
-def run_scan(run: Path, scene_dir: Path, seed: int = 0, spec: ScannerSpec = ScannerSpec(),
-             max_segments: int | None = None, options: ScanExecutionOptions | None = None) -> dict:
+def run_scan(run: Path, scene_dir: Path, options: ScanExecutionOptions = ScanExecutionOptions(),
+             spec: ScannerSpec = ScannerSpec(), max_segments: int | None = None) -> dict:
     """Execute RUN/scan_path.json in the scene; returns executed_scan.json's content.
-    max_segments: only the first segments (a quick check of a long path); options: the
-    execution's (default: the defaults with this seed; given, their seed is used)."""
-    options = options or ScanExecutionOptions(seed=seed)
+    max_segments: only the first segments (a quick check of a long path)."""
     run = Path(run)
     path = run / "scan_path.json"
     doc = read_scan_path_doc(path)

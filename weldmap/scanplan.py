@@ -177,10 +177,14 @@ def _nearest_in(mask: np.ndarray, closed: bool) -> np.ndarray:
     """For every index, the nearest index where mask holds (mask must hold somewhere)."""
     idx = np.flatnonzero(mask)
     k = np.arange(len(mask))
-    gap = np.abs(k[:, None] - idx[None])
+    after = np.searchsorted(idx, k)
+    # the neighbours on either side; on a closed seam they wrap round the ends
+    sides = np.stack([after - 1, after])
+    sides = sides % len(idx) if closed else np.clip(sides, 0, len(idx) - 1)
+    gap = np.abs(k - idx[sides])
     if closed:
         gap = np.minimum(gap, len(mask) - gap)
-    return idx[np.argmin(gap, axis=1)]
+    return idx[sides[np.argmin(gap, axis=0), k]]
 
 
 def _smoothed(values: np.ndarray, closed: bool, options: ScanPlanOptions, derivative: int = 0) -> np.ndarray:

@@ -100,6 +100,6 @@ def test_views_aim_at_the_seam_prior_else_the_part_else_a_plate_weld_height(tmp_
         StrategyConfig(name="seam_aware").prior(tmp_path)
     aim = aim_point_wp(tall, bounds)
     for name in ("orbit", "hemisphere"):
-        strategy = StrategyConfig(name=name, n_views=12).strategy(tmp_path, aim)
+        strategy = StrategyConfig(name=name, n_views=12).strategy(None, aim)
         for view in strategy.views(T_WORLD_WP):
             assert _distance_to_ray(view.T_world_cam, T_WORLD_WP[:3, 3] + aim) < 1e-9
