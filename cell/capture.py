@@ -126,7 +126,8 @@ class CaptureSession:
         n_planned = len(views)
         for i in range(n_planned):
             result = checker.check(views[i].T_world_cam, q_ref, self.rng, q_safe=q_home,
-                                   path_margin_m=self.config.motion_clearance_m)
+                                   path_margin_m=self.config.motion_clearance_m,
+                                   max_arm_in_view=self.config.max_arm_in_view)
             if result.reachable:
                 reached[i] = result.q
                 q_ref = result.q
@@ -137,7 +138,8 @@ class CaptureSession:
                     views.append(View(views[i].name + "_pair", T_partner))
                     records.append(ViewRecord(views[-1].name))
                     partner = checker.check(T_partner, result.q, self.rng, q_safe=q_home,
-                                            path_margin_m=self.config.motion_clearance_m, ik=partner_ik)
+                                            path_margin_m=self.config.motion_clearance_m, ik=partner_ik,
+                                            max_arm_in_view=self.config.max_arm_in_view)
                     if partner.reachable:
                         reached[len(views) - 1] = partner.q
                     else:

@@ -111,6 +111,9 @@ class CaptureConfig:
     """Smallest distance between the arm or tool and anything else at a view, m."""
     motion_clearance_m: float = 0.005
     """Smallest distance along the moves between views, m."""
+    max_arm_in_view: float = 0.05
+    """The largest share of the image the arm or its tools may hide at a view: a branch that puts
+    the forearm between the camera and the part is passed over for one that does not."""
     hand_eye_translation_m: float = 0.001
     """Standard deviation of the hand-eye calibration error per axis, m (for poses.json)."""
     hand_eye_rotation_deg: float = 0.1
@@ -132,6 +135,8 @@ class CaptureConfig:
         negative = {k: v for k, v in nonnegative.items() if not v >= 0}
         if negative:
             raise CellError(f"{', '.join(f'{k} = {v}' for k, v in negative.items())}: must be 0 or more")
+        if not 0.0 <= self.max_arm_in_view <= 1.0:
+            raise CellError(f"max_arm_in_view {self.max_arm_in_view} is a share of the image: give it in [0, 1]")
         if self.blur_subframes < 1 or not 0.0 < self.fly_speed_fraction <= 1.0:
             raise CellError(f"blur_subframes ({self.blur_subframes}) must be at least 1 and fly_speed_fraction "
                             f"({self.fly_speed_fraction}) in (0, 1]")

@@ -1,9 +1,11 @@
-"""Inverse kinematics of a tool frame with Pinocchio: damped least squares within joint limits.
+"""Inverse kinematics of a tool frame: damped least squares with Pinocchio within joint limits,
+started from the arm's closed-form branches where it has them.
 
-Damped least squares on the SE(3) log error is enough for a 6-DoF arm reaching isolated
-poses: it is a few dozen lines over Pinocchio's Jacobians, has no extra dependency, and
-the damping keeps steps bounded near singularities. Several seeds are tried and the
-solution closest to the reference configuration wins.
+Damped least squares on the SE(3) log error follows a pose from a nearby configuration in a
+few iterations, and the damping keeps steps bounded near singularities. Finding every branch
+takes more: an arm with a closed form (robot.json's ``closed_form_ik``, UR's geometry) gives all
+eight at once, about 20 us; any other arm descends from random seeds, a few ms each. The
+solutions nearest the reference configuration come first.
 """
 
 from __future__ import annotations
@@ -28,6 +30,10 @@ class IKOptions:
     position_tolerance_m: float = 1e-5
     orientation_tolerance_rad: float = 1e-4
     random_seeds: int = 12
+    """Seeds of the descent on an arm without a closed form."""
+    roll_samples: int = 12
+    """With free_roll and a closed form: the rolls about the frame's z, evenly spaced, whose
+    branches are the candidates (every 30 deg by default)."""
 
 
 @dataclass(frozen=True)
@@ -76,15 +82,62 @@ def solve_from(kin: ArmKinematics, T_world_target: np.ndarray, q0: np.ndarray, l
     return IKResult(q, ok, pos_err, rot_err, options.max_iterations)
 
 
+def closed_form_branches(kin: ArmKinematics, T_world_target: np.ndarray, q_reference: np.ndarray,
+                         lower: np.ndarray, upper: np.ndarray, options: IKOptions) -> list[np.ndarray]:
+    """Joint angles (rad) of every closed-form branch that puts the frame on the target (with
+    free_roll, on the target turned about its z by each of options.roll_samples rolls), within the
+    limits, each as given and with every joint at the whole turn nearest q_reference; [] without
+    a closed form."""
+    if kin.closed_form is None:
+        return []
+    rolls = np.linspace(0.0, 2 * np.pi, options.roll_samples, endpoint=False) if options.free_roll else [0.0]
+    T_frame_flange = np.linalg.inv(kin.T_flange_frame[options.frame])
+    T_base_world = np.linalg.inv(kin.T_world_base)
+    branches = []
+    for roll in rolls:
+        c, s = np.cos(roll), np.sin(roll)
+        turn = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+        T_base_flange = np.ascontiguousarray(T_base_world @ T_world_target @ turn @ T_frame_flange)
+        for q in kin.closed_form.inverse_kinematics(T_base_flange):
+            # the angles as the closed form gives them (within half a turn of zero) and turned
+            # nearest q_reference: the two often reach the pose turning a wrist opposite ways,
+            # and which way keeps clear of the cell on the way there depends on where the arm is
+            near = _nearest_turn(q, q_reference, lower, upper)
+            branches += [c for c in (near, q) if c is not None and np.all((c >= lower) & (c <= upper))]
+    return branches  # solve_ik_all keeps each solution once
+
+
+def _nearest_turn(q: np.ndarray, q_reference: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray | None:
+    """q with every joint turned by the whole turns that bring it nearest q_reference within
+    [lower, upper]; None where a joint has no such angle."""
+    near = q + 2 * np.pi * np.round((q_reference - q) / (2 * np.pi))
+    turns = near[None] + 2 * np.pi * np.array([[0.0], [-1.0], [1.0]])
+    inside = (turns >= lower) & (turns <= upper)
+    if not inside.any(axis=0).all():
+        return None
+    gap = np.where(inside, np.abs(turns - q_reference), np.inf)
+    return turns[np.argmin(gap, axis=0), np.arange(len(q))]
+
+
 def solve_ik_all(kin: ArmKinematics, T_world_target: np.ndarray, q_reference: np.ndarray, lower: np.ndarray,
                  upper: np.ndarray, rng: np.random.Generator, options: IKOptions = IKOptions()) -> list[IKResult]:
-    """Every distinct converged solution from q_reference and random seeds, nearest q_reference first."""
-    seeds = [np.asarray(q_reference, float)] + [rng.uniform(lower, upper) for _ in range(options.random_seeds)]
+    """Every distinct converged solution, nearest q_reference first: the descent from each
+    closed-form branch (kin.closed_form) and, with free_roll or where no branch is within the
+    limits, from q_reference (the roll nearest it; the residual of an unreachable pose); on an
+    arm without a closed form, from q_reference and options.random_seeds seeds drawn with rng."""
+    q_reference = np.asarray(q_reference, float)
+    seeds = closed_form_branches(kin, T_world_target, q_reference, lower, upper, options)
+    if kin.closed_form is None:
+        seeds = [q_reference] + [rng.uniform(lower, upper) for _ in range(options.random_seeds)]
+    elif options.free_roll or not seeds:
+        seeds = [q_reference, *seeds]
     results = [solve_from(kin, T_world_target, seed, lower, upper, options) for seed in seeds]
     distinct: list[IKResult] = []
+    kept = np.empty((0, len(q_reference)))
     for r in sorted((r for r in results if r.success), key=lambda r: float(np.linalg.norm(r.q - q_reference))):
-        if all(np.abs(r.q - other.q).max() > 1e-3 for other in distinct):
+        if not len(kept) or np.abs(kept - r.q).max(axis=1).min() > 1e-3:
             distinct.append(r)
+            kept = np.vstack([kept, r.q])
     return distinct or [min(results, key=lambda r: r.position_error_m + 0.1 * r.orientation_error_rad)]
 
 

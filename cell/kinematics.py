@@ -1,17 +1,20 @@
-"""Arm kinematics with Pinocchio, built from the same MJCF and camera tool as the MuJoCo cell."""
+"""Arm kinematics with Pinocchio, built from the same MJCF and camera tool as the MuJoCo cell,
+and the arm's closed-form inverse kinematics where robot.json names one."""
 
 from __future__ import annotations
 
+import importlib
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
 from cell.camera_tool import OPTICAL_SITE
-from cell.errors import NameNotFoundError
+from cell.errors import NameNotFoundError, SceneError
 from cell.names import id_of
 from cell.scanner_tool import SCANNER_SITE
 from cell.scene import Cell, attach_tools
@@ -39,6 +42,10 @@ class ArmKinematics:
     T_world_base: np.ndarray
     q_indices: np.ndarray  # position of each of the robot's joints (robot.json order) in Pinocchio's q
     frame_ids: dict[str, int]
+    closed_form: ModuleType | None = None
+    """ur_analytic_ik's model of this arm (checked against the MJCF's kinematics), or None."""
+    T_flange_frame: dict[str, np.ndarray] = field(default_factory=dict)
+    """Every frame's fixed pose on the flange (the tools are rigid)."""
 
     @classmethod
     def from_cell(cls, cell: Cell) -> ArmKinematics:
@@ -60,7 +67,13 @@ class ArmKinematics:
         mujoco.mj_kinematics(cell.model, mj_data)
         base = mj_data.body(id_of(cell.model, "body", cell.base_body))
         T_world_base = make_T(base.xmat.reshape(3, 3).copy(), base.xpos.copy())
-        return cls(model=model, data=data, T_world_base=T_world_base, q_indices=q_indices, frame_ids=frame_ids)
+        kin = cls(model=model, data=data, T_world_base=T_world_base, q_indices=q_indices, frame_ids=frame_ids)
+        q_zero = np.zeros(len(q_indices))
+        T_world_flange = kin.forward(q_zero, "flange")
+        kin.T_flange_frame = {key: np.linalg.inv(T_world_flange) @ kin.forward(q_zero, key) for key in frame_ids}
+        if cell.robot.closed_form_ik is not None:
+            kin.closed_form = _checked_closed_form(kin, cell.robot.closed_form_ik, cell.robot.folder / "robot.json")
+        return kin
 
     def _pin_q(self, q: np.ndarray) -> np.ndarray:
         q_pin = pin.neutral(self.model)
@@ -82,3 +95,26 @@ class ArmKinematics:
         pin.updateFramePlacements(self.model, self.data)
         J = pin.getFrameJacobian(self.model, self.data, self.frame_ids[frame], pin.ReferenceFrame.LOCAL)
         return J[:, self.q_indices]
+
+
+CLOSED_FORM_TOLERANCE_M = 1e-7
+
+
+def _checked_closed_form(kin: ArmKinematics, name: str, where: Path) -> ModuleType:
+    """ur_analytic_ik's model `name`, once its flange pose agrees with the MJCF's on random
+    configurations: a closed form for other link lengths or frames would send the arm elsewhere."""
+    ur_analytic_ik = importlib.import_module("ur_analytic_ik")
+    model = getattr(ur_analytic_ik, name, None)
+    if model is None:
+        known = sorted(m for m in dir(ur_analytic_ik) if m.startswith("ur"))
+        raise SceneError(f"{where}: closed_form_ik {name!r} is not a model of ur_analytic_ik ({', '.join(known)}); "
+                         "name one of those, or drop the key to solve IK numerically")
+    rng = np.random.default_rng(0)
+    T_base_world = np.linalg.inv(kin.T_world_base)
+    for q in rng.uniform(-np.pi, np.pi, (20, len(kin.q_indices))):
+        off = T_base_world @ kin.forward(q, "flange") - np.asarray(model.forward_kinematics(*q))
+        if np.abs(off).max() > CLOSED_FORM_TOLERANCE_M:
+            raise SceneError(f"{where}: closed_form_ik {name!r} disagrees with the MJCF's kinematics by "
+                             f"{np.abs(off).max():.2e} at q = {np.round(q, 3).tolist()} rad: its base and flange must "
+                             "be UR's base and tool0 frames; fix the MJCF, name the right model, or drop the key")
+    return model

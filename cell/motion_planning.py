@@ -112,7 +112,7 @@ def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
             raise NoClearPath(f"the {what} configuration is {distance * 1000:.1f} mm from the cell ({pair}), "
                               f"within the {options.clearance_m * 1000:.0f} mm clearance")
         ends_m = min(ends_m, distance)
-    if checker.path_clearance(q_a, q_b, options.step_rad)[0] > options.clearance_m:
+    if checker.path_clearance(q_a, q_b, options.step_rad, stop_below_m=options.clearance_m)[0] > options.clearance_m:
         return np.array([q_a, q_b])
     worst, searches = "", 0
     for searches in range(1, options.attempts + 1):

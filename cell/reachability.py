@@ -1,4 +1,5 @@
-"""Whether the arm can take the camera to a view: IK, joint limits and clearance from everything else."""
+"""Whether the arm can take the camera to a view: IK, joint limits, clearance from everything
+else, and a view the arm itself does not hide."""
 
 from __future__ import annotations
 
@@ -7,8 +8,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from cell.ik import IKOptions, solve_ik_all
+from cell.camera_tool import OPTICAL_SITE
+from cell.ik import IKOptions, IKResult, solve_ik_all
 from cell.kinematics import ArmKinematics
+from cell.scanner import RAY_GROUPS
 from cell.scene import Cell
 
 TOOL_BODY_PREFIXES = ("camera_tool/", "scanner_tool/")  # the tools on the flange move with the arm
@@ -22,6 +25,14 @@ class Reach:
     q: np.ndarray | None
     reason: str = ""
     clearance_m: float = np.inf
+
+
+VIEW_RAY_GRID = (9, 16)
+"""Rows and columns of the lines of sight, evenly over the image, that arm_in_view casts."""
+VIEW_RAY_CUTOFF_M = 5.0
+"""Lines of sight end this far from the camera (MuJoCo culls geoms beyond it)."""
+PATH_HORIZON_M = 0.10
+"""How far path_clearance measures the distance to the cell: its steps grow with it."""
 
 
 class ReachChecker:
@@ -48,6 +59,8 @@ class ReachChecker:
                 ba, bb = model.geom_bodyid[a], model.geom_bodyid[b]
                 if (ba in own or bb in own) and self._mujoco_would_collide(a, b, excluded):
                     self._pairs.append((a, b))
+        self._own = own
+        self._camera_rays = _image_rays(cell) if cell.camera is not None else None
         # for the bound on how fast the arm's geoms move: each arm joint and the geoms it carries
         self._joints = np.array([int(np.flatnonzero(model.jnt_qposadr == adr)[0]) for adr in cell.qpos_indices])
         self._moving = np.array(sorted({g for pair in self._pairs for g in pair if model.geom_bodyid[g] in own}))
@@ -73,20 +86,39 @@ class ReachChecker:
             return False
         return frozenset((int(m.geom_bodyid[a]), int(m.geom_bodyid[b]))) not in excluded
 
-    def clearance(self, q: np.ndarray) -> tuple[float, str]:
-        """Smallest distance (m) from the arm and tool to the cell or to themselves, and the pair."""
+    def clearance(self, q: np.ndarray, horizon_m: float | None = None) -> tuple[float, str]:
+        """Smallest distance (m) from the arm and tool to the cell or to themselves, and the pair;
+        distances beyond horizon_m (default: the margin) count as horizon_m, which lets MuJoCo
+        skip the pairs whose bounding volumes lie farther apart."""
         model, data = self.cell.model, self.data
         data.qpos[self.cell.qpos_indices] = q
         mujoco.mj_kinematics(model, data)
         best, pair = np.inf, ""
         fromto = np.zeros(6)
+        horizon = self.margin_m if horizon_m is None else horizon_m
         for a, b in self._pairs:
-            d = mujoco.mj_geomDistance(model, data, a, b, self.margin_m, fromto)
+            d = mujoco.mj_geomDistance(model, data, a, b, horizon, fromto)
             if d < best:
                 best = d
                 pair = f"{model.geom(a).name or model.body(model.geom_bodyid[a]).name} - " \
                        f"{model.geom(b).name or model.body(model.geom_bodyid[b]).name}"
         return best, pair
+
+    def arm_in_view(self, q: np.ndarray) -> float:
+        """The share of the camera's image in which the arm or a tool is the nearest surface:
+        a branch can reach a view with the forearm between the camera and the part."""
+        model, data = self.cell.model, self.data
+        data.qpos[self.cell.qpos_indices] = q
+        mujoco.mj_kinematics(model, data)
+        site = data.site(OPTICAL_SITE)
+        rays_world = self._camera_rays @ site.xmat.reshape(3, 3).T
+        n = len(rays_world)
+        geom, dist = np.full(n, -1, np.int32), np.full(n, -1.0)
+        camera_body = int(model.site_bodyid[model.site(OPTICAL_SITE).id])
+        mujoco.mj_multiRay(model, data, site.xpos.copy(), rays_world.ravel(), RAY_GROUPS, 1, camera_body, geom, dist,
+                           None, n, VIEW_RAY_CUTOFF_M)
+        hit = geom >= 0
+        return float(np.isin(model.geom_bodyid[geom[hit]], list(self._own)).sum() / n)
 
     def _sweep_speed_m(self, dq: np.ndarray) -> float:
         """A bound on how far any point of the arm's and tools' collision geoms moves per unit of
@@ -100,40 +132,54 @@ class ReachChecker:
         reach = np.where(self._carried, np.linalg.norm(perpendicular, axis=2) + model.geom_rbound[self._moving], 0.0)
         return float(np.abs(dq) @ reach.max(axis=1))
 
-    def path_clearance(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03) -> tuple[float, str]:
+    def path_clearance(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03,
+                       stop_below_m: float = 0.0) -> tuple[float, str]:
         """A lower bound on the clearance along the straight joint-space line between two
-        configurations. Samples lie at most max_step_rad apart on every joint, and closer near
-        the cell: from a sample with clearance d the next lies where no point of the arm can
-        have moved more than d / 4 (:meth:`_sweep_speed_m`), so between the two the clearance
-        stays above d minus that move, which is what counts. Sampling alone at 0.02 rad let a
-        planned motion pass 2.4 mm into the table between two samples 5 mm clear of it."""
+        configurations; once the bound falls below stop_below_m the search ends there (a caller
+        that only asks whether the line keeps that clearance has its answer). Samples lie at most
+        max_step_rad apart on every joint, and closer near the cell: from a sample with clearance
+        d the next lies where no point of the arm can have moved more than d / 4
+        (:meth:`_sweep_speed_m`), so between the two the clearance stays above d minus that move,
+        which is what counts. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into the
+        table between two samples 5 mm clear of it."""
         dq = q_to - q_from
         span = float(np.abs(dq).max())
-        worst, worst_pair = self.clearance(q_to)
+        # a clearance known beyond the margin is what lets the samples spread out away from the cell
+        horizon = max(self.margin_m, PATH_HORIZON_M)
+        worst, worst_pair = self.clearance(q_to, horizon)
         if span == 0.0:
             return worst, worst_pair
         s = 0.0
         while s < 1.0:
-            distance, pair = self.clearance(q_from + s * dq)
+            distance, pair = self.clearance(q_from + s * dq, horizon)
             if distance <= 1e-4:  # touching: no bound below this matters to any caller
                 return min(distance, worst), pair
             speed = self._sweep_speed_m(dq)
             step = min(max_step_rad / span, 0.25 * distance / speed if speed > 0 else np.inf, 1.0 - s)
             if distance - speed * step < worst:
                 worst, worst_pair = distance - speed * step, pair
+                if worst < stop_below_m:
+                    return worst, worst_pair
             s += step
         return worst, worst_pair
 
     def check(self, T_world_cam: np.ndarray, q_reference: np.ndarray, rng: np.random.Generator,
-              q_safe: np.ndarray | None = None, path_margin_m: float = 0.005, ik: IKOptions | None = None) -> Reach:
+              q_safe: np.ndarray | None = None, path_margin_m: float = 0.005, ik: IKOptions | None = None,
+              max_arm_in_view: float = 1.0) -> Reach:
         """The reachable, collision-free solution nearest q_reference, or why there is none.
 
         With q_safe, a solution also needs a clear straight joint-space path from q_safe (the
         rest-to-rest moves are straight lines in joint space), so that any view can be reached
-        through the safe pose when a direct move between two views collides. ik overrides the
-        checker's IK options for this view.
+        through the safe pose when a direct move between two views collides. A solution whose
+        arm hides more than max_arm_in_view of the camera's image (arm_in_view) is passed over.
+        ik overrides the checker's IK options for this view.
         """
         solutions = solve_ik_all(self.kin, T_world_cam, q_reference, self.lower, self.upper, rng, ik or self.ik)
+        if q_safe is not None and solutions[0].success:
+            # a joint can often turn either way to the same angle: the way nearest the safe pose is
+            # the one whose path from it is shortest
+            solutions = _merged(solutions, solve_ik_all(self.kin, T_world_cam, q_safe, self.lower, self.upper, rng,
+                                                        ik or self.ik), q_reference)
         if not solutions[0].success:
             return Reach(False, None, f"out of reach (IK residual {solutions[0].position_error_m * 1000:.1f} mm)")
         problems = []
@@ -143,8 +189,14 @@ class ReachChecker:
                 problems.append((distance, f"collision: {pair} at {distance * 1000:.1f} mm "
                                            f"(margin {self.margin_m * 1000:.0f} mm)"))
                 continue
+            if max_arm_in_view < 1.0:
+                hidden = self.arm_in_view(solution.q)
+                if hidden > max_arm_in_view:
+                    problems.append((distance, f"the arm would hide {hidden:.0%} of the image (at most "
+                                               f"{max_arm_in_view:.0%} allowed)"))
+                    continue
             if q_safe is not None:
-                path, path_pair = self.path_clearance(q_safe, solution.q)
+                path, path_pair = self.path_clearance(q_safe, solution.q, stop_below_m=path_margin_m)
                 if path < path_margin_m:
                     problems.append((path, f"collision on the way from the safe pose: {path_pair} at "
                                            f"{path * 1000:.1f} mm"))
@@ -152,3 +204,23 @@ class ReachChecker:
             return Reach(True, solution.q, "", distance)
         distance, reason = max(problems)
         return Reach(False, None, reason, distance)
+
+
+def _merged(first: list[IKResult], second: list[IKResult], q_reference: np.ndarray) -> list[IKResult]:
+    """The converged solutions of both lists, each once, nearest q_reference first."""
+    merged: list[IKResult] = []
+    for r in sorted((r for r in first + second if r.success), key=lambda r: float(np.linalg.norm(r.q - q_reference))):
+        if all(np.abs(r.q - kept.q).max() > 1e-3 for kept in merged):
+            merged.append(r)
+    return merged
+
+
+def _image_rays(cell: Cell) -> np.ndarray:
+    """Unit lines of sight (n, 3) in the camera's optical frame through VIEW_RAY_GRID pixels."""
+    camera = cell.camera.intrinsics()
+    rows, cols = VIEW_RAY_GRID
+    v, u = np.meshgrid((np.arange(rows) + 0.5) * camera.height_px / rows - 0.5,
+                       (np.arange(cols) + 0.5) * camera.width_px / cols - 0.5, indexing="ij")
+    rays = np.stack([(u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, np.ones_like(u)], -1)
+    rays = rays.reshape(-1, 3)
+    return rays / np.linalg.norm(rays, axis=1, keepdims=True)

@@ -34,6 +34,9 @@ class RobotDescription:
     acceleration_limit: np.ndarray
     jerk_limit: np.ndarray
     reach_m: float
+    closed_form_ik: str | None = None
+    """The arm's model in ur_analytic_ik (e.g. "ur5e") when its MJCF has that model's kinematics
+    (base frame and flange as UR's base and tool0); None: numerical IK only."""
 
     @property
     def dof(self) -> int:
@@ -56,7 +59,8 @@ class RobotDescription:
                 velocity_actuators=tuple(doc.get("velocity_actuators", ())),
                 velocity_limit=np.asarray(doc["velocity_limit_rad_s"], float),
                 acceleration_limit=np.asarray(doc["acceleration_limit_rad_s2"], float),
-                jerk_limit=np.asarray(doc["jerk_limit_rad_s3"], float), reach_m=float(doc["reach_m"]))
+                jerk_limit=np.asarray(doc["jerk_limit_rad_s3"], float), reach_m=float(doc["reach_m"]),
+                closed_form_ik=doc.get("closed_form_ik"))
         except (KeyError, ValueError, TypeError, json.JSONDecodeError) as err:
             raise SceneError(f"{meta} is incomplete or malformed: {err!r}") from err
         for field_name in ("velocity_limit", "acceleration_limit", "jerk_limit"):

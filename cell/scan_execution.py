@@ -253,7 +253,7 @@ def _transition(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, limits:
     way over the part (lift the scanner LIFT_M, cross above, lower it: near the part a direct
     search often finds no way between two tool orientations), and a search between the two."""
     planning = MotionPlanningOptions(clearance_m=options.clearance_m, seed=options.seed)
-    if checker.path_clearance(q_a, q_b, planning.step_rad)[0] > options.clearance_m:
+    if checker.path_clearance(q_a, q_b, planning.step_rad, stop_below_m=options.clearance_m)[0] > options.clearance_m:
         return timed_motion(np.array([q_a, q_b]), limits)
     up_a, up_b = _lifted(checker, q_a, options), _lifted(checker, q_b, options)
     if up_a is not None and up_b is not None:

@@ -102,3 +102,44 @@ def test_ik_reports_an_unreachable_target(default_cell, kin):
     result = solve_ik(kin, far, data.qpos[default_cell.qpos_indices], lower, upper, np.random.default_rng(0),
                       IKOptions(random_seeds=2))
     assert not result.success and result.position_error_m > 1.0
+
+
+def test_the_closed_form_gives_every_branch_of_a_pose_and_the_descent_without_it_finds_them_too(default_cell, kin):
+    """Random configurations: every closed-form branch puts the camera exactly on the
+    target, the configuration that made the target is among them, and an arm without a closed
+    form (the same kinematics, numerical only) still finds the target from random seeds."""
+    from dataclasses import replace
+
+    from cell.ik import closed_form_branches, solve_ik_all
+
+    lower, upper = default_cell.joint_limits()
+    rng = np.random.default_rng(5)
+    fixed = IKOptions(free_roll=False)
+    for q in rng.uniform(0.8 * lower, 0.8 * upper, (10, 6)):
+        T = kin.forward(q)
+        branches = closed_form_branches(kin, T, q, lower, upper, fixed)
+        assert 1 <= len(branches) <= 16
+        for b in branches:
+            assert np.abs(kin.forward(b) - T).max() < 1e-9 and np.all((b >= lower) & (b <= upper))
+        # the target's own configuration is a branch, up to whole turns of its joints
+        turned = np.abs((np.array(branches) - q + np.pi) % (2 * np.pi) - np.pi).max(axis=1)
+        assert turned.min() < 1e-9
+        solutions = solve_ik_all(kin, T, q, lower, upper, rng, fixed)
+        assert np.abs(solutions[0].q - q).max() < 1e-6  # nearest the reference first
+    numeric = replace(kin, closed_form=None)
+    q = np.array([0.3, -1.2, 1.4, -1.5, -1.4, 0.5])
+    found = solve_ik_all(numeric, kin.forward(q), np.zeros(6), lower, upper, np.random.default_rng(0), fixed)
+    assert found[0].success and np.abs(numeric.forward(found[0].q) - kin.forward(q)).max() < 1e-4
+
+
+def test_a_closed_form_that_is_not_the_arms_is_refused(default_cell):
+    from dataclasses import replace
+
+    from cell.errors import SceneError
+
+    wrong = replace(default_cell, robot=replace(default_cell.robot, closed_form_ik="ur10e"))
+    with pytest.raises(SceneError, match="closed_form_ik 'ur10e' disagrees with the MJCF"):
+        ArmKinematics.from_cell(wrong)
+    unknown = replace(default_cell, robot=replace(default_cell.robot, closed_form_ik="ur99"))
+    with pytest.raises(SceneError, match="not a model of ur_analytic_ik"):
+        ArmKinematics.from_cell(unknown)

@@ -32,7 +32,8 @@ class WallChecker:
         outside = np.hypot(max(dx, 0.0), max(dy, 0.0))
         return (outside if (dx > 0 or dy > 0) else max(dx, dy)), "wall"
 
-    def path_clearance(self, a: np.ndarray, b: np.ndarray, max_step_rad: float = 0.03) -> tuple[float, str]:
+    def path_clearance(self, a: np.ndarray, b: np.ndarray, max_step_rad: float = 0.03,
+                       stop_below_m: float = 0.0) -> tuple[float, str]:
         n = max(int(np.ceil(np.abs(b - a).max() / max_step_rad)), 1)
         return min(self.clearance(a + s * (b - a))[0] for s in np.linspace(0, 1, n + 1)), "wall"
 

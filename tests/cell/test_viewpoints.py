@@ -103,3 +103,29 @@ def test_views_aim_at_the_seam_prior_else_the_part_else_a_plate_weld_height(tmp_
         strategy = StrategyConfig(name=name, n_views=12).strategy(None, aim)
         for view in strategy.views(T_WORLD_WP):
             assert _distance_to_ray(view.T_world_cam, T_WORLD_WP[:3, 3] + aim) < 1e-9
+
+
+def test_a_branch_whose_forearm_hides_the_view_is_passed_over_for_one_that_does_not():
+    """Two branches to one camera pose (orbit view at 60 deg, azimuth 0 of the ci capture): the
+    first puts the forearm between the camera and the part (about a quarter of the image), the
+    other sees the part; the checker takes the clear one when the share is bounded."""
+    from cell.camera_tool import CameraSpec
+    from cell.reachability import ReachChecker
+    from cell.scene import load_cell
+
+    cell = load_cell(DEFAULT_SCENE, CameraSpec(960, 540, 66.0))
+    checker = ReachChecker(cell)
+    hiding = np.array([2.5, -1.64, 2.339, 0.431, -1.876, 2.137])
+    assert checker.arm_in_view(hiding) > 0.15
+    T_world_cam = checker.kin.forward(hiding)
+    rng = np.random.default_rng(0)
+    anyway = checker.check(T_world_cam, hiding, rng)
+    assert anyway.reachable and np.abs(anyway.q - hiding).max() < 1e-6  # unbounded: the nearest branch
+    clear = checker.check(T_world_cam, hiding, rng, max_arm_in_view=0.05)
+    assert clear.reachable and checker.arm_in_view(clear.q) <= 0.05
+    T_clear = checker.kin.forward(clear.q)  # the same camera centre and optical axis; the roll is free
+    assert np.abs(T_clear[:3, [2, 3]] - T_world_cam[:3, [2, 3]]).max() < 1e-4
+    with pytest.raises(CellError, match="max_arm_in_view"):
+        from cell.capture_config import CaptureConfig
+
+        CaptureConfig(max_arm_in_view=1.5)
