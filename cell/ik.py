@@ -97,8 +97,7 @@ def closed_form_branches(kin: ArmKinematics, T_world_target: np.ndarray, q_refer
     for roll in rolls:
         c, s = np.cos(roll), np.sin(roll)
         turn = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
-        T_base_flange = np.ascontiguousarray(T_base_world @ T_world_target @ turn @ T_frame_flange)
-        for q in kin.closed_form.inverse_kinematics(T_base_flange):
+        for q in kin.closed_form_inverse(T_base_world @ T_world_target @ turn @ T_frame_flange):
             # the angles as the closed form gives them (within half a turn of zero) and turned
             # nearest q_reference: the two often reach the pose turning a wrist opposite ways,
             # and which way keeps clear of the cell on the way there depends on where the arm is

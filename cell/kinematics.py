@@ -3,7 +3,10 @@ and the arm's closed-form inverse kinematics where robot.json names one."""
 
 from __future__ import annotations
 
+import functools
 import importlib
+import os
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -75,6 +78,20 @@ class ArmKinematics:
             kin.closed_form = _checked_closed_form(kin, cell.robot.closed_form_ik, cell.robot.folder / "robot.json")
         return kin
 
+    def closed_form_inverse(self, T_base_flange: np.ndarray) -> list[np.ndarray]:
+        """Every branch (rad, each joint within half a turn of zero) that puts the flange at
+        T_base_flange, from the closed form (which must exist). The library prints a line for
+        every candidate its own check drops, thousands in an episode: standard output is
+        silenced for the call."""
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            os.dup2(_devnull(), 1)
+            return self.closed_form.inverse_kinematics(np.ascontiguousarray(T_base_flange))
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+
     def _pin_q(self, q: np.ndarray) -> np.ndarray:
         q_pin = pin.neutral(self.model)
         q_pin[self.q_indices] = q
@@ -98,6 +115,11 @@ class ArmKinematics:
 
 
 CLOSED_FORM_TOLERANCE_M = 1e-7
+
+
+@functools.cache
+def _devnull() -> int:
+    return os.open(os.devnull, os.O_WRONLY)
 
 
 def _checked_closed_form(kin: ArmKinematics, name: str, where: Path) -> ModuleType:
