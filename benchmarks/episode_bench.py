@@ -63,17 +63,30 @@ def raw_segmentation_s(run: Path) -> float:
     from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
     from weldmap.segmodel import load_checkpoint, pass_input, to_tensor, use_bf16
 
-    model = load_checkpoint(SHIPPED_WEIGHTS).eval()
     options = SegmentOptions()
     bf16 = use_bf16(options.bf16, torch.device("cpu"))
+    # the library the stage runs: the ONNX twin's session where it does, else torch
+    backend = json.loads((run / "masks" / "segment.json").read_text()).get("backend", "torch")
+    if backend == "onnxruntime":
+        from weldmap.seg_onnx import twin_session
+
+        twin = twin_session(SHIPPED_WEIGHTS)
+
+        def forward(x):
+            return twin.logits(x.numpy())
+    else:
+        model = load_checkpoint(SHIPPED_WEIGHTS).eval()
+
+        def forward(x):
+            with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                return model(pixel_values=x)
     total = 0.0
     for path in sorted((run / "capture" / "images").iterdir()):
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
         for long_side, mirrored, upside_down in options.inference.passes:  # the forwards of the stage's passes
             x = to_tensor(pass_input(rgb, long_side, mirrored, upside_down))
             started = time.perf_counter()
-            with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-                model(pixel_values=x)
+            forward(x)
             total += time.perf_counter() - started
     return total
 
@@ -95,7 +108,7 @@ def main() -> None:
         rows.append((preset, metrics["n_views_captured"], wall, raw, time.perf_counter() - started))
     print(f"{'preset':8s} {'stage':12s} {'stage s':>9s} {'raw s':>9s} {'ratio':>7s}  raw = the library alone")
     names = {"capture": "mujoco.Renderer RGB only", "reconstruct": "pycolmap extract+match+map",
-             "segment": "SegFormer forward"}
+             "segment": "SegFormer forwards (the stage's backend)"}
     for preset, n_views, wall, raw, _ in rows:
         for stage, seconds in wall.items():
             if stage in raw:

@@ -1,7 +1,7 @@
 """Segmenter throughput on this machine: inference images/s at capture resolutions as the segment
-stage runs it (a pass at 960 px in four flips by default, and weldmap.segmodel.FOUR_PASS;
-bfloat16 where fast), each against the raw SegFormer forwards of the same passes, and training
-steps/s in float32 and bfloat16.
+stage runs it (a pass at 960 px in four flips by default, and weldmap.segmodel.FOUR_PASS; torch
+in float32 and bfloat16 where fast, and the ONNX twin in ONNX Runtime), each against the raw
+torch SegFormer forwards of the same passes, and training steps/s in float32 and bfloat16.
 
 Run: ``python benchmarks/segment_bench.py``.
 """
@@ -13,8 +13,10 @@ import time
 import numpy as np
 import torch
 
+from weldmap.seg_onnx import twin_session
+from weldmap.segment import SHIPPED_WEIGHTS
 from weldmap.segment_options import FOUR_PASS
-from weldmap.segmodel import (Inference, bf16_supported, build_model, pass_input,
+from weldmap.segmodel import (Inference, bf16_supported, build_model, load_checkpoint, pass_input,
                               predict_mean_probability, to_tensor)
 from weldmap.train import TrainConfig, weighted_loss
 
@@ -29,7 +31,8 @@ def per_call(fn, repeats: int) -> float:
 
 def main() -> None:
     torch.manual_seed(0)
-    model = build_model().eval()
+    model = load_checkpoint(SHIPPED_WEIGHTS)
+    twin = twin_session(SHIPPED_WEIGHTS)  # the shipped weights' ONNX twin, as the segment stage runs it
     device = torch.device("cpu")
     fast_bf16 = bf16_supported(device)
     rng = np.random.default_rng(0)
@@ -49,6 +52,10 @@ def main() -> None:
                 passes = f"{inference.n_passes} pass{'es' if inference.n_passes > 1 else ''}"
                 label = (f"{name} {w}x{h}, {passes} at {sides} px"
                          + (" bf16" if bf16 else " fp32"))
+                print(f"{label:58s} {t:9.3f} {1 / t:9.2f} {t / raw:7.2f}")
+            if twin is not None:
+                t = per_call(lambda: predict_mean_probability(twin, rgb, device, inference), 2)
+                label = f"{name} {w}x{h}, {inference.n_passes} passes, ONNX Runtime fp32"
                 print(f"{label:58s} {t:9.3f} {1 / t:9.2f} {t / raw:7.2f}")
             print(f"{'raw fp32 SegFormer forwards of those passes':58s} {raw:9.3f} {1 / raw:9.2f} {1.0:7.2f}")
     config = TrainConfig(data=None, out=None)  # only the loss settings are used

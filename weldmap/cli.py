@@ -52,7 +52,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
 
 
 def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["model", "oracle"] = "model",
-            weights: Path | None = None, four_pass: bool = False, overwrite: bool = False) -> None:
+            weights: Path | None = None, four_pass: bool = False,
+            backend: Literal["auto", "torch", "onnxruntime"] = "auto", overwrite: bool = False) -> None:
     """Weld masks and probability maps for every image of a capture; writes OUT/masks/.
 
     Args:
@@ -63,6 +64,8 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
         four_pass: the mean of four passes of the model (960 and 1920 px, each also mirrored) instead
             of four flips at 960 px: it sees narrow beads at twice the scale, but with the shipped
             weights scores below the default on the synthetic test set (see weldmap/segmodel.py).
+        backend: what runs the model: onnxruntime (the weights' ONNX twin, see `weldmap export-onnx`), torch,
+            or auto (the twin where it matches the weights and no GPU or bfloat16 is in use).
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_segmentation
@@ -72,7 +75,7 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
     from weldmap.segment_options import FOUR_PASS, Inference
 
     options = SegmentOptions(segmenter=segmenter, weights=weights, inference=FOUR_PASS if four_pass else Inference(),
-                             overwrite=overwrite)
+                             backend=backend, overwrite=overwrite)
     with StageProgress() as progress:
         folder = run_stage(capture, out, options, progress=progress.update)
     if (Path(capture) / "gt" / "masks").is_dir():
@@ -232,9 +235,23 @@ def budget(capture: tyro.conf.Positional[Path], run: tyro.conf.Positional[Path])
     print(text)
 
 
+def export_onnx(weights: tyro.conf.Positional[Path], out: Path | None = None) -> None:
+    """Export a segmentation checkpoint to ONNX for ONNX Runtime (the segment stage's fast CPU path),
+    checked against torch to 1e-3 in probability. The twin records the checkpoint's SHA-256, so
+    that it is only used with these weights.
+
+    Args:
+        weights: the checkpoint (.safetensors, from `weldmap train`).
+        out: where to write it (default: beside the weights, NAME.onnx, where the segment stage looks).
+    """
+    from weldmap.seg_onnx import export_onnx as export
+
+    print(f"wrote {export(weights, out)}")
+
+
 def main(argv: list[str] | None = None) -> int:
     commands = {"reconstruct": reconstruct, "segment": segment, "localize": localize, "run": run, "budget": budget,
-                "plan-scan": plan_scan, "train": train}
+                "plan-scan": plan_scan, "train": train, "export-onnx": export_onnx}
     return run_command("weldmap", lambda: tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="weldmap"))
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ import torch
 
 from weldmap.capture import read_capture
 from weldmap.errors import InputFileError
+from weldmap.seg_onnx import OnnxSegmenter, twin_of, twin_session
 from weldmap.segdata import read_image
 from weldmap.segment_options import SegmentOptions
 from weldmap.segmodel import load_checkpoint, predict_mean_probability, use_bf16
@@ -38,6 +39,20 @@ def _write_png(path: Path, image: np.ndarray) -> None:
     if not cv2.imwrite(str(partial), image):
         raise OSError(f"could not write {partial}")
     partial.replace(path)
+
+
+def _segmenter(weights: Path, options: SegmentOptions, device: torch.device, bf16: bool):
+    """(the model or its ONNX twin, "torch" or "onnxruntime") as options.backend asks."""
+    if options.backend == "onnxruntime":
+        if not twin_of(weights).is_file():
+            raise InputFileError(f"no ONNX twin of {weights} at {twin_of(weights)}: make it with `weldmap export-onnx "
+                                 f"{weights}`, or segment with backend torch")
+        return OnnxSegmenter(twin_of(weights), weights), "onnxruntime"
+    if options.backend == "auto" and device.type == "cpu" and not bf16:
+        twin = twin_session(weights)
+        if twin is not None:
+            return twin, "onnxruntime"
+    return load_checkpoint(weights).to(device), "torch"
 
 
 def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentOptions(),
@@ -60,7 +75,8 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
         if not Path(weights).is_file():
             raise InputFileError(f"no segmentation weights at {weights}: train them with `weldmap train` and pass "
                                  "--weights, or use the oracle segmenter on simulated captures")
-        inputs = [*capture.images, Path(weights)]
+        # the twin runs in place of the weights where it exists, so it is an input too
+        inputs = [*capture.images, Path(weights), *[p for p in [twin_of(Path(weights))] if p.is_file()]]
     key = stage_key(options, inputs)
     if is_done(report_path, key) and not options.overwrite:
         return out
@@ -76,11 +92,11 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
     started = time.perf_counter()
     bf16 = None  # the oracle runs no model
     model = device = None
+    backend = None
     if options.segmenter == "model":
-        model = load_checkpoint(weights)
         device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
-        model.to(device)
         bf16 = use_bf16(options.bf16, device)
+        model, backend = _segmenter(Path(weights), options, device, bf16)
     for i, image in enumerate(capture.images):
         if image.stem not in done:
             if options.segmenter == "oracle":
@@ -98,7 +114,7 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
     report = {"segmenter": options.segmenter, "n_images": len(capture.images),
               "weights": str(weights) if options.segmenter == "model" else None,
               "oracle": options.segmenter == "oracle", "seconds": time.perf_counter() - started,
-              "bf16": bf16, "options": options_doc(options)}
+              "backend": backend, "bf16": bf16, "options": options_doc(options)}
     write_record(report_path, report, key)
     progress_path.unlink(missing_ok=True)
     return out

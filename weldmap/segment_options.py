@@ -100,6 +100,10 @@ class SegmentOptions:
     """The passes of the model whose mean is the probability map, its edge refinement and the
     mask's threshold: a pass at 960 px in four flips (as is, mirrored, upside down, both), refined,
     by default; weldmap.segmodel.FOUR_PASS adds twice the scale, for narrow beads."""
+    backend: Literal["auto", "torch", "onnxruntime"] = "auto"
+    """What runs the model: onnxruntime (its ONNX twin beside the weights, `weldmap export-onnx`;
+    about 2.3 times torch's speed on AVX2 cores at the same probabilities), torch, or auto: the
+    twin where it exists for these weights and neither bfloat16 nor a GPU is in use, else torch."""
     bf16: bool | None = None
     """bfloat16 autocast; None: where the hardware runs it fast (twice the speed with AMX)."""
     overwrite: bool = False

@@ -112,14 +112,17 @@ def pass_input(rgb: np.ndarray, long_side_px: int | None, mirrored: bool, upside
 @torch.no_grad()
 def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
                         long_side_px: int | None = INFERENCE_LONG_SIDE_PX, bf16: bool = False) -> np.ndarray:
-    """Weld probability (H, W) float32 at the image's resolution; the model sees the image with its
-    longer side resized to long_side_px (None: as it is), padded to its grid (padded_to_grid), in
-    bfloat16 autocast if asked."""
+    """Weld probability (H, W) float32 at the image's resolution; the model (or its ONNX twin, an
+    OnnxSegmenter) sees the image with its longer side resized to long_side_px (None: as it is),
+    padded to its grid (padded_to_grid), in bfloat16 autocast if asked (torch only)."""
     h, w = rgb.shape[:2]
     img = model_input(rgb, long_side_px)
     seen = padded_to_grid(img)
-    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-        logits = model(pixel_values=to_tensor(seen).to(device)).logits
+    if isinstance(model, SegformerForSemanticSegmentation):
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+            logits = model(pixel_values=to_tensor(seen).to(device)).logits
+    else:  # its ONNX twin (weldmap.seg_onnx.OnnxSegmenter)
+        logits = torch.from_numpy(model.logits(to_tensor(seen).numpy()))
     # to the padded input's pixels (four exactly), cropped to the image, then to its resolution
     up = F.interpolate(logits.float(), size=seen.shape[:2], mode="bilinear", align_corners=False)
     up = up[:, :, :img.shape[0], :img.shape[1]]

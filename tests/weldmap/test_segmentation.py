@@ -417,3 +417,56 @@ def test_missing_weights_are_named(tmp_path):
     capture = _fake_capture(tmp_path / "capture")
     with pytest.raises(InputFileError, match="no segmentation weights at .*nowhere.safetensors"):
         segment(capture, tmp_path / "run", SegmentOptions(weights=tmp_path / "nowhere.safetensors"))
+
+
+def test_the_shipped_onnx_twin_is_of_the_shipped_weights_and_gives_their_probabilities():
+    """The twin the segment stage runs by default matches the checkpoint beside it (re-export it
+    with `weldmap export-onnx` after retraining) and gives torch's weld probability to 1e-3, at a
+    size other than the one it was exported at (its height and width are dynamic)."""
+    from weldmap.seg_onnx import OnnxSegmenter, twin_of, twin_session
+    from weldmap.segment import SHIPPED_WEIGHTS
+
+    twin = twin_session(SHIPPED_WEIGHTS)
+    assert twin is not None, f"{twin_of(SHIPPED_WEIGHTS)} is missing or of other weights"
+    assert isinstance(twin, OnnxSegmenter)
+    rgb, _ = _sample(np.random.default_rng(4), h=192, w=320)
+    torch_p = predict_probability(load_checkpoint(SHIPPED_WEIGHTS), rgb, torch.device("cpu"), None)
+    onnx_p = predict_probability(twin, rgb, torch.device("cpu"), None)
+    assert onnx_p.shape == (192, 320) and np.abs(onnx_p - torch_p).max() < 1e-3
+
+
+def test_an_onnx_twin_of_other_weights_is_refused_by_name_and_passed_over_by_auto(tmp_path):
+    import shutil
+
+    from weldmap.seg_onnx import OnnxSegmenter, twin_of, twin_session
+    from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions, segment
+
+    torch.manual_seed(0)
+    weights = tmp_path / "w.safetensors"
+    save_checkpoint(build_model().eval(), weights, {})
+    shutil.copy(twin_of(SHIPPED_WEIGHTS), twin_of(weights))  # a twin, but of the shipped weights
+    with pytest.raises(InputFileError, match="exported from other weights.*weldmap export-onnx"):
+        OnnxSegmenter(twin_of(weights), weights)
+    assert twin_session(weights) is None
+    capture = _fake_capture(tmp_path / "capture", n=1)
+    with pytest.raises(InputFileError, match="exported from other weights"):
+        segment(capture, tmp_path / "strict", SegmentOptions(weights=weights, backend="onnxruntime", inference=NATIVE))
+    segment(capture, tmp_path / "auto", SegmentOptions(weights=weights, inference=NATIVE))
+    assert json.loads((tmp_path / "auto" / "masks" / "segment.json").read_text())["backend"] == "torch"
+    twin_of(weights).write_bytes(b"not onnx")
+    with pytest.raises(InputFileError, match="not a readable ONNX model"):
+        OnnxSegmenter(twin_of(weights), weights)
+
+
+@pytest.mark.slow
+def test_export_onnx_writes_a_twin_the_segment_stage_then_runs(tmp_path):
+    from weldmap.cli import main
+
+    torch.manual_seed(0)
+    weights = tmp_path / "w.safetensors"
+    save_checkpoint(build_model().eval(), weights, {})
+    assert main(["export-onnx", str(weights)]) == 0
+    capture = _fake_capture(tmp_path / "capture", n=1)
+    assert main(["segment", str(capture), "--out", str(tmp_path / "run"), "--weights", str(weights),
+                 "--backend", "onnxruntime"]) == 0
+    assert json.loads((tmp_path / "run" / "masks" / "segment.json").read_text())["backend"] == "onnxruntime"
