@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from weldmap.centerline import Centerline
-from weldmap.triangulate import closest_ray_points, reprojection_residuals, triangulate
+from weldmap.triangulate import closest_ray_points, triangulate_many
 from weldmap.views import RegisteredImage, undistort_px
 
 
@@ -241,7 +241,7 @@ def lift_by_triangulation(lines: dict[str, list[Centerline]], views: dict[str, R
         point, view, depth, xy_h = point[order], view[order], depth[order], xy_h[order]
         starts = np.flatnonzero(np.r_[True, point[1:] != point[:-1]])
         ends = np.r_[starts[1:], len(point)]
-        out_points, out_weight, out_n = [], [], []
+        obs_T_all, obs_xy_all, obs_point = [], [], []
         for a, b in zip(starts, ends):
             if b - a < options.min_views - 1:
                 continue
@@ -251,9 +251,12 @@ def lift_by_triangulation(lines: dict[str, list[Centerline]], views: dict[str, R
             # among equally supported depths the tightest cluster is the true one)
             gap = np.abs(d[:, None] - d[None, :])
             near = gap <= options.agree_m
-            votes = np.array([len(np.unique(v[row])) for row in near])
-            spread = np.array([sum(gap[r, near[r] & (v == p)].min() for p in np.unique(v[near[r]]))
-                               for r in range(len(d))])
+            # per hypothesis and partner view, the nearest agreeing hypothesis of that partner
+            partner_of = np.unique(v)[:, None] == v[None, :]  # (partners, hypotheses)
+            per_partner = np.where(near[:, None, :] & partner_of[None], gap[:, None, :], np.inf).min(axis=2)
+            agreeing = np.isfinite(per_partner)
+            votes = agreeing.sum(axis=1)
+            spread = np.where(agreeing, per_partner, 0.0).sum(axis=1)
             best = int(np.lexsort((spread, -votes))[0])
             if votes[best] < options.min_views - 1:
                 continue
@@ -262,18 +265,27 @@ def lift_by_triangulation(lines: dict[str, list[Centerline]], views: dict[str, R
                 if v[k] not in chosen or gap[best, k] < gap[best, chosen[v[k]]]:
                     chosen[v[k]] = k
             ks = list(chosen.values())
-            obs_T = np.stack([T_cam_world[ref]] + [T_cam_world[names[view[a + k]]] for k in ks])
-            obs_xy = np.vstack([xy_ref[point[a]]] + [xy_h[a + k] for k in ks])
-            X = triangulate(obs_T, obs_xy, huber_scale=huber)
-            residual_px = np.linalg.norm(reprojection_residuals(X, obs_T, obs_xy), axis=1) * views[ref].camera.fx_px
-            if not np.all(np.isfinite(residual_px)) or np.median(residual_px) > options.max_reprojection_px:
-                continue
-            out_points.append(X)
-            out_weight.append(weight_ref[point[a]])
-            out_n.append(1 + len(ks))
-        if out_points:
-            chunks.append((np.array(out_points), np.full(len(out_points), index), np.array(out_weight),
-                           np.array(out_n)))
+            obs_T_all.append(np.stack([T_cam_world[ref]] + [T_cam_world[names[view[a + k]]] for k in ks]))
+            obs_xy_all.append(np.vstack([xy_ref[point[a]]] + [xy_h[a + k] for k in ks]))
+            obs_point.append(point[a])
+        if not obs_point:
+            continue
+        # every point of this reference view at once, its observations padded to the most any has
+        n_obs = np.array([len(o) for o in obs_xy_all])
+        seen = np.arange(n_obs.max())[None] < n_obs[:, None]
+        obs_T = np.tile(np.eye(4), (len(n_obs), n_obs.max(), 1, 1))
+        obs_xy = np.zeros((len(n_obs), n_obs.max(), 2))
+        obs_T[seen], obs_xy[seen] = np.concatenate(obs_T_all), np.concatenate(obs_xy_all)
+        X = triangulate_many(obs_T, obs_xy, seen, huber_scale=huber)
+        cam = np.einsum("nvij,nj->nvi", obs_T[:, :, :3, :3], X) + obs_T[:, :, :3, 3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            residual_px = np.linalg.norm(cam[..., :2] / cam[..., 2:] - obs_xy, axis=2) * views[ref].camera.fx_px
+        in_front = np.where(seen, cam[..., 2] > 1e-9, True).all(axis=1)
+        median_px = np.nanmedian(np.where(seen, residual_px, np.nan), axis=1)
+        keep = in_front & (median_px <= options.max_reprojection_px)
+        if keep.any():
+            chunks.append((X[keep], np.full(int(keep.sum()), index), weight_ref[np.array(obs_point)[keep]],
+                           n_obs[keep]))
     if not chunks:
         return LiftedPoints.empty(names, "triangulation")
     points, view, weight, n_views = (np.concatenate(c) for c in zip(*chunks))

@@ -12,11 +12,17 @@ import numpy as np
 
 def dlt(T_cam_world: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Linear triangulation of one point from V >= 2 views: T_cam_world (V, 4, 4), xy (V, 2)."""
-    P = T_cam_world[:, :3, :]
-    rows = np.concatenate([xy[:, :1] * P[:, 2] - P[:, 0], xy[:, 1:2] * P[:, 2] - P[:, 1]])
+    return dlt_many(T_cam_world[None], xy[None], np.ones((1, len(xy)), bool))[0]
+
+
+def dlt_many(T_cam_world: np.ndarray, xy: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """Linear triangulation of N points at once: T_cam_world (N, V, 4, 4), xy (N, V, 2), seen
+    (N, V) the observations that count (at least two per point); (N, 3)."""
+    P = T_cam_world[:, :, :3, :] * seen[:, :, None, None]  # an unseen view's rows are zero: no constraint
+    rows = np.concatenate([xy[:, :, :1] * P[:, :, 2] - P[:, :, 0], xy[:, :, 1:2] * P[:, :, 2] - P[:, :, 1]], axis=1)
     _, _, vt = np.linalg.svd(rows)
-    X = vt[-1]
-    return X[:3] / X[3]
+    X = vt[:, -1]
+    return X[:, :3] / X[:, 3:]
 
 
 def reprojection_residuals(point_m: np.ndarray, T_cam_world: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -33,26 +39,36 @@ def triangulate(T_cam_world: np.ndarray, xy: np.ndarray, huber_scale: float | No
     huber_scale: residual (normalized units, i.e. pixels / focal length) beyond which an
     observation's weight falls off as 1/r; None for plain least squares.
     """
-    X = dlt(T_cam_world, xy)
-    R, t = T_cam_world[:, :3, :3], T_cam_world[:, :3, 3]
+    return triangulate_many(T_cam_world[None], xy[None], np.ones((1, len(xy)), bool), huber_scale, iterations)[0]
+
+
+def triangulate_many(T_cam_world: np.ndarray, xy: np.ndarray, seen: np.ndarray, huber_scale: float | None = None,
+                     iterations: int = 8) -> np.ndarray:
+    """N points (N, 3) at once, as triangulate does each: T_cam_world (N, V, 4, 4), xy (N, V, 2),
+    seen (N, V) the observations that count. A point stops where one of its cameras would see
+    it from behind."""
+    X = dlt_many(T_cam_world, xy, seen)
+    R, t = T_cam_world[:, :, :3, :3], T_cam_world[:, :, :3, 3]
+    active = np.ones(len(X), bool)
     for _ in range(iterations):
-        cam = np.einsum("vij,j->vi", R, X) + t
-        z = cam[:, 2]
-        if np.any(z <= 1e-9):
+        cam = np.einsum("nvij,nj->nvi", R, X) + t
+        z = cam[..., 2]
+        active &= ~np.any(seen & (z <= 1e-9), axis=1)
+        if not active.any():
             break
-        r = (cam[:, :2] / z[:, None] - xy).ravel()
-        # d(x/z)/dX = (R[0] - x R[2]) / z, likewise for y
-        J = np.concatenate([(R[:, 0] - (cam[:, 0] / z)[:, None] * R[:, 2]) / z[:, None],
-                            (R[:, 1] - (cam[:, 1] / z)[:, None] * R[:, 2]) / z[:, None]], axis=1).reshape(-1, 3)
-        w = np.ones_like(r)
+        z = np.where(seen, z, 1.0)
+        ratio = cam[..., :2] / z[..., None]
+        r = ratio - xy  # (N, V, 2)
+        # d(x/z)/dX = (R[0] - x R[2]) / z, likewise for y: (N, V, 2, 3)
+        J = (R[:, :, :2, :] - ratio[..., None] * R[:, :, 2:3, :]) / z[..., None, None]
+        w = np.broadcast_to(seen[..., None], r.shape).astype(float)
         if huber_scale is not None:
             a = np.abs(r)
-            w = np.where(a <= huber_scale, 1.0, huber_scale / np.maximum(a, 1e-30))
-        H = J.T @ (J * w[:, None])
-        step = np.linalg.lstsq(H, -(J.T @ (w * r)), rcond=None)[0]
-        X = X + step
-        if np.linalg.norm(step) < 1e-12:
-            break
+            w = w * np.where(a <= huber_scale, 1.0, huber_scale / np.maximum(a, 1e-30))
+        H = np.einsum("nvki,nvk,nvkj->nij", J, w, J)
+        g = np.einsum("nvki,nvk,nvk->ni", J, w, r)
+        step = -np.einsum("nij,nj->ni", np.linalg.pinv(H), g)
+        X = X + np.where(active[:, None], step, 0.0)
     return X
 
 
