@@ -10,6 +10,7 @@ from typing import Literal
 import numpy as np
 
 from cell.errors import CellError
+from cell.paths import DEFAULT_SCENE
 from cell.viewpoints import DEFAULT_AIM_WP_M, Hemisphere, Orbit, SeamAware, SeamPrior
 
 SEAM_PRIOR_FILE = "seam_prior.json"  # in the scene folder: the user's CAD-level guess of the welds
@@ -84,7 +85,7 @@ class StrategyConfig:
 class CaptureConfig:
     """One simulated photo session."""
 
-    scene: Path = Path("scenes/tube_butt_joint")
+    scene: Path = DEFAULT_SCENE
     """Scene folder."""
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
     width_px: int = 1920

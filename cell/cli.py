@@ -15,13 +15,14 @@ from rich.console import Console
 from rich.table import Table
 
 from cell.errors import CellError
+from cell.paths import DEFAULT_SCENE, KNOWN_SCENES
 from weldmap.errors import WeldmapError, run_command
 from weldmap.progress import StageProgress
 
 MIN_VIEWS_WITH_TAGS = 3  # views that see 4+ tags, for a metric scale with some redundancy
 
 
-def render(scene: Path = Path("scenes/tube_butt_joint"), out: Path = Path("recordings/render"),
+def render(scene: Path = DEFAULT_SCENE, out: Path = Path("recordings/render"),
            width: int = 1920, height: int = 1080, hfov_deg: float = 66.0) -> None:
     """Move the arm to a few views of the part and write RGB, depth, weld mask and overlay PNGs.
 
@@ -99,8 +100,7 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
               file=sys.stderr)
 
 
-def dataset(out: Path, scenes: tuple[Path, ...] = (Path("scenes/tube_butt_joint"), Path("scenes/t_joint_fillet"),
-                                                    Path("scenes/lap_joint")), n_train: int = 400, n_val: int = 40,
+def dataset(out: Path, scenes: tuple[Path, ...] = KNOWN_SCENES, n_train: int = 400, n_val: int = 40,
             n_test: int = 60, n_test_unseen: int = 40, width: int = 960, height: int = 540, supersample: int = 2,
             seed: int = 0, workers: int = 1, family_parts: int = 0, families: tuple[str, ...] = (),
             part_texels_per_mm: float = 2.0) -> None:
@@ -134,7 +134,7 @@ def dataset(out: Path, scenes: tuple[Path, ...] = (Path("scenes/tube_butt_joint"
     print(f"wrote {sum(card['counts'].values())} samples to {out}: {card['counts']}")
 
 
-def validate_scan(path: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_joint"),
+def validate_scan(path: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCENE,
                   standoff_m: float = 0.100, range_m: float = 0.050, line_length_m: float = 0.050,
                   points_per_profile: int = 1280, seed: int = 0) -> None:
     """Check a scan path (scan_path.json, from weldmap plan-scan or elsewhere) against a scene's true seam.
@@ -168,7 +168,7 @@ def validate_scan(path: tyro.conf.Positional[Path], scene: Path = Path("scenes/t
           f"{scan['effort_ratio_vs_full_scan']:.3f}")
 
 
-def export_urscript(path: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_joint"),
+def export_urscript(path: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCENE,
                     out: Path | None = None) -> None:
     """Write a URScript program (movej/movel) that runs a scan path on the scene's UR robot.
 
@@ -250,7 +250,7 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
           f"(`cell view {out}`); scan executed by {scan['executed_by']}")
 
 
-def scan(run: tyro.conf.Positional[Path], scene: Path = Path("scenes/tube_butt_joint"), seed: int = 0,
+def scan(run: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCENE, seed: int = 0,
          max_segments: int | None = None) -> None:
     """Execute RUN/scan_path.json on the simulated robot: IK along every pass on one branch
     (varied where the plan has no clear solution, split where needed, all reported),

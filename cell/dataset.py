@@ -32,6 +32,7 @@ import numpy as np
 from cell.camera_model import REALISTIC, apply_camera, encode, lens_warp, linear_light, required_padding_px, warp_nearest
 from cell.camera_tool import CameraSpec
 from cell.errors import CellError
+from cell.paths import KNOWN_SCENES
 from cell.render import CellRenderer
 from cell.scene import Cell, load_cell
 from cell.transforms import look_at, make_T
@@ -65,7 +66,6 @@ TRAIN = Randomization()
 UNSEEN = replace(TRAIN, distance_m=(0.7, 0.9), light_colour_spread=0.35)
 
 
-SCENES = (Path("scenes/tube_butt_joint"), Path("scenes/t_joint_fillet"), Path("scenes/lap_joint"))
 SUPERSAMPLE = 2
 """Renders at twice the stored size: a 960x540 sample is a 1920x1080 photo (the capture camera's)
 reduced as the segment stage reduces one."""
@@ -73,7 +73,7 @@ reduced as the segment stage reduces one."""
 
 @dataclass(frozen=True)
 class DatasetConfig:
-    scenes: tuple[Path, ...] = SCENES
+    scenes: tuple[Path, ...] = KNOWN_SCENES
     """Scene folders rendered, beside the family parts'."""
     family_parts: int = 0
     """Random members of the part families made into scenes (``parts/`` in the dataset folder) and

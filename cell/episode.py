@@ -28,7 +28,7 @@ from cell.errors import CellError
 from cell.scan_execution import ScanExecutionOptions
 from weldmap.localize import LocalizeOptions
 from weldmap.reconstruct import ReconstructOptions
-from weldmap.scanplan import ScanPlanOptions
+from weldmap.scanplan_options import ScanPlanOptions
 from weldmap.segment_options import SegmentOptions
 from weldmap.stage_record import is_done, options_doc, stage_key, write_record
 

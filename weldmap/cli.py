@@ -10,6 +10,7 @@ from typing import Literal
 import tyro
 
 from weldmap.errors import run_command
+from weldmap.scanplan_options import ScanPlanOptions
 
 
 def _merge_metrics(run: Path, block: str, values: dict) -> None:
@@ -193,8 +194,9 @@ def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["mode
     localize(out, capture=capture, overwrite=overwrite)
 
 
-def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = 0.100, line_length_m: float = 0.050,
-              speed_m_s: float = 0.02, tilt_deg: float = 0.0, force: bool = False) -> None:
+def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = ScanPlanOptions.standoff_m,
+              line_length_m: float = ScanPlanOptions.line_length_m, speed_m_s: float = ScanPlanOptions.speed_m_s,
+              tilt_deg: float = ScanPlanOptions.tilt_deg, force: bool = False) -> None:
     """Scanner poses along the run's seam map; writes RUN/scan_path.json and RUN/scan_path.csv.
 
     Args:
@@ -206,8 +208,8 @@ def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = 0.100, line_l
         force: plan along seams that localize does not trust too (left out without it; a map with
             no trusted seam is refused).
     """
-    from weldmap.scanplan import ScanPlanOptions, write_scan_path
     from weldmap.scanplan import plan_scan as run_planner
+    from weldmap.scanplan import write_scan_path
     from weldmap.seam_map import read_seam_json
 
     plan = run_planner(read_seam_json(Path(run) / "seam.json"),
