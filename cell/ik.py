@@ -131,13 +131,20 @@ def solve_ik_all(kin: ArmKinematics, T_world_target: np.ndarray, q_reference: np
     elif options.free_roll or not seeds:
         seeds = [q_reference, *seeds]
     results = [solve_from(kin, T_world_target, seed, lower, upper, options) for seed in seeds]
+    return distinct_converged(results, q_reference) or [
+        min(results, key=lambda r: r.position_error_m + 0.1 * r.orientation_error_rad)]
+
+
+def distinct_converged(results: list[IKResult], q_reference: np.ndarray) -> list[IKResult]:
+    """The converged results, each configuration once (1 mrad apart on some joint), nearest
+    q_reference first."""
     distinct: list[IKResult] = []
     kept = np.empty((0, len(q_reference)))
     for r in sorted((r for r in results if r.success), key=lambda r: float(np.linalg.norm(r.q - q_reference))):
         if not len(kept) or np.abs(kept - r.q).max(axis=1).min() > 1e-3:
             distinct.append(r)
             kept = np.vstack([kept, r.q])
-    return distinct or [min(results, key=lambda r: r.position_error_m + 0.1 * r.orientation_error_rad)]
+    return distinct
 
 
 def solve_ik(kin: ArmKinematics, T_world_target: np.ndarray, q_reference: np.ndarray, lower: np.ndarray,

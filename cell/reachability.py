@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from cell.camera_tool import OPTICAL_SITE
-from cell.ik import IKOptions, IKResult, solve_ik_all
+from cell.ik import IKOptions, distinct_converged, solve_ik_all
 from cell.kinematics import ArmKinematics
 from cell.scanner import RAY_GROUPS
 from cell.scene import Cell
@@ -178,8 +178,8 @@ class ReachChecker:
         if q_safe is not None and solutions[0].success:
             # a joint can often turn either way to the same angle: the way nearest the safe pose is
             # the one whose path from it is shortest
-            solutions = _merged(solutions, solve_ik_all(self.kin, T_world_cam, q_safe, self.lower, self.upper, rng,
-                                                        ik or self.ik), q_reference)
+            solutions = distinct_converged(solutions + solve_ik_all(self.kin, T_world_cam, q_safe, self.lower,
+                                                                    self.upper, rng, ik or self.ik), q_reference)
         if not solutions[0].success:
             return Reach(False, None, f"out of reach (IK residual {solutions[0].position_error_m * 1000:.1f} mm)")
         problems = []
@@ -204,15 +204,6 @@ class ReachChecker:
             return Reach(True, solution.q, "", distance)
         distance, reason = max(problems)
         return Reach(False, None, reason, distance)
-
-
-def _merged(first: list[IKResult], second: list[IKResult], q_reference: np.ndarray) -> list[IKResult]:
-    """The converged solutions of both lists, each once, nearest q_reference first."""
-    merged: list[IKResult] = []
-    for r in sorted((r for r in first + second if r.success), key=lambda r: float(np.linalg.norm(r.q - q_reference))):
-        if all(np.abs(r.q - kept.q).max() > 1e-3 for kept in merged):
-            merged.append(r)
-    return merged
 
 
 def _image_rays(cell: Cell) -> np.ndarray:
