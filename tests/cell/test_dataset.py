@@ -8,7 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from cell.dataset import SCENES, TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
+from cell.dataset import TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
+from cell.paths import KNOWN_SCENES as SCENES
 from cell.errors import CellError
 from cell.transforms import apply
 from cell.visibility import visible_points

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from cell.dataset import SCENES, TRAIN, SampleRenderer
+from cell.dataset import TRAIN, SampleRenderer
+from cell.paths import KNOWN_SCENES as SCENES
 from weldmap.mask_scores import MaskScores
 from weldmap.segment import SHIPPED_WEIGHTS
 from weldmap.segmodel import bf16_supported, load_checkpoint, predict_probability
