@@ -192,9 +192,7 @@ def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_
             if k == 0 and variant in exclude_first:
                 continue
             T = varied(targets[k], standoff_m, variant)
-            solutions = [r for r in solve_ik_all(checker.kin, T, q_start, checker.lower, checker.upper, rng, SCANNER_IK)
-                         if r.success and checker.clearance(r.q)[0] > options.clearance_m
-                         and _sees(sight, r.q, T, variant)]
+            solutions = _usable_solutions(checker, sight, T, q_start, variant, options, rng)
             candidates += [(_continue(checker, sight, targets, k, solution.q, variant, options, standoff_m), variant)
                            for solution in solutions[:2]]
             if any(k + len(qs) == len(targets) for qs, _ in candidates):
@@ -205,9 +203,42 @@ def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_
             k += 1
             continue
         qs, variant = best
+        if variant.tilt_deg > options.refining_tilt_deg:
+            qs = qs[:_gentle_from(checker, sight, targets, k, qs, options, standoff_m, rng) - k]
         runs.append((first_index + k, first_index + k + len(qs) - 1, qs, variant))
         q_start, k = qs[-1], k + len(qs)
     return runs
+
+
+GENTLE_PROBE_POSES = 5
+"""A steep run is probed for a way back to a gentle variant every this many poses."""
+
+
+def _gentle_from(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: int, qs: np.ndarray,
+                 options: ScanExecutionOptions, standoff_m: float, rng: np.random.Generator) -> int:
+    """Where a run of a steep variant (poses k .. k + len(qs) - 1) should end: the first probed
+    pose from which a variant within options.refining_tilt_deg goes on for options.min_refining_poses
+    poses (or to the end of the pass), else the run's end. A pass whose first poses only a steep
+    variant reaches (near the table) would otherwise keep it all along, its laser then too far
+    from the surface normal for the refined seam (on a ci scan: 146 poses at 39.7 deg, half their
+    profiles left out)."""
+    gentle = [v for v in _variants(options) if v.tilt_deg <= options.refining_tilt_deg]
+    for j in range(k + GENTLE_PROBE_POSES, k + len(qs), GENTLE_PROBE_POSES):
+        needed = min(options.min_refining_poses, len(targets) - j)
+        for variant in gentle:
+            T = varied(targets[j], standoff_m, variant)
+            for r in _usable_solutions(checker, sight, T, qs[j - k], variant, options, rng)[:2]:
+                if len(_continue(checker, sight, targets, j, r.q, variant, options, standoff_m)) >= needed:
+                    return j
+    return k + len(qs)
+
+
+def _usable_solutions(checker: ReachChecker, sight: LineSight, T: np.ndarray, q_near: np.ndarray, variant: Variant,
+                      options: ScanExecutionOptions, rng: np.random.Generator) -> list:
+    """The IK solutions for the scanner pose T, nearest q_near first, that keep the clearance and
+    (varied) still see the seam."""
+    return [r for r in solve_ik_all(checker.kin, T, q_near, checker.lower, checker.upper, rng, SCANNER_IK)
+            if r.success and checker.clearance(r.q)[0] > options.clearance_m and _sees(sight, r.q, T, variant)]
 
 
 BACK_OFF_M = 0.03
