@@ -120,6 +120,44 @@ def test_a_steeper_variant_that_goes_further_gives_way_to_one_the_refinement_can
     assert choose_run([], 10, options) is None
 
 
+@pytest.mark.parametrize("gentle_from_pose", [12, None])
+def test_a_pass_only_a_steep_variant_starts_hands_over_to_a_gentle_one_where_one_goes_on(monkeypatch,
+                                                                                        gentle_from_pose):
+    """60 poses: every steep variant reaches all of them, the gentle ones (the plan included) only
+    from pose 12 on (or nowhere). The steep run ends at the first probed pose from which a gentle
+    variant goes on (pose 15, probed every 5), and the gentle one scans the rest."""
+    from types import SimpleNamespace
+
+    from cell import scan_execution
+
+    options = ScanExecutionOptions()
+    n = 60
+
+    def gentle_here(variant, k):
+        return variant.tilt_deg > options.refining_tilt_deg or (gentle_from_pose is not None and k >= gentle_from_pose)
+
+    def usable(checker, sight, T, q_near, variant, options, rng):
+        k = int(round(T[0, 3]))  # the test's poses carry their index in x
+        return [SimpleNamespace(q=np.full(6, k, float), success=True)] if gentle_here(variant, k) else []
+
+    def goes_on(checker, sight, targets, k, q0, variant, options, standoff_m):
+        length = len(targets) - k if gentle_here(variant, k) else 1
+        return np.tile(q0, (length, 1))
+
+    monkeypatch.setattr(scan_execution, "_usable_solutions", usable)
+    monkeypatch.setattr(scan_execution, "_continue", goes_on)
+    monkeypatch.setattr(scan_execution, "varied", lambda T, standoff_m, variant: T)
+    targets = np.tile(np.eye(4), (n, 1, 1))
+    targets[:, 0, 3] = np.arange(n)
+    runs = scan_execution._solve_pass(None, None, targets, np.zeros(6), options, 0.1, np.random.default_rng(0))
+    spans = [(first, last, variant.tilt_deg <= options.refining_tilt_deg) for first, last, _, variant in runs]
+    if gentle_from_pose is None:
+        assert spans == [(0, n - 1, False)]  # no way back: the steep variant scans the whole pass
+    else:
+        assert spans == [(0, 14, False), (15, n - 1, True)]
+        assert runs[1][3] == Variant()  # the plan itself, the gentlest
+
+
 def test_a_variant_keeps_the_seam_point_and_leans_the_laser_by_its_tilt():
     T = np.eye(4)
     T[:3, 3] = [0.1, 0.2, 0.3]
