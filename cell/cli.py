@@ -16,6 +16,7 @@ from rich.table import Table
 
 from cell.errors import CellError
 from cell.paths import DEFAULT_SCENE, KNOWN_SCENES
+from cell.scanner import ScannerSpec
 from weldmap.errors import WeldmapError, run_command
 from weldmap.progress import StageProgress
 
@@ -135,8 +136,9 @@ def dataset(out: Path, scenes: tuple[Path, ...] = KNOWN_SCENES, n_train: int = 4
 
 
 def validate_scan(path: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCENE,
-                  standoff_m: float = 0.100, range_m: float = 0.050, line_length_m: float = 0.050,
-                  points_per_profile: int = 1280, seed: int = 0) -> None:
+                  standoff_m: float = ScannerSpec.standoff_m, range_m: float = ScannerSpec.range_m,
+                  line_length_m: float = ScannerSpec.line_length_m,
+                  points_per_profile: int = ScannerSpec.points_per_profile, seed: int = 0) -> None:
     """Check a scan path (scan_path.json, from weldmap plan-scan or elsewhere) against a scene's true seam.
 
     The scanner is placed at every pose (the robot parked) and ray-casts its profiles; the
@@ -152,7 +154,6 @@ def validate_scan(path: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCENE,
         seed: seeds the sensor noise.
     """
     from cell.scan_validation import scan_report
-    from cell.scanner import ScannerSpec
     from cell.scene import load_cell
 
     spec = ScannerSpec(standoff_m=standoff_m, range_m=range_m, line_length_m=line_length_m,
