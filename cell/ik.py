@@ -14,8 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.spatial.transform import Rotation
 
 from cell.kinematics import ArmKinematics
+from cell.transforms import make_T
 
 
 @dataclass(frozen=True)
@@ -95,14 +97,16 @@ def closed_form_branches(kin: ArmKinematics, T_world_target: np.ndarray, q_refer
     T_base_world = np.linalg.inv(kin.T_world_base)
     branches = []
     for roll in rolls:
-        c, s = np.cos(roll), np.sin(roll)
-        turn = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+        turn = make_T(Rotation.from_rotvec([0.0, 0.0, roll]).as_matrix(), np.zeros(3))
         for q in kin.closed_form_inverse(T_base_world @ T_world_target @ turn @ T_frame_flange):
             # the angles as the closed form gives them (within half a turn of zero) and turned
             # nearest q_reference: the two often reach the pose turning a wrist opposite ways,
             # and which way keeps clear of the cell on the way there depends on where the arm is
-            near = _nearest_turn(q, q_reference, lower, upper)
-            branches += [c for c in (near, q) if c is not None and np.all((c >= lower) & (c <= upper))]
+            near = _nearest_turn(q, q_reference, lower, upper)  # within the limits, or None
+            if near is not None:
+                branches.append(near)
+            if np.all((q >= lower) & (q <= upper)):
+                branches.append(q)
     return branches  # solve_ik_all keeps each solution once
 
 

@@ -59,7 +59,9 @@ class ReachChecker:
                 ba, bb = model.geom_bodyid[a], model.geom_bodyid[b]
                 if (ba in own or bb in own) and self._mujoco_would_collide(a, b, excluded):
                     self._pairs.append((a, b))
-        self._own = own
+        # for arm_in_view: the bodies that count as the arm, and the camera's own (rays start inside it)
+        self._own_bodies = np.array(sorted(own))
+        self._camera_body = int(model.site_bodyid[model.site(OPTICAL_SITE).id])
         self._camera_rays = _image_rays(cell) if cell.camera is not None else None
         # for the bound on how fast the arm's geoms move: each arm joint and the geoms it carries
         self._joints = np.array([int(np.flatnonzero(model.jnt_qposadr == adr)[0]) for adr in cell.qpos_indices])
@@ -114,11 +116,10 @@ class ReachChecker:
         rays_world = self._camera_rays @ site.xmat.reshape(3, 3).T
         n = len(rays_world)
         geom, dist = np.full(n, -1, np.int32), np.full(n, -1.0)
-        camera_body = int(model.site_bodyid[model.site(OPTICAL_SITE).id])
-        mujoco.mj_multiRay(model, data, site.xpos.copy(), rays_world.ravel(), RAY_GROUPS, 1, camera_body, geom, dist,
-                           None, n, VIEW_RAY_CUTOFF_M)
+        mujoco.mj_multiRay(model, data, site.xpos.copy(), rays_world.ravel(), RAY_GROUPS, 1, self._camera_body, geom,
+                           dist, None, n, VIEW_RAY_CUTOFF_M)
         hit = geom >= 0
-        return float(np.isin(model.geom_bodyid[geom[hit]], list(self._own)).sum() / n)
+        return float(np.isin(model.geom_bodyid[geom[hit]], self._own_bodies).sum() / n)
 
     def _sweep_speed_m(self, dq: np.ndarray) -> float:
         """A bound on how far any point of the arm's and tools' collision geoms moves per unit of

@@ -25,7 +25,7 @@ from scipy.interpolate import BSpline, make_interp_spline
 from scipy.spatial.transform import Rotation
 
 from cell.errors import CellError
-from cell.ik import IKOptions, solve_from, solve_ik_all
+from cell.ik import IKOptions, IKResult, solve_from, solve_ik_all
 from cell.line_sight import LineSight
 from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path, timed_motion
 from cell.reachability import ReachChecker
@@ -234,7 +234,7 @@ def _gentle_from(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k
 
 
 def _usable_solutions(checker: ReachChecker, sight: LineSight, T: np.ndarray, q_near: np.ndarray, variant: Variant,
-                      options: ScanExecutionOptions, rng: np.random.Generator) -> list:
+                      options: ScanExecutionOptions, rng: np.random.Generator) -> list[IKResult]:
     """The IK solutions for the scanner pose T, nearest q_near first, that keep the clearance and
     (varied) still see the seam."""
     return [r for r in solve_ik_all(checker.kin, T, q_near, checker.lower, checker.upper, rng, SCANNER_IK)

@@ -1,8 +1,8 @@
 """The segmenter through ONNX Runtime: its ONNX twin, exported from a checkpoint, and the session
 that runs it on the CPU.
 
-On 2 AVX2 cores a SegFormer-B0 forward at 960x544 takes about 0.4 s in ONNX Runtime against
-about 1 s in torch (benchmarks/segment_bench.py), at the same logits to 1e-5. The twin lies
+On 2 AVX2 cores a SegFormer-B0 forward at 960x544 takes 0.42 s in ONNX Runtime against 0.60 s
+in torch (benchmarks/segment_bench.py), at the same logits to 1e-5. The twin lies
 beside its checkpoint (``NAME.onnx`` next to ``NAME.safetensors``) and records the checkpoint's
 SHA-256, so that a twin left over from other weights is never used. It is exported through
 torch.export (``torch.onnx.export(dynamo=True)``) with the image's height and width dynamic:
