@@ -25,8 +25,8 @@ import cv2
 import mujoco
 import numpy as np
 
-from cell.episode import EpisodeConfig, run_episode
-from cell.scene import load_cell
+from cell.episode.run import EpisodeConfig, run_episode
+from cell.sim.scene import load_cell
 
 
 def raw_render_s(run: Path, scene: Path) -> float:
@@ -61,14 +61,14 @@ def raw_segmentation_s(run: Path) -> float:
     import torch
 
     from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
-    from weldmap.segmodel import load_checkpoint, pass_input, to_tensor, use_bf16
+    from weldmap.seg.model import load_checkpoint, pass_input, to_tensor, use_bf16
 
     options = SegmentOptions()
     bf16 = use_bf16(options.bf16, torch.device("cpu"))
     # the library the stage runs: the ONNX twin's session where it does, else torch
     backend = json.loads((run / "masks" / "segment.json").read_text()).get("backend", "torch")
     if backend == "onnxruntime":
-        from weldmap.seg_onnx import twin_session
+        from weldmap.seg.onnx_twin import twin_session
 
         twin = twin_session(SHIPPED_WEIGHTS)
 

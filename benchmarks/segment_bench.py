@@ -1,5 +1,5 @@
 """Segmenter throughput on this machine: inference images/s at capture resolutions as the segment
-stage runs it (a pass at 960 px in four flips by default, and weldmap.segmodel.FOUR_PASS; torch
+stage runs it (a pass at 960 px in four flips by default, and weldmap.segmodel.TWO_SCALES; torch
 in float32 and bfloat16 where fast, and the ONNX twin in ONNX Runtime), each against the raw
 torch SegFormer forwards of the same passes, and training steps/s in float32 and bfloat16.
 
@@ -13,12 +13,12 @@ import time
 import numpy as np
 import torch
 
-from weldmap.seg_onnx import twin_session
+from weldmap.seg.onnx_twin import twin_session
 from weldmap.segment import SHIPPED_WEIGHTS
-from weldmap.segment_options import FOUR_PASS
-from weldmap.segmodel import (Inference, bf16_supported, build_model, load_checkpoint, pass_input,
+from weldmap.seg.options import TWO_SCALES
+from weldmap.seg.model import (Inference, bf16_supported, build_model, load_checkpoint, pass_input,
                               predict_mean_probability, to_tensor)
-from weldmap.train import TrainConfig, weighted_loss
+from weldmap.seg.train import TrainConfig, weighted_loss
 
 
 def per_call(fn, repeats: int) -> float:
@@ -40,7 +40,7 @@ def main() -> None:
     print(f"{'case':58s} {'s/image':>9s} {'images/s':>9s} {'ratio':>7s}")
     for h, w in ((540, 960), (1080, 1920)):
         rgb = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
-        for name, inference in (("stage", Inference()), ("four-pass", FOUR_PASS)):
+        for name, inference in (("stage", Inference()), ("two-scales", TWO_SCALES)):
             # the raw forwards on the stage's own inputs, as many as it makes
             inputs = [to_tensor(pass_input(rgb, side, mirrored, upside_down))
                       for side, mirrored, upside_down in inference.passes]

@@ -1,6 +1,6 @@
 """cell: the digital twin of the weld cell (scene, robot, camera, scanner, motion, episodes)."""
 
-from cell.gl import select_gl_backend
+from cell.sim.gl import select_gl_backend
 
 # MuJoCo reads MUJOCO_GL once, when it is first imported: choose before any module imports it.
 select_gl_backend()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 from pathlib import Path
@@ -15,10 +16,10 @@ from rich.console import Console
 from rich.table import Table
 
 from cell.errors import CellError
-from cell.paths import DEFAULT_SCENE, KNOWN_SCENES
-from cell.scanner import ScannerSpec
+from cell.sim.paths import DEFAULT_SCENE, KNOWN_SCENES
+from cell.sensors.scanner import ScannerSpec
 from weldmap.errors import WeldmapError, run_command
-from weldmap.progress import StageProgress
+from weldmap.io.progress import StageProgress
 
 MIN_VIEWS_WITH_TAGS = 3  # views that see 4+ tags, for a metric scale with some redundancy
 
@@ -34,10 +35,10 @@ def render(scene: Path = DEFAULT_SCENE, out: Path = Path("recordings/render"),
         height: image height in pixels.
         hfov_deg: horizontal field of view in degrees.
     """
-    from cell.camera_tool import CameraSpec
-    from cell.capture import COMPLETION_RECORD, INCOMPLETE_RECORD
-    from cell.preview import render_preview
-    from cell.scene import load_cell
+    from cell.sim.camera_tool import CameraSpec
+    from cell.capture.session import COMPLETION_RECORD, INCOMPLETE_RECORD
+    from cell.capture.preview import render_preview
+    from cell.sim.scene import load_cell
 
     if any((out / record).is_file() for record in (COMPLETION_RECORD, INCOMPLETE_RECORD)):
         raise CellError(f"{out} is a capture folder: rendering there would replace its cameras.json; choose "
@@ -71,8 +72,8 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
         seed: seeds every random choice.
         stereo_baseline_m: add a partner view this far beside every view (pairs for dense stereo).
     """
-    from cell.capture import capture as run_capture
-    from cell.capture_config import CAPTURE_PRESETS
+    from cell.capture.session import capture as run_capture
+    from cell.capture.config import CAPTURE_PRESETS
 
     config = CAPTURE_PRESETS[preset]
     strategy_config = config.strategy
@@ -125,7 +126,7 @@ def dataset(out: Path, scenes: tuple[Path, ...] = KNOWN_SCENES, n_train: int = 4
         families: the families those parts come from (default: all).
         part_texels_per_mm: texture density of the family parts' scenes.
     """
-    from cell.dataset import DatasetConfig, generate_dataset
+    from cell.capture.dataset import DatasetConfig, generate_dataset
 
     config = DatasetConfig(scenes=tuple(scenes), width_px=width, height_px=height, n_train=n_train, n_val=n_val,
                            n_test=n_test, n_test_unseen=n_test_unseen, supersample=supersample, seed=seed,
@@ -153,8 +154,8 @@ def validate_scan(path: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCENE,
         points_per_profile: points per profile.
         seed: seeds the sensor noise.
     """
-    from cell.scan_validation import scan_report
-    from cell.scene import load_cell
+    from cell.scan.validation import scan_report
+    from cell.sim.scene import load_cell
 
     spec = ScannerSpec(standoff_m=standoff_m, range_m=range_m, line_length_m=line_length_m,
                        points_per_profile=points_per_profile)
@@ -178,7 +179,7 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCEN
         scene: scene folder: where the robot's base is against the workpiece.
         out: script file (default: scan_path.script beside the path).
     """
-    from cell.urscript import program_for_scan_path
+    from cell.scan.urscript import program_for_scan_path
 
     text, n_passes, n_poses = program_for_scan_path(path, scene)
     target = out or Path(path).with_name("scan_path.script")
@@ -190,12 +191,16 @@ def export_urscript(path: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCEN
 def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", scene: Path | None = None,
             strategy: Literal["orbit", "hemisphere", "seam_aware"] | None = None, seed: int | None = None,
             error_budget: bool = True, scan_execution: Literal["robot", "placed"] = "robot",
-            scan_untrusted: bool = False, config: Path | None = None) -> None:
+            scan_untrusted: bool = False, config: Path | None = None, tree_help: bool = False,
+            tree: tyro.conf.Suppress[tuple[str, ...]] = ()) -> None:
     """Run an episode: capture, reconstruct, segment, localize, plan the scan, check it, evaluate.
 
     Writes config.json, metrics.json, report.md and episode.rrd into OUT; re-running into the
     same folder resumes it (finished stages are skipped). With --config, the episode another
-    run's config.json describes, into a new OUT.
+    run's config.json describes, into a new OUT. Every option of the configuration tree that
+    config.json holds is a flag as well, set over the preset's (or --config's) value:
+    --SECTION.OPTION VALUE, for example --segment.backend torch, --capture.strategy.n-views 12,
+    --localize.lifting depth (--tree-help lists them all).
 
     Args:
         out: run folder (capture/, reconstruction/, masks/, seam.json, scan_path.*, metrics.json, ...).
@@ -208,9 +213,12 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
             scanner alone at every planned pose, robot parked: a quicker check of the path).
         scan_untrusted: scan seams the localization does not trust as well (without it they are left
             out, and a map with no trusted seam stops the episode at scan_plan, naming why).
-        config: an episode's config.json: run exactly that episode (the other options are then ignored).
+        config: an episode's config.json: run exactly that episode (the other options above are then
+            ignored; the tree's flags still apply).
+        tree_help: list every option of the configuration tree, with the chosen preset's values, and stop.
     """
-    from cell.episode import EpisodeConfig, run_episode
+    from cell.episode.config import EpisodeConfig
+    from cell.episode.run import run_episode
 
     if config is not None:
         if not config.is_file():
@@ -225,6 +233,10 @@ def episode(out: Path, preset: Literal["ci", "default", "paper"] = "default", sc
         chosen = EpisodeConfig.from_preset(preset, scene=scene, seed=seed, strategy=strategy,
                                            error_budget=error_budget, scan_execution=scan_execution,
                                            scan_untrusted=scan_untrusted)
+    if tree or tree_help:
+        chosen = tyro.cli(EpisodeConfig, default=chosen, args=["--help"] if tree_help else list(tree),
+                          prog="cell episode", description="The configuration tree of `cell episode`: "
+                          "each option as a flag, its default the chosen preset's (or --config's) value.")
     with Console().status("episode") as status:
         metrics = run_episode(chosen, out, progress=lambda stage: (status.update(f"[bold]{stage}[/bold]"),
                                                                    print(f"[{stage}]", flush=True)))
@@ -264,8 +276,8 @@ def scan(run: tyro.conf.Positional[Path], scene: Path = DEFAULT_SCENE, seed: int
         seed: seeds IK restarts, the planner and the scanner noise.
         max_segments: only the first segments of the path.
     """
-    from cell.scan_execution import ScanExecutionOptions
-    from cell.scan_run import run_scan
+    from cell.scan.execute import ScanExecutionOptions
+    from cell.scan.run import run_scan
 
     report = run_scan(run, scene, ScanExecutionOptions(seed=seed), max_segments=max_segments)
     for issue in report["issues"]:
@@ -289,7 +301,7 @@ def view(run: tyro.conf.Positional[Path], web: bool = False, port: int = 9090) -
         web: serve the web viewer even where a display exists.
         port: the web viewer's port.
     """
-    from cell.viewing import open_recording
+    from cell.viz.viewing import open_recording
 
     open_recording(run, web=web, port=port)
 
@@ -312,10 +324,11 @@ def sweep(grid: Path, out: Path, address: str | None = None, workers: int | None
     from cell.sweep.run import SweepOptions, run_sweep
     from cell.sweep.grid import SweepGrid
 
+    options = SweepOptions(address=address, workers=workers)
     parsed = SweepGrid.from_file(grid)  # every error in the grid is found before Ray starts
 
     with Live("starting", refresh_per_second=2) as live:
-        rows = run_sweep(parsed, out, SweepOptions(address=address, workers=workers),
+        rows = run_sweep(parsed, out, options,
                          progress=lambda counts: live.update(_progress_line(counts)))
     _print_results(out, rows)
 
@@ -527,17 +540,36 @@ def markers(out: Path, sheets: int = 2, spacing_mm: float = 360.0) -> None:
           "docs/photo_guide.md for taking the photos")
 
 
+def parse_keywords(function, args: list[str], prog: str | None = None, unknown: bool = False):
+    """The keyword arguments tyro makes of a command line for function, without calling it; with
+    unknown, also the arguments that none of function's parameters takes."""
+
+    @functools.wraps(function)
+    def keywords(**named):
+        return named
+
+    return tyro.cli(keywords, args=args, prog=prog, return_unknown_args=unknown)
+
+
+COMMANDS = {"render": render, "capture": capture, "dataset": dataset, "validate-scan": validate_scan,
+            "export-urscript": export_urscript, "episode": episode, "scan": scan, "view": view, "sweep": sweep,
+            "sweep-report": sweep_report, "benchmark": benchmark, "scene": scene, "markers": markers}
+"""The subcommands by name (``cell scene`` has its own: SCENE_COMMANDS)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    commands = {"render": render, "capture": capture, "dataset": dataset, "validate-scan": validate_scan,
-                "export-urscript": export_urscript, "episode": episode, "scan": scan, "view": view, "sweep": sweep,
-                "sweep-report": sweep_report, "benchmark": benchmark, "scene": scene, "markers": markers}
 
     def command() -> None:
         if argv[:1] == ["scene"]:
             tyro.extras.subcommand_cli_from_dict(SCENE_COMMANDS, args=argv[1:], prog="cell scene")
+        elif argv[:1] == ["episode"]:
+            # the flags of the configuration tree (--segment.backend ...) are the ones episode's own
+            # signature does not know: they go to the tree, parsed against EpisodeConfig
+            named, tree = parse_keywords(episode, argv[1:], prog="cell episode", unknown=True)
+            episode(**{**named, "tree": tuple(tree)})
         else:
-            tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="cell")
+            tyro.extras.subcommand_cli_from_dict(COMMANDS, args=argv, prog="cell")
 
     return run_command("cell", command, (CellError, WeldmapError, ValueError))
 

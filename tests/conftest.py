@@ -29,14 +29,14 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.fixture(scope="session")
 def default_cell():
-    from cell.scene import load_cell
+    from cell.sim.scene import load_cell
 
     return load_cell(DEFAULT_SCENE)
 
 
 @pytest.fixture(scope="session")
 def renderer(default_cell):
-    from cell.render import CellRenderer
+    from cell.sim.render import CellRenderer
 
     with CellRenderer(default_cell) as r:
         yield r
@@ -45,7 +45,7 @@ def renderer(default_cell):
 @pytest.fixture(scope="session")
 def ci_episode(tmp_path_factory):
     """(config, run folder, metrics) of the ci episode of the default cell; tests only read it."""
-    from cell.episode import EpisodeConfig, run_episode
+    from cell.episode.run import EpisodeConfig, run_episode
 
     run = tmp_path_factory.mktemp("episode") / "ci"
     config = EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE)

@@ -62,7 +62,65 @@ SETUPS = {
     "seam_csv_one_point": lambda root: (_write(root / "SEAM.csv", "seam_id,x,y,z\n0,0,0,10\n"), _part(root)),
     "part_not_mesh": lambda root: (_write(root / "PART.stl", "solid nothing\n"),
                                    _write(root / "SEAM.csv", "seam_id,x,y,z\n0,0,0,1\n0,1,0,1\n")),
+    "seam_nan": lambda root: _seam_run(root, {"seams": [{"closed": False, "points_m": [[0, 0, 0.02], [float("nan"), 0, 0.02],
+                                                                              [0.05, 0, 0.02]]}]}),
+    "seam_one_point": lambda root: _seam_run(root, {"seams": [{"closed": False, "points_m": [[0, 0, 0.02]]}]}),
+    "seam_repeated": lambda root: _seam_run(root, {"seams": [{"closed": False, "points_m": [[0, 0, 0.02]] * 5}]}),
+    "seam_mm": lambda root: _seam_run(root, {"seams": [{"closed": False, "points_m": [[0, 0, 20], [50, 0, 20],
+                                                                                      [100, 0, 20]]}]}),
+    "poses_nan": lambda root: (_images(root / "CAPTURE", 4, (320, 240)), _markers(root), _poses(root, np.nan)),
+    "poses_skewed": lambda root: (_images(root / "CAPTURE", 4, (320, 240)), _markers(root), _poses(root, 1.5)),
+    "cameras_negative_focal": lambda root: (_images(root / "CAPTURE", 4, (320, 240)), _markers(root), _write(
+        root / "CAPTURE" / "cameras.json", json.dumps({"camera": {"model": "OPENCV", "width": 320, "height": 240,
+                                                                  "fx": -300, "fy": 300, "cx": 159.5, "cy": 119.5,
+                                                                  "distortion": [0, 0, 0, 0, 0]}}))),
+    "empty_image": lambda root: (_images(root / "CAPTURE", 3, (320, 240)), _markers(root),
+                                 _write(root / "CAPTURE" / "images" / "x.jpg", "")),
+    "grid_negative_seed": lambda root: _write(root / "GRID.toml", 'preset = "ci"\n[axes]\nseed = [0, -1]\n'),
+    "grid_missing_scene": lambda root: _write(root / "GRID.toml", 'preset = "ci"\n[axes]\nscene = ["NOSCENE"]\n'),
+    "scene_outside_file": lambda root: _scene_copy(root, lambda xml: xml.replace('file="', 'file="../../../../elsewhere/', 1)),
+    "scene_robot_outside": lambda root: _scene_copy(root, lambda xml: xml, robot="../../../etc"),
+    "run_without_recording": lambda root: (root / "RUN").mkdir(),
+    "checkpoint_wrong_shape": lambda root: (_images(root / "CAPTURE", 1, (320, 240)), _wrong_checkpoint(root)),
 }
+
+
+def _markers(root: Path) -> None:
+    _write(root / "CAPTURE" / "markers.json", (SCENE / "markers.json").read_text())
+
+
+def _poses(root: Path, bad: float) -> None:
+    """poses.json with one pose broken: a NaN in it, or its rotation scaled (not orthonormal)."""
+    T = np.eye(4)
+    T[2, 3] = 0.4
+    poses = {f"view_{i:03d}.png": {"T_world_cam": T.tolist()} for i in range(4)}
+    broken = T.copy()
+    if np.isnan(bad):
+        broken[0, 3] = np.nan
+    else:
+        broken[:3, :3] *= bad
+    poses["view_002.png"]["T_world_cam"] = broken.tolist()
+    _write(root / "CAPTURE" / "poses.json", json.dumps({"frame": "world", "poses": poses}))
+
+
+def _scene_copy(root: Path, edit, robot: str | None = None) -> None:
+    import shutil
+
+    shutil.copytree(SCENE, root / "SCENE")
+    workpiece = root / "SCENE" / "workpiece.xml"
+    workpiece.write_text(edit(workpiece.read_text()))
+    if robot is not None:
+        scene = root / "SCENE" / "scene.xml"
+        scene.write_text(re.sub(r'(name="cell/robot" data=)"[^"]*"', rf'\1"{robot}"', scene.read_text()))
+
+
+def _wrong_checkpoint(root: Path) -> None:
+    from safetensors.numpy import load_file, save_file
+
+    tensors = load_file(str(REPO / "weldmap" / "weights" / "segformer_b0_weld.safetensors"))
+    name = sorted(tensors)[0]
+    tensors[name] = np.zeros((3, 5), tensors[name].dtype)
+    save_file(tensors, str(root / "W.safetensors"))
 
 
 def _part(root: Path) -> None:
@@ -124,6 +182,38 @@ CASES = [
     ("seam_csv_one_point", "cell scene new --part PART.stl --seam SEAM.csv --out OUT --no-checks", r"seam"),
     ("empty", "cell scene new --part PART.stl --seam SEAM.csv --out OUT --texels-per-mm 0", r"texels"),
     ("empty", "cell scene random --family teapot --seed 0 --out OUT", r"teapot"),
+    ("seam_nan", "weldmap plan-scan RUN", r"seam\.json.*(NaN|finite)"),
+    ("seam_one_point", "weldmap plan-scan RUN", r"seam\.json.*2 distinct points"),
+    ("seam_repeated", "weldmap plan-scan RUN", r"seam\.json.*2 distinct points"),
+    ("seam_mm", "weldmap plan-scan RUN", r"seam\.json.*(millimetres|metres)"),
+    ("seam_line", "weldmap plan-scan RUN --line-length-m 0", r"line_length_m = 0"),
+    ("seam_line", "weldmap plan-scan RUN --tilt-deg 120", r"tilt"),
+    ("poses_nan", "weldmap reconstruct CAPTURE --out RUN", r"poses\.json.*view_002"),
+    ("poses_skewed", "weldmap reconstruct CAPTURE --out RUN", r"poses\.json.*view_002.*(rigid|orthonormal)"),
+    ("cameras_negative_focal", "weldmap reconstruct CAPTURE --out RUN", r"cameras\.json.*(fx|focal)"),
+    ("empty_image", "weldmap segment CAPTURE --out RUN", r"x\.jpg"),
+    ("empty_image", "weldmap reconstruct CAPTURE --out RUN", r"x\.jpg"),
+    ("checkpoint_wrong_shape", "weldmap segment CAPTURE --out RUN --weights W.safetensors", r"W\.safetensors.*shape"),
+    ("empty", "weldmap export-onnx NOWHERE.safetensors", r"NOWHERE\.safetensors"),
+    ("bad_weights", "weldmap export-onnx W.safetensors", r"W\.safetensors"),
+    ("empty", "weldmap train --data DATA --out OUT --epochs 0", r"epochs"),
+    ("empty", "weldmap train --data DATA --out OUT --learning-rate -1", r"learning_rate|learning rate"),
+    ("empty", "weldmap localize RUN --lifting sideways", r"sideways"),
+    ("empty", "cell capture --preset ci --stereo-baseline-m -1 --out OUT", r"stereo"),
+    ("empty", "cell capture --preset ci --n-views 100000 --out OUT", r"n_views|n-views"),
+    ("empty", "cell capture --preset ci --n-views 0 --out OUT", r"n_views|n-views"),
+    ("empty", "cell sweep --grid GRID.toml --out OUT --workers 0", r"workers"),
+    ("grid_negative_seed", "cell sweep --grid GRID.toml --out OUT", r"seed"),
+    ("grid_missing_scene", "cell sweep --grid GRID.toml --out OUT", r"NOSCENE"),
+    ("scene_outside_file", "cell render --scene SCENE --out OUT", r"outside"),
+    ("scene_robot_outside", "cell render --scene SCENE --out OUT", r"robot"),
+    ("empty", "cell episode --preset ci --out OUT --segment.bakend torch", r"bakend"),
+    ("empty", "cell episode --preset ci --out OUT --capture.strategy.n-views 0", r"n_views"),
+    ("empty", "cell episode --config NOWHERE.json --out OUT", r"NOWHERE\.json"),
+    ("run_without_recording", "cell view RUN", r"episode\.rrd"),
+    ("empty", "cell scene random --family t_joint --seed -1 --out OUT", r"seed"),
+    ("empty", "cell dataset --out OUT --n-train -1", r"n_train|n-train"),
+    ("empty", "cell sweep-report OUT --target-rmse-mm -1", r"target|OUT"),
 ]
 
 

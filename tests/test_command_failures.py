@@ -12,7 +12,7 @@ def _interrupted(*args, **kwargs):
 
 @pytest.mark.parametrize("prog, module, name, argv", [
     ("weldmap", "weldmap.reconstruct", "reconstruct", ["reconstruct", "CAPTURE", "--out", "RUN"]),
-    ("cell", "cell.capture", "capture", ["capture", "--preset", "ci", "--out", "RUN"]),
+    ("cell", "cell.capture.session", "capture", ["capture", "--preset", "ci", "--out", "RUN"]),
 ])
 def test_ctrl_c_prints_one_line_and_exits_130(prog, module, name, argv, monkeypatch, capsys, tmp_path):
     import importlib

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from weldmap.errors import InputFileError
 from weldmap.localize import LIFTING_METHODS, LocalizeOptions, localize
-from weldmap.seam_eval import evaluate_seam_files
-from weldmap.seam_map import read_seam_json
+from weldmap.eval.seam_eval import evaluate_seam_files
+from weldmap.io.seam_map import read_seam_json
 from weldmap.segment import SegmentOptions, segment
 
 VARIANTS = {  # name: (poses, depth, masks)

@@ -9,8 +9,8 @@ from typing import Literal
 
 import tyro
 
-from weldmap.errors import run_command
-from weldmap.scanplan_options import ScanPlanOptions
+from weldmap.errors import InputFileError, UntrustedSeamError, run_command
+from weldmap.plan.options import ScanPlanOptions
 
 
 def _merge_metrics(run: Path, block: str, values: dict) -> None:
@@ -53,7 +53,7 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
 
 
 def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["model", "oracle"] = "model",
-            weights: Path | None = None, four_pass: bool = False,
+            weights: Path | None = None, two_scales: bool = False,
             backend: Literal["auto", "torch", "onnxruntime"] = "auto", overwrite: bool = False) -> None:
     """Weld masks and probability maps for every image of a capture; writes OUT/masks/.
 
@@ -62,20 +62,20 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
         out: run folder.
         segmenter: model (the learned SegFormer) or oracle (the simulation's true masks, for error budgets).
         weights: checkpoint (default: the shipped weights).
-        four_pass: the mean of four passes of the model (960 and 1920 px, each also mirrored) instead
+        two_scales: the mean of four passes of the model (960 and 1920 px, each also mirrored) instead
             of four flips at 960 px: it sees narrow beads at twice the scale, but with the shipped
-            weights scores below the default on the synthetic test set (see weldmap/segmodel.py).
+            weights scores below the default on the synthetic test set (docs/experiments.md).
         backend: what runs the model: onnxruntime (the weights' ONNX twin, see `weldmap export-onnx`), torch,
             or auto (the twin where it matches the weights and no GPU or bfloat16 is in use).
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_segmentation
-    from weldmap.progress import StageProgress
+    from weldmap.io.progress import StageProgress
     from weldmap.segment import SegmentOptions
     from weldmap.segment import segment as run_stage
-    from weldmap.segment_options import FOUR_PASS, Inference
+    from weldmap.seg.options import TWO_SCALES, Inference
 
-    options = SegmentOptions(segmenter=segmenter, weights=weights, inference=FOUR_PASS if four_pass else Inference(),
+    options = SegmentOptions(segmenter=segmenter, weights=weights, inference=TWO_SCALES if two_scales else Inference(),
                              backend=backend, overwrite=overwrite)
     with StageProgress() as progress:
         folder = run_stage(capture, out, options, progress=progress.update)
@@ -107,9 +107,9 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, steps_pe
         seed: seeds initialisation, order and augmentation.
         no_resume: start afresh even if OUT holds a checkpoint.
     """
-    from weldmap.progress import StageProgress
-    from weldmap.train import TrainConfig
-    from weldmap.train import train as run_training
+    from weldmap.io.progress import StageProgress
+    from weldmap.seg.train import TrainConfig
+    from weldmap.seg.train import train as run_training
 
     augmentation = {k: v for k, v in (("crop_hw", crop_hw), ("scale_range", scale_range)) if v is not None}
     config = TrainConfig(data=data, out=out, epochs=epochs, batch_size=batch_size,
@@ -159,8 +159,8 @@ def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
 
 def _evaluate_seam(capture: Path, run: Path, chosen: str) -> None:
     from weldmap.localize import LIFTING_METHODS
-    from weldmap.seam_eval import evaluate_seam_files, plot_error_along_seam
-    from weldmap.seam_map import read_seam_json
+    from weldmap.eval.seam_eval import evaluate_seam_files, plot_error_along_seam
+    from weldmap.io.seam_map import read_seam_json
 
     evaluations = {m: evaluate_seam_files(capture, read_seam_json(run / "localize" / f"seam_{m}.json"))
                    for m in LIFTING_METHODS}
@@ -176,7 +176,7 @@ def _evaluate_seam(capture: Path, run: Path, chosen: str) -> None:
 
 
 def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["model", "oracle"] = "model",
-        weights: Path | None = None, four_pass: bool = False, markers: Path | None = None,
+        weights: Path | None = None, two_scales: bool = False, markers: Path | None = None,
         overwrite: bool = False) -> None:
     """Reconstruct, segment and localize a capture folder (simulated or real photos) into OUT.
 
@@ -185,12 +185,12 @@ def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["mode
         out: run folder.
         segmenter: model (the learned SegFormer) or oracle (true masks, simulated captures only).
         weights: segmentation checkpoint (default: the shipped weights).
-        four_pass: segment with the mean of four passes at two scales (slower; see segment).
+        two_scales: segment with the mean of four passes at two scales (slower; see segment).
         markers: marker layout file (default: the capture's markers.json).
         overwrite: recompute what already exists.
     """
     reconstruct(capture, out, markers=markers, overwrite=overwrite)
-    segment(capture, out, segmenter=segmenter, weights=weights, four_pass=four_pass, overwrite=overwrite)
+    segment(capture, out, segmenter=segmenter, weights=weights, two_scales=two_scales, overwrite=overwrite)
     localize(out, capture=capture, overwrite=overwrite)
 
 
@@ -210,11 +210,17 @@ def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = ScanPlanOptio
     """
     from weldmap.scanplan import plan_scan as run_planner
     from weldmap.scanplan import write_scan_path
-    from weldmap.seam_map import read_seam_json
+    from weldmap.io.seam_map import read_seam_json
 
-    plan = run_planner(read_seam_json(Path(run) / "seam.json"),
-                       ScanPlanOptions(standoff_m=standoff_m, line_length_m=line_length_m, speed_m_s=speed_m_s,
-                                       tilt_deg=tilt_deg), force=force)
+    seam_json = Path(run) / "seam.json"
+    options = ScanPlanOptions(standoff_m=standoff_m, line_length_m=line_length_m, speed_m_s=speed_m_s,
+                              tilt_deg=tilt_deg)
+    try:
+        plan = run_planner(read_seam_json(seam_json), options, force=force)
+    except UntrustedSeamError:
+        raise
+    except InputFileError as err:
+        raise InputFileError(err if str(seam_json) in str(err) else f"{seam_json}: {err}") from None
     write_scan_path(plan, Path(run) / "scan_path.json", Path(run) / "scan_path.csv")
     for warning in plan.warnings:
         print(f"warning: {warning}")
@@ -246,15 +252,18 @@ def export_onnx(weights: tyro.conf.Positional[Path], out: Path | None = None) ->
         weights: the checkpoint (.safetensors, from `weldmap train`).
         out: where to write it (default: beside the weights, NAME.onnx, where the segment stage looks).
     """
-    from weldmap.seg_onnx import export_onnx as export
+    from weldmap.seg.onnx_twin import export_onnx as export
 
     print(f"wrote {export(weights, out)}")
 
 
+COMMANDS = {"reconstruct": reconstruct, "segment": segment, "localize": localize, "run": run, "budget": budget,
+            "plan-scan": plan_scan, "train": train, "export-onnx": export_onnx}
+"""The subcommands by name."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    commands = {"reconstruct": reconstruct, "segment": segment, "localize": localize, "run": run, "budget": budget,
-                "plan-scan": plan_scan, "train": train, "export-onnx": export_onnx}
-    return run_command("weldmap", lambda: tyro.extras.subcommand_cli_from_dict(commands, args=argv, prog="weldmap"))
+    return run_command("weldmap", lambda: tyro.extras.subcommand_cli_from_dict(COMMANDS, args=argv, prog="weldmap"))
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -13,10 +13,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from weldmap.edges import face_end_m
+from weldmap.eval.edges import face_end_m
 from weldmap.errors import InputFileError
-from weldmap.ground_truth import read_seam_csv
-from weldmap.views import RegisteredImage, read_views
+from weldmap.io.ground_truth import read_seam_csv
+from weldmap.io.views import RegisteredImage, read_views
 
 
 def _gt(capture_dir: Path) -> tuple[dict, np.ndarray]:
@@ -209,7 +209,7 @@ def _true_surface(capture_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
     """(vertices, faces) of gt/part_surface.ply; None for a capture made before it was written."""
     import trimesh
 
-    from weldmap.ground_truth import PART_SURFACE_FILE
+    from weldmap.io.ground_truth import PART_SURFACE_FILE
 
     path = Path(capture_dir) / "gt" / PART_SURFACE_FILE
     if not path.is_file():
@@ -245,8 +245,8 @@ def _depth_errors(capture_dir: Path, rec_dir: Path) -> dict:
     Estimated maps are in the undistorted pinhole geometry and the truth in the camera's
     (distorted) pixels: each estimated pixel is looked up at its distorted position.
     """
-    from weldmap.camera import read_cameras_json
-    from weldmap.dense import read_depth_png
+    from weldmap.io.camera import read_cameras_json
+    from weldmap.sfm.dense import read_depth_png
 
     depth_dir = rec_dir / "depth"
     maps = sorted(depth_dir.glob("*.png")) if depth_dir.is_dir() else []
@@ -275,7 +275,7 @@ def evaluate_segmentation(capture_dir: Path, run_dir: Path) -> dict:
     """metrics.json's ``segmentation`` block: weld-class IoU and F1 pooled over all images."""
     import cv2
 
-    from weldmap.mask_scores import MaskScores
+    from weldmap.eval.mask_scores import MaskScores
 
     truth_dir = Path(capture_dir) / "gt" / "masks"
     scores = MaskScores()

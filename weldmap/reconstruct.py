@@ -20,18 +20,18 @@ from typing import Literal
 import cv2
 import numpy as np
 
-from weldmap import colmap
-from weldmap.camera import PinholeCamera, write_cameras_json
-from weldmap.capture import Capture, read_capture
-from weldmap.dense import (DenseOptions, backproject, choose_partner, drop_depth_edges, resample_depth, stereo_depth,
+from weldmap.sfm import colmap
+from weldmap.io.camera import PinholeCamera, write_cameras_json
+from weldmap.io.capture import Capture, read_capture
+from weldmap.sfm.dense import (DenseOptions, backproject, choose_partner, drop_depth_edges, resample_depth, stereo_depth,
                            write_depth_png)
 from weldmap.errors import InputFileError, WeldmapError
-from weldmap.markers import MarkerLayout
-from weldmap.metric_frame import fit_marker_frame, triangulate_tag_corners
-from weldmap.segdata import truncation_of
-from weldmap.stage_record import file_digest, is_done, stage_key, write_record
-from weldmap.tags import TagDetections, detect_tags, detector_for
-from weldmap.views import RegisteredImage
+from weldmap.io.markers import MarkerLayout
+from weldmap.sfm.metric_frame import fit_marker_frame, triangulate_tag_corners
+from weldmap.seg.data import truncation_of
+from weldmap.io.stage_record import file_digest, is_done, stage_key, write_record
+from weldmap.sfm.tags import TagDetections, detect_tags, detector_for
+from weldmap.io.views import RegisteredImage
 
 MIN_IMAGES = 3
 
@@ -159,7 +159,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     marker_file = options.markers or capture.folder / "markers.json"
     if not Path(marker_file).is_file():
         raise InputFileError(f"no marker layout: {marker_file} does not exist; pass the tag family, size and layout "
-                             "as a markers.json (see weldmap/markers.py)")
+                             "as a markers.json (see weldmap/io/markers.py)")
     inputs = [*capture.images, Path(marker_file),
               *(p for p in (capture.folder / "cameras.json", capture.folder / "poses.json") if p.is_file())]
     key = stage_key(options, inputs)

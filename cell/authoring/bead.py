@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cell.authoring.joint_sections import JointSections, SeamPath
-from cell.meshio import TexturedMesh
+from cell.authoring.meshio import TexturedMesh
 
 FLUSH_OPENING_RAD = np.deg2rad(150.0)  # faces opening wider than this take a butt bead's crown
 

@@ -14,14 +14,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from cell.camera_tool import CameraSpec
-from cell.reachability import ReachChecker
-from cell.render import CellRenderer
-from cell.scene import load_cell
+from cell.sim.camera_tool import CameraSpec
+from cell.motion.reachability import ReachChecker
+from cell.sim.render import CellRenderer
+from cell.sim.scene import load_cell
 from cell.transforms import apply
-from cell.viewpoints import Orbit
-from cell.visibility import visible_points
-from weldmap.ground_truth import read_seam_csv
+from cell.capture.viewpoints import Orbit
+from cell.sim.visibility import visible_points
+from weldmap.io.ground_truth import read_seam_csv
 
 
 @dataclass(frozen=True)

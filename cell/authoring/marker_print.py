@@ -18,8 +18,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from cell.errors import CellError
-from cell.markers import MarkerSheet
-from weldmap.markers import ARUCO_DICTIONARIES, MarkerLayout
+from cell.sim.markers import MarkerSheet
+from weldmap.io.markers import ARUCO_DICTIONARIES, MarkerLayout
 
 MM_PER_INCH = 25.4
 SCALE_BAR_MM = 100.0

@@ -13,9 +13,9 @@ import mujoco
 import numpy as np
 from PIL import Image
 
-from cell.markers import MarkerSheet, sheet_mesh
-from cell.meshio import TexturedMesh, write_obj
-from weldmap.markers import MarkerLayout
+from cell.sim.markers import MarkerSheet, sheet_mesh
+from cell.authoring.meshio import TexturedMesh, write_obj
+from weldmap.io.markers import MarkerLayout
 
 
 def write_seam_csv(rows: np.ndarray, path: Path) -> None:

@@ -16,17 +16,17 @@ import numpy as np
 import open3d as o3d
 
 from cell.authoring.layout_study import MOUNTS, study
-from cell.camera_tool import CameraSpec
+from cell.sim.camera_tool import CameraSpec
 from cell.errors import SceneError
-from cell.reachability import ReachChecker
-from cell.render import CellRenderer
-from cell.scene import Cell, load_cell
+from cell.motion.reachability import ReachChecker
+from cell.sim.render import CellRenderer
+from cell.sim.scene import Cell, load_cell
 from cell.transforms import apply, invert
-from cell.viewpoints import Orbit, _view_at
-from cell.visibility import visible_points
-from weldmap.ground_truth import read_seam_csv
-from weldmap.markers import MarkerLayout
-from weldmap.tags import detector_for
+from cell.capture.viewpoints import Orbit, _view_at
+from cell.sim.visibility import visible_points
+from weldmap.io.ground_truth import read_seam_csv
+from weldmap.io.markers import MarkerLayout
+from weldmap.sfm.tags import detector_for
 
 SEAM_ON_BEAD_TOL_M = 0.0002  # the crown line must lie on the bead's surface to this
 TAG_CORNER_TOL_PX = 2.0  # rendered tag corners against markers.json's, projected

@@ -23,7 +23,7 @@ import open3d as o3d
 import trimesh
 from scipy import ndimage
 
-from cell import textures
+from cell.authoring import textures
 from cell.authoring.bead import FLUSH_OPENING_RAD, Bead, BeadSpec, bead_mesh, build_bead
 from cell.authoring.joint_sections import SeamPath, read_joint, resample_seam
 from cell.authoring.part_builder import PartBuilder, write_seam_csv
@@ -32,9 +32,9 @@ from cell.authoring.part_import import (SEAM_SPACING_M, Placement, UserSeam, che
 from cell.authoring.surface_texture import FINISHES, WELD_METAL, WeldSurroundings, build_atlas, paint
 from cell.authoring.table import TableTopSpec, write_table_top
 from cell.errors import SceneError
-from cell.markers import A4_LANDSCAPE_M
-from cell.meshio import TexturedMesh, write_obj
-from cell.robot import ROBOTS_DIR
+from cell.sim.markers import A4_LANDSCAPE_M
+from cell.authoring.meshio import TexturedMesh, write_obj
+from cell.sim.robot import ROBOTS_DIR
 
 CELL_TEMPLATE = Path(__file__).with_name("cell_template.xml")
 ROBOT = "ur5e"
@@ -196,7 +196,7 @@ def _choose_home(scene_dir: Path, summary: SceneSummary) -> None:
     """A part that comes close to the hanging arm's home pose gets the park pose (folded up under
     the beam) as home instead, where that is clear of it; both clearances go into the README."""
     from cell.authoring.scene_checks import CHECK_CAMERA, HOME_MARGIN_M, KEY_CLEARANCE_CAP_M, key_clearances
-    from cell.scene import load_cell
+    from cell.sim.scene import load_cell
 
     clear = {key: m for key, (m, _) in key_clearances(load_cell(scene_dir, CHECK_CAMERA), ("home", "park")).items()}
     cap_mm = KEY_CLEARANCE_CAP_M * 1000

@@ -17,8 +17,8 @@ import xatlas
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from cell.meshio import TexturedMesh
-from cell.textures import heat_tint
+from cell.authoring.meshio import TexturedMesh
+from cell.authoring.textures import heat_tint
 
 MAX_ATLAS_PX = 4096  # the side of the largest texture written; denser requests are thinned to fit
 SPATTER_RGB = np.array([0.22, 0.21, 0.20])  # solidified droplets: dark oxide

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from cell import textures
-from cell.meshio import slab_mesh, write_obj
+from cell.authoring import textures
+from cell.authoring.meshio import slab_mesh, write_obj
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from cell.authoring.families import EVALUATION_SEEDS_FROM, FAMILIES, check_family_names
-from cell.episode import EpisodeConfig
+from cell.episode.config import EpisodeConfig
 from cell.errors import CellError
 from cell.sweep.results import write_results
 from cell.sweep.run import EpisodeTask, SweepOptions, is_finished, run_tasks, write_status
@@ -91,7 +91,7 @@ class PartEpisode:
     part_texels_per_mm: float
     scene_checks: bool = True
     episode: Callable[[EpisodeConfig, Path], dict] | None = None
-    """the episode proper (default ``cell.episode.run_episode``), as ``SweepOptions.episode``"""
+    """the episode proper (default ``cell.episode.run.run_episode``), as ``SweepOptions.episode``"""
 
     def __call__(self, config: EpisodeConfig, run: Path) -> dict:
         from cell.authoring.scene_new import SceneRequest
@@ -109,7 +109,7 @@ class PartEpisode:
                                                               "error": f"{type(err).__name__}: {err}"}) + "\n")
                 raise
         if self.episode is None:
-            from cell.episode import run_episode
+            from cell.episode.run import run_episode
 
             return run_episode(config, run)
         return self.episode(config, run)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cell.plots import saved_figure
+from cell.episode.plots import saved_figure
 from cell.sweep.results import failures_section, read_results
 
 FAMILY = "grid.family"

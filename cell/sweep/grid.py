@@ -27,7 +27,7 @@ import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from cell.episode import EpisodeConfig
+from cell.episode.config import EpisodeConfig
 from cell.errors import CellError
 
 AXES = ("scene", "strategy", "n_views", "mode", "noise_scale", "hand_eye_translation_mm", "hand_eye_rotation_deg",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from cell.episode import flatten_metrics
+from cell.episode.metrics import flatten_metrics
 from cell.errors import CellError
 
 STATUS_FILE = "sweep_status.json"

@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cell.episode import EpisodeConfig, stored_config
+from cell.episode.config import EpisodeConfig, stored_config
 from cell.errors import CellError
 from cell.sweep.grid import SweepGrid, episode_id
 from cell.sweep.results import STATUS_FILE, write_results
@@ -44,7 +44,7 @@ class SweepOptions:
     faults: dict[str, str] = field(default_factory=dict)
     """episode id: one of FAULTS."""
     episode: Callable[[EpisodeConfig, Path], dict] | None = None
-    """What runs one cell (default ``cell.episode.run_episode``): a module-level function the workers
+    """What runs one cell (default ``cell.episode.run.run_episode``): a module-level function the workers
     can import, writing ``config.json`` and ``metrics.json`` into its run folder as run_episode does."""
 
     def __post_init__(self) -> None:
@@ -62,7 +62,7 @@ got as far as writing metrics.json (a metrics.json from an earlier attempt must 
 def _run_child(config: EpisodeConfig, run: str, fault: str | None,
                episode: Callable[[EpisodeConfig, Path], dict] | None) -> None:
     if episode is None:
-        from cell.episode import run_episode as episode
+        from cell.episode.run import run_episode as episode
     try:
         if fault == "raise":
             raise RuntimeError("injected fault")

@@ -9,7 +9,7 @@ import json
 import os
 from pathlib import Path
 
-from cell.episode import EpisodeConfig
+from cell.episode.config import EpisodeConfig
 
 
 def probe_rmse_mm(n_views: int, noise_scale: float) -> float:
@@ -24,8 +24,8 @@ def probe_acquisition_s(n_views: int) -> float:
 def run_probe_episode(config: EpisodeConfig, run: Path) -> dict:
     import numpy as np
 
-    from cell.render import CellRenderer
-    from cell.scene import load_cell
+    from cell.sim.render import CellRenderer
+    from cell.sim.scene import load_cell
     from cell.transforms import look_at
 
     run.mkdir(parents=True, exist_ok=True)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.ik import IKOptions, solve_ik
-from cell.kinematics import ArmKinematics
-from cell.robot import RobotDescription
-from cell.tour import order_views, tour_cost
-from cell.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
+from cell.motion.ik import IKOptions, solve_ik
+from cell.motion.kinematics import ArmKinematics
+from cell.sim.robot import RobotDescription
+from cell.motion.tour import order_views, tour_cost
+from cell.motion.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
 from cell.transforms import rotation_angle_rad
 
 

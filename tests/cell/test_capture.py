@@ -11,13 +11,13 @@ import cv2
 import numpy as np
 import pytest
 
-from cell.capture import DEPTH_UNIT_M, CaptureSession, ViewRecord, capture
-from cell.capture_config import CAPTURE_PRESETS, StrategyConfig
+from cell.capture.session import DEPTH_UNIT_M, CaptureSession, ViewRecord, capture
+from cell.capture.config import CAPTURE_PRESETS, StrategyConfig
 from cell.errors import CellError
-from cell.joint_log import JOINT_LOG_PERIOD_S, read_joint_states
-from cell.trajectory import check_limits
+from cell.capture.joint_log import JOINT_LOG_PERIOD_S, read_joint_states
+from cell.motion.trajectory import check_limits
 from cell.transforms import invert, rotation_angle_rad
-from weldmap.capture import read_capture
+from weldmap.io.capture import read_capture
 
 from ..conftest import DEFAULT_SCENE
 
@@ -200,7 +200,7 @@ def test_no_reachable_view_says_what_to_change(tmp_path):
 
 def _second_image_fails(monkeypatch, error: BaseException):
     """Encoding the capture's second image raises error; returns what puts the encoder back."""
-    import cell.capture as capture_module
+    import cell.capture.session as capture_module
 
     real_encode = capture_module.encode
     calls = {"n": 0}

@@ -8,14 +8,14 @@ import cv2
 import numpy as np
 import pytest
 
-from cell.dataset import TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
-from cell.paths import KNOWN_SCENES as SCENES
+from cell.capture.dataset import TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
+from cell.sim.paths import KNOWN_SCENES as SCENES
 from cell.errors import CellError
 from cell.transforms import apply
-from cell.visibility import visible_points
-from weldmap.ground_truth import read_seam_csv
-from weldmap.segdata import list_split, read_image, read_mask
-from weldmap.segmodel import resize_image, resize_mask
+from cell.sim.visibility import visible_points
+from weldmap.io.ground_truth import read_seam_csv
+from weldmap.seg.data import list_split, read_image, read_mask
+from weldmap.seg.model import resize_image, resize_mask
 
 from ..conftest import REPO
 

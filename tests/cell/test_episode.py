@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from cell.episode import STAGES, EpisodeConfig, run_episode
+from cell.episode.run import STAGES, EpisodeConfig, run_episode
 from cell.errors import CellError
 
 from ..conftest import DEFAULT_SCENE
@@ -35,12 +35,15 @@ def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_episode):
     assert scan["executed_by"].startswith("the simulated robot")
     # effort: the passes timed within the joints' acceleration and jerk limits against a raster
     # timed without them (a lower bound), 0.16-0.20 over this part's ci runs
-    assert scan["coverage"] >= 0.99 and scan["effort_ratio_vs_full_scan"] <= 0.3
+    executed = json.loads((run / "scan_execution" / "executed_scan.json").read_text())
+    assert scan["coverage"] >= 0.99, (f"coverage {scan['coverage']:.3f} with the seam's completeness "
+                                      f"{metrics['seam']['completeness']:.3f}; the execution's issues: {executed['issues']}")
+    assert scan["effort_ratio_vs_full_scan"] <= 0.3
     assert not scan["collision"] and scan["min_clearance_mm"] > 0 and scan["within_joint_limits"]
     assert scan["refined_rmse_mm"] <= 0.15  # the bead in the laser profiles: 0.03-0.11 mm over this part's ci runs
     assert json.loads((run / "config.json").read_text())["preset"] == "ci"
     # the robot program of the planned scan, as a real cell would run it
-    from cell.urscript import check_urscript
+    from cell.scan.urscript import check_urscript
 
     script = (run / "scan_path.script").read_text()
     assert script.count("movel(") >= 10 and check_urscript(script) == []
@@ -80,7 +83,7 @@ def test_the_report_sets_the_run_against_the_paper_with_its_plots(ci_episode):
     report = (run / "report.md").read_text()
     assert f"{metrics['seam']['rmse_mm']:.2f} mm | 4.2 mm" in report
     assert "## Error budget" in report and "oracle_depth" in report
-    for png in ("seam_error.png", "stage_times.png"):
+    for png in ("seam_error.png", "stage_times.png", "seam_view.png"):
         assert (run / png).stat().st_size > 1000 and f"({png})" in report
 
 
@@ -135,6 +138,40 @@ def test_a_config_json_that_is_not_an_episodes_is_refused(edit, message, tmp_pat
     err = capsys.readouterr().err
     assert re.search(message, err) and "Traceback" not in err, err
     assert not (tmp_path / "run").exists()
+
+
+def test_every_option_of_the_tree_is_a_flag_over_the_preset_or_the_config_file(tmp_path, monkeypatch, capsys):
+    import cell.episode.run
+    from cell.cli import main
+
+    ran = []
+
+    def recorded(config, run, progress=None):
+        ran.append(config)
+        raise KeyboardInterrupt  # stops the command there: its config is what this test checks
+
+    monkeypatch.setattr(cell.episode.run, "run_episode", recorded)
+    flags = ["--segment.backend", "torch", "--capture.strategy.n-views", "12", "--scan-plan.speed-m-s", "0.03"]
+    assert main(["episode", "--preset", "ci", "--seed", "5", "--out", str(tmp_path / "a"), *flags]) == 130
+    config, preset = ran[-1], EpisodeConfig.from_preset("ci", seed=5)
+    assert (config.segment.backend, config.capture.strategy.n_views, config.scan_plan.speed_m_s) == ("torch", 12, 0.03)
+    assert replace(config, segment=preset.segment, capture=preset.capture, scan_plan=preset.scan_plan) == preset
+    # over an episode's config.json
+    (tmp_path / "config.json").write_text(json.dumps(replace(preset, seed=9).to_json()))
+    assert main(["episode", "--config", str(tmp_path / "config.json"), "--out", str(tmp_path / "b"),
+                 "--localize.lifting", "depth"]) == 130
+    assert ran[-1].localize.lifting == "depth" and ran[-1].seed == 9
+    capsys.readouterr()
+    # a flag the tree does not have, or a value it refuses, is named; nothing runs
+    for bad, named in ((["--segment.bakend", "torch"], "bakend"), (["--capture.strategy.n-views", "0"], "n_views")):
+        try:
+            code = main(["episode", "--preset", "ci", "--out", str(tmp_path / "c"), *bad])
+        except SystemExit as exit:  # the command line's own parser stops with argparse's usage error
+            code = exit.code
+        assert code == 2
+        err = capsys.readouterr().err
+        assert named in err and "Traceback" not in err, err
+    assert len(ran) == 2
 
 
 def test_an_unknown_preset_or_strategy_is_refused():

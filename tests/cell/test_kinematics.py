@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.ik import IKOptions, solve_ik
-from cell.kinematics import ArmKinematics
-from cell.render import T_world_cam_of
+from cell.motion.ik import IKOptions, solve_ik
+from cell.motion.kinematics import ArmKinematics
+from cell.sim.render import T_world_cam_of
 from cell.transforms import invert, look_at, make_T, rotation_angle_rad
 
 # UR5e standard DH parameters (Universal Robots' published table): d, a, alpha per joint
@@ -110,7 +110,7 @@ def test_the_closed_form_gives_every_branch_of_a_pose_and_the_descent_without_it
     form (the same kinematics, numerical only) still finds the target from random seeds."""
     from dataclasses import replace
 
-    from cell.ik import closed_form_branches, solve_ik_all
+    from cell.motion.ik import closed_form_branches, solve_ik_all
 
     lower, upper = default_cell.joint_limits()
     rng = np.random.default_rng(5)

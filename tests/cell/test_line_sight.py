@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.line_sight import LineSight
-from cell.scanner import ScannerSpec
-from cell.scene import load_cell
+from cell.sensors.line_sight import LineSight
+from cell.sensors.scanner import ScannerSpec
+from cell.sim.scene import load_cell
 
 from ..conftest import DEFAULT_SCENE
 

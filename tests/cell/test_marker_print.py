@@ -10,9 +10,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from cell.authoring.marker_print import _page
 from cell.cli import main
-from cell.markers import MarkerSheet
-from weldmap.markers import MarkerLayout
-from weldmap.tags import detector_for
+from cell.sim.markers import MarkerSheet
+from weldmap.io.markers import MarkerLayout
+from weldmap.sfm.tags import detector_for
 
 PX_PER_MM = 10.0
 

@@ -8,8 +8,8 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from cell.authoring.plate_joint import PlateJointSpec, layout
-from weldmap.ground_truth import read_seam_csv
-from weldmap.markers import MarkerLayout
+from weldmap.io.ground_truth import read_seam_csv
+from weldmap.io.markers import MarkerLayout
 
 from ..conftest import REPO
 

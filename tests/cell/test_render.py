@@ -8,9 +8,9 @@ import pytest
 import trimesh
 
 from cell.transforms import apply, invert, look_at
-from cell.visibility import visible_points
-from weldmap.ground_truth import read_seam_csv
-from weldmap.markers import ARUCO_DICTIONARIES, MarkerLayout
+from cell.sim.visibility import visible_points
+from weldmap.io.ground_truth import read_seam_csv
+from weldmap.io.markers import ARUCO_DICTIONARIES, MarkerLayout
 
 from ..conftest import DEFAULT_SCENE
 

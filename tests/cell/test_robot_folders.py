@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from cell.names import names_of
-from cell.robot import ROBOTS_DIR, RobotDescription
+from cell.sim.names import names_of
+from cell.sim.robot import ROBOTS_DIR, RobotDescription
 
 ROBOTS = sorted(p.parent for p in ROBOTS_DIR.glob("*/robot.json"))
 

@@ -9,14 +9,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cell.motion_planning import MotionPlanningOptions, NoClearPath, plan_clear_path
-from cell.robot import RobotDescription
-from cell.scan_execution import ScanExecutionOptions, Variant, _timed_pass, choose_run, varied
-from cell.scan_run import run_scan
-from cell.trajectory import SAMPLE_PERIOD_S, JointLimits, check_limits, plan_motion
-from weldmap.ground_truth import read_seam_csv
+from cell.motion.planning import MotionPlanningOptions, NoClearPath, plan_clear_path
+from cell.sim.robot import RobotDescription
+from cell.scan.execute import ScanExecutionOptions, Variant, _timed_pass, choose_run, varied
+from cell.scan.run import run_scan
+from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, check_limits, plan_motion
+from weldmap.io.ground_truth import read_seam_csv
 from weldmap.scanplan import plan_scan, write_scan_path
-from weldmap.seam_map import SeamMap, SeamPolyline
+from weldmap.io.seam_map import SeamMap, SeamPolyline
 
 from ..conftest import DEFAULT_SCENE
 
@@ -128,7 +128,7 @@ def test_a_pass_only_a_steep_variant_starts_hands_over_to_a_gentle_one_where_one
     variant goes on (pose 15, probed every 5), and the gentle one scans the rest."""
     from types import SimpleNamespace
 
-    from cell import scan_execution
+    from cell.scan import execute as scan_execution
 
     options = ScanExecutionOptions()
     n = 60
@@ -248,7 +248,7 @@ def test_poses_out_of_reach_are_listed_and_the_rest_is_scanned(tmp_path):
 
 
 def test_path_clearance_is_a_lower_bound_between_its_samples(default_cell):
-    from cell.reachability import ReachChecker
+    from cell.motion.reachability import ReachChecker
 
     checker = ReachChecker(default_cell, margin_m=0.05)
     q_home = default_cell.make_data().qpos[default_cell.qpos_indices].copy()

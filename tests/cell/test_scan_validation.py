@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.scan_validation import validate_scan
-from cell.scanner import ScannerSpec
-from cell.scene import load_cell
-from weldmap.ground_truth import read_seam_csv
+from cell.scan.validation import validate_scan
+from cell.sensors.scanner import ScannerSpec
+from cell.sim.scene import load_cell
+from weldmap.io.ground_truth import read_seam_csv
 from weldmap.scanplan import ScanPlanOptions, plan_scan
-from weldmap.seam_map import SeamMap, SeamPolyline
+from weldmap.io.seam_map import SeamMap, SeamPolyline
 
 from ..conftest import REPO
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cell.errors import CellError
-from cell.scanner import ScannerSpec, scan_profile
+from cell.sensors.scanner import ScannerSpec, scan_profile
 
 SPEC = ScannerSpec()
 
@@ -84,9 +84,9 @@ def test_impossible_scanner_specs_are_refused(bad):
 
 
 def test_scanner_tool_frame_agrees_between_mujoco_and_pinocchio():
-    from cell.kinematics import ArmKinematics
-    from cell.scanner_tool import SCANNER_SITE
-    from cell.scene import load_cell
+    from cell.motion.kinematics import ArmKinematics
+    from cell.sim.scanner_tool import SCANNER_SITE
+    from cell.sim.scene import load_cell
 
     from ..conftest import DEFAULT_SCENE
 

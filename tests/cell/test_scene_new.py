@@ -16,7 +16,7 @@ from cell.authoring.part_import import distance_to_surface_m
 from cell.authoring.scene_new import SceneRequest, generate_scene
 from cell.authoring.scene_random import generate_random_scene
 from cell.cli import main
-from weldmap.ground_truth import read_seam_csv
+from weldmap.io.ground_truth import read_seam_csv
 
 from .parts import BASE_MM, PIPE_MM, PLATE_MM, WEB_MM, pipe_on_plate_mm, t_joint_mm, write_part
 

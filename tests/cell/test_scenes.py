@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cell.errors import NameNotFoundError, SceneError
-from cell.scene import SCENE_FILES, check_scene_folder, load_cell
+from cell.sim.scene import SCENE_FILES, check_scene_folder, load_cell
 
 REPO = Path(__file__).resolve().parents[2]
 SCENES = sorted(p.parent for p in (REPO / "scenes").glob("*/scene.xml"))
@@ -83,7 +83,7 @@ def test_robot_without_flange_site_lists_valid_sites(tmp_path, monkeypatch):
     shutil.copytree(REPO / "robots" / "ur5e", robot_dir)
     (robot_dir / "robot.json").write_text((robot_dir / "robot.json").read_text()
                                           .replace('"attachment_site"', '"tool0"'))
-    monkeypatch.setattr("cell.scene.ROBOTS_DIR", tmp_path / "robots")
+    monkeypatch.setattr("cell.sim.scene.ROBOTS_DIR", tmp_path / "robots")
     with pytest.raises(NameNotFoundError, match=r"'ur5e/tool0'.*ur5e/attachment_site"):
         load_cell(REPO / "scenes" / "tube_butt_joint")
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import torch
 
-from cell.dataset import TRAIN, SampleRenderer
-from cell.paths import KNOWN_SCENES as SCENES
-from weldmap.mask_scores import MaskScores
+from cell.capture.dataset import TRAIN, SampleRenderer
+from cell.sim.paths import KNOWN_SCENES as SCENES
+from weldmap.eval.mask_scores import MaskScores
 from weldmap.segment import SHIPPED_WEIGHTS
-from weldmap.segmodel import bf16_supported, load_checkpoint, predict_probability
+from weldmap.seg.model import bf16_supported, load_checkpoint, predict_probability
 
 from ..conftest import REPO
 

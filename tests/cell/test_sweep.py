@@ -84,7 +84,7 @@ def test_a_hanging_episode_is_stopped_at_its_timeout(tmp_path):
 
 
 def test_a_failure_is_reported_as_raised_not_as_an_earlier_attempt_s_metrics(tmp_path):
-    from cell.episode import EpisodeConfig
+    from cell.episode.run import EpisodeConfig
     from cell.sweep.run import run_supervised
 
     run = tmp_path / "run"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from cell.urscript import check_urscript, scan_program, ur_pose
+from cell.scan.urscript import check_urscript, scan_program, ur_pose
 
 
 def _passes() -> list:

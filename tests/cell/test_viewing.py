@@ -15,7 +15,7 @@ import pytest
 import rerun as rr
 
 from cell.errors import CellError
-from cell.viewing import has_display, viewer_launch
+from cell.viz.viewing import has_display, viewer_launch
 
 
 @pytest.fixture

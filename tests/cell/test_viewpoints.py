@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cell.errors import CellError
-from cell.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
+from cell.capture.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
 
 from ..conftest import DEFAULT_SCENE
 
@@ -85,8 +85,8 @@ def test_bad_strategy_parameters_are_refused():
 
 
 def test_views_aim_at_the_seam_prior_else_the_part_else_a_plate_weld_height(tmp_path):
-    from cell.capture_config import StrategyConfig
-    from cell.viewpoints import DEFAULT_AIM_WP_M, aim_point_wp
+    from cell.capture.config import StrategyConfig
+    from cell.capture.viewpoints import DEFAULT_AIM_WP_M, aim_point_wp
 
     tall = SeamPrior((np.array([[0.0, -0.05, 0.30], [0.0, 0.05, 0.30]]), np.array([[0.02, 0.0, 0.10]])), 0.01)
     assert np.allclose(aim_point_wp(tall, None), [0.01, 0.0, 0.20])
@@ -109,9 +109,9 @@ def test_a_branch_whose_forearm_hides_the_view_is_passed_over_for_one_that_does_
     """Two branches to one camera pose (orbit view at 60 deg, azimuth 0 of the ci capture): the
     first puts the forearm between the camera and the part (about a quarter of the image), the
     other sees the part; the checker takes the clear one when the share is bounded."""
-    from cell.camera_tool import CameraSpec
-    from cell.reachability import ReachChecker
-    from cell.scene import load_cell
+    from cell.sim.camera_tool import CameraSpec
+    from cell.motion.reachability import ReachChecker
+    from cell.sim.scene import load_cell
 
     cell = load_cell(DEFAULT_SCENE, CameraSpec(960, 540, 66.0))
     checker = ReachChecker(cell)
@@ -126,6 +126,6 @@ def test_a_branch_whose_forearm_hides_the_view_is_passed_over_for_one_that_does_
     T_clear = checker.kin.forward(clear.q)  # the same camera centre and optical axis; the roll is free
     assert np.abs(T_clear[:3, [2, 3]] - T_world_cam[:3, [2, 3]]).max() < 1e-4
     with pytest.raises(CellError, match="max_arm_in_view"):
-        from cell.capture_config import CaptureConfig
+        from cell.capture.config import CaptureConfig
 
         CaptureConfig(max_arm_in_view=1.5)

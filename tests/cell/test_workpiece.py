@@ -6,8 +6,8 @@ import numpy as np
 import trimesh
 
 from cell.authoring.rounded_rectangle import RoundedRectangle
-from weldmap.ground_truth import read_seam_csv
-from weldmap.markers import MarkerLayout
+from weldmap.io.ground_truth import read_seam_csv
+from weldmap.io.markers import MarkerLayout
 
 from ..conftest import DEFAULT_SCENE
 

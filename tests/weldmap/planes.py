@@ -9,8 +9,8 @@ from functools import cached_property
 import numpy as np
 from scipy.ndimage import gaussian_filter, map_coordinates
 
-from weldmap.camera import PinholeCamera
-from weldmap.views import RegisteredImage
+from weldmap.io.camera import PinholeCamera
+from weldmap.io.views import RegisteredImage
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from weldmap.centerline import CenterlineOptions, extract_centerlines, weld_mask
+from weldmap.seam.centerline import CenterlineOptions, extract_centerlines, weld_mask
 
 
 def _band(points: np.ndarray, width_px: int, shape=(300, 400)) -> np.ndarray:
@@ -169,8 +169,8 @@ def test_a_fading_bead_is_followed_as_long_as_it_joins_a_confident_stretch():
 @pytest.mark.parametrize("az_deg,el_deg", [(-90, 35), (90, 55), (-90, 80)])
 def test_centerline_of_a_rendered_mask_follows_the_projected_seam(default_cell, renderer, az_deg, el_deg):
     from cell.transforms import apply, look_at
-    from cell.visibility import visible_points
-    from weldmap.ground_truth import read_seam_csv
+    from cell.sim.visibility import visible_points
+    from weldmap.io.ground_truth import read_seam_csv
 
     from ..conftest import DEFAULT_SCENE
 

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from weldmap.errors import UntrustedSeamError
-from weldmap.fuse import FusionOptions, multiview_support
-from weldmap.ground_truth import SeamTruth
+from weldmap.seam.fuse import FusionOptions, multiview_support
+from weldmap.io.ground_truth import SeamTruth
 from weldmap.localize import choose_lifting
 from weldmap.scanplan import plan_scan
 from weldmap.seam.confidence import Evidence, TrustOptions, assess
-from weldmap.seam_eval import densify, evaluate_seam
-from weldmap.seam_map import SeamConfidence, SeamMap, SeamPolyline, read_seam_json, write_seam_json
+from weldmap.eval.seam_eval import densify, evaluate_seam
+from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline, read_seam_json, write_seam_json
 
 from .test_seam import U_SEAM, _masks, _projected_lines, _views
 

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from weldmap.camera import PinholeCamera
-from weldmap.dense import DenseOptions, stereo_depth
-from weldmap.views import RegisteredImage
+from weldmap.io.camera import PinholeCamera
+from weldmap.sfm.dense import DenseOptions, stereo_depth
+from weldmap.io.views import RegisteredImage
 
 
 def test_a_pair_too_wide_for_the_scene_depth_is_refused():
@@ -24,7 +24,7 @@ def test_a_pair_too_wide_for_the_scene_depth_is_refused():
 
 
 def test_splatted_depth_is_the_surface_at_the_pixel_centre_and_the_front_one_at_an_occlusion():
-    from weldmap.dense import splat_depth
+    from weldmap.sfm.dense import splat_depth
 
     K = np.array([[500.0, 0, 50.0], [0, 500.0, 40.0], [0, 0, 1]])
     # a plane slanted 70 deg about the image x axis, sampled 16 times per pixel as a
@@ -85,7 +85,7 @@ def _write_colmap_array(path, array: np.ndarray) -> None:
 
 
 def test_colmap_depth_maps_are_read_in_image_order_and_a_truncated_one_is_named(tmp_path):
-    from weldmap.colmap import read_dense_array
+    from weldmap.sfm.colmap import read_dense_array
     from weldmap.errors import WeldmapError
 
     depth = np.arange(12, dtype=np.float32).reshape(3, 4)  # 3 rows, 4 columns: not square, not symmetric
@@ -100,7 +100,7 @@ def test_colmap_depth_maps_are_read_in_image_order_and_a_truncated_one_is_named(
 
 
 def test_a_depth_map_moves_into_another_pinhole_geometry_without_blending_its_edges():
-    from weldmap.dense import resample_depth
+    from weldmap.sfm.dense import resample_depth
 
     # COLMAP's undistorted camera of a view: another focal length and principal point
     source = PinholeCamera(200, 150, 180.0, 180.0, 101.0, 74.0)
@@ -120,9 +120,9 @@ def test_a_depth_map_moves_into_another_pinhole_geometry_without_blending_its_ed
 def test_with_cuda_the_depth_maps_come_from_patch_match_in_each_image_geometry(tmp_path, monkeypatch):
     """The PatchMatch branch (this machine has no CUDA, so COLMAP's own run is replaced by maps
     of a known plane in COLMAP's undistorted cameras)."""
-    from weldmap import colmap
-    from weldmap.capture import Capture
-    from weldmap.dense import read_depth_png
+    from weldmap.sfm import colmap
+    from weldmap.io.capture import Capture
+    from weldmap.sfm.dense import read_depth_png
     from weldmap.reconstruct import _dense
 
     camera = PinholeCamera(160, 120, 150.0, 150.0, 79.5, 59.5)

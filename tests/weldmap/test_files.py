@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from weldmap.camera import PinholeCamera, read_cameras_json, write_cameras_json
+from weldmap.io.camera import PinholeCamera, read_cameras_json, write_cameras_json
 from weldmap.errors import InputFileError
-from weldmap.ground_truth import read_seam_csv
-from weldmap.markers import MarkerLayout, Tag
+from weldmap.io.ground_truth import read_seam_csv
+from weldmap.io.markers import MarkerLayout, Tag
 
 
 def test_cameras_json_round_trip(tmp_path):

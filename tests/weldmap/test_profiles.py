@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from weldmap.profiles import find_bead, refine_seam
+from weldmap.seam.profiles import find_bead, refine_seam
 
 
 def _profile(z_of_x, noise_m=1e-5, seed=0, standoff=0.1) -> np.ndarray:
@@ -139,7 +139,7 @@ def test_a_profile_whose_bead_is_far_lower_than_the_others_is_left_out():
 
 
 def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
-    from weldmap.profiles import drop_off_curve
+    from weldmap.seam.profiles import drop_off_curve
 
     angle = np.linspace(0.0, np.pi, 120)  # a 52 mm radius half circle, 1.4 mm apart, two passes
     arc = np.column_stack([np.zeros_like(angle), 0.052 * np.cos(angle), 0.052 * np.sin(angle)])
@@ -176,7 +176,7 @@ def _tilted_pass(lead_deg: float, n: int = 60, spacing_m: float = 0.0002, start_
 
 @pytest.mark.parametrize("lead_deg", [0.0, 30.0, 55.0])
 def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left_out(lead_deg):
-    from weldmap.profiles import incidence_deg
+    from weldmap.seam.profiles import incidence_deg
 
     profiles = _tilted_pass(lead_deg)
     beads = [(find_bead(p), T) for p, T in profiles]
@@ -190,7 +190,7 @@ def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left
 
 
 def test_profiles_taken_while_the_scanner_turns_in_place_borrow_the_seam_direction_of_the_pass():
-    from weldmap.profiles import incidence_deg
+    from weldmap.seam.profiles import incidence_deg
 
     # a square pass, then the scanner tilting to 50 deg over its last seam point without moving on
     profiles = _tilted_pass(0.0) + _tilted_pass(50.0, n=15, spacing_m=0.0, start_m=59 * 0.0002)

@@ -13,7 +13,7 @@ import pytest
 from weldmap.cli import main as weldmap_main
 from weldmap.errors import InputFileError, WeldmapError
 from weldmap.evaluate import evaluate_reconstruction, part_dimensions_m
-from weldmap.markers import MarkerLayout, Tag
+from weldmap.io.markers import MarkerLayout, Tag
 from weldmap.reconstruct import ReconstructOptions, reconstruct
 
 from ..conftest import DEFAULT_SCENE
@@ -41,7 +41,7 @@ def test_ci_capture_registers_every_view_within_a_millimetre(ci_capture, ci_run)
 
 @pytest.mark.slow
 def test_outputs_are_a_colmap_model_in_the_marker_frame(ci_run):
-    from weldmap import colmap
+    from weldmap.sfm import colmap
 
     folder = ci_run / "reconstruction"
     model = colmap.read_model(folder / "sparse")
@@ -167,8 +167,8 @@ def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
 
 @pytest.mark.slow
 def test_orbit_alone_has_no_stereo_pairs_and_says_so(tmp_path):
-    from cell.capture import capture
-    from cell.capture_config import CAPTURE_PRESETS
+    from cell.capture.session import capture
+    from cell.capture.config import CAPTURE_PRESETS
 
     preset = CAPTURE_PRESETS["ci"]
     config = replace(preset, scene=DEFAULT_SCENE,
@@ -225,7 +225,7 @@ def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_
     import shutil
 
     from weldmap.localize import localize
-    from weldmap.seam_eval import evaluate_seam_files
+    from weldmap.eval.seam_eval import evaluate_seam_files
     from weldmap.segment import SegmentOptions, segment
 
     run = tmp_path / "run"
@@ -239,7 +239,7 @@ def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_
 
 @pytest.mark.slow
 def test_features_and_matches_are_reused_only_for_the_same_images(ci_capture, tmp_path):
-    from weldmap.capture import read_capture
+    from weldmap.io.capture import read_capture
     from weldmap.reconstruct import _features_and_matches
 
     folder = _photos(ci_capture, tmp_path, 3)
@@ -262,3 +262,22 @@ def test_features_and_matches_are_reused_only_for_the_same_images(ci_capture, tm
     images = sorted((folder / "images").iterdir())
     shutil.copy(sorted((ci_capture / "images").iterdir())[5], images[1])  # the user replaced a photo
     assert made(read_capture(folder))["features_s"] > 0
+
+
+@pytest.mark.slow
+def test_images_are_numbered_in_the_order_of_their_names_whatever_thread_finishes_first(ci_capture, tmp_path):
+    import pycolmap
+
+    from weldmap.sfm.colmap import extract_sift
+
+    folder = _photos(ci_capture, tmp_path, 6)
+    names = sorted(p.name for p in (folder / "images").iterdir())[::-1]
+    database = tmp_path / "database.db"
+    extract_sift(database, folder / "images", names, camera=None, num_threads=4)
+    db = pycolmap.Database.open(database)
+    try:
+        images = sorted(db.read_all_images(), key=lambda image: image.image_id)
+        assert [image.name for image in images] == sorted(names)
+        assert all(db.num_keypoints_for_image(image.image_id) > 100 for image in images)
+    finally:
+        db.close()

@@ -7,7 +7,7 @@ import pytest
 
 from weldmap.errors import InputFileError
 from weldmap.scanplan import ScanPlanOptions, plan_scan, read_scan_path, write_scan_path
-from weldmap.seam_map import SeamMap, SeamPolyline
+from weldmap.io.seam_map import SeamMap, SeamPolyline
 
 
 def _arc_seam(normals: bool = True) -> SeamMap:
@@ -131,7 +131,7 @@ def test_a_seam_map_that_cannot_be_scanned_is_refused_by_the_command(tmp_path, c
 
 
 def test_repeated_seam_points_are_one_point(tmp_path):
-    from weldmap.seam_map import read_seam_json
+    from weldmap.io.seam_map import read_seam_json
 
     line = [[x, 0.0, 0.02] for x in np.linspace(0.0, 0.05, 26)]
     _write_seam(tmp_path / "a", line)

@@ -8,16 +8,16 @@ import cv2
 import numpy as np
 import pytest
 
-from weldmap.camera import PinholeCamera, write_cameras_json
-from weldmap.centerline import Centerline
-from weldmap.fuse import FusionOptions, fuse
-from weldmap.ground_truth import SeamTruth
-from weldmap.lift import DepthMap, LiftedPoints, lift_by_triangulation, lift_with_depth
+from weldmap.io.camera import PinholeCamera, write_cameras_json
+from weldmap.seam.centerline import Centerline
+from weldmap.seam.fuse import FusionOptions, fuse
+from weldmap.io.ground_truth import SeamTruth
+from weldmap.seam.lift import DepthMap, LiftedPoints, lift_by_triangulation, lift_with_depth
 from weldmap.localize import LocalizeOptions, localize
-from weldmap.seam_eval import densify, evaluate_seam
-from weldmap.seam_map import SeamMap, SeamPolyline, read_seam_json, write_seam_json
-from weldmap.triangulate import triangulate
-from weldmap.views import RegisteredImage
+from weldmap.eval.seam_eval import densify, evaluate_seam
+from weldmap.io.seam_map import SeamMap, SeamPolyline, read_seam_json, write_seam_json
+from weldmap.sfm.triangulate import triangulate
+from weldmap.io.views import RegisteredImage
 
 from .planes import T_world_cam_looking_at
 
@@ -238,7 +238,7 @@ def test_oracle_switches_need_a_capture(tmp_path):
 
 
 def test_hybrid_takes_position_from_triangulation_and_height_from_depth():
-    from weldmap.hybrid import raise_to_surface
+    from weldmap.seam.hybrid import raise_to_surface
 
     y = np.arange(-0.05, 0.05, 0.001)
     toe_line = np.column_stack([np.zeros_like(y), y, np.zeros_like(y)])  # where triangulation puts it

@@ -11,12 +11,12 @@ import pytest
 import torch
 
 from weldmap.errors import InputFileError
-from weldmap.segdata import list_split, read_image, read_mask
-from weldmap.mask_scores import MaskScores
-from weldmap.segmodel import (GRID_PX, Inference, build_model, edge_refined, load_checkpoint, padded_to_grid,
+from weldmap.seg.data import list_split, read_image, read_mask
+from weldmap.eval.mask_scores import MaskScores
+from weldmap.seg.model import (GRID_PX, Inference, build_model, edge_refined, load_checkpoint, padded_to_grid,
                               pass_input, predict_mean_probability, predict_probability, resize_image, resize_mask,
                               save_checkpoint, to_tensor)
-from weldmap.train import TrainConfig, train, weighted_loss
+from weldmap.seg.train import TrainConfig, train, weighted_loss
 
 
 def _sample(rng: np.random.Generator, h: int = 96, w: int = 160, weld: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -335,7 +335,7 @@ def test_segment_stage_writes_full_resolution_masks_and_probabilities(tmp_path):
     capture = _fake_capture(tmp_path / "capture")
     torch.manual_seed(0)
     save_checkpoint(build_model().eval(), tmp_path / "w.safetensors", {})
-    inference = Inference(long_sides_px=(None, 384), hflip=True, vflip=False, threshold=0.45)  # FOUR_PASS's shape
+    inference = Inference(long_sides_px=(None, 384), hflip=True, vflip=False, threshold=0.45)  # TWO_SCALES's shape
     out = segment(capture, tmp_path / "run", SegmentOptions(weights=tmp_path / "w.safetensors", inference=inference))
     threshold = inference.threshold * 255
     for i in range(2):
@@ -346,23 +346,23 @@ def test_segment_stage_writes_full_resolution_masks_and_probabilities(tmp_path):
         assert set(np.unique(mask)) <= {0, 255} and np.array_equal((mask > 0)[clear], (prob > threshold)[clear])
 
 
-def test_segment_command_runs_and_records_the_four_pass_plan(tmp_path):
+def test_segment_command_runs_and_records_the_two_scales_plan(tmp_path):
     import json
 
     from weldmap.cli import main
-    from weldmap.segment_options import FOUR_PASS
+    from weldmap.seg.options import TWO_SCALES
 
     capture = _fake_capture(tmp_path / "capture", n=1)
     torch.manual_seed(0)
     save_checkpoint(build_model().eval(), tmp_path / "w.safetensors", {})
     assert main(["segment", str(capture), "--out", str(tmp_path / "run"), "--weights", str(tmp_path / "w.safetensors"),
-                 "--four-pass"]) == 0
+                 "--two-scales"]) == 0
     report = json.loads((tmp_path / "run" / "masks" / "segment.json").read_text())
-    assert report["options"]["inference"] == {"long_sides_px": list(FOUR_PASS.long_sides_px), "hflip": True,
+    assert report["options"]["inference"] == {"long_sides_px": list(TWO_SCALES.long_sides_px), "hflip": True,
                                               "vflip": False,
-                                              "threshold": FOUR_PASS.threshold,
-                                              "guided_radius_px": FOUR_PASS.guided_radius_px,
-                                              "guided_eps": FOUR_PASS.guided_eps}
+                                              "threshold": TWO_SCALES.threshold,
+                                              "guided_radius_px": TWO_SCALES.guided_radius_px,
+                                              "guided_eps": TWO_SCALES.guided_eps}
     assert cv2.imread(str(tmp_path / "run" / "masks" / "view_000_prob.png"), cv2.IMREAD_UNCHANGED).shape == (108, 192)
 
 
@@ -393,7 +393,7 @@ def test_segment_resumes_an_interrupted_run_and_redoes_masks_made_another_way(tm
     assert state["calls"] == 2  # from the image it stopped at
     stage.segment(capture, run, options)
     assert state["calls"] == 2  # done: nothing again
-    # another inference plan (as `--four-pass` on an existing run): every mask is made again
+    # another inference plan (as `--two-scales` on an existing run): every mask is made again
     stage.segment(capture, run, replace(options, inference=replace(NATIVE, hflip=True)))
     assert state["calls"] == 5
     assert json.loads((run / "masks" / "segment.json").read_text())["options"]["inference"]["hflip"] is True
@@ -423,7 +423,7 @@ def test_the_shipped_onnx_twin_is_of_the_shipped_weights_and_gives_their_probabi
     """The twin the segment stage runs by default matches the checkpoint beside it (re-export it
     with `weldmap export-onnx` after retraining) and gives torch's weld probability to 1e-3, at a
     size other than the one it was exported at (its height and width are dynamic)."""
-    from weldmap.seg_onnx import OnnxSegmenter, twin_of, twin_session
+    from weldmap.seg.onnx_twin import OnnxSegmenter, twin_of, twin_session
     from weldmap.segment import SHIPPED_WEIGHTS
 
     twin = twin_session(SHIPPED_WEIGHTS)
@@ -438,7 +438,7 @@ def test_the_shipped_onnx_twin_is_of_the_shipped_weights_and_gives_their_probabi
 def test_an_onnx_twin_of_other_weights_is_refused_by_name_and_passed_over_by_auto(tmp_path):
     import shutil
 
-    from weldmap.seg_onnx import OnnxSegmenter, twin_of, twin_session
+    from weldmap.seg.onnx_twin import OnnxSegmenter, twin_of, twin_session
     from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions, segment
 
     torch.manual_seed(0)

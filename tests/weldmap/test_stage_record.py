@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
-from weldmap.stage_record import KEY_FIELD, is_done, stage_key, write_record
+from weldmap.io.stage_record import KEY_FIELD, is_done, stage_key, write_record
 
 
 @dataclass(frozen=True)

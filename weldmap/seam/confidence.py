@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from weldmap.seam_map import SeamConfidence, SeamMap, SeamPolyline
+from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline
 
 
 REFERENCE_WIDTH_PX = 960
@@ -81,7 +81,7 @@ class Evidence:
 def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
                ) -> tuple[np.ndarray, np.ndarray]:
     """(mask_probability, reprojection_px) per point; NaN where no view sees (or supports) it."""
-    from weldmap.fuse import visible_projections
+    from weldmap.seam.fuse import visible_projections
 
     prob_sum, seen = np.zeros(len(points_m)), np.zeros(len(points_m), int)
     distances = [[] for _ in range(len(points_m))]

@@ -1,0 +1,1 @@
+"""Moving the arm: kinematics, inverse kinematics, reach and clearance checks, timed trajectories, collision-free paths, view tours."""

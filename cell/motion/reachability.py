@@ -1,0 +1,218 @@
+"""Whether the arm can take the camera to a view: IK, joint limits, clearance from everything
+else, and a view the arm itself does not hide."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from cell.sim.camera_tool import OPTICAL_SITE
+from cell.motion.ik import IKOptions, distinct_converged, solve_ik_all
+from cell.motion.kinematics import ArmKinematics
+from cell.sensors.scanner import RAY_GROUPS
+from cell.sim.scene import Cell
+
+TOOL_BODY_PREFIXES = ("camera_tool/", "scanner_tool/")  # the tools on the flange move with the arm
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Outcome for one view. q: joint angles (rad) when reachable; reason: why not, else ''."""
+
+    reachable: bool
+    q: np.ndarray | None
+    reason: str = ""
+    clearance_m: float = np.inf
+
+
+VIEW_RAY_GRID = (9, 16)
+"""Rows and columns of the lines of sight, evenly over the image, that arm_in_view casts."""
+VIEW_RAY_CUTOFF_M = 5.0
+"""Lines of sight end this far from the camera (MuJoCo culls geoms beyond it)."""
+PATH_HORIZON_M = 0.10
+"""How far path_clearance measures the distance to the cell: its steps grow with it."""
+
+
+class ReachChecker:
+    """IK plus a clearance check between the arm and tool geoms and the rest of the cell.
+
+    Clearance is measured with ``mj_geomDistance`` between collision geoms, so the safety
+    margin does not alter the simulated contacts.
+    """
+
+    def __init__(self, cell: Cell, margin_m: float = 0.01, ik: IKOptions = IKOptions()):
+        self.cell, self.margin_m, self.ik = cell, margin_m, ik
+        self.kin = ArmKinematics.from_cell(cell)
+        self.lower, self.upper = cell.joint_limits()
+        self.data = mujoco.MjData(cell.model)
+        model = cell.model
+        # moving parts of the arm and tool; the base is welded to the world and never moves
+        own = {i for i in range(model.nbody) if model.body(i).name.startswith((cell.robot_prefix, *TOOL_BODY_PREFIXES))
+               and model.body_weldid[i] != 0}
+        collides = [i for i in range(model.ngeom) if model.geom_contype[i] or model.geom_conaffinity[i]]
+        excluded = {frozenset((int(s >> 16), int(s & 0xFFFF))) for s in model.exclude_signature}
+        self._pairs = []
+        for i, a in enumerate(collides):
+            for b in collides[i + 1:]:
+                ba, bb = model.geom_bodyid[a], model.geom_bodyid[b]
+                if (ba in own or bb in own) and self._mujoco_would_collide(a, b, excluded):
+                    self._pairs.append((a, b))
+        # for arm_in_view: the bodies that count as the arm, and the camera's own (rays start inside it)
+        self._own_bodies = np.array(sorted(own))
+        self._camera_body = int(model.site_bodyid[model.site(OPTICAL_SITE).id])
+        self._camera_rays = _image_rays(cell) if cell.camera is not None else None
+        # for the bound on how fast the arm's geoms move: each arm joint and the geoms it carries
+        self._joints = np.array([int(np.flatnonzero(model.jnt_qposadr == adr)[0]) for adr in cell.qpos_indices])
+        self._moving = np.array(sorted({g for pair in self._pairs for g in pair if model.geom_bodyid[g] in own}))
+
+        def carried_by(joint: int, geom: int) -> bool:
+            body, joint_body = int(model.geom_bodyid[geom]), int(model.jnt_bodyid[joint])
+            while body != 0 and body != joint_body:
+                body = int(model.body_parentid[body])
+            return body == joint_body
+
+        self._carried = np.array([[carried_by(j, g) for g in self._moving] for j in self._joints])
+
+    def _mujoco_would_collide(self, a: int, b: int, excluded: set) -> bool:
+        """MuJoCo's own pair filter: contype/conaffinity bits, welded bodies, parent-child, excludes."""
+        m = self.cell.model
+        if not (m.geom_contype[a] & m.geom_conaffinity[b] or m.geom_contype[b] & m.geom_conaffinity[a]):
+            return False
+        wa, wb = m.body_weldid[m.geom_bodyid[a]], m.body_weldid[m.geom_bodyid[b]]
+        if wa == wb:
+            return False
+        pa, pb = m.body_weldid[m.body_parentid[wa]], m.body_weldid[m.body_parentid[wb]]
+        if (pa == wb and wb != 0) or (pb == wa and wa != 0):
+            return False
+        return frozenset((int(m.geom_bodyid[a]), int(m.geom_bodyid[b]))) not in excluded
+
+    def clearance(self, q: np.ndarray, horizon_m: float | None = None) -> tuple[float, str]:
+        """Smallest distance (m) from the arm and tool to the cell or to themselves, and the pair;
+        distances beyond horizon_m (default: the margin) count as horizon_m, which lets MuJoCo
+        skip the pairs whose bounding volumes lie farther apart."""
+        model, data = self.cell.model, self.data
+        data.qpos[self.cell.qpos_indices] = q
+        mujoco.mj_kinematics(model, data)
+        best, pair = np.inf, ""
+        fromto = np.zeros(6)
+        horizon = self.margin_m if horizon_m is None else horizon_m
+        for a, b in self._pairs:
+            d = mujoco.mj_geomDistance(model, data, a, b, horizon, fromto)
+            if d < best:
+                best = d
+                pair = f"{model.geom(a).name or model.body(model.geom_bodyid[a]).name} - " \
+                       f"{model.geom(b).name or model.body(model.geom_bodyid[b]).name}"
+        return best, pair
+
+    def arm_in_view(self, q: np.ndarray) -> float:
+        """The share of the camera's image in which the arm or a tool is the nearest surface:
+        a branch can reach a view with the forearm between the camera and the part."""
+        model, data = self.cell.model, self.data
+        data.qpos[self.cell.qpos_indices] = q
+        mujoco.mj_kinematics(model, data)
+        site = data.site(OPTICAL_SITE)
+        rays_world = self._camera_rays @ site.xmat.reshape(3, 3).T
+        n = len(rays_world)
+        geom, dist = np.full(n, -1, np.int32), np.full(n, -1.0)
+        mujoco.mj_multiRay(model, data, site.xpos.copy(), rays_world.ravel(), RAY_GROUPS, 1, self._camera_body, geom,
+                           dist, None, n, VIEW_RAY_CUTOFF_M)
+        hit = geom >= 0
+        return float(np.isin(model.geom_bodyid[geom[hit]], self._own_bodies).sum() / n)
+
+    def _sweep_speed_m(self, dq: np.ndarray) -> float:
+        """A bound on how far any point of the arm's and tools' collision geoms moves per unit of
+        the line parameter along joint direction dq, at the configuration last put in
+        ``self.data``: the sum over joints of |dq_j| times the farthest reach of the geoms joint j
+        carries (their bounding spheres) from its axis."""
+        data, model = self.data, self.cell.model
+        anchor, axis = data.xanchor[self._joints], data.xaxis[self._joints]
+        r = data.geom_xpos[self._moving][None, :, :] - anchor[:, None, :]
+        perpendicular = r - np.einsum("jgk,jk->jg", r, axis)[..., None] * axis[:, None, :]
+        reach = np.where(self._carried, np.linalg.norm(perpendicular, axis=2) + model.geom_rbound[self._moving], 0.0)
+        return float(np.abs(dq) @ reach.max(axis=1))
+
+    def path_clearance(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03,
+                       stop_below_m: float = 0.0) -> tuple[float, str]:
+        """A lower bound on the clearance along the straight joint-space line between two
+        configurations; once the bound falls below stop_below_m the search ends there (a caller
+        that only asks whether the line keeps that clearance has its answer). Samples lie at most
+        max_step_rad apart on every joint, and closer near the cell: from a sample with clearance
+        d the next lies where no point of the arm can have moved more than d / 4
+        (:meth:`_sweep_speed_m`), so between the two the clearance stays above d minus that move,
+        which is what counts. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into the
+        table between two samples 5 mm clear of it."""
+        dq = q_to - q_from
+        span = float(np.abs(dq).max())
+        # a clearance known beyond the margin is what lets the samples spread out away from the cell
+        horizon = max(self.margin_m, PATH_HORIZON_M)
+        worst, worst_pair = self.clearance(q_to, horizon)
+        if span == 0.0:
+            return worst, worst_pair
+        s = 0.0
+        while s < 1.0:
+            distance, pair = self.clearance(q_from + s * dq, horizon)
+            if distance <= 1e-4:  # touching: no bound below this matters to any caller
+                return min(distance, worst), pair
+            speed = self._sweep_speed_m(dq)
+            step = min(max_step_rad / span, 0.25 * distance / speed if speed > 0 else np.inf, 1.0 - s)
+            if distance - speed * step < worst:
+                worst, worst_pair = distance - speed * step, pair
+                if worst < stop_below_m:
+                    return worst, worst_pair
+            s += step
+        return worst, worst_pair
+
+    def check(self, T_world_cam: np.ndarray, q_reference: np.ndarray, rng: np.random.Generator,
+              q_safe: np.ndarray | None = None, path_margin_m: float = 0.005, ik: IKOptions | None = None,
+              max_arm_in_view: float = 1.0) -> Reach:
+        """The reachable, collision-free solution nearest q_reference, or why there is none.
+
+        With q_safe, a solution also needs a clear straight joint-space path from q_safe (the
+        rest-to-rest moves are straight lines in joint space), so that any view can be reached
+        through the safe pose when a direct move between two views collides. A solution whose
+        arm hides more than max_arm_in_view of the camera's image (arm_in_view) is passed over.
+        ik overrides the checker's IK options for this view.
+        """
+        solutions = solve_ik_all(self.kin, T_world_cam, q_reference, self.lower, self.upper, rng, ik or self.ik)
+        if q_safe is not None and solutions[0].success:
+            # a joint can often turn either way to the same angle: the way nearest the safe pose is
+            # the one whose path from it is shortest
+            solutions = distinct_converged(solutions + solve_ik_all(self.kin, T_world_cam, q_safe, self.lower,
+                                                                    self.upper, rng, ik or self.ik), q_reference)
+        if not solutions[0].success:
+            return Reach(False, None, f"out of reach (IK residual {solutions[0].position_error_m * 1000:.1f} mm)")
+        problems = []
+        for solution in solutions:
+            distance, pair = self.clearance(solution.q)
+            if distance < self.margin_m:
+                problems.append((distance, f"collision: {pair} at {distance * 1000:.1f} mm "
+                                           f"(margin {self.margin_m * 1000:.0f} mm)"))
+                continue
+            if max_arm_in_view < 1.0:
+                hidden = self.arm_in_view(solution.q)
+                if hidden > max_arm_in_view:
+                    problems.append((distance, f"the arm would hide {hidden:.0%} of the image (at most "
+                                               f"{max_arm_in_view:.0%} allowed)"))
+                    continue
+            if q_safe is not None:
+                path, path_pair = self.path_clearance(q_safe, solution.q, stop_below_m=path_margin_m)
+                if path < path_margin_m:
+                    problems.append((path, f"collision on the way from the safe pose: {path_pair} at "
+                                           f"{path * 1000:.1f} mm"))
+                    continue
+            return Reach(True, solution.q, "", distance)
+        distance, reason = max(problems)
+        return Reach(False, None, reason, distance)
+
+
+def _image_rays(cell: Cell) -> np.ndarray:
+    """Unit lines of sight (n, 3) in the camera's optical frame through VIEW_RAY_GRID pixels."""
+    camera = cell.camera.intrinsics()
+    rows, cols = VIEW_RAY_GRID
+    v, u = np.meshgrid((np.arange(rows) + 0.5) * camera.height_px / rows - 0.5,
+                       (np.arange(cols) + 0.5) * camera.width_px / cols - 0.5, indexing="ij")
+    rays = np.stack([(u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, np.ones_like(u)], -1)
+    rays = rays.reshape(-1, 3)
+    return rays / np.linalg.norm(rays, axis=1, keepdims=True)

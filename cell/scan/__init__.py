@@ -1,0 +1,1 @@
+"""The laser scan along the seam: executed by the simulated robot, validated against the scene, exported as URScript."""

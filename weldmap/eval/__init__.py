@@ -1,0 +1,1 @@
+"""Evaluation against the ground truth: seam errors, mask scores, edge figures."""

@@ -1,0 +1,1 @@
+"""What the scan planner runs with."""

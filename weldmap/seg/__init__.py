@@ -1,0 +1,1 @@
+"""The weld segmenter: the SegFormer model, its data, training, its ONNX twin and the inference options."""

@@ -1,0 +1,271 @@
+"""Every pycolmap call of the pipeline, so that its changing API is met in one place.
+
+Conventions at this boundary: COLMAP stores camera-from-world (``cam_from_world``), its
+cameras look down +z with +y down (as OpenCV), and its quaternions are xyzw. Functions here
+hand out T_world_cam matrices (camera to world, 4x4) so the rest of weldmap never sees them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pycolmap
+
+from weldmap.io.camera import PinholeCamera
+from weldmap.errors import WeldmapError
+from weldmap.io.views import RegisteredImage
+
+
+# COLMAP puts the centre of the top-left pixel at (0.5, 0.5), OpenCV (and weldmap) at (0, 0):
+# principal points cross this boundary shifted by half a pixel
+COLMAP_PIXEL_OFFSET = 0.5
+
+
+def _opencv_params(camera: PinholeCamera) -> str:
+    k1, k2, p1, p2 = (list(camera.distortion) + [0.0] * 4)[:4]
+    cx, cy = camera.cx_px + COLMAP_PIXEL_OFFSET, camera.cy_px + COLMAP_PIXEL_OFFSET
+    return ",".join(f"{v:.12g}" for v in (camera.fx_px, camera.fy_px, cx, cy, k1, k2, p1, p2))
+
+
+def extract_sift(database: Path, image_dir: Path, image_names: list[str], camera: PinholeCamera | None,
+                 max_image_size: int = 3200, num_threads: int = -1) -> None:
+    """SIFT features of the named images into the database; one shared camera.
+
+    With a known camera the OPENCV model is set from it (k3 must be zero: COLMAP's OPENCV
+    model has four distortion terms); otherwise COLMAP guesses from the image size. The images
+    enter the database first, one by one in the order of their names (COLMAP sorts them):
+    threaded extraction would number them in the order its threads finish, and matching and mapping follow those numbers (two
+    runs on one capture put camera centres 0.14 mm apart).
+    """
+    reader = pycolmap.ImageReaderOptions()
+    if camera is not None:
+        if len(camera.distortion) > 4 and abs(camera.distortion[4]) > 0:
+            raise WeldmapError(f"distortion k3 = {camera.distortion[4]} is not supported by COLMAP's OPENCV model; "
+                               "calibrate with k1, k2, p1, p2 only")
+        reader.camera_model = "OPENCV"
+        reader.camera_params = _opencv_params(camera)
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.max_image_size = max_image_size
+    extraction.num_threads = num_threads
+    extraction.use_gpu = False
+    pycolmap.Database.open(database).close()  # import_images needs the file
+    pycolmap.import_images(database, image_dir, camera_mode=pycolmap.CameraMode.SINGLE, image_names=image_names,
+                           options=reader)
+    pycolmap.extract_features(database, image_dir, image_names=image_names, camera_mode=pycolmap.CameraMode.SINGLE,
+                              reader_options=reader, extraction_options=extraction, device=pycolmap.Device.cpu)
+
+
+def write_position_priors(database: Path, positions_m: dict[str, np.ndarray], sigma_m: float) -> int:
+    """Robot-reported camera centres as COLMAP pose priors (for spatial matching); returns how many."""
+    db = pycolmap.Database.open(database)
+    try:
+        written = 0
+        if db.num_pose_priors() > 0:  # written by an earlier run of the stage
+            return 0
+        for image in db.read_all_images():
+            if image.name not in positions_m:
+                continue
+            prior = pycolmap.PosePrior()
+            prior.position = np.asarray(positions_m[image.name], float)
+            prior.position_covariance = np.eye(3) * sigma_m**2
+            prior.coordinate_system = pycolmap.PosePriorCoordinateSystem.CARTESIAN
+            prior.corr_data_id = image.data_id
+            db.write_pose_prior(prior)
+            written += 1
+        return written
+    finally:
+        db.close()
+
+
+MATCHING_THREADS = 1
+"""COLMAP's threaded matching verifies pairs in an order that varies from run to run, and the
+mapping that follows varies with it (camera centres by 0.1-0.2 mm); on one thread the same
+images give the same matches and model, for 2.2 s more on the ci capture (7.7 s instead of 5.5 s
+on 2 cores)."""
+
+
+def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: float = 1.0,
+          num_threads: int = MATCHING_THREADS) -> None:
+    """SIFT matching and geometric verification: exhaustive, or among the nearest neighbours of
+    each image by its pose prior when spatial_neighbors is given."""
+    matching = pycolmap.FeatureMatchingOptions()
+    matching.use_gpu = False
+    matching.num_threads = num_threads
+    if spatial_neighbors is None:
+        pycolmap.match_exhaustive(database, matching_options=matching, device=pycolmap.Device.cpu)
+        return
+    pairing = pycolmap.SpatialPairingOptions()
+    pairing.max_num_neighbors = spatial_neighbors
+    pairing.max_distance = max_distance_m
+    pairing.ignore_z = False
+    pycolmap.match_spatial(database, matching_options=matching, pairing_options=pairing, device=pycolmap.Device.cpu)
+
+
+MAPPING_THREADS = 1
+"""On more threads the bundle adjustments sum in varying order and the model differs from run to
+run in the last digits; on one the same database gives the same model to the bit, in the same
+time on the ci capture (10 s on 2 cores, either way)."""
+
+
+def map_incremental(database: Path, image_dir: Path, out_dir: Path, refine_intrinsics: bool,
+                    seed: int = 0) -> list[pycolmap.Reconstruction]:
+    """Incremental mapping; the models found, largest first."""
+    options = pycolmap.IncrementalPipelineOptions()
+    options.ba_refine_focal_length = refine_intrinsics
+    options.ba_refine_principal_point = False
+    options.ba_refine_extra_params = refine_intrinsics
+    options.random_seed = seed
+    options.num_threads = MAPPING_THREADS
+    out_dir.mkdir(parents=True, exist_ok=True)
+    models = pycolmap.incremental_mapping(database, image_dir, out_dir, options=options)
+    return sorted(models.values(), key=lambda r: r.num_reg_images(), reverse=True)
+
+
+def map_global(database: Path, image_dir: Path, out_dir: Path, refine_intrinsics: bool,
+               seed: int = 0) -> list[pycolmap.Reconstruction]:
+    """Global structure from motion (rotation averaging, global positioning, bundle adjustment)."""
+    options = pycolmap.GlobalPipelineOptions()
+    options.random_seed = seed
+    ba = options.mapper.bundle_adjustment
+    ba.refine_focal_length = refine_intrinsics
+    ba.refine_principal_point = False
+    ba.refine_extra_params = refine_intrinsics
+    out_dir.mkdir(parents=True, exist_ok=True)
+    models = pycolmap.global_mapping(database, image_dir, out_dir, options=options)
+    return sorted(models.values(), key=lambda r: r.num_reg_images(), reverse=True)
+
+
+def registered_images(reconstruction: pycolmap.Reconstruction) -> dict[str, RegisteredImage]:
+    out = {}
+    for image in reconstruction.images.values():
+        if not image.has_pose:
+            continue
+        cam = reconstruction.cameras[image.camera_id]
+        # cam_from_world maps world to camera: invert it into T_world_cam
+        T_cam_world = np.eye(4)
+        T_cam_world[:3, :] = image.cam_from_world().matrix()
+        T_world_cam = np.linalg.inv(T_cam_world)
+        fx, fy, cx, cy, *dist = _camera_params(cam)
+        out[image.name] = RegisteredImage(image.name, T_world_cam,
+                                          PinholeCamera(cam.width, cam.height, fx, fy, cx, cy, tuple(dist)))
+    return out
+
+
+def _camera_params(cam: pycolmap.Camera) -> list[float]:
+    """(fx, fy, cx, cy, k1, k2, p1, p2, k3) of a COLMAP camera, whatever its model, with the
+    principal point in OpenCV's pixel convention."""
+    model = cam.model.name
+    p = list(cam.params)
+    centre = (2, 3) if model in ("OPENCV", "PINHOLE") else (1, 2)
+    for i in centre:
+        p[i] -= COLMAP_PIXEL_OFFSET
+    if model == "OPENCV":
+        return p[:4] + p[4:8] + [0.0]
+    if model == "PINHOLE":
+        return p[:4] + [0.0] * 5
+    if model in ("SIMPLE_PINHOLE",):
+        return [p[0], p[0], p[1], p[2]] + [0.0] * 5
+    if model == "SIMPLE_RADIAL":
+        return [p[0], p[0], p[1], p[2], p[3]] + [0.0] * 4
+    if model == "RADIAL":
+        return [p[0], p[0], p[1], p[2], p[3], p[4]] + [0.0] * 3
+    raise WeldmapError(f"COLMAP camera model {model} is not handled; use OPENCV, PINHOLE or a radial model")
+
+
+def mean_reprojection_error_px(reconstruction: pycolmap.Reconstruction) -> float:
+    return float(reconstruction.compute_mean_reprojection_error())
+
+
+def points_world(reconstruction: pycolmap.Reconstruction) -> tuple[np.ndarray, np.ndarray]:
+    """Sparse points (N, 3) and their colours (N, 3) uint8."""
+    pts = reconstruction.points3D
+    if not pts:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
+    xyz = np.array([p.xyz for p in pts.values()])
+    rgb = np.array([p.color for p in pts.values()], dtype=np.uint8)
+    return xyz, rgb
+
+
+def estimate_similarity(source: np.ndarray, target: np.ndarray, max_error_m: float) -> np.ndarray:
+    """Robust similarity target ~ s R source + t by LO-RANSAC; a 4x4 matrix whose rotation block carries the scale."""
+    options = pycolmap.RANSACOptions()
+    options.max_error = max_error_m
+    # 4.2 returns a dict (tgt_from_src, num_inliers, inlier_mask), or None when nothing fits
+    result = pycolmap.estimate_sim3d_robust(np.asarray(source, float), np.asarray(target, float), options)
+    if result is None:
+        raise WeldmapError("no similarity transform fits the tag corners; the marker file may not match the print")
+    T = np.eye(4)
+    T[:3, :] = result["tgt_from_src"].matrix()
+    return T
+
+
+def fit_similarity(source: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Least-squares similarity target ~ s R source + t over all points (no outlier rejection)."""
+    sim = pycolmap.estimate_sim3d(np.asarray(source, float), np.asarray(target, float))
+    if sim is None:
+        raise WeldmapError("the similarity fit of the tag corners is degenerate (collinear corners?)")
+    T = np.eye(4)
+    T[:3, :] = sim.matrix()
+    return T
+
+
+def transform(reconstruction: pycolmap.Reconstruction, T_new_old: np.ndarray) -> None:
+    """Apply a similarity (4x4, scale in the rotation block) to the whole model, in place."""
+    reconstruction.transform(pycolmap.Sim3d(np.ascontiguousarray(T_new_old[:3, :])))
+
+
+def write_model(reconstruction: pycolmap.Reconstruction, out_dir: Path) -> None:
+    """COLMAP's binary model (cameras.bin, images.bin, points3D.bin, ...), readable by COLMAP."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    reconstruction.write(out_dir)
+
+
+def read_model(model_dir: Path) -> pycolmap.Reconstruction:
+    return pycolmap.Reconstruction(model_dir)
+
+
+def has_cuda() -> bool:
+    """Whether this pycolmap was built with CUDA (PatchMatch stereo needs it)."""
+    return bool(pycolmap.has_cuda)
+
+
+def read_dense_array(path: Path) -> np.ndarray:
+    """A COLMAP dense array (depth or normal map, ``*.bin``): an ASCII header ``width&height&channels&``
+    then float32 values in column-major order; (H, W) or (H, W, C)."""
+    raw = Path(path).read_bytes()
+    fields, end = [], 0
+    for _ in range(3):
+        stop = raw.index(b"&", end)
+        fields.append(int(raw[end:stop]))
+        end = stop + 1
+    width, height, channels = fields
+    values = np.frombuffer(raw, np.float32, offset=end)
+    if values.size != width * height * channels:
+        raise WeldmapError(f"{path} holds {values.size} values for a {width}x{height}x{channels} map: truncated")
+    array = values.reshape((width, height, channels), order="F").transpose(1, 0, 2)
+    return array[..., 0] if channels == 1 else array
+
+
+def patch_match_depth(sparse_dir: Path, image_dir: Path, workspace: Path, image_names: list[str]
+                      ) -> dict[str, tuple[np.ndarray, PinholeCamera]]:
+    """COLMAP's PatchMatch stereo (CUDA only) on the model in sparse_dir: per image its
+    geometric-consistency depth map (H, W) in metres (NaN where unknown) and the undistorted
+    pinhole camera it is in (COLMAP's undistortion changes the intrinsics), in OpenCV's pixel
+    convention. The pose of each image is the model's."""
+    pycolmap.undistort_images(workspace, sparse_dir, image_dir, image_names=image_names)
+    options = pycolmap.PatchMatchOptions()
+    options.geom_consistency = True
+    pycolmap.patch_match_stereo(workspace, options=options)
+    model = pycolmap.Reconstruction(str(Path(workspace) / "sparse"))
+    out = {}
+    for image in model.images.values():
+        path = Path(workspace) / "stereo" / "depth_maps" / f"{image.name}.geometric.bin"
+        if not path.is_file():
+            continue
+        depth = read_dense_array(path)
+        cam = model.cameras[image.camera_id]
+        fx, fy, cx, cy, *_ = _camera_params(cam)
+        out[image.name] = (np.where(depth > 0, depth, np.nan).astype(np.float32),
+                           PinholeCamera(cam.width, cam.height, fx, fy, cx, cy))
+    return out

@@ -1,0 +1,209 @@
+"""Dense depth on a CPU: semi-global matching on rectified pairs of neighbouring views.
+
+COLMAP's PatchMatch stereo needs CUDA (the reconstruction uses it where pycolmap has CUDA, and
+``resample_depth`` carries its maps into each image's geometry); this is the path without.
+Each registered image is paired with the neighbour whose baseline suits its scene depth and
+which looks the same way (a capture with stereo partners gives such pairs; orbits alone are
+too wide for SGM). The pair is rectified and matched with OpenCV's SGBM (four-path
+aggregation, left-right checked, speckles removed) and the disparities become a depth map of
+the reference image in its undistorted pinhole geometry (intrinsics K, no distortion).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from weldmap.io.camera import PinholeCamera
+from weldmap.io.views import RegisteredImage
+
+DEPTH_UNIT_M = 1e-4  # depth PNGs: uint16 in 0.1 mm, 0 where unknown (as the simulation's gt/depth)
+SGBM_MODES = {"hh4": cv2.STEREO_SGBM_MODE_HH4, "hh": cv2.STEREO_SGBM_MODE_HH, "3way": cv2.STEREO_SGBM_MODE_SGBM_3WAY,
+              "sgbm": cv2.STEREO_SGBM_MODE_SGBM}
+
+
+@dataclass(frozen=True)
+class DenseOptions:
+    """Stereo settings. A usable pair has a baseline between the two ratios of the scene depth
+    and optical axes within max_axis_angle_deg. Matching runs at ``scale`` of full resolution;
+    None upsamples images narrower than min_match_width_px to that width, because SGBM's
+    smallest blocks and its smoothness flatten a bead only 15 px wide (on the ci capture,
+    matching 960 px images at twice their size with 3 px blocks took the seam's height error
+    from -0.47 to -0.06 mm and its RMSE from 0.87 to 0.55 mm)."""
+
+    min_baseline_ratio: float = 0.04
+    max_baseline_ratio: float = 0.25
+    max_axis_angle_deg: float = 12.0
+    scale: float | None = None
+    min_match_width_px: int = 1920
+    block_size: int = 3
+    edge_jump_ratio: float = 0.02
+    edge_band_px: int = 4
+    """The fused cloud leaves out pixels this close to a depth jump of more than edge_jump_ratio."""
+    front_tolerance_ratio: float = 0.01
+    """Points within this ratio of a pixel's nearest one are averaged into its depth."""
+    uniqueness_ratio: int = 10
+    speckle_window: int = 100
+    aggregation: str = "hh4"
+    """SGBM's cost aggregation: "hh4" (four paths: left, right, up, down), "hh" (eight), or
+    OpenCV's faster "3way"/"sgbm", whose paths all come from above or beside. Smoothness along
+    a one-sided path makes the disparity lag behind a slope, so those two bias every slanted
+    surface by its vertical disparity gradient: on the ci capture the tube's top face came out
+    0.3-0.4 mm too far and its sides 0.3 mm outwards with "3way", 0.00-0.03 / -0.05 mm with
+    "hh4" (at twice the matching time)."""
+
+    def __post_init__(self):
+        if self.aggregation not in SGBM_MODES:
+            raise ValueError(f"aggregation {self.aggregation!r} is not one of {sorted(SGBM_MODES)}")
+
+
+def choose_partner(ref: str, images: dict[str, RegisteredImage], scene_depth_m: float,
+                   options: DenseOptions) -> str | None:
+    """The usable neighbour closest in viewing direction, or None."""
+    reference = images[ref]
+    best, best_angle = None, np.inf
+    for name, image in images.items():
+        if name == ref:
+            continue
+        ratio = np.linalg.norm(image.center_m - reference.center_m) / scene_depth_m
+        angle = image.axis_angle_deg(reference)
+        if options.min_baseline_ratio <= ratio <= options.max_baseline_ratio and angle <= options.max_axis_angle_deg \
+                and angle < best_angle:
+            best, best_angle = name, angle
+    return best
+
+
+def _scaled(image: RegisteredImage, scale: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """K, distortion and size of the camera at a resolution scale (pixel centres stay at integers)."""
+    K = image.camera.K.copy()
+    K[:2, :2] *= scale
+    K[:2, 2] = (K[:2, 2] + 0.5) * scale - 0.5
+    size = (int(round(image.camera.width_px * scale)), int(round(image.camera.height_px * scale)))
+    return K, np.asarray(image.camera.distortion), size
+
+
+def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
+                 depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
+    """Depth (H, W) float32 in metres of the reference view's undistorted pinhole image at full
+    resolution; NaN where unknown."""
+    s = options.scale or max(1.0, options.min_match_width_px / ref.camera.width_px)
+    K1, D1, size = _scaled(ref, s)
+    K2, D2, _ = _scaled(other, s)
+    g1 = cv2.cvtColor(ref_img, cv2.COLOR_BGR2GRAY)
+    g2 = cv2.cvtColor(other_img, cv2.COLOR_BGR2GRAY)
+    if s != 1.0:
+        interpolation = cv2.INTER_CUBIC if s > 1.0 else cv2.INTER_AREA
+        g1, g2 = (cv2.resize(g, size, interpolation=interpolation) for g in (g1, g2))
+    # relative pose: the other camera from the reference camera
+    T_other_ref = np.linalg.inv(other.T_world_cam) @ ref.T_world_cam
+    R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(K1, D1, K2, D2, size, T_other_ref[:3, :3],
+                                                T_other_ref[:3, 3].reshape(3, 1), alpha=0)
+    r1 = cv2.remap(g1, *cv2.initUndistortRectifyMap(K1, D1, R1, P1, size, cv2.CV_32FC1), cv2.INTER_LINEAR)
+    r2 = cv2.remap(g2, *cv2.initUndistortRectifyMap(K2, D2, R2, P2, size, cv2.CV_32FC1), cv2.INTER_LINEAR)
+    baseline = float(np.linalg.norm(T_other_ref[:3, 3]))
+    d_lo = P1[0, 0] * baseline / depth_range_m[1]
+    d_hi = P1[0, 0] * baseline / depth_range_m[0]
+    # OpenCV rectifies side by side or one above the other; SGBM matches along rows from a
+    # left image to a right one, so turn and mirror the pair into that arrangement
+    vertical = abs(P2[1, 3]) > abs(P2[0, 3])
+    mirrored = (P2[1, 3] if vertical else P2[0, 3]) > 0  # the partner lies on the negative side
+    a, b = (r1.T, r2.T) if vertical else (r1, r2)
+    if mirrored:
+        a, b = a[:, ::-1], b[:, ::-1]
+    min_disp = max(int(np.floor(d_lo)) - 8, 0)
+    num_disp = int(np.ceil((d_hi - min_disp + 8) / 16.0)) * 16
+    # SGBM needs the whole search window inside the image (a window past its edge makes OpenCV
+    # compute a negative buffer size)
+    if num_disp >= a.shape[1] // 2 or min_disp + num_disp >= a.shape[1] - options.block_size:
+        raise ValueError(f"disparity range {min_disp}-{min_disp + num_disp} px does not fit a {a.shape[1]} px wide "
+                         "rectified pair: the baseline is too wide for this scene depth")
+    sgbm = cv2.StereoSGBM_create(minDisparity=min_disp, numDisparities=num_disp, blockSize=options.block_size,
+                                 P1=8 * options.block_size**2, P2=32 * options.block_size**2, disp12MaxDiff=1,
+                                 uniquenessRatio=options.uniqueness_ratio, speckleWindowSize=options.speckle_window,
+                                 speckleRange=2, mode=SGBM_MODES[options.aggregation])
+    disparity = sgbm.compute(np.ascontiguousarray(a), np.ascontiguousarray(b)).astype(np.float32) / 16.0
+    valid = disparity >= min_disp
+    if mirrored:
+        disparity, valid = -disparity[:, ::-1], valid[:, ::-1]
+    if vertical:
+        disparity, valid = disparity.T, valid.T
+    # signed disparity as Q expects it -> 3D in the rectified reference frame -> reference camera
+    points = cv2.reprojectImageTo3D(np.ascontiguousarray(np.where(valid, disparity, 0.0), np.float32), Q)
+    pts = points[valid].reshape(-1, 3) @ R1  # R1 turns the camera into the rectified frame
+    z = pts[:, 2]
+    keep = (z > 0.8 * depth_range_m[0]) & (z < 1.25 * depth_range_m[1])
+    pts, z = pts[keep], z[keep]
+    return splat_depth(pts, ref.camera.K, (ref.camera.height_px, ref.camera.width_px), options.front_tolerance_ratio)
+
+
+def splat_depth(points_cam_m: np.ndarray, K: np.ndarray, shape_hw: tuple[int, int],
+                front_tolerance_ratio: float) -> np.ndarray:
+    """Depth (H, W) of camera-frame points splatted into a pinhole image, NaN where none falls.
+
+    Each pixel takes the mean depth of the points in it that lie within front_tolerance_ratio
+    of its nearest one: the nearest surface wins at an occlusion, but on a slanted surface the
+    points spread evenly over the pixel, so their mean is the depth at its centre, where the
+    nearest alone is half a pixel's depth change too near (on the ci capture that pushed the
+    tube's sides 0.5 mm outwards, towards the cameras)."""
+    h, w = shape_hw
+    z = points_cam_m[:, 2]
+    u = np.round(K[0, 0] * points_cam_m[:, 0] / z + K[0, 2]).astype(int)
+    v = np.round(K[1, 1] * points_cam_m[:, 1] / z + K[1, 2]).astype(int)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h) & (z > 0)
+    pixel, z = v[inside] * w + u[inside], z[inside]
+    nearest = np.full(h * w, np.inf)
+    np.minimum.at(nearest, pixel, z)
+    front = z <= nearest[pixel] * (1.0 + front_tolerance_ratio)
+    total = np.bincount(pixel[front], weights=z[front], minlength=h * w)
+    count = np.bincount(pixel[front], minlength=h * w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        depth = np.where(count > 0, total / count, np.nan)
+    return depth.reshape(h, w).astype(np.float32)
+
+
+def resample_depth(depth_m: np.ndarray, source: PinholeCamera, target: PinholeCamera) -> np.ndarray:
+    """A depth map of one pose in another pinhole camera's geometry (both undistorted): e.g.
+    COLMAP's PatchMatch maps, whose undistortion picks its own intrinsics, into the image's.
+    The two share the camera frame, so a pixel's depth is the same in both: each target pixel
+    takes the nearest source pixel's (no blending across depth edges), NaN outside the source."""
+    v, u = np.mgrid[0:target.height_px, 0:target.width_px].astype(np.float32)
+    map_u = (source.cx_px + source.fx_px * (u - target.cx_px) / target.fx_px).astype(np.float32)
+    map_v = (source.cy_px + source.fy_px * (v - target.cy_px) / target.fy_px).astype(np.float32)
+    return cv2.remap(depth_m.astype(np.float32), map_u, map_v, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
+                     borderValue=float("nan"))
+
+
+def drop_depth_edges(depth: np.ndarray, jump_ratio: float, band_px: int) -> np.ndarray:
+    """Unknown within band_px of a depth jump larger than jump_ratio of the depth: block matching
+    fattens the nearer surface across such an edge (on the ci capture the tube's length came
+    out 3 mm long from the fused cloud, 0.9 mm with a 4 px band). The depth maps the seam is
+    lifted with keep their edges (the band cost the seam 0.2 mm there); the fused cloud drops them."""
+    filled = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+    kernel = np.ones((3, 3), np.uint8)
+    local_max = cv2.dilate(filled, kernel)
+    local_min = cv2.erode(np.where(np.isfinite(depth), depth, np.inf).astype(np.float32), kernel)
+    jump = np.isfinite(local_min) & (local_max - local_min > jump_ratio * np.where(np.isfinite(depth), depth, 1.0))
+    near = cv2.dilate(jump.astype(np.uint8), np.ones((2 * band_px + 1,) * 2, np.uint8)) > 0
+    return np.where(near, np.nan, depth)
+
+
+def write_depth_png(depth_m: np.ndarray, path: Path) -> None:
+    units = np.where(np.isfinite(depth_m), np.round(depth_m / DEPTH_UNIT_M), 0).clip(0, 65535).astype(np.uint16)
+    cv2.imwrite(str(path), units)
+
+
+def read_depth_png(path: Path) -> np.ndarray:
+    units = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    return np.where(units > 0, units.astype(np.float32) * DEPTH_UNIT_M, np.nan)
+
+
+def backproject(depth_m: np.ndarray, image: RegisteredImage) -> np.ndarray:
+    """World (marker frame) points (N, 3) of every known pixel of an undistorted depth map."""
+    v, u = np.nonzero(np.isfinite(depth_m))
+    z = depth_m[v, u]
+    K = image.camera.K
+    cam = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
+    return cam @ image.T_world_cam[:3, :3].T + image.T_world_cam[:3, 3]
