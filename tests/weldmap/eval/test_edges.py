@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .planes import Plane, looking_at, render
+from ..planes import Plane, looking_at, render
 from weldmap.io.camera import PinholeCamera
 from weldmap.eval.edges import face_end_m
 

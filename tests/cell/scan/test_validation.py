@@ -12,7 +12,7 @@ from weldmap.io.ground_truth import read_seam_csv
 from weldmap.scanplan import ScanPlanOptions, plan_scan
 from weldmap.io.seam_map import SeamMap, SeamPolyline
 
-from ..conftest import REPO
+from ...conftest import REPO
 
 SCENE = REPO / "scenes" / "t_joint_fillet"
 NORMAL = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)  # seam 0 lies in the +y corner: the bisector faces +y, +z

@@ -88,7 +88,7 @@ def test_scanner_tool_frame_agrees_between_mujoco_and_pinocchio():
     from cell.sim.scanner_tool import SCANNER_SITE
     from cell.sim.scene import load_cell
 
-    from ..conftest import DEFAULT_SCENE
+    from ...conftest import DEFAULT_SCENE
 
     cell = load_cell(DEFAULT_SCENE, scanner=SPEC)
     kin = ArmKinematics.from_cell(cell)

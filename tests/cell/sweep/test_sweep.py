@@ -1,7 +1,7 @@
 """Sweeps on a local Ray instance: a 4-episode grid on 2 workers gives 4 rows of metrics, a re-run
 recomputes nothing, a lost worker and a failing episode are recorded without stopping the
 sweep, the report names the fastest settings meeting the target; a bad grid or address is
-refused before any runs. The episodes are probes (tests/cell/probe_episode.py): the sweep's
+refused before any runs. The episodes are probes (tests/cell/episode/probe_episode.py): the sweep's
 bookkeeping is under test here, the episode itself in test_episode.py."""
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from cell.sweep.run import SweepOptions, run_sweep
 from cell.sweep.grid import SweepGrid, episode_id
 from cell.sweep.report import pareto_front, write_sweep_report
 
-from ..conftest import DEFAULT_SCENE
-from .probe_episode import probe_acquisition_s, probe_rmse_mm, run_probe_episode
+from ...conftest import DEFAULT_SCENE
+from ..episode.probe_episode import probe_acquisition_s, probe_rmse_mm, run_probe_episode
 
 GRID = {"preset": "ci", "timeout_s": 300,
         "axes": {"scene": [str(DEFAULT_SCENE)], "n_views": [6, 12], "noise_scale": [1.0, 2.0], "seed": [0]}}

@@ -18,7 +18,7 @@ from weldmap.io.ground_truth import read_seam_csv
 from weldmap.scanplan import plan_scan, write_scan_path
 from weldmap.io.seam_map import SeamMap, SeamPolyline
 
-from ..conftest import DEFAULT_SCENE
+from ...conftest import DEFAULT_SCENE
 
 
 class WallChecker:

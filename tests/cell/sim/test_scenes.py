@@ -12,7 +12,7 @@ import pytest
 from cell.errors import NameNotFoundError, SceneError
 from cell.sim.scene import SCENE_FILES, check_scene_folder, load_cell
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 SCENES = sorted(p.parent for p in (REPO / "scenes").glob("*/scene.xml"))
 
 

@@ -17,7 +17,7 @@ from weldmap.io.ground_truth import read_seam_csv
 from weldmap.seg.data import list_split, read_image, read_mask
 from weldmap.seg.model import resize_image, resize_mask
 
-from ..conftest import REPO
+from ...conftest import REPO
 
 
 @pytest.mark.slow

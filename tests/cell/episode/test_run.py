@@ -16,7 +16,7 @@ import pytest
 from cell.episode.run import STAGES, EpisodeConfig, run_episode
 from cell.errors import CellError
 
-from ..conftest import DEFAULT_SCENE
+from ...conftest import DEFAULT_SCENE
 
 RERUN = str(Path(sys.executable).parent / "rerun")
 

@@ -9,7 +9,7 @@ from cell.sensors.line_sight import LineSight
 from cell.sensors.scanner import ScannerSpec
 from cell.sim.scene import load_cell
 
-from ..conftest import DEFAULT_SCENE
+from ...conftest import DEFAULT_SCENE
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ from cell.sim.visibility import visible_points
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.io.markers import ARUCO_DICTIONARIES, MarkerLayout
 
-from ..conftest import DEFAULT_SCENE
+from ...conftest import DEFAULT_SCENE
 
 
 def _part_center_world(cell, data):

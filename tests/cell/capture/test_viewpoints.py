@@ -8,7 +8,7 @@ import pytest
 from cell.errors import CellError
 from cell.capture.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
 
-from ..conftest import DEFAULT_SCENE
+from ...conftest import DEFAULT_SCENE
 
 T_WORLD_WP = np.eye(4)
 T_WORLD_WP[:3, 3] = [0.1, -0.2, 0.75]

@@ -51,7 +51,7 @@ def test_a_slanted_plane_comes_out_at_its_depth_with_four_path_aggregation():
     aggregation paths lag (OpenCV's 3-way mode puts it 0.17 mm too far here)."""
     import cv2
 
-    from .planes import Plane, looking_at, render
+    from ..planes import Plane, looking_at, render
 
     camera = PinholeCamera(640, 480, 700.0, 700.0, 319.5, 239.5)
     table = Plane(0.0, lambda x, y: np.ones_like(x, bool), seed=3, mean=120.0, contrast=50.0, cell_m=0.0004)

@@ -11,7 +11,7 @@ from cell.authoring.plate_joint import PlateJointSpec, layout
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.io.markers import MarkerLayout
 
-from ..conftest import REPO
+from ...conftest import REPO
 
 SCENES = {"t_joint": REPO / "scenes" / "t_joint_fillet", "lap_joint": REPO / "scenes" / "lap_joint"}
 

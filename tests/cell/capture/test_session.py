@@ -19,7 +19,7 @@ from cell.motion.trajectory import check_limits
 from cell.transforms import invert, rotation_angle_rad
 from weldmap.io.capture import read_capture
 
-from ..conftest import DEFAULT_SCENE
+from ...conftest import DEFAULT_SCENE
 
 
 @pytest.mark.slow

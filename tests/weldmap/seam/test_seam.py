@@ -19,7 +19,7 @@ from weldmap.io.seam_map import SeamMap, SeamPolyline, read_seam_json, write_sea
 from weldmap.sfm.triangulate import triangulate
 from weldmap.io.views import RegisteredImage
 
-from .planes import T_world_cam_looking_at
+from ..planes import T_world_cam_looking_at
 
 CAMERA = PinholeCamera(640, 480, 600.0, 600.0, 319.5, 239.5)
 # a U-shaped seam over a 100 x 50 mm box section: straight legs and a top, in metres

@@ -15,7 +15,7 @@ from weldmap.eval.mask_scores import MaskScores
 from weldmap.segment import SHIPPED_WEIGHTS
 from weldmap.seg.model import bf16_supported, load_checkpoint, predict_probability
 
-from ..conftest import REPO
+from ...conftest import REPO
 
 CPU = torch.device("cpu")
 

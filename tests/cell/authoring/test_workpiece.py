@@ -9,7 +9,7 @@ from cell.authoring.rounded_rectangle import RoundedRectangle
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.io.markers import MarkerLayout
 
-from ..conftest import DEFAULT_SCENE
+from ...conftest import DEFAULT_SCENE
 
 
 def test_seam_is_a_closed_loop_spaced_at_most_1mm():

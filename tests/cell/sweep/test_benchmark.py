@@ -18,7 +18,7 @@ from cell.sweep.benchmark import BenchmarkPart, PartEpisode
 from cell.sweep.benchmark_report import target_checks
 from cell.sweep.run import run_supervised
 
-from .probe_episode import run_probe_episode
+from ..episode.probe_episode import run_probe_episode
 
 # two cheap families at a draft texture density, unchecked: the scenes are real, their detail is not
 # under test here (test_scene_new.py checks every family's)

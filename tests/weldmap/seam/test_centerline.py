@@ -172,7 +172,7 @@ def test_centerline_of_a_rendered_mask_follows_the_projected_seam(default_cell, 
     from cell.sim.visibility import visible_points
     from weldmap.io.ground_truth import read_seam_csv
 
-    from ..conftest import DEFAULT_SCENE
+    from ...conftest import DEFAULT_SCENE
 
     data = default_cell.make_data("park")
     T_world_wp = default_cell.T_world_workpiece(data)
