@@ -65,9 +65,8 @@ class ScanExecutionOptions:
     seam and 20 along it: 39.7 deg) covers the seam, but the refined seam drops most of its
     profiles (weldmap/seam/profiles.py keeps those within MAX_INCIDENCE_DEG of the surface normal; this
     sits a margin under that limit, so it follows when the limit changes). A pass takes
-    one only where no variant within this reaches min_refining_poses: on a default episode's
-    path, whose first pass went on at 39.7 deg for 146 poses, the refined seam then described
-    74 % of the seam instead of 52 %, at 0.065 instead of 0.091 mm, with one split more."""
+    one only where no variant within this reaches min_refining_poses: a split costs less than a
+    pass whose profiles the refinement leaves out."""
     min_refining_poses: int = 20
     """Consecutive poses (1 mm apart in the plan) worth a split of the pass for a variant within
     refining_tilt_deg, rather than going on with a steeper one."""
@@ -178,11 +177,22 @@ def choose_run(candidates: list[tuple[np.ndarray, Variant]], remaining: int, opt
     return longest
 
 
+@dataclass(frozen=True)
+class PassRun:
+    """Poses first..last (indices into the pass) reached on one branch with one variant: q (n, dof)
+    the joint positions of each, None where no variant has a collision-free solution that sees
+    the seam (then first == last)."""
+
+    first: int
+    last: int
+    q: np.ndarray | None
+    variant: Variant
+
+
 def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_start: np.ndarray,
                 options: ScanExecutionOptions, standoff_m: float, rng: np.random.Generator, first_index: int = 0,
-                exclude_first: frozenset[Variant] = frozenset()) -> list[tuple[int, int, np.ndarray | None, Variant]]:
-    """(first, last, q (n, dof), variant) runs of consecutive poses on one branch each, q None
-    where no variant has a collision-free solution that sees the seam; indices count from
+                exclude_first: frozenset[Variant] = frozenset()) -> list[PassRun]:
+    """The runs of consecutive poses on one branch each that cover the pass; indices count from
     first_index. At the start of a run every such variant (the first run: but those in
     exclude_first) is followed as far as it goes, and choose_run keeps one."""
     runs, k = [], 0
@@ -199,13 +209,13 @@ def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_
                 break  # the rest of the pass on one branch: nothing can do better
         best = choose_run(candidates, len(targets) - k, options)
         if best is None:
-            runs.append((first_index + k, first_index + k, None, Variant()))
+            runs.append(PassRun(first_index + k, first_index + k, None, Variant()))
             k += 1
             continue
         qs, variant = best
         if variant.tilt_deg > options.refining_tilt_deg:
             qs = qs[:_gentle_from(checker, sight, targets, k, qs, options, standoff_m, rng) - k]
-        runs.append((first_index + k, first_index + k + len(qs) - 1, qs, variant))
+        runs.append(PassRun(first_index + k, first_index + k + len(qs) - 1, qs, variant))
         q_start, k = qs[-1], k + len(qs)
     return runs
 
@@ -384,7 +394,8 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
         runs = deque(_solve_pass(checker, sight, targets, q_now, options, cell.scanner.standoff_m, rng))
         failed_at: dict[int, set[Variant]] = {}
         while runs:
-            first, last, q, variant = runs.popleft()
+            run = runs.popleft()
+            first, last, q, variant = run.first, run.last, run.q, run.variant
             if q is None:
                 issues.append(f"segment {s}, pose {first}: no collision-free IK solution that sees the seam, skipped")
                 continue
@@ -414,7 +425,7 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
                 if len(failed) <= options.variant_retries:
                     again = _solve_pass(checker, sight, targets[first:last + 1], q_now, options,
                                         cell.scanner.standoff_m, rng, first_index=first, exclude_first=frozenset(failed))
-                    if again and again[0][2] is not None:
+                    if again and again[0].q is not None:
                         issues.append(f"segment {s}, poses {first}-{last}: no clear way in or out with this variant, "
                                       "solved again without it")
                         runs.extendleft(reversed(again))

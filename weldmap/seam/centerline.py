@@ -171,9 +171,7 @@ def weld_mask(probability: np.ndarray, threshold: float, low_threshold: float) -
     segmenter's probability fades along it (on the ci capture from 0.9 to 0.1 over the last
     10 mm before the table, where the bead runs down the tube's side), so a single cut ends the
     bead early; a weak region with no confident pixel stays background. (It adds a little at
-    the bead's borders too, which is why the segment stage's masks keep the single cut: pixel
-    IoU of the stage-5 weights (see the card) on the held-out test split 0.818 with it, 0.810
-    with hysteresis from 0.3.)"""
+    the bead's borders too, which is why the segment stage's masks keep the single cut.)"""
     n, labels = cv2.connectedComponents((probability > low_threshold).astype(np.uint8), connectivity=8)
     confident = np.zeros(n, bool)
     confident[labels[probability > threshold]] = True

@@ -14,9 +14,7 @@ A bead seen only in part gives a middle that leans towards the part seen: profil
 has a hole (a flank in the laser's shadow or hidden from the scanner's camera, on views tilted
 about the seam), or is far lower or narrower or wider than the scan's typical bead, or whose
 laser met the surface obliquely (read from the profiles themselves), are left out of the
-refined seam. On two robot-executed ci scans the filters without the incidence took the
-refined seam from 0.18 and 0.16 mm to 0.08 mm (RMSE against the true seam), keeping 65-72 % of
-the profiles; the incidence took a default scan's from 0.16 to 0.06 mm.
+refined seam (docs/experiments.md has what each filter buys).
 """
 
 from __future__ import annotations
@@ -184,9 +182,8 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
     crowns (K, 3, in scanning order) give over half_span_m either side. A profile whose crowns
     around it span less than half of half_span_m (the scanner turning in place at the end of a
     pass) takes the seam's direction from the nearest profile of its run that moved along the
-    seam: on a robot-executed ci scan, 22 such profiles with the laser 50 deg off the normal lay
-    1.0-1.3 mm off the seam and took its refined seam from 0.067 to 0.141 mm while their
-    incidence went unread. NaN where no profile of a run moved along the seam."""
+    seam, so that a steep profile there is still read as steep. NaN where no profile of a run
+    moved along the seam."""
     n = len(crowns_m)
     step = np.linalg.norm(np.diff(crowns_m, axis=0), axis=1)
     out = np.full(n, np.nan)
@@ -224,9 +221,8 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
     (there the line crossed something else, a corner or the table, along with the bead) or
     lower or higher than the median bead by more than height_tolerance of it (the line saw
-    only part of the bead; the bead's own crown varies by about 12 %; on four robot-executed
-    scans of the tube 0.2 instead of 0.3 took the refined seam from 0.06-0.10 to 0.04-0.08 mm
-    and the share of the seam it describes by 0-9 %), and those whose laser
+    only part of the bead; the bead's own crown varies by about 12 %, so 0.2 keeps whole beads
+    and drops partial ones), and those whose laser
     met the surface more than max_incidence_deg from its normal (:func:`incidence_deg`): one
     flank then shades the other and the bead's middle leans (on two robot-executed scans of
     the tube, profiles at 40-60 deg were 0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm; on

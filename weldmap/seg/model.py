@@ -81,8 +81,7 @@ GRID_PX = 32
 resizes every stage to the first one's size. On a side that is no multiple of this the halvings
 round up, and that resize shifts the coarse stages' features by up to one of their cells at the
 far side (the coarsest: 4 px at the bottom of a 960x540 input, 28 px at 1600x900); training
-crops are multiples. Padding raised one pass at 960 px from IoU 0.886 to 0.889 on the 120
-validation images, and one at 1600 px from 0.857 to 0.876."""
+crops are multiples, so inference pads to them too."""
 
 
 def padded_to_grid(img: np.ndarray) -> np.ndarray:

@@ -30,9 +30,7 @@ class DenseOptions:
     """Stereo settings. A usable pair has a baseline between the two ratios of the scene depth
     and optical axes within max_axis_angle_deg. Matching runs at ``scale`` of full resolution;
     None upsamples images narrower than min_match_width_px to that width, because SGBM's
-    smallest blocks and its smoothness flatten a bead only 15 px wide (on the ci capture,
-    matching 960 px images at twice their size with 3 px blocks took the seam's height error
-    from -0.47 to -0.06 mm and its RMSE from 0.87 to 0.55 mm)."""
+    smallest blocks and its smoothness flatten a bead only 15 px wide (docs/experiments.md)."""
 
     min_baseline_ratio: float = 0.04
     max_baseline_ratio: float = 0.25
@@ -51,9 +49,7 @@ class DenseOptions:
     """SGBM's cost aggregation: "hh4" (four paths: left, right, up, down), "hh" (eight), or
     OpenCV's faster "3way"/"sgbm", whose paths all come from above or beside. Smoothness along
     a one-sided path makes the disparity lag behind a slope, so those two bias every slanted
-    surface by its vertical disparity gradient: on the ci capture the tube's top face came out
-    0.3-0.4 mm too far and its sides 0.3 mm outwards with "3way", 0.00-0.03 / -0.05 mm with
-    "hh4" (at twice the matching time)."""
+    surface by its vertical disparity gradient; "hh4" does not, at twice the matching time."""
 
     def __post_init__(self):
         if self.aggregation not in SGBM_MODES:
@@ -146,8 +142,7 @@ def splat_depth(points_cam_m: np.ndarray, K: np.ndarray, shape_hw: tuple[int, in
     Each pixel takes the mean depth of the points in it that lie within front_tolerance_ratio
     of its nearest one: the nearest surface wins at an occlusion, but on a slanted surface the
     points spread evenly over the pixel, so their mean is the depth at its centre, where the
-    nearest alone is half a pixel's depth change too near (on the ci capture that pushed the
-    tube's sides 0.5 mm outwards, towards the cameras)."""
+    nearest alone is half a pixel's depth change too near."""
     h, w = shape_hw
     z = points_cam_m[:, 2]
     u = np.round(K[0, 0] * points_cam_m[:, 0] / z + K[0, 2]).astype(int)
@@ -178,9 +173,8 @@ def resample_depth(depth_m: np.ndarray, source: PinholeCamera, target: PinholeCa
 
 def drop_depth_edges(depth: np.ndarray, jump_ratio: float, band_px: int) -> np.ndarray:
     """Unknown within band_px of a depth jump larger than jump_ratio of the depth: block matching
-    fattens the nearer surface across such an edge (on the ci capture the tube's length came
-    out 3 mm long from the fused cloud, 0.9 mm with a 4 px band). The depth maps the seam is
-    lifted with keep their edges (the band cost the seam 0.2 mm there); the fused cloud drops them."""
+    fattens the nearer surface across such an edge. The depth maps the seam is lifted with keep
+    their edges (the band would cost the seam more than it gains); the fused cloud drops them."""
     filled = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
     kernel = np.ones((3, 3), np.uint8)
     local_max = cv2.dilate(filled, kernel)

@@ -150,12 +150,12 @@ def test_a_pass_only_a_steep_variant_starts_hands_over_to_a_gentle_one_where_one
     targets = np.tile(np.eye(4), (n, 1, 1))
     targets[:, 0, 3] = np.arange(n)
     runs = scan_execution._solve_pass(None, None, targets, np.zeros(6), options, 0.1, np.random.default_rng(0))
-    spans = [(first, last, variant.tilt_deg <= options.refining_tilt_deg) for first, last, _, variant in runs]
+    spans = [(run.first, run.last, run.variant.tilt_deg <= options.refining_tilt_deg) for run in runs]
     if gentle_from_pose is None:
         assert spans == [(0, n - 1, False)]  # no way back: the steep variant scans the whole pass
     else:
         assert spans == [(0, 14, False), (15, n - 1, True)]
-        assert runs[1][3] == Variant()  # the plan itself, the gentlest
+        assert runs[1].variant == Variant()  # the plan itself, the gentlest
 
 
 def test_a_variant_keeps_the_seam_point_and_leans_the_laser_by_its_tilt():
