@@ -20,14 +20,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from cell.capture.viewpoints import Orbit
+from cell.motion.reachability import ReachChecker
+from cell.motion.trajectory import JointLimits, check_limits, plan_motion
 # importing any cell module chooses the OpenGL backend before MuJoCo loads
 from cell.sensors.camera_model import REALISTIC, apply_camera, encode, lens_warp, linear_light, required_padding_px
 from cell.sim.camera_tool import CameraSpec
-from cell.motion.reachability import ReachChecker
 from cell.sim.render import CellRenderer
 from cell.sim.scene import load_cell
-from cell.motion.trajectory import JointLimits, check_limits, plan_motion
-from cell.capture.viewpoints import Orbit
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "tube_butt_joint"
 

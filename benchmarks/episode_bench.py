@@ -60,8 +60,8 @@ def raw_sfm_s(run: Path) -> float:
 def raw_segmentation_s(run: Path) -> float:
     import torch
 
-    from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
     from weldmap.seg.model import load_checkpoint, pass_input, to_tensor, use_bf16
+    from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
 
     options = SegmentOptions()
     bf16 = use_bf16(options.bf16, torch.device("cpu"))

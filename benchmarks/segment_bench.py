@@ -13,12 +13,12 @@ import time
 import numpy as np
 import torch
 
-from weldmap.seg.onnx_twin import twin_session
-from weldmap.segment import SHIPPED_WEIGHTS
-from weldmap.seg.options import TWO_SCALES
 from weldmap.seg.model import (Inference, bf16_supported, build_model, load_checkpoint, pass_input,
-                              predict_mean_probability, to_tensor)
+                               predict_mean_probability, to_tensor)
+from weldmap.seg.onnx_twin import twin_session
+from weldmap.seg.options import TWO_SCALES
 from weldmap.seg.train import TrainConfig, weighted_loss
+from weldmap.segment import SHIPPED_WEIGHTS
 
 
 def per_call(fn, repeats: int) -> float:

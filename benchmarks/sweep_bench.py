@@ -14,8 +14,8 @@ import shutil
 import time
 from pathlib import Path
 
-from cell.sweep.run import SweepOptions, run_sweep
 from cell.sweep.grid import SweepGrid
+from cell.sweep.run import SweepOptions, run_sweep
 
 GRID = {"preset": "ci", "scan_execution": "placed", "axes": {"n_views": [10], "noise_scale": [1.0, 2.0], "seed": [0, 1]}}
 

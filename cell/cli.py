@@ -5,9 +5,8 @@ from __future__ import annotations
 import functools
 import json
 import sys
-from pathlib import Path
-
 from dataclasses import replace
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -16,8 +15,8 @@ from rich.console import Console
 from rich.table import Table
 
 from cell.errors import CellError
-from cell.sim.paths import DEFAULT_SCENE, KNOWN_SCENES
 from cell.sensors.scanner import ScannerSpec
+from cell.sim.paths import DEFAULT_SCENE, KNOWN_SCENES
 from weldmap.errors import WeldmapError, run_command
 from weldmap.io.progress import StageProgress
 
@@ -35,9 +34,9 @@ def render(scene: Path = DEFAULT_SCENE, out: Path = Path("recordings/render"),
         height: image height in pixels.
         hfov_deg: horizontal field of view in degrees.
     """
-    from cell.sim.camera_tool import CameraSpec
-    from cell.capture.session import COMPLETION_RECORD, INCOMPLETE_RECORD
     from cell.capture.preview import render_preview
+    from cell.capture.session import COMPLETION_RECORD, INCOMPLETE_RECORD
+    from cell.sim.camera_tool import CameraSpec
     from cell.sim.scene import load_cell
 
     if any((out / record).is_file() for record in (COMPLETION_RECORD, INCOMPLETE_RECORD)):
@@ -72,8 +71,8 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
         seed: seeds every random choice.
         stereo_baseline_m: add a partner view this far beside every view (pairs for dense stereo).
     """
-    from cell.capture.session import capture as run_capture
     from cell.capture.config import CAPTURE_PRESETS
+    from cell.capture.session import capture as run_capture
 
     config = CAPTURE_PRESETS[preset]
     strategy_config = config.strategy
@@ -321,8 +320,8 @@ def sweep(grid: Path, out: Path, address: str | None = None, workers: int | None
     """
     from rich.live import Live
 
-    from cell.sweep.run import SweepOptions, run_sweep
     from cell.sweep.grid import SweepGrid
+    from cell.sweep.run import SweepOptions, run_sweep
 
     options = SweepOptions(address=address, workers=workers)
     parsed = SweepGrid.from_file(grid)  # every error in the grid is found before Ray starts

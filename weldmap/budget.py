@@ -14,9 +14,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from weldmap.errors import InputFileError
-from weldmap.localize import LIFTING_METHODS, LocalizeOptions, localize
 from weldmap.eval.seam_eval import evaluate_seam_files
 from weldmap.io.seam_map import read_seam_json
+from weldmap.localize import LIFTING_METHODS, LocalizeOptions, localize
 from weldmap.segment import SegmentOptions, segment
 
 VARIANTS = {  # name: (poses, depth, masks)

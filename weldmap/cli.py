@@ -71,9 +71,9 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
     """
     from weldmap.evaluate import evaluate_segmentation
     from weldmap.io.progress import StageProgress
+    from weldmap.seg.options import TWO_SCALES, Inference
     from weldmap.segment import SegmentOptions
     from weldmap.segment import segment as run_stage
-    from weldmap.seg.options import TWO_SCALES, Inference
 
     options = SegmentOptions(segmenter=segmenter, weights=weights, inference=TWO_SCALES if two_scales else Inference(),
                              backend=backend, overwrite=overwrite)
@@ -158,9 +158,9 @@ def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
 
 
 def _evaluate_seam(capture: Path, run: Path, chosen: str) -> None:
-    from weldmap.localize import LIFTING_METHODS
     from weldmap.eval.seam_eval import evaluate_seam_files, plot_error_along_seam
     from weldmap.io.seam_map import read_seam_json
+    from weldmap.localize import LIFTING_METHODS
 
     evaluations = {m: evaluate_seam_files(capture, read_seam_json(run / "localize" / f"seam_{m}.json"))
                    for m in LIFTING_METHODS}
@@ -208,9 +208,9 @@ def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = ScanPlanOptio
         force: plan along seams that localize does not trust too (left out without it; a map with
             no trusted seam is refused).
     """
+    from weldmap.io.seam_map import read_seam_json
     from weldmap.scanplan import plan_scan as run_planner
     from weldmap.scanplan import write_scan_path
-    from weldmap.io.seam_map import read_seam_json
 
     seam_json = Path(run) / "seam.json"
     options = ScanPlanOptions(standoff_m=standoff_m, line_length_m=line_length_m, speed_m_s=speed_m_s,

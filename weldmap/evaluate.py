@@ -13,8 +13,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from weldmap.eval.edges import face_end_m
 from weldmap.errors import InputFileError
+from weldmap.eval.edges import face_end_m
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.io.views import RegisteredImage, read_views
 

@@ -19,16 +19,16 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from weldmap.seam.centerline import Centerline, CenterlineOptions, extract_centerlines, weld_mask
-from weldmap.sfm.dense import read_depth_png
 from weldmap.errors import InputFileError
-from weldmap.seam.fuse import FusionOptions, fuse
-from weldmap.seam.hybrid import raise_to_surface
-from weldmap.seam.lift import DepthMap, TriangulationOptions, lift_by_triangulation, lift_with_depth
-from weldmap.seam.confidence import Evidence, TrustOptions, assess
 from weldmap.io.seam_map import SeamMap, untrusted_warnings, write_seam_json, write_seam_ply
 from weldmap.io.stage_record import is_done, options_doc, stage_key, write_record
 from weldmap.io.views import RegisteredImage, read_oracle_views, read_views
+from weldmap.seam.centerline import Centerline, CenterlineOptions, extract_centerlines, weld_mask
+from weldmap.seam.confidence import Evidence, TrustOptions, assess
+from weldmap.seam.fuse import FusionOptions, fuse
+from weldmap.seam.hybrid import raise_to_surface
+from weldmap.seam.lift import DepthMap, TriangulationOptions, lift_by_triangulation, lift_with_depth
+from weldmap.sfm.dense import read_depth_png
 
 LIFTING_METHODS = ("depth", "triangulation", "hybrid")
 SECOND_OPINION = {"depth": ("hybrid",), "triangulation": ("depth",), "hybrid": ("depth",)}

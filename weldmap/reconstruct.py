@@ -20,18 +20,18 @@ from typing import Literal
 import cv2
 import numpy as np
 
-from weldmap.sfm import colmap
+from weldmap.errors import InputFileError, WeldmapError
 from weldmap.io.camera import PinholeCamera, write_cameras_json
 from weldmap.io.capture import Capture, read_capture
-from weldmap.sfm.dense import (DenseOptions, backproject, choose_partner, drop_depth_edges, resample_depth, stereo_depth,
-                           write_depth_png)
-from weldmap.errors import InputFileError, WeldmapError
 from weldmap.io.markers import MarkerLayout
-from weldmap.sfm.metric_frame import fit_marker_frame, triangulate_tag_corners
-from weldmap.seg.data import truncation_of
 from weldmap.io.stage_record import file_digest, is_done, stage_key, write_record
-from weldmap.sfm.tags import TagDetections, detect_tags, detector_for
 from weldmap.io.views import RegisteredImage
+from weldmap.seg.data import truncation_of
+from weldmap.sfm import colmap
+from weldmap.sfm.dense import (DenseOptions, backproject, choose_partner, drop_depth_edges, resample_depth,
+                               stereo_depth, write_depth_png)
+from weldmap.sfm.metric_frame import fit_marker_frame, triangulate_tag_corners
+from weldmap.sfm.tags import TagDetections, detect_tags, detector_for
 
 MIN_IMAGES = 3
 

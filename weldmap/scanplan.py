@@ -23,8 +23,8 @@ from scipy.signal import savgol_filter
 from scipy.spatial.transform import Rotation
 
 from weldmap.errors import InputFileError, UntrustedSeamError
-from weldmap.plan.options import ScanPlanOptions
 from weldmap.io.seam_map import SeamMap, untrusted_warnings
+from weldmap.plan.options import ScanPlanOptions
 
 MIN_STEP_M = 1e-6  # consecutive seam points closer than this are one point
 UP = np.array([0.0, 0.0, 1.0])  # the marker frame's z: the table's normal, where a seam has no normals

@@ -18,13 +18,13 @@ import cv2
 import numpy as np
 import torch
 
-from weldmap.io.capture import read_capture
 from weldmap.errors import InputFileError
-from weldmap.seg.onnx_twin import OnnxSegmenter, twin_of, twin_session
-from weldmap.seg.data import read_image
-from weldmap.seg.options import SegmentOptions
-from weldmap.seg.model import load_checkpoint, predict_mean_probability, use_bf16
+from weldmap.io.capture import read_capture
 from weldmap.io.stage_record import is_done, options_doc, stage_key, write_record
+from weldmap.seg.data import read_image
+from weldmap.seg.model import load_checkpoint, predict_mean_probability, use_bf16
+from weldmap.seg.onnx_twin import OnnxSegmenter, twin_of, twin_session
+from weldmap.seg.options import SegmentOptions
 
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "segformer_b0_weld.safetensors"
 

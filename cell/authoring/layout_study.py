@@ -14,13 +14,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from cell.sim.camera_tool import CameraSpec
+from cell.capture.viewpoints import Orbit
 from cell.motion.reachability import ReachChecker
+from cell.sim.camera_tool import CameraSpec
 from cell.sim.render import CellRenderer
 from cell.sim.scene import load_cell
-from cell.transforms import apply
-from cell.capture.viewpoints import Orbit
 from cell.sim.visibility import visible_points
+from cell.transforms import apply
 from weldmap.io.ground_truth import read_seam_csv
 
 

@@ -13,8 +13,8 @@ import mujoco
 import numpy as np
 from PIL import Image
 
-from cell.sim.markers import MarkerSheet, sheet_mesh
 from cell.authoring.meshio import TexturedMesh, write_obj
+from cell.sim.markers import MarkerSheet, sheet_mesh
 from weldmap.io.markers import MarkerLayout
 
 

@@ -25,10 +25,10 @@ import numpy as np
 from scipy import ndimage
 
 from cell.authoring import textures
+from cell.authoring.meshio import TexturedMesh, grid_faces
 from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.table import TableTopSpec, write_table_top
 from cell.sim.markers import MarkerSheet
-from cell.authoring.meshio import TexturedMesh, grid_faces
 
 
 @dataclass(frozen=True)

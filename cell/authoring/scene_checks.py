@@ -16,14 +16,14 @@ import numpy as np
 import open3d as o3d
 
 from cell.authoring.layout_study import MOUNTS, study
-from cell.sim.camera_tool import CameraSpec
+from cell.capture.viewpoints import Orbit, _view_at
 from cell.errors import SceneError
 from cell.motion.reachability import ReachChecker
+from cell.sim.camera_tool import CameraSpec
 from cell.sim.render import CellRenderer
 from cell.sim.scene import Cell, load_cell
-from cell.transforms import apply, invert
-from cell.capture.viewpoints import Orbit, _view_at
 from cell.sim.visibility import visible_points
+from cell.transforms import apply, invert
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.io.markers import MarkerLayout
 from weldmap.sfm.tags import detector_for

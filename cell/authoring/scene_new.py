@@ -26,6 +26,7 @@ from scipy import ndimage
 from cell.authoring import textures
 from cell.authoring.bead import FLUSH_OPENING_RAD, Bead, BeadSpec, bead_mesh, build_bead
 from cell.authoring.joint_sections import SeamPath, read_joint, resample_seam
+from cell.authoring.meshio import TexturedMesh, write_obj
 from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.part_import import (SEAM_SPACING_M, Placement, UserSeam, check_seam_on_part, load_part,
                                         placement_transform, raycasting_scene, read_user_seam)
@@ -33,7 +34,6 @@ from cell.authoring.surface_texture import FINISHES, WELD_METAL, WeldSurrounding
 from cell.authoring.table import TableTopSpec, write_table_top
 from cell.errors import SceneError
 from cell.sim.markers import A4_LANDSCAPE_M
-from cell.authoring.meshio import TexturedMesh, write_obj
 from cell.sim.robot import ROBOTS_DIR
 
 CELL_TEMPLATE = Path(__file__).with_name("cell_template.xml")

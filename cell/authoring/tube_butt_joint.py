@@ -20,10 +20,10 @@ from scipy import ndimage
 
 from cell.authoring import textures
 from cell.authoring.bead import smooth_random
+from cell.authoring.meshio import TexturedMesh, grid_faces
 from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.rounded_rectangle import RoundedRectangle
 from cell.authoring.table import TableTopSpec, write_table_top
-from cell.authoring.meshio import TexturedMesh, grid_faces
 
 
 @dataclass(frozen=True)

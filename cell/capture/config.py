@@ -9,9 +9,9 @@ from typing import Literal
 
 import numpy as np
 
+from cell.capture.viewpoints import DEFAULT_AIM_WP_M, Hemisphere, Orbit, SeamAware, SeamPrior
 from cell.errors import CellError
 from cell.sim.paths import DEFAULT_SCENE
-from cell.capture.viewpoints import DEFAULT_AIM_WP_M, Hemisphere, Orbit, SeamAware, SeamPrior
 
 SEAM_PRIOR_FILE = "seam_prior.json"  # in the scene folder: the user's CAD-level guess of the welds
 MAX_VIEWS = 500  # seven times the paper's 68 photos: more is a typing error, and hours of rendering

@@ -29,9 +29,10 @@ import cv2
 import mujoco
 import numpy as np
 
-from cell.sensors.camera_model import REALISTIC, apply_camera, encode, lens_warp, linear_light, required_padding_px, warp_nearest
-from cell.sim.camera_tool import CameraSpec
 from cell.errors import CellError
+from cell.sensors.camera_model import (REALISTIC, apply_camera, encode, lens_warp, linear_light, required_padding_px,
+                                       warp_nearest)
+from cell.sim.camera_tool import CameraSpec
 from cell.sim.paths import KNOWN_SCENES
 from cell.sim.render import CellRenderer
 from cell.sim.scene import Cell, load_cell

@@ -25,25 +25,25 @@ import mujoco
 import numpy as np
 import trimesh
 
-from cell.sensors.camera_model import (CAMERA_PRESETS, LensWarp, apply_camera, encode, lens_warp, linear_light,
-                               required_padding_px, srgb_uint8, warp_nearest)
-from cell.sim.camera_tool import CameraSpec
 from cell.capture.config import CaptureConfig
-from cell.errors import CellError
-from cell.sensors.hand_eye import HandEyeError
-from cell.motion.ik import IKOptions
 from cell.capture.joint_log import JOINT_LOG_PERIOD_S, JointStates, write_joint_states
+from cell.capture.viewpoints import View, aim_point_wp
+from cell.errors import CellError
+from cell.motion.ik import IKOptions
 from cell.motion.reachability import ReachChecker
-from cell.sim.render import CellRenderer, T_world_cam_of
-from cell.sim.scene import Cell, load_cell
 from cell.motion.tour import order_views
 from cell.motion.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
-from cell.capture.viewpoints import View, aim_point_wp
+from cell.sensors.camera_model import (CAMERA_PRESETS, LensWarp, apply_camera, encode, lens_warp, linear_light,
+                                       required_padding_px, srgb_uint8, warp_nearest)
+from cell.sensors.hand_eye import HandEyeError
+from cell.sim.camera_tool import CameraSpec
+from cell.sim.render import CellRenderer, T_world_cam_of
+from cell.sim.scene import Cell, load_cell
 from weldmap.io.camera import write_cameras_json
-from weldmap.sfm.dense import DEPTH_UNIT_M, write_depth_png
 from weldmap.io.ground_truth import PART_SURFACE_FILE
 from weldmap.io.markers import MarkerLayout
 from weldmap.io.stage_record import write_record
+from weldmap.sfm.dense import DEPTH_UNIT_M, write_depth_png
 from weldmap.sfm.tags import detect_tags, detector_for
 
 CAMERA_NAME = "camera"  # the one camera of a simulated capture, as keyed in cameras.json

@@ -16,7 +16,6 @@ import numpy as np
 from cell.errors import CellError
 from cell.transforms import apply, look_at
 
-
 DEFAULT_AIM_WP_M = np.array([0.0, 0.0, 0.03])
 """Where views look when neither a seam prior nor the part's shape is known: 30 mm above the
 workpiece origin, the height of a plate's weld."""

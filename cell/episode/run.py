@@ -40,8 +40,8 @@ def _stage_capture(config: EpisodeConfig, run: Path) -> None:
 
 def _stage_scan_plan(run: Path, config: EpisodeConfig) -> None:
     from cell.scan.urscript import program_for_scan_path
-    from weldmap.scanplan import plan_scan, write_scan_path
     from weldmap.io.seam_map import read_seam_json
+    from weldmap.scanplan import plan_scan, write_scan_path
 
     scene, force = config.capture.scene, config.scan_untrusted
     key = stage_key({"scene": str(scene), "force": force, "options": options_doc(config.scan_plan)},
@@ -160,8 +160,8 @@ def _figures(run: Path, failed_stage: str | None = None) -> tuple[dict, dict | N
     """metrics.json's figures of every stage (after a whole run) and the seam's evaluation; after a
     failure, those of the stages before the failed one that can be evaluated (outputs of the stages
     after it are another run's)."""
-    from weldmap.evaluate import evaluate_reconstruction, evaluate_segmentation
     from weldmap.eval.seam_eval import evaluate_seam_files
+    from weldmap.evaluate import evaluate_reconstruction, evaluate_segmentation
     from weldmap.io.seam_map import read_seam_json
 
     capture_dir = run / "capture"
@@ -215,8 +215,8 @@ def _figures(run: Path, failed_stage: str | None = None) -> tuple[dict, dict | N
 
 def _finish(config: EpisodeConfig, run: Path, metrics: dict, seam: dict, progress: Callable[[str], None]) -> None:
     """The evaluation's artefacts: the error budget, report.md and episode.rrd."""
-    from cell.viz.recording import write_recording
     from cell.episode.report import write_report
+    from cell.viz.recording import write_recording
     from weldmap.budget import error_budget
 
     if config.error_budget and not (run / "budget" / "budget.json").is_file():

@@ -16,8 +16,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from cell.sim.camera_tool import OPTICAL_SITE
 from cell.errors import NameNotFoundError, SceneError
+from cell.sim.camera_tool import OPTICAL_SITE
 from cell.sim.names import id_of
 from cell.sim.scanner_tool import SCANNER_SITE
 from cell.sim.scene import Cell, attach_tools

@@ -17,7 +17,6 @@ from cell.errors import CellError
 from cell.motion.reachability import ReachChecker
 from cell.motion.trajectory import JointLimits, JointTrajectory, plan_motion
 
-
 CHECKS_PER_SEARCH = 60_000
 """About 30 s of search on 2 CPU cores (a 2 GHz Xeon): a check of the UR5e with its tools against
 the cell costs 0.44 ms in the tube scene and 0.72 ms in the T-joint's (random configurations)."""

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from cell.sim.camera_tool import OPTICAL_SITE
 from cell.motion.ik import IKOptions, distinct_converged, solve_ik_all
 from cell.motion.kinematics import ArmKinematics
 from cell.sensors.scanner import RAY_GROUPS
+from cell.sim.camera_tool import OPTICAL_SITE
 from cell.sim.scene import Cell
 
 TOOL_BODY_PREFIXES = ("camera_tool/", "scanner_tool/")  # the tools on the flange move with the arm

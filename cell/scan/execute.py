@@ -26,13 +26,13 @@ from scipy.spatial.transform import Rotation
 
 from cell.errors import CellError
 from cell.motion.ik import IKOptions, IKResult, solve_from, solve_ik_all
-from cell.sensors.line_sight import LineSight
 from cell.motion.planning import MotionPlanningOptions, NoClearPath, plan_clear_path, timed_motion
 from cell.motion.reachability import ReachChecker
+from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits
+from cell.sensors.line_sight import LineSight
 from cell.sensors.scanner import scan_profile
 from cell.sim.scanner_tool import SCANNER_BODY, SCANNER_SITE
 from cell.sim.scene import Cell
-from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits
 from weldmap.seam.profiles import MAX_INCIDENCE_DEG
 
 SCANNER_IK = IKOptions(frame="scanner", free_roll=False)  # the scanner frame, its roll about the laser held

@@ -17,16 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
-from cell.errors import CellError
 from cell.capture.joint_log import JointStates, write_joint_states
+from cell.errors import CellError
 from cell.scan.execute import ScanExecutionOptions, execute_scan
 from cell.scan.validation import full_scan_effort, refined_completeness, seam_coverage, write_scan_outputs
 from cell.sensors.scanner import ScannerSpec
 from cell.sim.scene import load_cell
-from weldmap.io.ground_truth import read_seam_csv
-from weldmap.seam.profiles import refine_seam
-from weldmap.scanplan import read_scan_path_doc
 from weldmap.eval.seam_eval import rmse_to_truth_mm
+from weldmap.io.ground_truth import read_seam_csv
+from weldmap.scanplan import read_scan_path_doc
+from weldmap.seam.profiles import refine_seam
 
 
 def run_scan(run: Path, scene_dir: Path, options: ScanExecutionOptions = ScanExecutionOptions(),

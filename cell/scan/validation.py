@@ -20,10 +20,10 @@ from scipy.spatial import cKDTree
 
 from cell.sensors.scanner import ScannerSpec, scan_profile
 from cell.sim.scene import Cell
-from weldmap.io.ground_truth import SeamTruth, read_seam_csv
-from weldmap.seam.profiles import refine_seam
-from weldmap.scanplan import read_scan_path, read_scan_path_doc
 from weldmap.eval.seam_eval import rmse_to_truth_mm
+from weldmap.io.ground_truth import SeamTruth, read_seam_csv
+from weldmap.scanplan import read_scan_path, read_scan_path_doc
+from weldmap.seam.profiles import refine_seam
 
 
 @dataclass(frozen=True)

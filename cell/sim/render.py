@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from cell.sim.camera_tool import FREE_CAMERA
 from cell.errors import NameNotFoundError, RenderBackendError
+from cell.sim.camera_tool import FREE_CAMERA
 from cell.sim.gl import BACKENDS, INSTALL_HINT
 from cell.sim.names import id_of, names_of
 from cell.sim.scene import Cell

@@ -9,11 +9,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from cell.sim.camera_tool import CAMERA_NAME, OPTICAL_SITE, CameraSpec, add_free_camera, attach_camera_tool
 from cell.errors import SceneError
+from cell.sensors.scanner import ScannerSpec
+from cell.sim.camera_tool import CAMERA_NAME, OPTICAL_SITE, CameraSpec, add_free_camera, attach_camera_tool
 from cell.sim.names import id_of, names_of
 from cell.sim.robot import ROBOTS_DIR, RobotDescription
-from cell.sensors.scanner import ScannerSpec
 from cell.sim.scanner_tool import attach_scanner_tool
 
 SCENE_FILES = ("scene.xml", "workpiece.xml", "seam.csv", "markers.json")

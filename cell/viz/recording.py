@@ -25,17 +25,17 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from cell.capture.joint_log import read_joint_states
 from cell.episode.metrics import flatten_metrics
 from cell.errors import CellError
-from cell.capture.joint_log import read_joint_states
-from cell.viz.entities import CellEntities, log_cell, log_robot_motion
 from cell.sensors.scanner import ScannerSpec
 from cell.sim.scene import WORKPIECE_BODY, load_cell
-from weldmap.sfm.dense import DEPTH_UNIT_M
-from weldmap.io.ground_truth import read_seam_csv
+from cell.viz.entities import CellEntities, log_cell, log_robot_motion
 from weldmap.eval.seam_eval import distance_to_truth_m
+from weldmap.io.ground_truth import read_seam_csv
 from weldmap.io.seam_map import read_seam_json
 from weldmap.io.views import read_views
+from weldmap.sfm.dense import DEPTH_UNIT_M
 
 TIMELINE = "sim_time"
 ERROR_COLOUR_RANGE_MM = 2.0  # the colour map spans 0 (blue) to this seam error (red)

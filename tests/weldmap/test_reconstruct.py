@@ -167,8 +167,8 @@ def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
 
 @pytest.mark.slow
 def test_orbit_alone_has_no_stereo_pairs_and_says_so(tmp_path):
-    from cell.capture.session import capture
     from cell.capture.config import CAPTURE_PRESETS
+    from cell.capture.session import capture
 
     preset = CAPTURE_PRESETS["ci"]
     config = replace(preset, scene=DEFAULT_SCENE,
@@ -224,8 +224,8 @@ def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_
     """Estimated poses and depth, the simulation's masks: what reconstruction and lifting cost."""
     import shutil
 
-    from weldmap.localize import localize
     from weldmap.eval.seam_eval import evaluate_seam_files
+    from weldmap.localize import localize
     from weldmap.segment import SegmentOptions, segment
 
     run = tmp_path / "run"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from weldmap.errors import InputFileError
-from weldmap.scanplan import ScanPlanOptions, plan_scan, read_scan_path, write_scan_path
 from weldmap.io.seam_map import SeamMap, SeamPolyline
+from weldmap.scanplan import ScanPlanOptions, plan_scan, read_scan_path, write_scan_path
 
 
 def _arc_seam(normals: bool = True) -> SeamMap:

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from weldmap.io.camera import PinholeCamera, read_cameras_json
 from weldmap.errors import InputFileError
+from weldmap.io.camera import PinholeCamera, read_cameras_json
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png")
 

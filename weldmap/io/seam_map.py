@@ -32,7 +32,6 @@ import numpy as np
 
 from weldmap.errors import InputFileError
 
-
 MAX_SEAM_SPAN_M = 5.0
 """Longer than any part the cell holds: a seam map this large is in the wrong units."""
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from weldmap.io.camera import PinholeCamera, read_cameras_json
 from weldmap.errors import InputFileError
+from weldmap.io.camera import PinholeCamera, read_cameras_json
 
 
 @dataclass(frozen=True)

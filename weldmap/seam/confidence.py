@@ -26,7 +26,6 @@ from scipy.spatial import cKDTree
 
 from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline
 
-
 REFERENCE_WIDTH_PX = 960
 
 

@@ -22,9 +22,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree, shortest_path
 from scipy.spatial import cKDTree
 
-from weldmap.seam.lift import DepthMap, LiftedPoints, sample_depth
 from weldmap.io.seam_map import SeamMap, SeamPolyline
 from weldmap.io.views import RegisteredImage, undistort_px
+from weldmap.seam.lift import DepthMap, LiftedPoints, sample_depth
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,8 @@ import numpy as np
 from scipy.ndimage import median_filter
 from scipy.spatial import cKDTree
 
-from weldmap.seam.lift import LiftedPoints
 from weldmap.io.seam_map import SeamMap, SeamPolyline
+from weldmap.seam.lift import LiftedPoints
 
 SEARCH_RADIUS_M = 0.006  # depth-lifted points of the same stretch lie within a few mm of the triangulated seam
 

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from weldmap.io.views import RegisteredImage, undistort_px
 from weldmap.seam.centerline import Centerline
 from weldmap.sfm.triangulate import closest_ray_points, triangulate_many
-from weldmap.io.views import RegisteredImage, undistort_px
 
 
 @dataclass(frozen=True)

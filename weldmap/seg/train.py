@@ -16,8 +16,8 @@ from safetensors.torch import load_file, save_file
 
 from weldmap.eval.mask_scores import MaskScores
 from weldmap.seg.data import Sample, list_split, read_image, read_mask
-from weldmap.seg.model import (GRID_PX, Inference, build_model, load_checkpoint, predict_mean_probability,
-                              resize_image, resize_mask, save_checkpoint, to_tensor, use_bf16)
+from weldmap.seg.model import (GRID_PX, Inference, build_model, load_checkpoint, predict_mean_probability, resize_image,
+                               resize_mask, save_checkpoint, to_tensor, use_bf16)
 
 
 @dataclass(frozen=True)

@@ -12,10 +12,9 @@ from pathlib import Path
 import numpy as np
 import pycolmap
 
-from weldmap.io.camera import PinholeCamera
 from weldmap.errors import WeldmapError
+from weldmap.io.camera import PinholeCamera
 from weldmap.io.views import RegisteredImage
-
 
 # COLMAP puts the centre of the top-left pixel at (0.5, 0.5), OpenCV (and weldmap) at (0, 0):
 # principal points cross this boundary shifted by half a pixel

@@ -8,12 +8,12 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from weldmap.sfm import colmap
 from weldmap.errors import WeldmapError
 from weldmap.io.markers import MarkerLayout
+from weldmap.io.views import RegisteredImage, undistort_px
+from weldmap.sfm import colmap
 from weldmap.sfm.tags import TagDetections
 from weldmap.sfm.triangulate import dlt
-from weldmap.io.views import RegisteredImage, undistort_px
 
 MAX_CORNER_REPROJECTION_PX = 2.0  # an observation further off than this is a misdetection
 MIN_VIEWS_PER_CORNER = 2

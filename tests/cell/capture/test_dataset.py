@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from cell.capture.dataset import TRAIN, UNSEEN, DatasetConfig, SampleRenderer, generate_dataset
-from cell.sim.paths import KNOWN_SCENES as SCENES
 from cell.errors import CellError
-from cell.transforms import apply
+from cell.sim.paths import KNOWN_SCENES as SCENES
 from cell.sim.visibility import visible_points
+from cell.transforms import apply
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.seg.data import list_split, read_image, read_mask
 from weldmap.seg.model import resize_image, resize_mask

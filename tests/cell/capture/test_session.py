@@ -11,10 +11,10 @@ import cv2
 import numpy as np
 import pytest
 
-from cell.capture.session import DEPTH_UNIT_M, CaptureSession, ViewRecord, capture
 from cell.capture.config import CAPTURE_PRESETS, StrategyConfig
-from cell.errors import CellError
 from cell.capture.joint_log import JOINT_LOG_PERIOD_S, read_joint_states
+from cell.capture.session import DEPTH_UNIT_M, CaptureSession, ViewRecord, capture
+from cell.errors import CellError
 from cell.motion.trajectory import check_limits
 from cell.transforms import invert, rotation_angle_rad
 from weldmap.io.capture import read_capture

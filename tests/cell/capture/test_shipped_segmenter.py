@@ -12,8 +12,8 @@ import torch
 from cell.capture.dataset import TRAIN, SampleRenderer
 from cell.sim.paths import KNOWN_SCENES as SCENES
 from weldmap.eval.mask_scores import MaskScores
-from weldmap.segment import SHIPPED_WEIGHTS
 from weldmap.seg.model import bf16_supported, load_checkpoint, predict_probability
+from weldmap.segment import SHIPPED_WEIGHTS
 
 from ...conftest import REPO
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.errors import CellError
 from cell.capture.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
+from cell.errors import CellError
 
 from ...conftest import DEFAULT_SCENE
 
@@ -109,8 +109,8 @@ def test_a_branch_whose_forearm_hides_the_view_is_passed_over_for_one_that_does_
     """Two branches to one camera pose (orbit view at 60 deg, azimuth 0 of the ci capture): the
     first puts the forearm between the camera and the part (about a quarter of the image), the
     other sees the part; the checker takes the clear one when the share is bounded."""
-    from cell.sim.camera_tool import CameraSpec
     from cell.motion.reachability import ReachChecker
+    from cell.sim.camera_tool import CameraSpec
     from cell.sim.scene import load_cell
 
     cell = load_cell(DEFAULT_SCENE, CameraSpec(960, 540, 66.0))

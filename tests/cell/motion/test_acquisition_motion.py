@@ -7,9 +7,9 @@ import pytest
 
 from cell.motion.ik import IKOptions, solve_ik
 from cell.motion.kinematics import ArmKinematics
-from cell.sim.robot import RobotDescription
 from cell.motion.tour import order_views, tour_cost
 from cell.motion.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
+from cell.sim.robot import RobotDescription
 from cell.transforms import rotation_angle_rad
 
 

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from cell.motion.planning import MotionPlanningOptions, NoClearPath, plan_clear_path
-from cell.sim.robot import RobotDescription
+from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, check_limits, plan_motion
 from cell.scan.execute import ScanExecutionOptions, Variant, _timed_pass, choose_run, varied
 from cell.scan.run import run_scan
-from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, check_limits, plan_motion
+from cell.sim.robot import RobotDescription
 from weldmap.io.ground_truth import read_seam_csv
-from weldmap.scanplan import plan_scan, write_scan_path
 from weldmap.io.seam_map import SeamMap, SeamPolyline
+from weldmap.scanplan import plan_scan, write_scan_path
 
 from ...conftest import DEFAULT_SCENE
 

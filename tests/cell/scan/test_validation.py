@@ -9,8 +9,8 @@ from cell.scan.validation import validate_scan
 from cell.sensors.scanner import ScannerSpec
 from cell.sim.scene import load_cell
 from weldmap.io.ground_truth import read_seam_csv
-from weldmap.scanplan import ScanPlanOptions, plan_scan
 from weldmap.io.seam_map import SeamMap, SeamPolyline
+from weldmap.scanplan import ScanPlanOptions, plan_scan
 
 from ...conftest import REPO
 

@@ -6,7 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from cell.sensors.camera_model import IDEAL, REALISTIC, CameraModel, apply_camera, lens_warp, linear_light, required_padding_px
+from cell.sensors.camera_model import (IDEAL, REALISTIC, CameraModel, apply_camera, lens_warp, linear_light,
+                                       required_padding_px)
 from weldmap.io.camera import PinholeCamera
 
 PINHOLE = PinholeCamera(640, 360, 500.0, 500.0, 319.5, 179.5)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from cell.transforms import apply, invert, look_at
 from cell.sim.visibility import visible_points
+from cell.transforms import apply, invert, look_at
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.io.markers import ARUCO_DICTIONARIES, MarkerLayout
 

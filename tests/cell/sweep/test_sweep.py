@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from cell.errors import CellError
-from cell.sweep.run import SweepOptions, run_sweep
 from cell.sweep.grid import SweepGrid, episode_id
 from cell.sweep.report import pareto_front, write_sweep_report
+from cell.sweep.run import SweepOptions, run_sweep
 
 from ...conftest import DEFAULT_SCENE
 from ..episode.probe_episode import probe_acquisition_s, probe_rmse_mm, run_probe_episode

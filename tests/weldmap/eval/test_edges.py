@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..planes import Plane, looking_at, render
-from weldmap.io.camera import PinholeCamera
 from weldmap.eval.edges import face_end_m
+from weldmap.io.camera import PinholeCamera
+
+from ..planes import Plane, looking_at, render
 
 CAMERA = PinholeCamera(640, 480, 700.0, 700.0, 319.5, 239.5)
 TOP_M, END_M = 0.05, 0.2

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from weldmap.io.camera import PinholeCamera, read_cameras_json, write_cameras_json
 from weldmap.errors import InputFileError
+from weldmap.io.camera import PinholeCamera, read_cameras_json, write_cameras_json
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.io.markers import MarkerLayout, Tag
 

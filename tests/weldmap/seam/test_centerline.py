@@ -168,8 +168,8 @@ def test_a_fading_bead_is_followed_as_long_as_it_joins_a_confident_stretch():
 # not a centreline error, and is for the multi-view lifting to resolve
 @pytest.mark.parametrize("az_deg,el_deg", [(-90, 35), (90, 55), (-90, 80)])
 def test_centerline_of_a_rendered_mask_follows_the_projected_seam(default_cell, renderer, az_deg, el_deg):
-    from cell.transforms import apply, look_at
     from cell.sim.visibility import visible_points
+    from cell.transforms import apply, look_at
     from weldmap.io.ground_truth import read_seam_csv
 
     from ...conftest import DEFAULT_SCENE

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from weldmap.errors import UntrustedSeamError
-from weldmap.seam.fuse import FusionOptions, multiview_support
+from weldmap.eval.seam_eval import densify, evaluate_seam
 from weldmap.io.ground_truth import SeamTruth
+from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline, read_seam_json, write_seam_json
 from weldmap.localize import choose_lifting
 from weldmap.scanplan import plan_scan
 from weldmap.seam.confidence import Evidence, TrustOptions, assess
-from weldmap.eval.seam_eval import densify, evaluate_seam
-from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline, read_seam_json, write_seam_json
+from weldmap.seam.fuse import FusionOptions, multiview_support
 
 from .test_seam import U_SEAM, _masks, _projected_lines, _views
 

@@ -8,16 +8,16 @@ import cv2
 import numpy as np
 import pytest
 
+from weldmap.eval.seam_eval import densify, evaluate_seam
 from weldmap.io.camera import PinholeCamera, write_cameras_json
+from weldmap.io.ground_truth import SeamTruth
+from weldmap.io.seam_map import SeamMap, SeamPolyline, read_seam_json, write_seam_json
+from weldmap.io.views import RegisteredImage
+from weldmap.localize import LocalizeOptions, localize
 from weldmap.seam.centerline import Centerline
 from weldmap.seam.fuse import FusionOptions, fuse
-from weldmap.io.ground_truth import SeamTruth
 from weldmap.seam.lift import DepthMap, LiftedPoints, lift_by_triangulation, lift_with_depth
-from weldmap.localize import LocalizeOptions, localize
-from weldmap.eval.seam_eval import densify, evaluate_seam
-from weldmap.io.seam_map import SeamMap, SeamPolyline, read_seam_json, write_seam_json
 from weldmap.sfm.triangulate import triangulate
-from weldmap.io.views import RegisteredImage
 
 from ..planes import T_world_cam_looking_at
 

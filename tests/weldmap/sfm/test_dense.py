@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from weldmap.io.camera import PinholeCamera
-from weldmap.sfm.dense import DenseOptions, stereo_depth
 from weldmap.io.views import RegisteredImage
+from weldmap.sfm.dense import DenseOptions, stereo_depth
 
 
 def test_a_pair_too_wide_for_the_scene_depth_is_refused():
@@ -85,8 +85,8 @@ def _write_colmap_array(path, array: np.ndarray) -> None:
 
 
 def test_colmap_depth_maps_are_read_in_image_order_and_a_truncated_one_is_named(tmp_path):
-    from weldmap.sfm.colmap import read_dense_array
     from weldmap.errors import WeldmapError
+    from weldmap.sfm.colmap import read_dense_array
 
     depth = np.arange(12, dtype=np.float32).reshape(3, 4)  # 3 rows, 4 columns: not square, not symmetric
     _write_colmap_array(tmp_path / "view.jpg.geometric.bin", depth)
@@ -120,10 +120,10 @@ def test_a_depth_map_moves_into_another_pinhole_geometry_without_blending_its_ed
 def test_with_cuda_the_depth_maps_come_from_patch_match_in_each_image_geometry(tmp_path, monkeypatch):
     """The PatchMatch branch (this machine has no CUDA, so COLMAP's own run is replaced by maps
     of a known plane in COLMAP's undistorted cameras)."""
-    from weldmap.sfm import colmap
     from weldmap.io.capture import Capture
-    from weldmap.sfm.dense import read_depth_png
     from weldmap.reconstruct import _dense
+    from weldmap.sfm import colmap
+    from weldmap.sfm.dense import read_depth_png
 
     camera = PinholeCamera(160, 120, 150.0, 150.0, 79.5, 59.5)
     undistorted = PinholeCamera(160, 120, 140.0, 140.0, 80.0, 60.0)
