@@ -32,7 +32,10 @@ def _command(preset: str, out: Path) -> list[str]:
 
 def _interrupted(preset: str, out: Path, stage: str, delay_s: float) -> tuple[int, float]:
     """Run until stage has begun and delay_s more, then SIGINT; (exit code, seconds into the stage)."""
-    process = subprocess.Popen(_command(preset, out), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # a shell's background job starts with SIGINT ignored, and Python then keeps it ignored: give
+    # the child the default disposition, so that it turns SIGINT into KeyboardInterrupt as at a terminal
+    process = subprocess.Popen(_command(preset, out), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     begun = None
     for line in process.stdout:
         if line.strip() == f"[{stage}]":
