@@ -209,6 +209,7 @@ CASES = [
     ("scene_robot_outside", "cell render --scene SCENE --out OUT", r"robot"),
     ("empty", "cell episode --preset ci --out OUT --segment.bakend torch", r"bakend"),
     ("empty", "cell episode --preset ci --out OUT --capture.strategy.n-views 0", r"n_views"),
+    ("empty", "cell episode --preset ci --out OUT --reconstruct.mapping-threads 0", r"mapping_threads"),
     ("empty", "cell episode --config NOWHERE.json --out OUT", r"NOWHERE\.json"),
     ("run_without_recording", "cell view RUN", r"episode\.rrd"),
     ("empty", "cell scene random --family t_joint --seed -1 --out OUT", r"seed"),

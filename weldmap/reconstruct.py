@@ -58,8 +58,17 @@ class ReconstructOptions:
     """Depth maps by semi-global matching for every image with a close, parallel partner view."""
     seed: int = 0
     """Seed of COLMAP's RANSAC and mapper."""
+    mapping_threads: int = colmap.MAPPING_THREADS
+    """Threads of the incremental mapping: on one the same images give the same model to the bit;
+    on more (-1: all cores) the bundle adjustments sum in varying order, so runs differ in the
+    model's last digits. On 2 cores both took the same time on the ci and default captures."""
     overwrite: bool = False
     """Recompute steps whose outputs already exist."""
+
+    def __post_init__(self) -> None:
+        if self.mapping_threads != -1 and self.mapping_threads < 1:
+            raise ValueError(f"ReconstructOptions.mapping_threads {self.mapping_threads}: give 1 or more threads, "
+                             "or -1 for all cores")
 
 
 def check_images(capture: Capture) -> tuple[int, int]:
@@ -181,9 +190,12 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     database = _features_and_matches(capture, names, camera, options, use_priors, out, timings)
 
     started = time.perf_counter()
-    mapping = colmap.map_incremental if options.mapper == "incremental" else colmap.map_global
     refine = options.refine_intrinsics if options.refine_intrinsics is not None else camera is None
-    models = mapping(database, capture.folder / "images", out / "models", refine, options.seed)
+    if options.mapper == "incremental":
+        models = colmap.map_incremental(database, capture.folder / "images", out / "models", refine, options.seed,
+                                        options.mapping_threads)
+    else:
+        models = colmap.map_global(database, capture.folder / "images", out / "models", refine, options.seed)
     timings["mapping_s"] = time.perf_counter() - started
     if not models:
         raise WeldmapError(f"COLMAP registered no images of {capture.folder}: the views share too little texture or "

@@ -103,19 +103,19 @@ def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: 
 
 MAPPING_THREADS = 1
 """On more threads the bundle adjustments sum in varying order and the model differs from run to
-run in the last digits; on one the same database gives the same model to the bit, in the same
-time on the ci capture (10 s on 2 cores, either way)."""
+run in the last digits; on one the same database gives the same model to the bit (the default,
+``ReconstructOptions.mapping_threads``)."""
 
 
 def map_incremental(database: Path, image_dir: Path, out_dir: Path, refine_intrinsics: bool,
-                    seed: int = 0) -> list[pycolmap.Reconstruction]:
-    """Incremental mapping; the models found, largest first."""
+                    seed: int = 0, num_threads: int = MAPPING_THREADS) -> list[pycolmap.Reconstruction]:
+    """Incremental mapping; the models found, largest first. num_threads -1: all cores."""
     options = pycolmap.IncrementalPipelineOptions()
     options.ba_refine_focal_length = refine_intrinsics
     options.ba_refine_principal_point = False
     options.ba_refine_extra_params = refine_intrinsics
     options.random_seed = seed
-    options.num_threads = MAPPING_THREADS
+    options.num_threads = num_threads
     out_dir.mkdir(parents=True, exist_ok=True)
     models = pycolmap.incremental_mapping(database, image_dir, out_dir, options=options)
     return sorted(models.values(), key=lambda r: r.num_reg_images(), reverse=True)
