@@ -9,7 +9,7 @@ from typing import Literal
 
 import tyro
 
-from weldmap.errors import InputFileError, UntrustedSeamError, run_command
+from weldmap.errors import InputFileError, run_command
 from weldmap.plan.options import ScanPlanOptions
 
 
@@ -217,9 +217,7 @@ def plan_scan(run: tyro.conf.Positional[Path], standoff_m: float = ScanPlanOptio
                               tilt_deg=tilt_deg)
     try:
         plan = run_planner(read_seam_json(seam_json), options, force=force)
-    except UntrustedSeamError:
-        raise
-    except InputFileError as err:
+    except InputFileError as err:  # an untrusted seam is no InputFileError: its own message stands
         raise InputFileError(err if str(seam_json) in str(err) else f"{seam_json}: {err}") from None
     write_scan_path(plan, Path(run) / "scan_path.json", Path(run) / "scan_path.csv")
     for warning in plan.warnings:

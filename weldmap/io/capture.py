@@ -47,10 +47,10 @@ def _check_pose(T: np.ndarray, where: str) -> None:
     if not np.isfinite(T).all():
         raise InputFileError(f"{where} is not finite (NaN or infinite entries); remove the pose or the image")
     R = T[:3, :3]
-    error = float(np.abs(R.T @ R - np.eye(3)).max())
-    if error > ORTHONORMAL_TOLERANCE or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+    error, determinant = float(np.abs(R.T @ R - np.eye(3)).max()), float(np.linalg.det(R))
+    if error > ORTHONORMAL_TOLERANCE or determinant < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
         raise InputFileError(f"{where} is not a rigid transform (its rotation is off orthonormal by {error:.2g}, "
-                             f"determinant {np.linalg.det(R):.3f}; the last row must be 0 0 0 1): write T_world_cam "
+                             f"determinant {determinant:.3f}; the last row must be 0 0 0 1): write T_world_cam "
                              "as a rotation and a translation in metres")
 
 
