@@ -61,7 +61,7 @@ def raw_segmentation_s(run: Path) -> float:
     import torch
 
     from weldmap.seg.model import load_checkpoint, pass_input, to_tensor, use_bf16
-    from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions
+    from weldmap.segmentation import SHIPPED_WEIGHTS, SegmentOptions
 
     options = SegmentOptions()
     bf16 = use_bf16(options.bf16, torch.device("cpu"))

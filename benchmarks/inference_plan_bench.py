@@ -24,7 +24,7 @@ from weldmap.eval.mask_scores import MaskScores
 from weldmap.seg.data import list_split, read_image, read_mask
 from weldmap.seg.model import edge_refined, flipped, load_checkpoint, predict_probability
 from weldmap.seg.options import INFERENCE_LONG_SIDE_PX, OUTPUT_STRIDE_PX, Inference
-from weldmap.segment import SHIPPED_WEIGHTS
+from weldmap.segmentation import SHIPPED_WEIGHTS
 
 PLANS = {
     "1 pass": ((INFERENCE_LONG_SIDE_PX, False, False),),

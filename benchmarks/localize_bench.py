@@ -19,7 +19,7 @@ import numpy as np
 
 from weldmap.budget import budget_markdown, error_budget
 from weldmap.eval.seam_eval import evaluate_seam_files
-from weldmap.localize import LIFTING_METHODS, LocalizeOptions, localize
+from weldmap.localization import LIFTING_METHODS, LocalizeOptions, localize
 
 
 def raw_mask_cost(mask_dir: Path) -> float:

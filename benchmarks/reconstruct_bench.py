@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from weldmap.evaluate import evaluate_reconstruction
-from weldmap.reconstruct import ReconstructOptions, reconstruct
+from weldmap.reconstruction import ReconstructOptions, reconstruct
 
 
 def run_once(capture: Path, run: Path, use_priors: bool, mapper: str = "incremental") -> dict:

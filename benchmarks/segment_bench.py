@@ -18,7 +18,7 @@ from weldmap.seg.model import (Inference, bf16_supported, build_model, load_chec
 from weldmap.seg.onnx_twin import twin_session
 from weldmap.seg.options import TWO_SCALES
 from weldmap.seg.train import TrainConfig, weighted_loss
-from weldmap.segment import SHIPPED_WEIGHTS
+from weldmap.segmentation import SHIPPED_WEIGHTS
 
 
 def per_call(fn, repeats: int) -> float:

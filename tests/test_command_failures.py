@@ -11,7 +11,7 @@ def _interrupted(*args, **kwargs):
 
 
 @pytest.mark.parametrize("prog, module, name, argv", [
-    ("weldmap", "weldmap.reconstruct", "reconstruct", ["reconstruct", "CAPTURE", "--out", "RUN"]),
+    ("weldmap", "weldmap.reconstruction", "reconstruct", ["reconstruct", "CAPTURE", "--out", "RUN"]),
     ("cell", "cell.capture.session", "capture", ["capture", "--preset", "ci", "--out", "RUN"]),
 ])
 def test_ctrl_c_prints_one_line_and_exits_130(prog, module, name, argv, monkeypatch, capsys, tmp_path):

@@ -13,8 +13,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("cell", "weldmap")
 TOP_LEVEL = {
     "cell": {"__init__", "cli", "errors", "transforms"},
-    # the stage verbs, as the command line and the Python API name them
-    "weldmap": {"__init__", "cli", "errors", "reconstruct", "segment", "localize", "scanplan", "budget", "evaluate"},
+    # the stages, one module each; their functions are the package's public names
+    "weldmap": {"__init__", "cli", "errors", "reconstruction", "segmentation", "localization", "scanplan", "budget",
+                "evaluate"},
 }
 
 

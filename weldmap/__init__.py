@@ -1,15 +1,37 @@
 """weldmap: photos in, seam map and scan path out. Robot- and simulator-agnostic.
 
-The stages, each a module at the top with one entry point (they read and write a run folder,
-docs/formats.md):
+The stages, each a function of the package (they read and write a run folder,
+docs/formats.md)::
 
-- ``weldmap.reconstruct.reconstruct(capture_dir, run_dir, ReconstructOptions())``: poses,
-  intrinsics, depth maps and clouds in the marker frame;
-- ``weldmap.segment.segment(capture_dir, run_dir, SegmentOptions())``: weld masks;
-- ``weldmap.localize.localize(run_dir, LocalizeOptions())``: ``seam.json``;
-- ``weldmap.scanplan.plan_scan(seam_map, ScanPlanOptions())`` and ``write_scan_path``: the scan;
-- ``weldmap.budget.error_budget`` and ``weldmap.evaluate``: figures against a simulation's truth.
+    from weldmap import reconstruct, segment, localize, plan_scan, write_scan_path, read_seam_json
 
-Below them: ``io`` (the files), ``sfm`` (COLMAP, stereo, the marker frame), ``seg`` (the model),
-``seam`` (centrelines, lifting, fusion, confidence, laser profiles), ``plan`` and ``eval``.
+    reconstruct(capture_dir, run_dir, ReconstructOptions())  # poses, intrinsics, depth in the marker frame
+    segment(capture_dir, run_dir, SegmentOptions())          # weld masks
+    localize(run_dir, LocalizeOptions())                     # run_dir/seam.json
+    plan = plan_scan(read_seam_json(run_dir / "seam.json"), ScanPlanOptions())
+    write_scan_path(plan, run_dir / "scan_path.json", run_dir / "scan_path.csv")
+
+``error_budget``, ``evaluate_reconstruction`` and ``evaluate_segmentation`` give figures against
+a simulation's truth. Each stage lives in a module of its own (``reconstruction``,
+``segmentation``, ``localization``, ``scanplan``, ``budget``, ``evaluate``); below them ``io``
+(the files), ``sfm`` (COLMAP, stereo, the marker frame), ``seg`` (the model), ``seam``
+(centrelines, lifting, fusion, confidence, laser profiles), ``plan`` and ``eval``.
+
+The names are imported on first use, so that ``import weldmap`` costs nothing until a stage runs
+(torch and pycolmap load with the stage that needs them).
 """
+
+import lazy_loader
+
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
+    "reconstruction": ["reconstruct", "ReconstructOptions"],
+    "segmentation": ["segment"],
+    "seg.options": ["SegmentOptions"],
+    "localization": ["localize", "LocalizeOptions", "LocalizeResult"],
+    "scanplan": ["plan_scan", "ScanPlan", "write_scan_path", "read_scan_path"],
+    "plan.options": ["ScanPlanOptions"],
+    "io.seam_map": ["SeamMap", "read_seam_json"],
+    "budget": ["error_budget"],
+    "evaluate": ["evaluate_reconstruction", "evaluate_segmentation"],
+    "errors": ["WeldmapError", "InputFileError", "UntrustedSeamError"],
+})

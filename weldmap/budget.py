@@ -16,8 +16,8 @@ from pathlib import Path
 from weldmap.errors import InputFileError
 from weldmap.eval.seam_eval import evaluate_seam_files
 from weldmap.io.seam_map import read_seam_json
-from weldmap.localize import LIFTING_METHODS, LocalizeOptions, localize
-from weldmap.segment import SegmentOptions, segment
+from weldmap.localization import LIFTING_METHODS, LocalizeOptions, localize
+from weldmap.segmentation import SegmentOptions, segment
 
 VARIANTS = {  # name: (poses, depth, masks)
     "estimated": ("estimated", "estimated", "estimated"),

@@ -34,8 +34,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_reconstruction
-    from weldmap.reconstruct import ReconstructOptions
-    from weldmap.reconstruct import reconstruct as run_stage
+    from weldmap.reconstruction import ReconstructOptions
+    from weldmap.reconstruction import reconstruct as run_stage
 
     options = ReconstructOptions(markers=markers, use_pose_priors=not no_pose_priors,
                                  refine_intrinsics=True if refine_intrinsics else None, overwrite=overwrite)
@@ -72,8 +72,8 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
     from weldmap.evaluate import evaluate_segmentation
     from weldmap.io.progress import StageProgress
     from weldmap.seg.options import TWO_SCALES, Inference
-    from weldmap.segment import SegmentOptions
-    from weldmap.segment import segment as run_stage
+    from weldmap.segmentation import SegmentOptions
+    from weldmap.segmentation import segment as run_stage
 
     options = SegmentOptions(segmenter=segmenter, weights=weights, inference=TWO_SCALES if two_scales else Inference(),
                              backend=backend, overwrite=overwrite)
@@ -138,8 +138,8 @@ def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
         depth: estimated (the reconstruction's depth maps) or oracle (gt/depth, error budgets only).
         overwrite: recompute what already exists.
     """
-    from weldmap.localize import LocalizeOptions
-    from weldmap.localize import localize as run_stage
+    from weldmap.localization import LocalizeOptions
+    from weldmap.localization import localize as run_stage
 
     result = run_stage(run, LocalizeOptions(lifting=lifting, poses=poses, depth=depth, capture=capture,
                                             overwrite=overwrite))
@@ -160,7 +160,7 @@ def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
 def _evaluate_seam(capture: Path, run: Path, chosen: str) -> None:
     from weldmap.eval.seam_eval import evaluate_seam_files, plot_error_along_seam
     from weldmap.io.seam_map import read_seam_json
-    from weldmap.localize import LIFTING_METHODS
+    from weldmap.localization import LIFTING_METHODS
 
     evaluations = {m: evaluate_seam_files(capture, read_seam_json(run / "localize" / f"seam_{m}.json"))
                    for m in LIFTING_METHODS}

@@ -284,7 +284,8 @@ def write_scan_path(plan: ScanPlan, json_path: Path, csv_path: Path) -> None:
     for k, seg in enumerate(plan.segments):
         doc["segments"].append({"seam_id": seg.seam_id, "approach": seg.approach.round(7).tolist(),
                                 "retract": seg.retract.round(7).tolist(), "time_s": seg.time_s.round(5).tolist(),
-                                "arc_m": seg.arc_m.round(6).tolist(), "poses": seg.poses.round(7).tolist()})
+                                "arc_m": seg.arc_m.round(6).tolist(), "poses": seg.poses.round(7).tolist(),
+                                "lateral_margin_m": seg.lateral_margin_m.round(6).tolist()})
         entries = [("approach", 0.0, seg.approach)] + [("scan", t, T) for t, T in zip(seg.time_s, seg.poses)] + \
             [("retract", float(seg.time_s[-1]), seg.retract)]
         for kind, t, T in entries:
@@ -306,12 +307,30 @@ def read_scan_path_doc(path: Path) -> dict:
             for key in ("approach", "retract", "poses"):
                 if not np.isfinite(np.asarray(seg[key], float).reshape(-1, 4, 4)).all():
                     raise ValueError(f"a segment's {key} is not finite")
+            times_s = np.asarray(seg["time_s"], float)
+            if times_s.shape != (len(seg["poses"]),) or not np.isfinite(times_s).all():
+                raise ValueError("a segment's time_s is not one finite time per pose")
         float(doc["options"]["speed_m_s"]), float(doc["duration_s"])
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
         raise InputFileError(f"{path} is not a scan path ({err}); see weldmap/scanplan.py for the format") from err
     return doc
 
 
+def scan_segments(doc: dict) -> tuple[ScanSegment, ...]:
+    """The segments of a ``scan_path.json`` read by read_scan_path_doc (a lateral margin the file
+    does not hold is NaN)."""
+    out = []
+    for seg in doc["segments"]:
+        poses = np.asarray(seg["poses"], float).reshape(-1, 4, 4)
+        unknown = np.full(len(poses), np.nan)
+        out.append(ScanSegment(int(seg.get("seam_id", -1)), poses, np.asarray(seg["time_s"], float),
+                               np.asarray(seg.get("arc_m", unknown), float),
+                               np.asarray(seg["approach"], float).reshape(4, 4),
+                               np.asarray(seg["retract"], float).reshape(4, 4),
+                               np.asarray(seg.get("lateral_margin_m", unknown), float)))
+    return tuple(out)
+
+
 def read_scan_path(path: Path) -> list[np.ndarray]:
     """The scanning poses (K, 4, 4) of every segment of a ``scan_path.json``."""
-    return [np.asarray(seg["poses"], float).reshape(-1, 4, 4) for seg in read_scan_path_doc(path)["segments"]]
+    return [seg.poses for seg in scan_segments(read_scan_path_doc(path))]

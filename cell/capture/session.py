@@ -17,7 +17,7 @@ import json
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -37,7 +37,7 @@ from cell.sensors.camera_model import (CAMERA_PRESETS, LensWarp, apply_camera, e
                                        required_padding_px, srgb_uint8, warp_nearest)
 from cell.sensors.hand_eye import HandEyeError
 from cell.sim.camera_tool import CameraSpec
-from cell.sim.render import CellRenderer, T_world_cam_of
+from cell.sim.render import CellRenderer, Frame, T_world_cam_of
 from cell.sim.scene import Cell, load_cell
 from weldmap.io.camera import write_cameras_json
 from weldmap.io.ground_truth import PART_SURFACE_FILE
@@ -49,6 +49,19 @@ from weldmap.sfm.tags import detect_tags, detector_for
 CAMERA_NAME = "camera"  # the one camera of a simulated capture, as keyed in cameras.json
 COMPLETION_RECORD = "capture.json"
 INCOMPLETE_RECORD = "capture_incomplete.json"
+
+
+@dataclass(frozen=True)
+class Shot:
+    """One render and the state it shows. Sub-frames of a moving camera are averaged into one
+    (``linear_rgb``); the middle sub-frame's state stands for the view's."""
+
+    frame: Frame
+    linear_rgb: np.ndarray  # (H, W, 3) float, linear light: sub-frames average here, not in sRGB
+    q_rad: np.ndarray
+    time_s: float
+    T_world_cam: np.ndarray  # the true camera pose (OpenCV axes)
+    camera_speed_m_s: float  # the optical centre's speed when the frame was taken
 
 
 @dataclass
@@ -205,23 +218,20 @@ class CaptureSession:
 
     # -- simulation and exposure -------------------------------------------------------------
 
-    def _shot(self, renderer: CellRenderer, data: mujoco.MjData) -> dict:
-        """One render with the state it shows: joint angles, time, true pose, optical-centre speed."""
+    def _shot(self, renderer: CellRenderer, data: mujoco.MjData) -> Shot:
+        """One render with the state it shows."""
         model = self.cell.model
         frame = renderer.render(data)
         twist = np.zeros(6)  # (angular, linear) in world orientation
         mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_CAMERA, model.camera(self.cell.camera_name).id,
                                  twist, 0)
-        return {"linear": linear_light(frame.rgb), "frame": frame, "q": data.qpos[self.cell.qpos_indices].copy(),
-                "t": float(data.time), "T_world_cam": T_world_cam_of(model, data, self.cell.camera_name),
-                "speed": float(np.linalg.norm(twist[3:]))}
+        return Shot(frame, linear_light(frame.rgb), data.qpos[self.cell.qpos_indices].copy(), float(data.time),
+                    T_world_cam_of(model, data, self.cell.camera_name), float(np.linalg.norm(twist[3:])))
 
     @staticmethod
-    def _combine(shots: list[dict]) -> dict:
+    def _combine(shots: list[Shot]) -> Shot:
         """Sub-frames averaged in linear light (motion blur); the middle one stands for the pose."""
-        mid = dict(shots[len(shots) // 2])
-        mid["linear"] = np.mean([s["linear"] for s in shots], axis=0)
-        return mid
+        return replace(shots[len(shots) // 2], linear_rgb=np.mean([s.linear_rgb for s in shots], axis=0))
 
     def run(self) -> dict:
         """The whole session; writes the capture folder and returns the summary of capture.json."""
@@ -310,15 +320,15 @@ class CaptureSession:
                 except Exception as err:  # one bad frame must not lose the others
                     record.status, record.reason = "failed", f"{type(err).__name__}: {err}"
                     continue
-                record.q_rad = [float(x) for x in shot["q"]]
-                record.exposure_time_s = float(shot["t"])
-                record.camera_speed_m_s = shot["speed"]
+                record.q_rad = [float(x) for x in shot.q_rad]
+                record.exposure_time_s = shot.time_s
+                record.camera_speed_m_s = shot.camera_speed_m_s
                 record.tracking_error_rad = tracking
                 worst_tracking = max(worst_tracking, tracking)
                 record.tags_seen = len(detect_tags(self.out / "images" / record.image, detector).corners_px)
-                T_reported = kin.forward(shot["q"], "flange") @ hand_eye.T_flange_cam(kin, shot["q"])
+                T_reported = kin.forward(shot.q_rad, "flange") @ hand_eye.T_flange_cam(kin, shot.q_rad)
                 reported[record.image] = {"T_world_cam": T_reported.round(9).tolist()}
-                truth[record.image] = {"T_world_cam": shot["T_world_cam"].round(12).tolist(), "q_rad": record.q_rad}
+                truth[record.image] = {"T_world_cam": shot.T_world_cam.round(12).tolist(), "q_rad": record.q_rad}
                 self.progress("capture", n + 1, len(legs))
             acquisition_time = float(data.time)
         convention = "T_world_cam maps OpenCV camera coordinates (x right, y down, z forward) to the cell's world frame, m"
@@ -338,16 +348,16 @@ class CaptureSession:
         return {"acquisition_time_s": acquisition_time, "max_tracking_error_rad": worst_tracking,
                 "hand_eye_error": hand_eye.describe()}
 
-    def _write_view(self, name: str, shot: dict) -> str:
-        frame = shot["frame"]
+    def _write_view(self, name: str, shot: Shot) -> str:
+        frame = shot.frame
         if self.camera_model.is_ideal:
             p, h, w = self.warp.pad_px, self.lens.height_px, self.lens.width_px
             crop = (slice(p, p + h), slice(p, p + w))
             still = self.config.mode == "stop"
-            rgb = frame.rgb[crop] if still else srgb_uint8(shot["linear"])[crop]
+            rgb = frame.rgb[crop] if still else srgb_uint8(shot.linear_rgb)[crop]
             depth, mask = frame.depth_m[crop], frame.weld_mask[crop]
         else:
-            rgb = apply_camera(self.camera_model, shot["linear"], self.warp, self.rng)
+            rgb = apply_camera(self.camera_model, shot.linear_rgb, self.warp, self.rng)
             depth = warp_nearest(frame.depth_m, self.warp)
             mask = warp_nearest(frame.weld_mask.astype(np.uint8), self.warp).astype(bool)
         data, ext = encode(self.camera_model, rgb)

@@ -11,9 +11,9 @@ from cell.capture.config import CAPTURE_PRESETS, CaptureConfig
 from cell.episode.config_tree import ConfigTreeError, tree_from_json, tree_to_json
 from cell.errors import CellError
 from cell.scan.execute import ScanExecutionOptions
-from weldmap.localize import LocalizeOptions
+from weldmap.localization import LocalizeOptions
 from weldmap.plan.options import ScanPlanOptions
-from weldmap.reconstruct import ReconstructOptions
+from weldmap.reconstruction import ReconstructOptions
 from weldmap.seg.options import SegmentOptions
 
 STAGES = ("capture", "reconstruct", "segment", "localize", "scan_plan", "scan")

@@ -29,6 +29,8 @@ from cell.errors import CellError
 from weldmap.io.stage_record import is_done, options_doc, stage_key, write_record
 
 SCAN_PLAN_RECORD = "scan_plan.json"  # what scan_path.json was planned from
+BUDGET_RECORD = "budget/record.json"  # what the error budget was made from
+RECORDING_RECORD = "recording.json"  # what episode.rrd shows
 
 
 def _stage_capture(config: EpisodeConfig, run: Path) -> None:
@@ -139,9 +141,9 @@ def run_episode(config: EpisodeConfig, run: Path, progress: Callable[[str], None
 
 
 def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -> tuple[dict, dict]:
-    from weldmap.localize import localize
-    from weldmap.reconstruct import reconstruct
-    from weldmap.segment import segment
+    from weldmap.localization import localize
+    from weldmap.reconstruction import reconstruct
+    from weldmap.segmentation import segment
 
     capture_dir = run / "capture"
     timed("capture", lambda: _stage_capture(config, run))
@@ -219,11 +221,21 @@ def _finish(config: EpisodeConfig, run: Path, metrics: dict, seam: dict, progres
     from cell.viz.recording import write_recording
     from weldmap.budget import error_budget
 
-    if config.error_budget and not (run / "budget" / "budget.json").is_file():
+    # each is made again when what it shows changed: a resumed episode never keeps another run's
+    budget_from = [run / "capture" / "capture.json", run / "reconstruction" / "reconstruction.json",
+                   run / "masks" / "segment.json"]
+    budget_key = stage_key(replace(config.localize, capture=None), budget_from)
+    if config.error_budget and not ((run / "budget" / "budget.json").is_file()
+                                    and is_done(run / BUDGET_RECORD, budget_key)):
         progress("error budget")
-        error_budget(run / "capture", run)
+        error_budget(run / "capture", run, replace(config.localize, capture=run / "capture"))
+        write_record(run / BUDGET_RECORD, {"from": [str(p.relative_to(run)) for p in budget_from]}, budget_key)
     progress("report")
     write_report(run, seam)
-    if not (run / "episode.rrd").is_file():
+    recording_from = [*budget_from, run / "seam.json", run / "scan_path.json", run / "scan.json"]
+    recording_key = stage_key({"scene": str(config.capture.scene)}, recording_from)
+    if not ((run / "episode.rrd").is_file() and is_done(run / RECORDING_RECORD, recording_key)):
         progress("recording")
         write_recording(run, config.capture.scene)
+        write_record(run / RECORDING_RECORD, {"from": [str(p.relative_to(run)) for p in recording_from]},
+                     recording_key)

@@ -17,6 +17,7 @@ encoders report).
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import mujoco
@@ -33,6 +34,7 @@ from cell.sensors.line_sight import LineSight
 from cell.sensors.scanner import scan_profile
 from cell.sim.scanner_tool import SCANNER_BODY, SCANNER_SITE
 from cell.sim.scene import Cell
+from weldmap.scanplan import ScanSegment
 from weldmap.seam.profiles import MAX_INCIDENCE_DEG
 
 SCANNER_IK = IKOptions(frame="scanner", free_roll=False)  # the scanner frame, its roll about the laser held
@@ -372,10 +374,11 @@ def _needed_slowdown(spline: BSpline, knots: np.ndarray, ts: np.ndarray, limits:
     return need
 
 
-def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions = ScanExecutionOptions(),
+def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
+                 options: ScanExecutionOptions = ScanExecutionOptions(),
                  rng: np.random.Generator | None = None) -> ExecutedScan:
-    """Plan and simulate the scan. segments: dicts with 'poses' (K, 4, 4), 'time_s' (K,), 'approach'
-    and 'retract' (4, 4), all T_marker_scanner in the workpiece (marker) frame."""
+    """Plan and simulate the scan of the planned segments (their poses T_marker_scanner in the
+    workpiece's marker frame)."""
     if cell.scanner is None:
         raise ValueError("the cell carries no scanner: load it with load_cell(..., scanner=ScannerSpec())")
     rng = rng or np.random.default_rng(0)
@@ -389,7 +392,7 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
     pieces: list[tuple[JointTrajectory, bool]] = []
     q_now = q_home
     for s, seg in enumerate(segments):
-        targets = np.einsum("ij,kjl->kil", T_world_wp, np.asarray(seg["poses"]))
+        targets = np.einsum("ij,kjl->kil", T_world_wp, seg.poses)
         n_poses = len(targets)
         runs = deque(_solve_pass(checker, sight, targets, q_now, options, cell.scanner.standoff_m, rng))
         failed_at: dict[int, set[Variant]] = {}
@@ -406,9 +409,9 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
             standoff = cell.scanner.standoff_m
             # in and out along the laser: the segment's own approach and retract at its ends, a
             # 30 mm back-off where a split pass stops and starts again
-            enter = varied(T_world_wp @ np.asarray(seg["approach"]), standoff + 0.05, variant) if first == 0 else \
+            enter = varied(T_world_wp @ seg.approach, standoff + 0.05, variant) if first == 0 else \
                 _backed_off(varied(targets[first], standoff, variant), BACK_OFF_M)
-            leave = varied(T_world_wp @ np.asarray(seg["retract"]), standoff + 0.05, variant) \
+            leave = varied(T_world_wp @ seg.retract, standoff + 0.05, variant) \
                 if last == n_poses - 1 else _backed_off(varied(targets[last], standoff, variant), BACK_OFF_M)
             q_enter = _solve_near(checker, enter, q[0], options)
             q_leave = _solve_near(checker, leave, q[-1], options)
@@ -432,7 +435,7 @@ def execute_scan(cell: Cell, segments: list[dict], options: ScanExecutionOptions
                         continue
                 issues.append(f"segment {s}, poses {first}-{last}: not scanned (no clear way in or out)")
                 continue
-            times = np.asarray(seg["time_s"])[first:last + 1]
+            times = seg.time_s[first:last + 1]
             timed, slowdown = _timed_pass(q, times, limits)
             # the spline between the poses is checked too: it may bow towards the cell
             between = min(checker.clearance(qk)[0] for qk in timed.q[::options.check_every_steps])

@@ -25,7 +25,7 @@ from cell.sensors.scanner import ScannerSpec
 from cell.sim.scene import load_cell
 from weldmap.eval.seam_eval import rmse_to_truth_mm
 from weldmap.io.ground_truth import read_seam_csv
-from weldmap.scanplan import read_scan_path_doc
+from weldmap.scanplan import read_scan_path_doc, scan_segments
 from weldmap.seam.profiles import refine_seam
 
 
@@ -36,7 +36,7 @@ def run_scan(run: Path, scene_dir: Path, options: ScanExecutionOptions = ScanExe
     run = Path(run)
     path = run / "scan_path.json"
     doc = read_scan_path_doc(path)
-    segments = doc["segments"][:max_segments]
+    segments = scan_segments(doc)[:max_segments]
     if not segments:
         raise CellError(f"{path} holds no scan segment: the seam map had no seam to scan")
     cell = load_cell(scene_dir, scanner=spec)

@@ -1,12 +1,14 @@
 """Many episodes as Ray tasks: sweeps over a grid of acquisition settings, and the generalization
 benchmark over random parts of the part families; their results tables and reports."""
 
-from cell.sweep.benchmark import BenchmarkRequest, run_benchmark
-from cell.sweep.benchmark_report import BenchmarkTargets, write_benchmark_report
-from cell.sweep.grid import SweepGrid
-from cell.sweep.report import write_sweep_report
-from cell.sweep.results import read_results
-from cell.sweep.run import SweepOptions, run_sweep
+import lazy_loader
 
-__all__ = ["BenchmarkRequest", "BenchmarkTargets", "SweepGrid", "SweepOptions", "read_results", "run_benchmark",
-           "run_sweep", "write_benchmark_report", "write_sweep_report"]
+# imported on first use: a module of the package costs only what it imports itself
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
+    "benchmark": ["BenchmarkRequest", "run_benchmark"],
+    "benchmark_report": ["BenchmarkTargets", "write_benchmark_report"],
+    "grid": ["SweepGrid"],
+    "report": ["write_sweep_report"],
+    "results": ["read_results"],
+    "run": ["SweepOptions", "run_sweep"],
+})

@@ -13,7 +13,7 @@ from cell.capture.dataset import TRAIN, SampleRenderer
 from cell.sim.paths import KNOWN_SCENES as SCENES
 from weldmap.eval.mask_scores import MaskScores
 from weldmap.seg.model import bf16_supported, load_checkpoint, predict_probability
-from weldmap.segment import SHIPPED_WEIGHTS
+from weldmap.segmentation import SHIPPED_WEIGHTS
 
 from ...conftest import REPO
 

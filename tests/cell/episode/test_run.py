@@ -96,7 +96,7 @@ def test_a_config_json_reads_back_as_the_episode_that_wrote_it(preset, strategy,
 
 
 def test_every_stage_option_is_in_the_config_and_reads_back(tmp_path):
-    from weldmap.localize import LocalizeOptions
+    from weldmap.localization import LocalizeOptions
     from weldmap.scanplan import ScanPlanOptions
 
     config = replace(EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE, seed=4),
@@ -221,6 +221,63 @@ def test_a_changed_seam_map_is_planned_again_and_a_failure_keeps_the_figures_bef
     for key in ("n_views_captured", "reconstruction", "segmentation"):
         assert failed[key] == metrics[key], key
     assert failed["seam"]["completeness"] == 0.0 and "scan" not in failed
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stage, record, call_inside", [
+    ("localize", "localize/localize.json", "weldmap.localization.extract_centerlines"),
+    ("scan_plan", "scan_plan.json", "cell.scan.urscript.program_for_scan_path"),  # after scan_path.json is written
+])
+def test_an_episode_interrupted_in_a_stage_resumes_to_the_uninterrupted_figures(ci_episode, tmp_path, monkeypatch,
+                                                                               stage, record, call_inside):
+    import shutil
+
+    config, done, metrics = ci_episode
+    run = tmp_path / "run"
+    shutil.copytree(done, run)
+    (run / record).unlink()  # the stage began again, as after a change of its inputs
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(call_inside, interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_episode(config, run)
+    assert not (run / record).exists()  # the stage is not taken for done
+    later = {name: (run / name).stat().st_mtime_ns for name in ("scan.json", "episode.rrd")}
+    monkeypatch.undo()
+    resumed = run_episode(config, run)
+    assert {k: v for k, v in resumed.items() if k != "stage_wall_s"} == \
+        {k: v for k, v in metrics.items() if k != "stage_wall_s"}
+    for name in ("seam.json", "scan_path.json", "scan_path.script"):
+        assert (run / name).read_bytes() == (done / name).read_bytes(), name
+    # the stages after it saw the same inputs, so they were not done again
+    assert later == {name: (run / name).stat().st_mtime_ns for name in later}
+
+
+def test_a_changed_seam_map_gets_a_new_recording_and_the_same_budget(ci_episode, tmp_path, monkeypatch):
+    import shutil
+
+    import cell.episode.run
+    import cell.viz.recording
+    import weldmap.budget
+
+    config, done, _ = ci_episode
+    run = tmp_path / "run"
+    shutil.copytree(done, run)
+    made = []
+    monkeypatch.setattr(cell.viz.recording, "write_recording", lambda run, scene: made.append("recording"))
+    monkeypatch.setattr(weldmap.budget, "error_budget", lambda *args: made.append("budget"))
+    run_episode(config, run)
+    assert made == []  # nothing changed: neither is made again
+    # another seam map, the scan's stages left out: only what shows the seam is made again
+    monkeypatch.setattr(cell.episode.run, "_stage_scan_plan", lambda run, config: None)
+    monkeypatch.setattr(cell.episode.run, "_stage_scan", lambda config, run: None)
+    seam = json.loads((run / "seam.json").read_text())
+    seam["warnings"] = [*seam.get("warnings", []), "edited"]
+    (run / "seam.json").write_text(json.dumps(seam) + "\n")
+    run_episode(config, run)
+    assert made == ["recording"]  # the budget depends on the capture, reconstruction and masks only
 
 
 def test_a_config_json_written_before_an_option_existed_takes_its_default(tmp_path):

@@ -12,7 +12,7 @@ from weldmap.errors import UntrustedSeamError
 from weldmap.eval.seam_eval import densify, evaluate_seam
 from weldmap.io.ground_truth import SeamTruth
 from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline, read_seam_json, write_seam_json
-from weldmap.localize import choose_lifting
+from weldmap.localization import choose_lifting
 from weldmap.scanplan import plan_scan
 from weldmap.seam.confidence import Evidence, TrustOptions, assess
 from weldmap.seam.fuse import FusionOptions, multiview_support

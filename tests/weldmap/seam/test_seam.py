@@ -13,7 +13,7 @@ from weldmap.io.camera import PinholeCamera, write_cameras_json
 from weldmap.io.ground_truth import SeamTruth
 from weldmap.io.seam_map import SeamMap, SeamPolyline, read_seam_json, write_seam_json
 from weldmap.io.views import RegisteredImage
-from weldmap.localize import LocalizeOptions, localize
+from weldmap.localization import LocalizeOptions, localize
 from weldmap.seam.centerline import Centerline
 from weldmap.seam.fuse import FusionOptions, fuse
 from weldmap.seam.lift import DepthMap, LiftedPoints, lift_by_triangulation, lift_with_depth

@@ -330,7 +330,7 @@ def _fake_capture(root: Path, n: int = 2) -> Path:
 
 
 def test_segment_stage_writes_full_resolution_masks_and_probabilities(tmp_path):
-    from weldmap.segment import SegmentOptions, segment
+    from weldmap.segmentation import SegmentOptions, segment
 
     capture = _fake_capture(tmp_path / "capture")
     torch.manual_seed(0)
@@ -369,7 +369,7 @@ def test_segment_command_runs_and_records_the_two_scales_plan(tmp_path):
 def test_segment_resumes_an_interrupted_run_and_redoes_masks_made_another_way(tmp_path, monkeypatch):
     from dataclasses import replace
 
-    import weldmap.segment as stage
+    import weldmap.segmentation as stage
 
     capture, run = _fake_capture(tmp_path / "capture", n=3), tmp_path / "run"
     torch.manual_seed(0)
@@ -403,7 +403,7 @@ def test_oracle_segmenter_reproduces_the_truth_and_says_it_is_an_oracle(tmp_path
     import json
 
     from weldmap.evaluate import evaluate_segmentation
-    from weldmap.segment import SegmentOptions, segment
+    from weldmap.segmentation import SegmentOptions, segment
 
     capture = _fake_capture(tmp_path / "capture")
     out = segment(capture, tmp_path / "run", SegmentOptions(segmenter="oracle"))
@@ -412,7 +412,7 @@ def test_oracle_segmenter_reproduces_the_truth_and_says_it_is_an_oracle(tmp_path
 
 
 def test_missing_weights_are_named(tmp_path):
-    from weldmap.segment import SegmentOptions, segment
+    from weldmap.segmentation import SegmentOptions, segment
 
     capture = _fake_capture(tmp_path / "capture")
     with pytest.raises(InputFileError, match="no segmentation weights at .*nowhere.safetensors"):
@@ -424,7 +424,7 @@ def test_the_shipped_onnx_twin_is_of_the_shipped_weights_and_gives_their_probabi
     with `weldmap export-onnx` after retraining) and gives torch's weld probability to 1e-3, at a
     size other than the one it was exported at (its height and width are dynamic)."""
     from weldmap.seg.onnx_twin import OnnxSegmenter, twin_of, twin_session
-    from weldmap.segment import SHIPPED_WEIGHTS
+    from weldmap.segmentation import SHIPPED_WEIGHTS
 
     twin = twin_session(SHIPPED_WEIGHTS)
     assert twin is not None, f"{twin_of(SHIPPED_WEIGHTS)} is missing or of other weights"
@@ -439,7 +439,7 @@ def test_an_onnx_twin_of_other_weights_is_refused_by_name_and_passed_over_by_aut
     import shutil
 
     from weldmap.seg.onnx_twin import OnnxSegmenter, twin_of, twin_session
-    from weldmap.segment import SHIPPED_WEIGHTS, SegmentOptions, segment
+    from weldmap.segmentation import SHIPPED_WEIGHTS, SegmentOptions, segment
 
     torch.manual_seed(0)
     weights = tmp_path / "w.safetensors"

@@ -121,7 +121,7 @@ def test_with_cuda_the_depth_maps_come_from_patch_match_in_each_image_geometry(t
     """The PatchMatch branch (this machine has no CUDA, so COLMAP's own run is replaced by maps
     of a known plane in COLMAP's undistorted cameras)."""
     from weldmap.io.capture import Capture
-    from weldmap.reconstruct import _dense
+    from weldmap.reconstruction import _dense
     from weldmap.sfm import colmap
     from weldmap.sfm.dense import read_depth_png
 

@@ -14,7 +14,7 @@ from weldmap.cli import main as weldmap_main
 from weldmap.errors import InputFileError, WeldmapError
 from weldmap.evaluate import evaluate_reconstruction, part_dimensions_m
 from weldmap.io.markers import MarkerLayout, Tag
-from weldmap.reconstruct import ReconstructOptions, reconstruct
+from weldmap.reconstruction import ReconstructOptions, reconstruct
 
 from ..conftest import DEFAULT_SCENE
 
@@ -225,8 +225,8 @@ def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_
     import shutil
 
     from weldmap.eval.seam_eval import evaluate_seam_files
-    from weldmap.localize import localize
-    from weldmap.segment import SegmentOptions, segment
+    from weldmap.localization import localize
+    from weldmap.segmentation import SegmentOptions, segment
 
     run = tmp_path / "run"
     shutil.copytree(ci_run / "reconstruction", run / "reconstruction")
@@ -240,7 +240,7 @@ def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_
 @pytest.mark.slow
 def test_features_and_matches_are_reused_only_for_the_same_images(ci_capture, tmp_path):
     from weldmap.io.capture import read_capture
-    from weldmap.reconstruct import _features_and_matches
+    from weldmap.reconstruction import _features_and_matches
 
     folder = _photos(ci_capture, tmp_path, 3)
     out = tmp_path / "run" / "reconstruction"
