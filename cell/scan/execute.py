@@ -38,6 +38,8 @@ from weldmap.scanplan import ScanSegment
 from weldmap.seam.profiles import MAX_INCIDENCE_DEG
 
 SCANNER_IK = IKOptions(frame="scanner", free_roll=False)  # the scanner frame, its roll about the laser held
+CLEARANCE_HORIZON_M = 0.05
+"""Clearances to the cell are measured out to this distance; beyond it a pose counts as clear."""
 
 
 @dataclass(frozen=True)
@@ -382,7 +384,7 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
     if cell.scanner is None:
         raise ValueError("the cell carries no scanner: load it with load_cell(..., scanner=ScannerSpec())")
     rng = rng or np.random.default_rng(0)
-    checker = ReachChecker(cell, margin_m=0.05)
+    checker = ReachChecker(cell, margin_m=CLEARANCE_HORIZON_M)
     sight = LineSight(cell)
     limits = JointLimits.of(cell.robot, checker.lower, checker.upper)
     data = cell.make_data()
@@ -409,9 +411,13 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
             standoff = cell.scanner.standoff_m
             # in and out along the laser: the segment's own approach and retract at its ends, a
             # 30 mm back-off where a split pass stops and starts again
-            enter = varied(T_world_wp @ seg.approach, standoff + 0.05, variant) if first == 0 else \
+            # the plan's approach and retract lie out along the laser from the end poses: the
+            # variant turns them about the same seam point
+            approach_m = float(np.linalg.norm(seg.approach[:3, 3] - seg.poses[0][:3, 3]))
+            retract_m = float(np.linalg.norm(seg.retract[:3, 3] - seg.poses[-1][:3, 3]))
+            enter = varied(T_world_wp @ seg.approach, standoff + approach_m, variant) if first == 0 else \
                 _backed_off(varied(targets[first], standoff, variant), BACK_OFF_M)
-            leave = varied(T_world_wp @ seg.retract, standoff + 0.05, variant) \
+            leave = varied(T_world_wp @ seg.retract, standoff + retract_m, variant) \
                 if last == n_poses - 1 else _backed_off(varied(targets[last], standoff, variant), BACK_OFF_M)
             q_enter = _solve_near(checker, enter, q[0], options)
             q_leave = _solve_near(checker, leave, q[-1], options)

@@ -7,7 +7,8 @@ import pytest
 
 from weldmap.errors import InputFileError
 from weldmap.io.seam_map import SeamMap, SeamPolyline
-from weldmap.scanplan import ScanPlanOptions, plan_scan, read_scan_path, write_scan_path
+from weldmap.scanplan import (ScanPlanOptions, plan_scan, read_scan_path, read_scan_path_doc, scan_segments,
+                              write_scan_path)
 
 
 def _arc_seam(normals: bool = True) -> SeamMap:
@@ -69,6 +70,25 @@ def test_no_seams_is_refused_and_files_round_trip(tmp_path):
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(InputFileError, match="bad.json"):
         read_scan_path(tmp_path / "bad.json")
+
+
+def test_the_segments_read_back_as_planned_and_a_time_per_pose_is_required(tmp_path):
+    import json
+
+    plan = plan_scan(_arc_seam(), ScanPlanOptions(line_length_m=0.01))
+    write_scan_path(plan, tmp_path / "scan_path.json", tmp_path / "scan_path.csv")
+    (segment,) = scan_segments(read_scan_path_doc(tmp_path / "scan_path.json"))
+    planned = plan.segments[0]
+    assert segment.seam_id == planned.seam_id
+    for name in ("poses", "time_s", "arc_m", "approach", "retract", "lateral_margin_m"):
+        assert np.allclose(getattr(segment, name), getattr(planned, name), atol=1e-5), name
+    doc = json.loads((tmp_path / "scan_path.json").read_text())
+    del doc["segments"][0]["lateral_margin_m"]  # a file that holds none: unknown, not zero
+    assert np.isnan(scan_segments(doc)[0].lateral_margin_m).all()
+    doc["segments"][0]["time_s"] = doc["segments"][0]["time_s"][:-1]
+    (tmp_path / "short.json").write_text(json.dumps(doc))
+    with pytest.raises(InputFileError, match="short.json.*one finite time per pose"):
+        read_scan_path_doc(tmp_path / "short.json")
 
 
 def test_the_profiler_camera_stays_above_the_line_over_a_u_shaped_seam():
