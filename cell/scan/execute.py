@@ -31,7 +31,8 @@ from cell.motion.planning import MotionPlanningOptions, NoClearPath, plan_clear_
 from cell.motion.reachability import ReachChecker
 from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits
 from cell.sensors.line_sight import LineSight
-from cell.sensors.scanner import scan_profile
+from cell.sensors.ray_scene import RayScene
+from cell.sensors.scanner import RAY_GROUPS, scan_profile
 from cell.sim.scanner_tool import SCANNER_BODY, SCANNER_SITE
 from cell.sim.scene import Cell
 from weldmap.scanplan import ScanSegment
@@ -482,6 +483,7 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning
     T_wp_world = np.linalg.inv(cell.T_world_workpiece(data))
     site = model.site(SCANNER_SITE).id
     scanner_body = model.body(SCANNER_BODY).id
+    scene = RayScene(model, data, RAY_GROUPS)
     scan_steps = 0
     last_middle = None  # where the last profile's line crossed the seam (world frame)
     for k in range(len(traj.t_s) - 1):
@@ -503,7 +505,7 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning
                 if last_middle is not None and np.linalg.norm(line_middle - last_middle) < options.min_profile_spacing_m:
                     continue
                 last_middle = line_middle
-                profile = scan_profile(model, data, T_world_scanner, cell.scanner, rng, exclude_body=scanner_body)
+                profile = scan_profile(model, data, T_world_scanner, cell.scanner, rng, scanner_body, scene)
                 result.profiles.append((profile.points_scanner_m, T_wp_world @ T_world_scanner))
                 result.profile_times_s.append(float(data.time))
     result.scan_time_s = scan_steps * model.opt.timestep

@@ -18,7 +18,8 @@ import mujoco
 import numpy as np
 from scipy.spatial import cKDTree
 
-from cell.sensors.scanner import ScannerSpec, scan_profile
+from cell.sensors.ray_scene import RayScene
+from cell.sensors.scanner import RAY_GROUPS, ScannerSpec, scan_profile
 from cell.sim.scene import Cell
 from weldmap.eval.seam_eval import rmse_to_truth_mm
 from weldmap.io.ground_truth import SeamTruth, read_seam_csv
@@ -86,10 +87,11 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
     data = cell.make_parked_data()
     T_world_wp = cell.T_world_workpiece(data)
     T_wp_world = np.linalg.inv(T_world_wp)
+    scene = RayScene(cell.model, data, RAY_GROUPS)
     clouds, owners, profiles, empty = [], [], [], 0
     poses_all = np.concatenate(segments) if segments else np.zeros((0, 4, 4))
     for n, T_marker_scanner in enumerate(poses_all):
-        profile = scan_profile(cell.model, data, T_world_wp @ T_marker_scanner, spec, rng)
+        profile = scan_profile(cell.model, data, T_world_wp @ T_marker_scanner, spec, rng, scene=scene)
         if not profile.valid.any():
             empty += 1
             continue

@@ -17,11 +17,15 @@ rates of a few hundred Hz to 10 kHz and z repeatability of a few micrometres).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from cell.errors import CellError
+
+if TYPE_CHECKING:
+    from cell.sensors.ray_scene import RayScene
 
 RAY_GROUPS = np.array([1, 1, 1, 0, 0, 0], np.uint8)  # visual groups only: collision proxies (group 3) are not surfaces
 
@@ -84,22 +88,35 @@ class Profile:
     geom: np.ndarray
 
 
+def _cast(model: mujoco.MjModel, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
+          exclude_body: int, scene: RayScene | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(geom ids, distances, normals) of rays from one origin, as mj_multiRay gives them: through
+    the Embree scene where no moving part can be in the way, else through MuJoCo."""
+    if scene is not None and not scene.may_meet_others(data, origin, directions, max_m, exclude_body):
+        return scene.cast(origin, directions, max_m)
+    n = len(directions)
+    geom = np.full(n, -1, np.int32)
+    dist = np.full(n, -1.0)
+    normal = np.zeros((n, 3))
+    mujoco.mj_multiRay(model, data, origin, np.ascontiguousarray(directions).ravel(), RAY_GROUPS, 1, exclude_body,
+                       geom, dist, normal.ravel(), n, max_m)
+    return geom, dist, normal
+
+
 def scan_profile(model: mujoco.MjModel, data: mujoco.MjData, T_world_scanner: np.ndarray, spec: ScannerSpec,
-                 rng: np.random.Generator | None = None, exclude_body: int = -1) -> Profile:
+                 rng: np.random.Generator | None = None, exclude_body: int = -1,
+                 scene: RayScene | None = None) -> Profile:
     """Ray-cast one profile from the scanner at T_world_scanner (4, 4).
 
     exclude_body: a body the rays ignore (the scanner's own housing). The noise is drawn from
-    rng; None gives the noiseless profile.
+    rng; None gives the noiseless profile. scene: the cell's fixed surfaces in Embree
+    (``RayScene(model, data, RAY_GROUPS)``), the same profile at a fraction of the cost.
     """
     R, origin = T_world_scanner[:3, :3], T_world_scanner[:3, 3]
     rays_world = spec.ray_directions() @ R.T
     n = len(rays_world)
-    geom = np.full(n, -1, np.int32)
-    dist = np.full(n, -1.0)
-    normal = np.zeros((n, 3))
-    mujoco.mj_multiRay(model, data, origin, rays_world.ravel(), RAY_GROUPS, 1, exclude_body, geom, dist,
-                       normal.ravel(), n, spec.far_m / np.cos(np.arctan(0.5 * spec.line_length_m / spec.standoff_m)))
-    normal = normal.reshape(n, 3)
+    reach = spec.far_m / np.cos(np.arctan(0.5 * spec.line_length_m / spec.standoff_m))
+    geom, dist, normal = _cast(model, data, origin, rays_world, reach, exclude_body, scene)
     hit = (geom >= 0) & (dist > 0)
     points_world = origin + dist[:, None] * rays_world
     depth = (points_world - origin) @ R[:, 2]
@@ -111,10 +128,8 @@ def scan_profile(model: mujoco.MjModel, data: mujoco.MjData, T_world_scanner: np
     if valid.any():
         to_points = points_world[valid] - camera
         span = np.linalg.norm(to_points, axis=1)
-        cam_geom = np.full(len(span), -1, np.int32)
-        cam_dist = np.full(len(span), -1.0)
-        mujoco.mj_multiRay(model, data, camera, (to_points / span[:, None]).ravel(), RAY_GROUPS, 1, exclude_body,
-                           cam_geom, cam_dist, None, len(span), float(span.max()) + 1e-3)
+        cam_geom, cam_dist, _ = _cast(model, data, camera, to_points / span[:, None], float(span.max()) + 1e-3,
+                                      exclude_body, scene)
         blocked = (cam_geom >= 0) & (cam_dist < span - 1e-4)
         idx = np.flatnonzero(valid)
         valid[idx[blocked]] = False

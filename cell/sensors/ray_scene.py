@@ -1,0 +1,126 @@
+"""The scanner's rays cast through Embree (open3d's RaycastingScene) against the cell's fixed
+surfaces, with MuJoCo's own ray casting wherever a moving part could be in the way.
+
+A profile casts a few thousand rays; MuJoCo tests each against every geom's bounding volume
+and the meshes' trees one ray at a time, Embree casts them all at once. The fixed surfaces
+(meshes, boxes and planes on bodies welded to the world: the part, the table, the marker
+sheets) are triangles in an Embree scene built once. Every other surface the rays could meet
+(the arm, the tools, a fixed primitive that is not a box or a plane) is held as its bounding
+sphere: a profile whose laser or camera rays pass through one of those spheres is cast by
+MuJoCo instead, so the result is MuJoCo's wherever the two could differ. The geoms taken are
+those ``mj_multiRay`` takes: the ray groups, not transparent, not the excluded body.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+FAR_PLANE_HALF_M = 1000.0
+"""Half size of the quad standing for an infinite plane (MuJoCo's plane of size 0)."""
+
+_BOX_CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+# the 12 triangles of a box, wound outwards (corner index = 4 x + 2 y + z over the signs above)
+_BOX_FACES = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                       [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], np.uint32)
+
+
+def _transparent(model: mujoco.MjModel, geom: int) -> bool:
+    material = model.geom_matid[geom]
+    return bool((model.mat_rgba[material, 3] if material >= 0 else model.geom_rgba[geom, 3]) == 0)
+
+
+def _triangles(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The geom's surface as world-frame triangles, or None for a type not taken as triangles."""
+    kind = model.geom_type[geom]
+    if kind == mujoco.mjtGeom.mjGEOM_MESH:
+        mesh = model.geom_dataid[geom]
+        start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+        local = model.mesh_vert[start:start + count].astype(float)
+        faces = model.mesh_face[model.mesh_faceadr[mesh]:model.mesh_faceadr[mesh] + model.mesh_facenum[mesh]]
+    elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+        local, faces = _BOX_CORNERS * model.geom_size[geom], _BOX_FACES
+    elif kind == mujoco.mjtGeom.mjGEOM_PLANE:
+        half = [s if s > 0 else FAR_PLANE_HALF_M for s in model.geom_size[geom, :2]]
+        local = np.array([[-half[0], -half[1], 0], [half[0], -half[1], 0], [half[0], half[1], 0],
+                          [-half[0], half[1], 0]], float)
+        faces = np.array([[0, 1, 2], [0, 2, 3]], np.uint32)
+    else:
+        return None
+    R = data.geom_xmat[geom].reshape(3, 3)
+    return local @ R.T + data.geom_xpos[geom], np.asarray(faces, np.uint32)
+
+
+SPHERE_TEST_STRIDE = 32
+"""One ray in this many is tested against the moving parts' bounding spheres, the spheres grown
+by how far the rays left out stray from the nearest tested one (see _fan_meets_spheres)."""
+
+
+def _fan_meets_spheres(origin: np.ndarray, ends: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> bool:
+    """Whether any segment from origin to one of ends (N, 3, in order along the fan) may pass
+    within its radius of one of centres: conservative, never a miss. Two segments from one origin
+    lie within |end_a - end_b| of each other everywhere, so testing every SPHERE_TEST_STRIDE-th
+    segment against spheres grown by the largest distance of an end to its tested one misses
+    no sphere that a left-out segment meets."""
+    near = np.linalg.norm(centres - origin, axis=1) <= np.linalg.norm(ends - origin, axis=1).max() + radii
+    if not near.any():
+        return False
+    centres, radii = centres[near], radii[near]
+    tested = np.arange(0, len(ends), SPHERE_TEST_STRIDE)
+    stray = float(np.linalg.norm(ends - ends[tested].repeat(SPHERE_TEST_STRIDE, axis=0)[:len(ends)], axis=1).max())
+    chords = ends[tested] - origin  # (T, 3)
+    to_centre = centres[None, :, :] - origin  # (1, S, 3)
+    t = np.clip(np.einsum("tk,tsk->ts", chords, np.broadcast_to(to_centre, (len(tested), *centres.shape)))
+                / np.maximum(np.einsum("tk,tk->t", chords, chords), 1e-18)[:, None], 0.0, 1.0)
+    closest = origin + t[..., None] * chords[:, None, :]
+    return bool((np.linalg.norm(closest - centres[None], axis=2) <= radii[None] + stray).any())
+
+
+class RayScene:
+    """The cell's fixed surfaces in Embree, from the model in the pose data holds (only bodies
+    welded to the world are taken, so any pose of the arm gives the same scene)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, groups: np.ndarray):
+        import open3d as o3d  # here, not at the top: loading open3d costs a second
+
+        self._o3d = o3d
+        self.model = model
+        self._scene = o3d.t.geometry.RaycastingScene()
+        self._geom_of_mesh: list[int] = []
+        self._spheres: list[int] = []  # geoms checked per profile by their bounding spheres
+        for geom in range(model.ngeom):
+            if not groups[model.geom_group[geom]] or _transparent(model, geom):
+                continue
+            fixed = model.body_weldid[model.geom_bodyid[geom]] == 0
+            triangles = _triangles(model, data, geom) if fixed else None
+            if triangles is None:
+                self._spheres.append(geom)
+                continue
+            vertices, faces = triangles
+            self._scene.add_triangles(o3d.core.Tensor(vertices.astype(np.float32)), o3d.core.Tensor(faces))
+            self._geom_of_mesh.append(geom)
+        self._geom_of_mesh_array = np.array([*self._geom_of_mesh, -1], np.int32)  # Embree's "no hit" maps to -1
+
+    def cast(self, origins: np.ndarray, directions: np.ndarray, max_m: float | np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(geom ids (-1: none), distances (-1: none), unit normals) of rays from origins (3,) or
+        (N, 3) along unit directions (N, 3), as ``mj_multiRay`` gives them, up to max_m."""
+        origins = np.broadcast_to(origins, directions.shape)
+        rays = np.hstack([origins, directions]).astype(np.float32)
+        hits = self._scene.cast_rays(self._o3d.core.Tensor(rays))
+        t = hits["t_hit"].numpy().astype(float)
+        found = np.isfinite(t) & (t <= max_m)
+        index = np.where(found, hits["geometry_ids"].numpy().astype(np.int64), len(self._geom_of_mesh))
+        normals = hits["primitive_normals"].numpy().astype(float)
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        return self._geom_of_mesh_array[index], np.where(found, t, -1.0), np.where(found[:, None], normals, 0.0)
+
+    def may_meet_others(self, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
+                        exclude_body: int = -1) -> bool:
+        """Whether a ray from origin along directions (N, 3, unit, in order along the fan), up to
+        max_m, could meet a surface the Embree scene leaves out (in data's pose)."""
+        geoms = [g for g in self._spheres if self.model.geom_bodyid[g] != exclude_body]
+        if not geoms or not len(directions):
+            return False
+        return _fan_meets_spheres(origin, origin + max_m * directions, data.geom_xpos[geoms],
+                                  self.model.geom_rbound[geoms])
