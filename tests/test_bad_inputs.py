@@ -65,6 +65,8 @@ SETUPS = {
     "seam_nan": lambda root: _seam_run(root, {"seams": [{"closed": False, "points_m": [[0, 0, 0.02], [float("nan"), 0, 0.02],
                                                                               [0.05, 0, 0.02]]}]}),
     "seam_one_point": lambda root: _seam_run(root, {"seams": [{"closed": False, "points_m": [[0, 0, 0.02]]}]}),
+    "seam_closed_text": lambda root: _seam_run(root, {"seams": [{"closed": "yes", "points_m": [[0, 0, 0.02],
+                                                                                            [0.05, 0, 0.02]]}]}),
     "seam_repeated": lambda root: _seam_run(root, {"seams": [{"closed": False, "points_m": [[0, 0, 0.02]] * 5}]}),
     "seam_mm": lambda root: _seam_run(root, {"seams": [{"closed": False, "points_m": [[0, 0, 20], [50, 0, 20],
                                                                                       [100, 0, 20]]}]}),
@@ -215,6 +217,10 @@ CASES = [
     ("empty", "cell scene random --family t_joint --seed -1 --out OUT", r"seed"),
     ("empty", "cell dataset --out OUT --n-train -1", r"n_train|n-train"),
     ("empty", "cell sweep-report OUT --target-rmse-mm -1", r"target|OUT"),
+    ("seam_closed_text", "weldmap plan-scan RUN", r"seam\.json.*closed.*true or false"),
+    ("seam_line", "cell export-urscript RUN", r"RUN is a folder.*holds none.*plan-scan"),
+    ("empty", "weldmap localize RUN", r"RUN/reconstruction does not exist.*weldmap reconstruct"),
+    ("empty", "cell render --scene scenes/nope --out OUT", r"scenes/nope does not exist.*--scene"),
 ]
 
 

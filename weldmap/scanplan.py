@@ -299,6 +299,10 @@ def write_scan_path(plan: ScanPlan, json_path: Path, csv_path: Path) -> None:
 def read_scan_path_doc(path: Path) -> dict:
     """A ``scan_path.json`` as written by write_scan_path, its segments' poses checked."""
     path = Path(path)
+    if path.is_dir():
+        raise InputFileError(f"{path} is a folder: give its scan_path.json"
+                             + ("" if (path / "scan_path.json").is_file() else " (it holds none: run `weldmap plan-scan` "
+                                "first)"))
     if not path.is_file():
         raise InputFileError(f"scan path {path} does not exist: run `weldmap plan-scan` first")
     try:

@@ -27,7 +27,9 @@ def check_scene_folder(scene_dir: Path) -> Path:
     """The scene folder, or a SceneError naming what is missing."""
     scene_dir = Path(scene_dir)
     if not scene_dir.is_dir():
-        raise SceneError(f"scene folder {scene_dir} does not exist")
+        hint = " (a relative path, from the folder the command runs in: run it from the repository's root, or " \
+            "give the scene's full path with --scene)" if not scene_dir.is_absolute() else ""
+        raise SceneError(f"scene folder {scene_dir} does not exist{hint}")
     missing = [name for name in SCENE_FILES if not (scene_dir / name).is_file()]
     if missing:
         raise SceneError(f"scene folder {scene_dir} lacks {', '.join(missing)}; a scene folder holds "

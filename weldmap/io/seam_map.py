@@ -144,7 +144,9 @@ def read_seam_json(path: Path) -> SeamMap:
         for entry in doc["seams"]:
             pts = np.asarray(entry["points_m"], float).reshape(-1, 3)
             n = len(pts)
-            seams.append(SeamPolyline(pts, bool(entry["closed"]),
+            if not isinstance(entry["closed"], bool):
+                raise ValueError(f"a seam's closed is {entry['closed']!r}; give true or false")
+            seams.append(SeamPolyline(pts, entry["closed"],
                                       np.asarray(entry.get("support_views", [0] * n), int),
                                       np.asarray(entry.get("agreement", [1.0] * n), float),
                                       np.asarray(entry.get("spread_m", [0.0] * n), float),

@@ -90,6 +90,8 @@ def _read_poses(path: Path) -> dict[str, np.ndarray]:
 def read_views(reconstruction_dir: Path) -> dict[str, RegisteredImage]:
     """The registered images of a reconstruction folder, in the marker frame, by image name."""
     folder = Path(reconstruction_dir)
+    if not folder.is_dir():
+        raise InputFileError(f"{folder} does not exist: run `weldmap reconstruct CAPTURE --out {folder.parent}` first")
     cameras = read_cameras_json(folder / "cameras.json")
     return {name: RegisteredImage(name, T, _camera_for(cameras, name, folder / "cameras.json"))
             for name, T in sorted(_read_poses(folder / "poses.json").items())}
