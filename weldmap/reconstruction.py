@@ -26,7 +26,7 @@ from weldmap.io.capture import Capture, read_capture
 from weldmap.io.markers import MarkerLayout
 from weldmap.io.stage_record import file_digest, is_done, stage_key, write_record
 from weldmap.io.views import RegisteredImage
-from weldmap.seg.data import truncation_of
+from weldmap.seg.data import read_image
 from weldmap.sfm import colmap
 from weldmap.sfm.dense import (DenseOptions, backproject, choose_partner, drop_depth_edges, resample_depth,
                                stereo_depth, write_depth_png)
@@ -78,12 +78,7 @@ def check_images(capture: Capture) -> tuple[int, int]:
                              f"needs at least {MIN_IMAGES} overlapping views")
     sizes: dict[tuple[int, int], list[str]] = {}
     for path in capture.images:
-        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if img is None:
-            raise InputFileError(f"{path} cannot be read (truncated or not an image); remove or replace it")
-        cut = truncation_of(path)
-        if cut:
-            raise InputFileError(f"{path}: {cut}; copy it again from the camera or remove it")
+        img = read_image(path)  # decoded in full: a truncated or unreadable image is named here
         sizes.setdefault((img.shape[1], img.shape[0]), []).append(path.name)
     if len(sizes) > 1:
         listing = "; ".join(f"{w}x{h}: {', '.join(names[:3])}{'...' if len(names) > 3 else ''}"

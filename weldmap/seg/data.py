@@ -65,7 +65,7 @@ def read_image(path: Path) -> np.ndarray:
     unreadable ones refused."""
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
-        raise InputFileError(f"{path} cannot be read as an image")
+        raise InputFileError(f"{path} cannot be read (truncated or not an image); remove or replace it")
     cut = truncation_of(path)
     if cut:
         raise InputFileError(f"{path}: {cut}; copy it again from the camera or remove it")
