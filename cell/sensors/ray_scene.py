@@ -6,8 +6,8 @@ and the meshes' trees one ray at a time, Embree casts them all at once. The fixe
 (meshes, boxes and planes on bodies welded to the world: the part, the table, the marker
 sheets) are triangles in an Embree scene built once. Every other surface the rays could meet
 (the arm, the tools, a fixed primitive that is not a box or a plane) is held as its bounding
-sphere: a profile whose laser or camera rays pass through one of those spheres is cast by
-MuJoCo instead, so the result is MuJoCo's wherever the two could differ. The geoms taken are
+sphere: a cast (the laser's rays, or the camera's to the lit points) that passes through one of
+those spheres goes to MuJoCo instead, so the result is MuJoCo's wherever the two could differ. The geoms taken are
 those ``mj_multiRay`` takes: the ray groups, not transparent, not the excluded body.
 """
 
