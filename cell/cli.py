@@ -62,7 +62,8 @@ def capture(out: Path, preset: Literal["ci", "default", "paper"] = "default",
 
     Args:
         out: capture folder to write.
-        preset: ci (14 views, 960x540), default (24 views, 1920x1080) or paper (68 views, 1920x1080).
+        preset: ci (14 views and a stereo partner beside each, 960x540), default (24 and their partners,
+            1920x1080) or paper (68 views, no partners, 1920x1080).
         scene: scene folder (default: the preset's).
         strategy: viewpoint strategy (default: the preset's).
         n_views: views to plan (default: the preset's).

@@ -59,12 +59,15 @@ class ScanExecutionOptions:
     scanner would profile the same spot again and again, and the refined seam would count that
     spot many times over. At the plan's 20 mm/s two steps move it 80 um."""
     check_every_steps: int = 10
-    side_tilts_deg: tuple[float, ...] = (20.0, -20.0, 35.0, -35.0)
-    lead_tilts_deg: tuple[float, ...] = (20.0, -20.0, 35.0, -35.0)
+    side_tilts_deg: tuple[float, ...] = (10.0, -10.0, 20.0, -20.0, 35.0, -35.0)
+    lead_tilts_deg: tuple[float, ...] = (10.0, -10.0, 20.0, -20.0, 35.0, -35.0)
     """Where the planned pose has no clear IK solution (a seam right below the base of an
     overhead arm lies inside the cylinder its wrist cannot enter; a tool would touch the table),
     the poses are turned about the laser and tilted about the seam and along it by these angles
-    (see :class:`Variant`), and the stretch is reported."""
+    (see :class:`Variant`), and the stretch is reported. The tilts add to the laser's incidence
+    on the bead, which the refined seam limits, so the steps are fine where tilts are small:
+    where 10 deg is enough, 20 would leave out the profiles of a stretch whose plan already
+    leans near that limit (by the table)."""
     refining_tilt_deg: float = MAX_INCIDENCE_DEG - 4.0
     """A variant that leans the laser further than this from the plan (tilted 35 deg about the
     seam and 20 along it: 39.7 deg) covers the seam, but the refined seam drops most of its
@@ -139,10 +142,11 @@ def varied(T_world_scanner: np.ndarray, standoff_m: float, variant: Variant) -> 
 
 
 def _variants(options: ScanExecutionOptions) -> list[Variant]:
-    """As planned first, then by growing departure from the plan."""
+    """As planned first, then by how far they lean the laser from the plan (not turned before
+    turned, for equal leans)."""
     all_ = [Variant(flip, side, lead) for side in (0.0, *options.side_tilts_deg)
             for lead in (0.0, *options.lead_tilts_deg) for flip in (False, True)]
-    return sorted(all_, key=lambda v: abs(v.side_deg) + abs(v.lead_deg) + 5.0 * v.flip)
+    return sorted(all_, key=lambda v: (round(v.tilt_deg, 6), v.flip))
 
 
 def _sees(sight: LineSight, q: np.ndarray, T_world_scanner: np.ndarray, variant: Variant) -> bool:
@@ -168,18 +172,15 @@ def _continue(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: i
 def choose_run(candidates: list[tuple[np.ndarray, Variant]], remaining: int, options: ScanExecutionOptions
                ) -> tuple[np.ndarray, Variant] | None:
     """Of the (q (n, dof), variant) runs that start at the same pose, with remaining poses left in
-    the pass: the longest (the first of equals: the gentlest, as _variants orders them), unless
-    it leans the laser past options.refining_tilt_deg and one within it covers
-    options.min_refining_poses or the rest of the pass."""
+    the pass: the gentlest of those that cover options.min_refining_poses or the rest of the
+    pass (the first of equals: the plan before its variants), else the longest. A tilt costs the
+    profiles incidence; a run too short to be worth its split costs a stop and a turn."""
     if not candidates:
         return None
-    longest = max(candidates, key=lambda c: len(c[0]))
-    refining = [c for c in candidates if c[1].tilt_deg <= options.refining_tilt_deg]
-    if refining:
-        best_refining = max(refining, key=lambda c: len(c[0]))
-        if len(best_refining[0]) >= min(options.min_refining_poses, remaining):
-            return best_refining
-    return longest
+    long_enough = [c for c in candidates if len(c[0]) >= min(options.min_refining_poses, remaining)]
+    if long_enough:
+        return min(long_enough, key=lambda c: c[1].tilt_deg)
+    return max(candidates, key=lambda c: len(c[0]))
 
 
 @dataclass(frozen=True)
@@ -194,6 +195,22 @@ class PassRun:
     variant: Variant
 
 
+def _joinable(runs: deque[PassRun], run: PassRun, options: ScanExecutionOptions, apart: set[int]) -> list[PassRun]:
+    """The runs at the head of runs that go on from run without a stop, taken off it: each starts
+    at the pose after the one before ends, and its first joint positions are within a pose step
+    (options.max_joint_step_rad) of those; runs starting at a pose in apart are not joined. The
+    variant then changes in the pass, as the joints move between two poses of one run; a stop, a
+    retract and a new approach would cost more time and, near the cell, a way in or out that may
+    not be found."""
+    joined: list[PassRun] = []
+    previous = run
+    while runs and runs[0].q is not None and runs[0].first == previous.last + 1 and runs[0].first not in apart and \
+            np.abs(runs[0].q[0] - previous.q[-1]).max() <= options.max_joint_step_rad:
+        previous = runs.popleft()
+        joined.append(previous)
+    return joined
+
+
 def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_start: np.ndarray,
                 options: ScanExecutionOptions, standoff_m: float, rng: np.random.Generator, first_index: int = 0,
                 exclude_first: frozenset[Variant] = frozenset()) -> list[PassRun]:
@@ -201,51 +218,64 @@ def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_
     first_index. At the start of a run every such variant (the first run: but those in
     exclude_first) is followed as far as it goes, and choose_run keeps one."""
     runs, k = [], 0
+    handed_over: list[tuple[np.ndarray, Variant]] = []  # the gentler run that ended the last one
     while k < len(targets):
-        candidates: list[tuple[np.ndarray, Variant]] = []
+        candidates, handed_over = handed_over, []
         for variant in _variants(options):
+            if any(k + len(qs) == len(targets) for qs, _ in candidates):
+                break  # the rest of the pass on one branch: nothing can do better
             if k == 0 and variant in exclude_first:
                 continue
             T = varied(targets[k], standoff_m, variant)
             solutions = _usable_solutions(checker, sight, T, q_start, variant, options, rng)
             candidates += [(_continue(checker, sight, targets, k, solution.q, variant, options, standoff_m), variant)
                            for solution in solutions[:2]]
-            if any(k + len(qs) == len(targets) for qs, _ in candidates):
-                break  # the rest of the pass on one branch: nothing can do better
         best = choose_run(candidates, len(targets) - k, options)
         if best is None:
             runs.append(PassRun(first_index + k, first_index + k, None, Variant()))
             k += 1
             continue
         qs, variant = best
-        if variant.tilt_deg > options.refining_tilt_deg:
-            qs = qs[:_gentle_from(checker, sight, targets, k, qs, options, standoff_m, rng) - k]
+        if variant.tilt_deg > 0.0:
+            gentler = _gentler_from(checker, sight, targets, k, qs, variant, options, standoff_m, rng)
+            if gentler is not None:
+                qs, handed_over = qs[:gentler[0] - k], [gentler[1]]
         runs.append(PassRun(first_index + k, first_index + k + len(qs) - 1, qs, variant))
         q_start, k = qs[-1], k + len(qs)
     return runs
 
 
 GENTLE_PROBE_POSES = 5
-"""A steep run is probed for a way back to a gentle variant every this many poses."""
+"""A tilted run is probed for a way back to a gentler variant every this many poses."""
+GENTLER_BY_DEG = 10.0
+"""A tilted run hands over to a variant that leans the laser at least this much less: where the two
+runs' joints do not meet within a pose step the hand-over splits the pass (a stop, a retract and
+an approach), which a few degrees are not worth."""
 
 
-def _gentle_from(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: int, qs: np.ndarray,
-                 options: ScanExecutionOptions, standoff_m: float, rng: np.random.Generator) -> int:
-    """Where a run of a steep variant (poses k .. k + len(qs) - 1) should end: the first probed
-    pose from which a variant within options.refining_tilt_deg goes on for options.min_refining_poses
-    poses (or to the end of the pass), else the run's end. A pass whose first poses only a steep
-    variant reaches (near the table) would otherwise keep it all along, its laser then too far
-    from the surface normal for the refined seam (on a ci scan: 146 poses at 39.7 deg, half their
-    profiles left out)."""
-    gentle = [v for v in _variants(options) if v.tilt_deg <= options.refining_tilt_deg]
+def _gentler_from(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: int, qs: np.ndarray,
+                  variant: Variant, options: ScanExecutionOptions, standoff_m: float, rng: np.random.Generator
+                  ) -> tuple[int, tuple[np.ndarray, Variant]] | None:
+    """Where a run of a tilted variant (poses k .. k + len(qs) - 1) should end, and the run that
+    takes over there: the first probed pose from which a gentler variant within
+    options.refining_tilt_deg (the plan itself first) goes on for options.min_refining_poses
+    poses (or to the end of the pass); None where none does. A tilt is a way round an obstacle,
+    not a better pose: without this a variant needed for a pass's first poses would keep its
+    tilt all along, the laser further from the surface normal than planned (near the table,
+    past what the refined seam keeps) or a fillet's bead seen from one side. The run found is
+    handed over as it is, since IK restarts are random and a new search from that pose might
+    not find it again."""
+    gentle = [v for v in _variants(options)
+              if round(variant.tilt_deg - v.tilt_deg, 6) >= GENTLER_BY_DEG and v.tilt_deg <= options.refining_tilt_deg]
     for j in range(k + GENTLE_PROBE_POSES, k + len(qs), GENTLE_PROBE_POSES):
         needed = min(options.min_refining_poses, len(targets) - j)
-        for variant in gentle:
-            T = varied(targets[j], standoff_m, variant)
-            for r in _usable_solutions(checker, sight, T, qs[j - k], variant, options, rng)[:2]:
-                if len(_continue(checker, sight, targets, j, r.q, variant, options, standoff_m)) >= needed:
-                    return j
-    return k + len(qs)
+        for gentler in gentle:
+            T = varied(targets[j], standoff_m, gentler)
+            for r in _usable_solutions(checker, sight, T, qs[j - k], gentler, options, rng)[:2]:
+                run = _continue(checker, sight, targets, j, r.q, gentler, options, standoff_m)
+                if len(run) >= needed:
+                    return j, (run, gentler)
+    return None
 
 
 def _usable_solutions(checker: ReachChecker, sight: LineSight, T: np.ndarray, q_near: np.ndarray, variant: Variant,
@@ -399,14 +429,20 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
         n_poses = len(targets)
         runs = deque(_solve_pass(checker, sight, targets, q_now, options, cell.scanner.standoff_m, rng))
         failed_at: dict[int, set[Variant]] = {}
+        apart: set[int] = set()  # first poses of runs whose joined pass touched the cell
         while runs:
             run = runs.popleft()
-            first, last, q, variant = run.first, run.last, run.q, run.variant
-            if q is None:
-                issues.append(f"segment {s}, pose {first}: no collision-free IK solution that sees the seam, skipped")
+            if run.q is None:
+                issues.append(f"segment {s}, pose {run.first}: no collision-free IK solution that sees the seam, "
+                              "skipped")
                 continue
-            if variant != Variant():
-                issues.append(f"segment {s}, poses {first}-{last}: {variant} to reach them")
+            reported = len(issues)
+            joined = [run, *_joinable(runs, run, options, apart)]
+            first, last, variant = run.first, joined[-1].last, run.variant
+            q = np.concatenate([r.q for r in joined])
+            for r in joined:
+                if r.variant != Variant():
+                    issues.append(f"segment {s}, poses {r.first}-{r.last}: {r.variant} to reach them")
             if first > 0:
                 issues.append(f"segment {s}: the pass is split before pose {first} (a new branch or variant)")
             standoff = cell.scanner.standoff_m
@@ -418,8 +454,8 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
             retract_m = float(np.linalg.norm(seg.retract[:3, 3] - seg.poses[-1][:3, 3]))
             enter = varied(T_world_wp @ seg.approach, standoff + approach_m, variant) if first == 0 else \
                 _backed_off(varied(targets[first], standoff, variant), BACK_OFF_M)
-            leave = varied(T_world_wp @ seg.retract, standoff + retract_m, variant) \
-                if last == n_poses - 1 else _backed_off(varied(targets[last], standoff, variant), BACK_OFF_M)
+            leave = varied(T_world_wp @ seg.retract, standoff + retract_m, joined[-1].variant) \
+                if last == n_poses - 1 else _backed_off(varied(targets[last], standoff, joined[-1].variant), BACK_OFF_M)
             q_enter = _solve_near(checker, enter, q[0], options)
             q_leave = _solve_near(checker, leave, q[-1], options)
             moves = [_transition(checker, q_now, q_enter, limits, options, issues,
@@ -446,6 +482,12 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
             timed, slowdown = _timed_pass(q, times, limits)
             # the spline between the poses is checked too: it may bow towards the cell
             between = min(checker.clearance(qk)[0] for qk in timed.q[::options.check_every_steps])
+            if len(joined) > 1 and between <= 0:
+                # the joints' way from one variant to the next bows into the cell: stop between them
+                apart.update(r.first for r in joined[1:])
+                runs.extendleft(reversed(joined))
+                del issues[reported:]
+                continue
             if between <= 0:
                 issues.append(f"segment {s}, poses {first}-{last}: not scanned (the timed pass touches the cell)")
                 continue

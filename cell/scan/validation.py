@@ -11,6 +11,7 @@ are checked when the scan is executed.
 
 from __future__ import annotations
 
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -77,8 +78,21 @@ def write_scan_outputs(out: Path, points_workpiece_m: np.ndarray, profile_of_poi
               "profile_of_point": profile_of_point.astype(np.int32), "poses_marker_scanner": poses_marker_scanner}
     if profile_times_s is not None:
         arrays["profile_times_s"] = np.asarray(profile_times_s)
-    np.savez_compressed(out / "scan_profiles.npz", **arrays)
+    _write_npz(out / "scan_profiles.npz", arrays, stored=("points_workpiece_m",))
     np.savetxt(out / "refined_seam.csv", refined_seam_m, delimiter=",", header="x_m,y_m,z_m", comments="")
+
+
+def _write_npz(path: Path, arrays: dict[str, np.ndarray], stored: tuple[str, ...]) -> None:
+    """An ``.npz`` that ``np.load`` reads, each array deflated except those named in stored: a
+    scan's profile points (float32, noisy in their last bits) shrink by a sixth when deflated, at
+    fifteen times the cost of storing them, while its profile indices (long runs) shrink to
+    almost nothing."""
+    with zipfile.ZipFile(path, "w", allowZip64=True) as archive:
+        for name, array in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_STORED if name in stored else zipfile.ZIP_DEFLATED
+            with archive.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(array), allow_pickle=False)
 
 
 def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec: ScannerSpec,

@@ -30,7 +30,7 @@ class CenterlineOptions:
     threshold: float = 0.5
     low_threshold: float = 0.4
     """Pixels above this that connect to pixels above ``threshold`` are weld too (see weld_mask).
-    On the segmenter's edge-refined maps (weldmap.segmodel.edge_refined) 0.4 rather than 0.3:
+    On the segmenter's edge-refined maps (weldmap.seg.model.edge_refined) 0.4 rather than 0.3:
     the ci episode's hybrid seam 0.46 mm rather than 0.51 (max 1.75 rather than 2.26 mm,
     precision 1.000 rather than 0.995), the reconstruction and masks reused; 0.35 gave 0.51."""
     min_elongation: float = 3.0

@@ -52,7 +52,7 @@ def export_onnx(weights: Path, out: Path | None = None) -> Path:
     import onnx
 
     out = Path(out) if out is not None else twin_of(weights)
-    model = _Logits(load_checkpoint(weights))
+    model = _Logits(load_checkpoint(weights)).eval()  # the wrapper too: export reads its mode
     example = torch.rand(1, 3, *EXPORT_SHAPE_HW, generator=torch.Generator().manual_seed(0))
     side = {2: torch.export.Dim("height", min=32, max=4096), 3: torch.export.Dim("width", min=32, max=4096)}
     program = torch.onnx.export(model, (example,), input_names=["pixel_values"], output_names=["logits"],

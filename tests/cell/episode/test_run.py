@@ -41,6 +41,8 @@ def test_ci_episode_localizes_and_plans_a_scan_that_covers_the_seam(ci_episode):
     assert scan["effort_ratio_vs_full_scan"] <= 0.3
     assert not scan["collision"] and scan["min_clearance_mm"] > 0 and scan["within_joint_limits"]
     assert scan["refined_rmse_mm"] <= 0.15  # the bead in the laser profiles: 0.03-0.11 mm over this part's ci runs
+    # the profiles the refined seam keeps: where a tilt was needed, the pass goes back to the plan
+    assert scan["refined_completeness"] >= 0.8, executed["issues"]
     assert json.loads((run / "config.json").read_text())["preset"] == "ci"
     # the robot program of the planned scan, as a real cell would run it
     from cell.scan.urscript import check_urscript

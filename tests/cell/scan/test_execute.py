@@ -104,7 +104,7 @@ def _joints(n_poses: int) -> np.ndarray:
     return np.zeros((n_poses, 6))
 
 
-def test_a_steeper_variant_that_goes_further_gives_way_to_one_the_refinement_can_use():
+def test_a_tilted_variant_that_goes_further_gives_way_to_a_gentler_one_that_goes_far_enough():
     options = ScanExecutionOptions()
     gentle, steep = Variant(True, 35.0, 0.0), Variant(True, 35.0, -20.0)
     assert gentle.tilt_deg == pytest.approx(35.0) and steep.tilt_deg == pytest.approx(39.66, abs=0.01)
@@ -115,8 +115,12 @@ def test_a_steeper_variant_that_goes_further_gives_way_to_one_the_refinement_can
     assert choose_run([(_joints(5), gentle), (_joints(146), steep)], 146, options)[1] == steep
     # ... unless that stretch is the rest of the pass
     assert choose_run([(_joints(5), gentle), (_joints(5), steep)], 5, options)[1] == gentle
-    # among variants the refinement can use, the one that goes furthest
-    assert choose_run([(_joints(30), Variant()), (_joints(47), gentle)], 146, options)[1] == gentle
+    # among runs long enough, the gentlest: the plan over a variant that goes further
+    assert choose_run([(_joints(30), Variant()), (_joints(47), gentle)], 146, options)[1] == Variant()
+    assert choose_run([(_joints(30), Variant(True)), (_joints(30), Variant())], 146, options)[1] == Variant(True)
+    # none long enough: the longest, the first of equals
+    assert choose_run([(_joints(8), Variant()), (_joints(12), gentle), (_joints(12), steep)], 146,
+                      options)[1] == gentle
     assert choose_run([], 10, options) is None
 
 
@@ -156,6 +160,62 @@ def test_a_pass_only_a_steep_variant_starts_hands_over_to_a_gentle_one_where_one
     else:
         assert spans == [(0, 14, False), (15, n - 1, True)]
         assert runs[1].variant == Variant()  # the plan itself, the gentlest
+
+
+def test_runs_that_meet_within_a_pose_step_are_one_pass_and_the_others_split_it():
+    from collections import deque
+
+    from cell.scan.execute import PassRun, _joinable
+
+    options = ScanExecutionOptions()
+    step = options.max_joint_step_rad
+
+    def run(first, last, start, end):
+        q = np.linspace(np.full(6, start), np.full(6, end), last - first + 1)
+        return PassRun(first, last, q, Variant(True, 10.0, 0.0))
+
+    head = run(0, 9, 0.0, 0.5)
+    runs = deque([run(10, 19, 0.5 + 0.9 * step, 1.0), run(20, 29, 1.0 + 1.1 * step, 2.0), run(30, 39, 2.0, 2.5)])
+    joined = _joinable(runs, head, options, apart=set())
+    assert [r.first for r in joined] == [10] and [r.first for r in runs] == [20, 30]  # a step too far ends the pass
+    runs = deque([run(11, 19, 0.5, 1.0)])
+    assert _joinable(runs, head, options, apart=set()) == [] and len(runs) == 1  # a pose left out between
+    runs = deque([run(10, 19, 0.5, 1.0)])
+    assert _joinable(runs, head, options, apart={10}) == []  # its joined pass touched the cell before
+
+
+def test_a_run_tilted_to_start_a_pass_hands_over_to_the_plan_where_the_plan_goes_on(monkeypatch):
+    """40 poses: a variant tilted by 10 deg reaches them all, the plan only from pose 7 on; the
+    tilted run gives way at the first probe after (pose 10), and the plan's run found there is the
+    one that scans on (the search there is not asked again)."""
+    from types import SimpleNamespace
+
+    from cell.scan import execute as scan_execution
+
+    options = ScanExecutionOptions()
+    n, tilted = 40, Variant(False, 10.0, 0.0)
+    searched_at = []
+
+    def reaches(variant, k):
+        return variant == tilted or (variant == Variant() and k >= 7)
+
+    def usable(checker, sight, T, q_near, variant, options, rng):
+        k = int(round(T[0, 3]))
+        searched_at.append(k)
+        return [SimpleNamespace(q=np.full(6, k, float), success=True)] if reaches(variant, k) else []
+
+    def goes_on(checker, sight, targets, k, q0, variant, options, standoff_m):
+        return np.tile(q0, (len(targets) - k if reaches(variant, k) else 1, 1))
+
+    monkeypatch.setattr(scan_execution, "_usable_solutions", usable)
+    monkeypatch.setattr(scan_execution, "_continue", goes_on)
+    monkeypatch.setattr(scan_execution, "varied", lambda T, standoff_m, variant: T)
+    monkeypatch.setattr(scan_execution, "_variants", lambda options: [Variant(), tilted])
+    targets = np.tile(np.eye(4), (n, 1, 1))
+    targets[:, 0, 3] = np.arange(n)
+    runs = scan_execution._solve_pass(None, None, targets, np.zeros(6), options, 0.1, np.random.default_rng(0))
+    assert [(r.first, r.last, r.variant) for r in runs] == [(0, 9, tilted), (10, n - 1, Variant())]
+    assert searched_at.count(10) == 1  # the probe's find at pose 10 was handed over, not searched for again
 
 
 def test_a_variant_keeps_the_seam_point_and_leans_the_laser_by_its_tilt():
