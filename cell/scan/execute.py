@@ -216,7 +216,8 @@ def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_
                 exclude_first: frozenset[Variant] = frozenset()) -> list[PassRun]:
     """The runs of consecutive poses on one branch each that cover the pass; indices count from
     first_index. At the start of a run every such variant (the first run: but those in
-    exclude_first) is followed as far as it goes, and choose_run keeps one."""
+    exclude_first) is followed as far as it goes, and choose_run keeps one; a tilted run ends
+    where _gentler_from finds a gentler one going on, which is then among the next choices."""
     runs, k = [], 0
     handed_over: list[tuple[np.ndarray, Variant]] = []  # the gentler run that ended the last one
     while k < len(targets):
