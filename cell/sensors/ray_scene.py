@@ -69,8 +69,7 @@ def _fan_meets_spheres(origin: np.ndarray, ends: np.ndarray, centres: np.ndarray
     tested = np.arange(0, len(ends), SPHERE_TEST_STRIDE)
     stray = float(np.linalg.norm(ends - ends[tested].repeat(SPHERE_TEST_STRIDE, axis=0)[:len(ends)], axis=1).max())
     chords = ends[tested] - origin  # (T, 3)
-    to_centre = centres[None, :, :] - origin  # (1, S, 3)
-    t = np.clip(np.einsum("tk,tsk->ts", chords, np.broadcast_to(to_centre, (len(tested), *centres.shape)))
+    t = np.clip(np.einsum("tk,sk->ts", chords, centres - origin)
                 / np.maximum(np.einsum("tk,tk->t", chords, chords), 1e-18)[:, None], 0.0, 1.0)
     closest = origin + t[..., None] * chords[:, None, :]
     return bool((np.linalg.norm(closest - centres[None], axis=2) <= radii[None] + stray).any())
@@ -87,19 +86,21 @@ class RayScene:
         self.model = model
         self._scene = o3d.t.geometry.RaycastingScene()
         self._geom_of_mesh: list[int] = []
-        self._spheres: list[int] = []  # geoms checked per profile by their bounding spheres
+        spheres: list[int] = []  # geoms checked per profile by their bounding spheres
         for geom in range(model.ngeom):
             if not groups[model.geom_group[geom]] or _transparent(model, geom):
                 continue
             fixed = model.body_weldid[model.geom_bodyid[geom]] == 0
             triangles = _triangles(model, data, geom) if fixed else None
             if triangles is None:
-                self._spheres.append(geom)
+                spheres.append(geom)
                 continue
             vertices, faces = triangles
             self._scene.add_triangles(o3d.core.Tensor(vertices.astype(np.float32)), o3d.core.Tensor(faces))
             self._geom_of_mesh.append(geom)
         self._geom_of_mesh_array = np.array([*self._geom_of_mesh, -1], np.int32)  # Embree's "no hit" maps to -1
+        self._sphere_geoms = np.array(spheres, int)
+        self._sphere_bodies = model.geom_bodyid[self._sphere_geoms]
 
     def cast(self, origins: np.ndarray, directions: np.ndarray, max_m: float | np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -119,8 +120,8 @@ class RayScene:
                         exclude_body: int = -1) -> bool:
         """Whether a ray from origin along directions (N, 3, unit, in order along the fan), up to
         max_m, could meet a surface the Embree scene leaves out (in data's pose)."""
-        geoms = [g for g in self._spheres if self.model.geom_bodyid[g] != exclude_body]
-        if not geoms or not len(directions):
+        geoms = self._sphere_geoms[self._sphere_bodies != exclude_body]
+        if not len(geoms) or not len(directions):
             return False
         return _fan_meets_spheres(origin, origin + max_m * directions, data.geom_xpos[geoms],
                                   self.model.geom_rbound[geoms])
