@@ -6,7 +6,7 @@ weld IoU and F1 over the split against the true masks, and their seconds per ima
 machine (the passes' forwards plus the refinement, as the segment stage spends them). A pass
 earns its place in the default plan when it buys 0.005 IoU or more (issue #31's rule).
 
-Run: ``python benchmarks/inference_plan_bench.py DATASET/test [--limit N] [--with-double-scale]``;
+Run: ``python benchmarks/inference_plan_bench.py DATASET/test [--limit N] [--with-double-scale] [--weights W]``;
 make the split from parts no training saw, e.g. ``cell dataset --out DATA --scenes
 --family-parts 10 --n-train 0 --n-val 0 --n-test 60 --n-test-unseen 0 --seed 4242``.
 """
@@ -41,8 +41,9 @@ def main() -> None:
     parser.add_argument("split", type=Path)
     parser.add_argument("--limit", type=int, default=None)
     parser.add_argument("--with-double-scale", action="store_true")
+    parser.add_argument("--weights", type=Path, default=SHIPPED_WEIGHTS, help="safetensors (default: the shipped)")
     args = parser.parse_args()
-    model = load_checkpoint(SHIPPED_WEIGHTS).eval()
+    model = load_checkpoint(args.weights).eval()
     device = torch.device("cpu")
     plans = dict(PLANS, **(DOUBLE if args.with_double_scale else {}))
     passes = sorted({p for plan in plans.values() for p in plan}, key=lambda p: (p[0], p[1], p[2]))
@@ -68,7 +69,7 @@ def main() -> None:
             scores[(name, True)].add(refined > 0.5, truth)
     n = len(samples)
     refine_each = refine_s / (n * len(plans))
-    print(f"{n} images of {args.split}; threshold 0.5; torch threads {torch.get_num_threads()}")
+    print(f"{n} images of {args.split}; weights {args.weights}; threshold 0.5; torch threads {torch.get_num_threads()}")
     print(f"{'plan':28s} {'refined':>8s} {'IoU':>7s} {'F1':>7s} {'s/image':>8s}")
     for (name, refined), s in scores.items():
         seconds = sum(pass_s[p] for p in plans[name]) / n + (refine_each if refined else 0.0)

@@ -1,9 +1,10 @@
 """The bead in laser profiles, and the refined seam built from it.
 
 A profile is a line of points across the seam in the scanner frame (x along the line, z the
-depth). Either side of the bead the parent surfaces are fitted as lines (robustly, beyond
-``side_m`` from the line's middle, where the plan put the seam); each point's height is its
-distance above the lower of the two (towards the scanner). The seam point is the bead's
+depth). Either side of the bead the parent surface is fitted (robustly, beyond ``side_m`` from
+the line's middle, where the plan put the seam; a line, or a parabola where it spans enough to
+curve) on the one surface that meets the bead there, not past a plate's edge; each point's
+height is its distance above the lower of the two (towards the scanner). The seam point is the bead's
 middle: the height-weighted centre, along the parent surfaces' mean direction, of the part of
 the bead standing above a third of its peak height (on a rippled bead the highest point
 wanders by a millimetre between ripples, the centre of the cross-section does not). For a butt
@@ -59,9 +60,55 @@ def _robust_fit(x: np.ndarray, z: np.ndarray, degree: int, iterations: int = 3) 
     return coef
 
 
-def _side_surface(x: np.ndarray, z: np.ndarray) -> np.ndarray | None:
-    degree = 2 if len(x) and np.ptp(x) >= MIN_CURVE_SPAN_M else 1
-    return _robust_fit(x, z, degree)
+SIDE_SEED_M = 0.004
+"""A side's surface is first fitted over this much of the line beyond side_m..."""
+SIDE_GROW_M = 0.002
+"""...then grown outwards by this much at a time..."""
+SIDE_BREAK_M = 0.0005
+"""...while the next stretch's samples lie within this of the fit so far (median): past a
+plate's edge, where the line drops to the table, or past a second face turned by 20 deg or
+more, the samples belong to another surface, which would bend the side's fit (a parabola
+through a plate and the table beyond its edge put the bead's middle 1.7 mm off the seam of a
+pipe standing on a plate). A parent curving at 30 mm radius leaves a line fitted over 8 mm
+of it by 0.33 mm over the next stretch, below this."""
+
+
+def _degree(x: np.ndarray) -> int:
+    return 2 if len(x) and np.ptp(x) >= MIN_CURVE_SPAN_M else 1
+
+
+def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.ndarray | None:
+    """The parent surface on one side (sign -1: x < -side_m, +1: x > side_m) as a polynomial z(x),
+    fitted on the one surface that meets the bead's side (SIDE_SEED_M)."""
+    outward = sign * x
+    order = np.argsort(outward)
+    order = order[outward[order] > side_m]
+    x, z, out = x[order], z[order], outward[order]
+    if len(x) < 8:
+        return None
+    # Stretch j (SIDE_GROW_M long, the seed's end first) is tested against the least-squares fit
+    # over everything before it; all fits come at once from prefix sums of the normal equations
+    # (u scales x to a few units to keep those sums well conditioned). The median residual of a
+    # stretch is within SIDE_BREAK_M where half its samples are.
+    u = (x - x[0]) / SIDE_SEED_M
+    powers = u[:, None] ** np.arange(5)
+    moments, moments_z = np.cumsum(powers, axis=0), np.cumsum(powers[:, :3] * z[:, None], axis=0)
+    starts = side_m + SIDE_SEED_M + SIDE_GROW_M * np.arange(max(int(np.ceil((out[-1] - side_m - SIDE_SEED_M)
+                                                                           / SIDE_GROW_M)), 0) + 1)
+    ends = np.maximum(np.searchsorted(out, starts, side="right"), 8)  # fit j spans the first ends[j] samples
+    index = np.add.outer(np.arange(3), np.arange(3))
+    normal, rhs = moments[ends - 1][:, index], moments_z[ends - 1]
+    line = np.linalg.solve(normal[:, :2, :2], rhs[:, :2, None])[..., 0]
+    parabola = np.linalg.solve(normal, rhs[..., None])[..., 0]
+    curved = (out[ends - 1] - out[0] >= MIN_CURVE_SPAN_M) & (np.arange(len(ends)) > 0)
+    coef = np.where(curved[:, None], parabola, np.pad(line, ((0, 0), (0, 1))))  # ascending powers of u
+    stretch = np.searchsorted(ends, np.arange(ends[0], len(x)), side="right") - 1
+    fitted = np.einsum("ik,ik->i", coef[stretch], powers[ends[0]:, :3])
+    within = np.abs(z[ends[0]:] - fitted) <= SIDE_BREAK_M
+    count = np.bincount(stretch, minlength=len(ends))
+    broken = np.flatnonzero((count > 0) & (2 * np.bincount(stretch, within, minlength=len(ends)) < count))
+    n = int(ends[broken[0]]) if len(broken) else len(x)
+    return _robust_fit(x[:n], z[:n], _degree(x[:n]))
 
 
 def _height_above(surface: np.ndarray, x: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -74,6 +121,19 @@ def _height_above(surface: np.ndarray, x: np.ndarray, z: np.ndarray) -> np.ndarr
 MIN_STEP_M = 0.0025
 """Parent surfaces that meet the line's middle this far apart in depth form a step, not a corner:
 a lap joint, the upper plate's edge standing on the lower plate (see _bead_on_a_step)."""
+MAX_STEP_TURN_DEG = 30.0
+"""...and that run within this angle of parallel. Faces at a corner (a fillet's plate and wall,
+90 to 120 deg apart in the profiles of a pipe standing on a plate) are no step whatever their
+depths at the middle: the steep face's line, carried to the middle, passes far from the other's
+when the laser sees the corner from one side."""
+
+
+def _forms_step(left: np.ndarray, right: np.ndarray, side_m: float) -> bool:
+    """Whether the two sides' surfaces (polynomials z(x)) form a step (see MIN_STEP_M)."""
+    if abs(np.polyval(left, 0.0) - np.polyval(right, 0.0)) <= MIN_STEP_M:
+        return False
+    slopes = np.polyval(np.polyder(left), -side_m), np.polyval(np.polyder(right), side_m)
+    return abs(np.degrees(np.arctan(slopes[0]) - np.arctan(slopes[1]))) <= MAX_STEP_TURN_DEG
 
 
 def _bead_on_a_step(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: float, toe_height_m: float,
@@ -122,10 +182,10 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     if len(p) < 20:
         return None
     x, z = p[:, 0], p[:, 2]
-    left, right = _side_surface(x[x < -side_m], z[x < -side_m]), _side_surface(x[x > side_m], z[x > side_m])
+    left, right = _side_surface(x, z, side_m, -1), _side_surface(x, z, side_m, 1)
     if left is None or right is None:
         return None
-    if abs(np.polyval(left, 0.0) - np.polyval(right, 0.0)) > MIN_STEP_M:
+    if _forms_step(left, right, side_m):
         return _bead_on_a_step(p, left, right, side_m, toe_height_m, min_height_m, max_gap_ratio)
     height = np.minimum(_height_above(left, x, z), _height_above(right, x, z))
     middle = np.abs(x) < side_m

@@ -77,6 +77,40 @@ def test_the_middle_of_a_bead_between_curved_parents_is_found(radii_m):
     assert bead.crown_scanner_m[2] == pytest.approx(0.1 - crown_z, abs=1e-4)
 
 
+def _corner_seen_off_its_bisector(left_slope, right_slope, corner_x_m, edge_x_m):
+    """An inside corner seen from one side, as the laser sees a pipe standing on a plate: the plate
+    rising to the left at left_slope, the wall to the right at right_slope, meeting at corner_x_m;
+    a bead with 6 mm legs, its face bulging 0.8 mm over the chord of its toes; where edge_x_m is
+    given the plate ends there and the line drops 12 mm to the table. Returns z(x) and the chord's
+    middle along x."""
+    legs = [np.array([-1.0, -left_slope]), np.array([1.0, right_slope])]
+    toe_left, toe_right = (np.array([corner_x_m, 0.0]) + 0.006 * d / np.linalg.norm(d) for d in legs)
+
+    def z(x):
+        t = (x - toe_left[0]) / (toe_right[0] - toe_left[0])
+        face = np.where((t > 0) & (t < 1), toe_left[1] + t * (toe_right[1] - toe_left[1]) + 0.0008 * np.sin(np.pi * t),
+                        -np.inf)
+        parents = np.where(x < corner_x_m, left_slope, right_slope) * (x - corner_x_m)
+        surface = np.maximum(parents, face)
+        return surface if edge_x_m is None else np.where(x < edge_x_m, -0.012, surface)
+
+    return z, (toe_left[0] + toe_right[0]) / 2
+
+
+@pytest.mark.parametrize("edge_x_m", [None, -0.011])
+@pytest.mark.parametrize("right_slope, corner_x_m", [(1.8, 0.0), (4.0, 0.002)])
+def test_a_corner_seen_from_one_side_is_no_step_and_a_plate_edge_beyond_it_does_not_move_the_middle(
+        right_slope, corner_x_m, edge_x_m):
+    """Corners opening 97 and 84 degrees; with the steep wall the parents meet the line's middle
+    9 mm apart in depth, as a lap joint's step does, yet they are 98 degrees from parallel. Past
+    the plate's edge the line runs on the table, a surface the plate's fit must not take in."""
+    z, chord_middle_x_m = _corner_seen_off_its_bisector(-0.4, right_slope, corner_x_m, edge_x_m)
+    bead = find_bead(_profile(z))
+    assert bead is not None and not bead.on_step
+    assert bead.crown_scanner_m[0] == pytest.approx(chord_middle_x_m, abs=4e-4)
+    assert bead.crown_scanner_m[2] == pytest.approx(0.1 - z(np.array([bead.crown_scanner_m[0]]))[0], abs=5e-5)
+
+
 def _lap(x):
     """A lap joint seen from above: the lower plate (z = 0), the upper plate's 6 mm edge at x = 2 mm,
     a fillet with 5 mm legs in the corner, its face bulging 0.5 mm over the chord of its toes."""
