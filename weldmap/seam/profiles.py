@@ -136,13 +136,20 @@ def _forms_step(left: np.ndarray, right: np.ndarray, side_m: float) -> bool:
     return abs(np.degrees(np.arctan(slopes[0]) - np.arctan(slopes[1]))) <= MAX_STEP_TURN_DEG
 
 
+EDGE_STRIP_M = 0.0001
+"""Samples within this of the upper plate's edge line (square to the plate from its corner) lie
+on the bare edge above a lap joint's bead, not on the bead (ten times the scanner's noise)."""
+
+
 def _bead_on_a_step(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: float, toe_height_m: float,
                     min_height_m: float, max_gap_ratio: float) -> BeadInProfile | None:
     """The bead of a profile across a step, where the bead lies between the lower parent and the
     upper one's edge and so stands above neither surface as a whole: the samples near the middle
-    on neither surface, out to the last sample on each (the toes); the seam point is the one
-    halfway between the toes along the bead's face (on a robot-executed lap-joint scan 0.33 mm
-    from the crown line, median; the height above the two surfaces found no bead there)."""
+    on neither surface, out to the last sample on each (the toes); the seam point is where the
+    corner's bisector through the middle of the toes' chord meets the bead's face (the upper
+    plate's edge, under the bead, taken square to the plates). The face's point halfway between
+    the toes lay 0.28 mm (median) up the face from the crown line on a robot-executed lap-joint
+    scan, where the chord rose 21 deg; the height above the two surfaces found no bead there."""
     p = p[np.argsort(p[:, 0])]
     x, z = p[:, 0], p[:, 2]
     off_left, off_right = np.abs(_height_above(left, x, z)), np.abs(_height_above(right, x, z))
@@ -161,11 +168,35 @@ def _bead_on_a_step(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: 
     spacing = np.diff(x)
     if spacing[lo - 1:hi + 1].max() > max_gap_ratio * float(np.median(spacing)):
         return None
+    lower_on_right = bool(np.polyval(right, 0.0) > np.polyval(left, 0.0))
+    lower, upper, sign = (right, left, 1.0) if lower_on_right else (left, right, -1.0)
+    # The upper plate's edge runs square to it from its corner (the toe found on the upper side);
+    # where the laser sees the bare edge between the corner and the bead, those samples lie on
+    # that line: the bead's toe is the last of them.
+    corner = p[lo - 1 if lower_on_right else hi + 1][[0, 2]]
+    up_slope = float(np.polyval(np.polyder(upper), corner[0]))
+    down = np.array([-up_slope, 1.0]) / np.hypot(up_slope, 1.0)  # into the part, square to the upper plate
+    inward = range(lo, hi + 1) if lower_on_right else range(hi, lo - 1, -1)
+    on_edge = 0
+    for i in inward:
+        d = p[i][[0, 2]] - corner
+        if d @ down <= 0 or abs(d[0] * down[1] - d[1] * down[0]) > EDGE_STRIP_M:
+            break
+        on_edge += 1
+    if on_edge:
+        lo, hi = (lo + on_edge, hi) if lower_on_right else (lo, hi - on_edge)
+        if lo > hi:
+            return None
     toe_a, toe_b = p[lo - 1], p[hi + 1]
     chord = (toe_b - toe_a)[[0, 2]]
     length = float(np.linalg.norm(chord))
-    along = ((p[lo:hi + 1] - toe_a)[:, [0, 2]] @ chord) / length
-    crown = p[lo + int(np.argmin(np.abs(along - 0.5 * length)))]
+    # The corner's bisector, between the lower parent's normal and the edge's, facing the lower side.
+    slope = float(np.polyval(np.polyder(lower), (toe_b if lower_on_right else toe_a)[0]))
+    normal = np.array([slope, -1.0]) / np.hypot(slope, 1.0)  # towards the scanner: depth decreasing
+    bisector = normal + sign * np.array([1.0, slope]) / np.hypot(slope, 1.0)
+    bisector /= np.linalg.norm(bisector)
+    from_middle = (p[lo:hi + 1] - 0.5 * (toe_a + toe_b))[:, [0, 2]]
+    crown = p[lo + int(np.argmin(np.abs(from_middle @ np.array([-bisector[1], bisector[0]]))))]
     return BeadInProfile(crown, float(off[k]), np.array([toe_a[0], toe_b[0]]),
                          np.array([chord[0], 0.0, chord[1]]) / length, on_step=True)
 

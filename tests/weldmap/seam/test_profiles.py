@@ -127,6 +127,29 @@ def test_the_bead_of_a_lap_joint_is_found_on_the_step():
     assert 0.1 - bead.crown_scanner_m[2] == pytest.approx(0.0031, abs=5e-4)
 
 
+def test_a_lap_joints_seam_is_on_the_corners_bisector_where_the_laser_sees_the_bare_edge_above_the_bead():
+    """The upper plate (6 mm thick, its edge at x = 2 mm) on the lower one (z = 0), a bead with
+    legs of 6 mm on the lower plate and 4 mm up the edge, bulging 0.8 mm along the corner's
+    bisector from the middle of its toes' chord; the scanner turned 25 deg towards the lower side
+    sees the edge's bare 2 mm above the bead, which belongs to neither plate nor to the bead."""
+    lower_toe, edge_toe = np.array([-0.004, 0.0]), np.array([0.002, 0.004])
+    bisector = np.array([-1.0, 1.0]) / np.sqrt(2)
+    crown = 0.5 * (lower_toe + edge_toe) + 0.0008 * bisector
+    f = np.linspace(0, 1, 400)[:, None]
+    face = (1 - f) ** 2 * lower_toe + 2 * f * (1 - f) * (2 * crown - 0.5 * (lower_toe + edge_toe)) + f**2 * edge_toe
+    outline = np.vstack([[-0.04, 0.0], face, [0.002, 0.006], [0.04, 0.006]])  # (x, z), z towards the scanner
+    turn = np.radians(25)
+    rotation = np.array([[np.cos(turn), np.sin(turn)], [-np.sin(turn), np.cos(turn)]])
+    seen = outline @ rotation.T
+    bead = find_bead(_profile(lambda x: np.interp(x, seen[:, 0], seen[:, 1])))
+    assert bead is not None and bead.on_step
+    expected = rotation @ crown
+    # the toes are read where the bead stands toe_height_m above the plates, which moves the
+    # chord's middle by under 0.1 mm; the middle of the chord up to the edge's corner lies 0.75 mm off
+    assert bead.crown_scanner_m[0] == pytest.approx(expected[0], abs=1e-4)
+    assert 0.1 - bead.crown_scanner_m[2] == pytest.approx(expected[1], abs=1e-4)
+
+
 def test_a_few_step_profiles_in_a_scan_of_another_joint_are_left_out():
     T = np.eye(4)
     butt = [(_profile(_butt(), seed=k), T) for k in range(8)]
