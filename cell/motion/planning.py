@@ -120,7 +120,8 @@ def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
             # a search that finds nothing within its budget is not repeated: on the ci episode's scan
             # the 16 repeats of its 8 such searches found nothing either, at 30 s each
             break
-        clearances = [checker.path_clearance(a, b, options.step_rad) for a, b in zip(waypoints[:-1], waypoints[1:])]
+        clearances = [checker.path_clearance(a, b, options.step_rad, stop_below_m=options.clearance_m)
+                      for a, b in zip(waypoints[:-1], waypoints[1:])]
         distance, pair = min(clearances)
         if distance > options.clearance_m:
             return waypoints

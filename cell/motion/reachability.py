@@ -142,7 +142,11 @@ class ReachChecker:
         d the next lies where no point of the arm can have moved more than d / 4
         (:meth:`_sweep_speed_m`), so between the two the clearance stays above d minus that move,
         which is what counts. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into the
-        table between two samples 5 mm clear of it."""
+        table between two samples 5 mm clear of it. Where a sample is less than twice stop_below_m
+        from the cell, the next lies closer still (the arm moving at most half of what it has over
+        stop_below_m, or a twentieth of its clearance), so that a line leaving a configuration
+        3.2 mm from the cell can be shown to keep 3 mm: with d / 4 alone its bound was 2.4 mm,
+        below a clearance of 3 mm whatever the line."""
         dq = q_to - q_from
         span = float(np.abs(dq).max())
         # a clearance known beyond the margin is what lets the samples spread out away from the cell
@@ -156,7 +160,8 @@ class ReachChecker:
             if distance <= 1e-4:  # touching: no bound below this matters to any caller
                 return min(distance, worst), pair
             speed = self._sweep_speed_m(dq)
-            step = min(max_step_rad / span, 0.25 * distance / speed if speed > 0 else np.inf, 1.0 - s)
+            move = max(min(0.25 * distance, 0.5 * (distance - stop_below_m)), 0.05 * distance)
+            step = min(max_step_rad / span, move / speed if speed > 0 else np.inf, 1.0 - s)
             if distance - speed * step < worst:
                 worst, worst_pair = distance - speed * step, pair
                 if worst < stop_below_m:
