@@ -186,7 +186,10 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
         t = time.perf_counter()
         seam_maps[method], fusion_info[method] = fuse(lifted[method], views, masks, depths, options.fusion)
         timings[f"fuse_{method}"] = time.perf_counter() - t
-    seam_maps["hybrid"] = raise_to_surface(seam_maps["triangulation"], lifted["depth"], options.fusion.window_m)
+    t = time.perf_counter()
+    seam_maps["hybrid"] = raise_to_surface(seam_maps["triangulation"], lifted["depth"], views, depths,
+                                          options.fusion.window_m)
+    timings["hybrid"] = time.perf_counter() - t
     lifted["hybrid"] = lifted["triangulation"]
     fusion_info["hybrid"] = fusion_info["triangulation"]
     t = time.perf_counter()

@@ -1,25 +1,43 @@
-"""The hybrid seam: where the triangulated seam lies across the bead, at the height the depth maps see.
+"""The hybrid seam: where the triangulated seam lies across the bead, at the height the depth maps see there.
 
 Triangulating the middles of a bead's silhouettes finds the middle between its toes very well
 (on the ci capture: 0.0 mm mean, 0.3 mm spread across the seam) but at the height of the toes:
 seen from either side, the silhouette's middle ray passes close to the toe-to-toe midpoint on
-the parent surface, a crown height below the crown. Depth-lifted points are on the bead's
-surface but scatter across it with the views' incidence. So each point of the triangulated seam
-is moved along the local surface normal (the depth maps' normals around it) by the median
-height of the depth-lifted points in its window; stretches no depth map sees take the seam's
-median height.
+the parent surface, a crown height below the crown. So each point of the triangulated seam is
+moved along the local surface normal (the depth maps' normals around it) to where the depth
+maps' surface crosses that normal line.
+
+The crossing is looked up in the depth maps themselves, not among the depth-lifted centreline
+points: those lie in the middle of what each view sees of the bead, which is the crown only on
+a flat parent. A bead standing on a convex edge (an outside corner) shows each view its near
+flank, so the silhouettes' middles lie down the flanks and their median height was a crown
+height and more below the crown (1.5-2 mm on an outside corner with 2.3 mm crowns); the crown
+itself is seen by the views of both sides.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 from scipy.ndimage import median_filter
 from scipy.spatial import cKDTree
 
 from weldmap.io.seam_map import SeamMap, SeamPolyline
-from weldmap.seam.lift import LiftedPoints
+from weldmap.io.views import RegisteredImage
+from weldmap.seam.lift import DepthMap, LiftedPoints, sample_depth
 
 SEARCH_RADIUS_M = 0.006  # depth-lifted points of the same stretch lie within a few mm of the triangulated seam
+LINE_REACH_M = 0.008
+"""How far along the normal, either way, the surface is looked for: the toes' chord lies a crown
+height below a flat bead's crown and up to twice that below one on a convex edge (4-4.5 mm on
+outside corners with 2.3 mm crowns)."""
+LINE_STEP_M = 1e-4
+"""Spacing of the samples along each normal line: finer than a pixel's footprint at the working
+distances (0.2-0.4 mm)."""
+CROSSING_BAND_M = 5e-4
+"""A depth map's surface point within this of the normal line is where the line meets the surface.
+Across a bead 8 mm wide with a 2.3 mm crown the surface falls 0.04 mm this far from the crown."""
 
 
 def _fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -31,41 +49,79 @@ def _fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
     return values[pick]
 
 
-def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, window_m: float, smooth_samples: int = 7) -> SeamMap:
-    """The hybrid seam map; unchanged seams (with a warning) where no depth-lifted point is near."""
-    if lifted.normals is None or not len(lifted):
+def _surface_normals(points_m: np.ndarray, tangents: np.ndarray, lifted: LiftedPoints, tree: cKDTree,
+                     window_m: float) -> np.ndarray:
+    """Unit normals (N, 3) across the seam at its points: the mean of the depth-lifted points' normals
+    in the window around each (their parent surface's, facing the cameras); NaN where fewer than 3."""
+    normals = np.full((len(points_m), 3), np.nan)
+    for k, near in enumerate(tree.query_ball_point(points_m, SEARCH_RADIUS_M)):
+        if not near:
+            continue
+        near = np.asarray(near)
+        near = near[np.abs((lifted.points_m[near] - points_m[k]) @ tangents[k]) <= 0.5 * window_m]
+        if len(near) < 3:
+            continue
+        n = lifted.normals[near].mean(axis=0)
+        n -= (n @ tangents[k]) * tangents[k]  # a surface normal is across the seam's direction
+        normals[k] = n / np.linalg.norm(n)
+    return normals
+
+
+def surface_heights(points_m: np.ndarray, normals: np.ndarray, views: dict[str, RegisteredImage],
+                    depths: dict[str, DepthMap]) -> np.ndarray:
+    """Signed distance (N,) along each normal from each point to where its normal line meets the
+    depth maps' surface: per view, the median over the line's samples whose surface point lies within
+    CROSSING_BAND_M of the line; over views, the median. NaN where no view sees the crossing."""
+    heights_m = np.arange(-LINE_REACH_M, LINE_REACH_M + LINE_STEP_M / 2, LINE_STEP_M)
+    per_view = []
+    for name, depth in depths.items():
+        view = views[name]
+        samples = points_m[:, None, :] + heights_m[None, :, None] * normals[:, None, :]  # (N, S, 3)
+        flat = samples.reshape(-1, 3)
+        px, z = view.project_px(flat)
+        cam = view.to_camera(flat)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xy = cam[:, :2] / z[:, None]
+        ahead = np.isfinite(xy).all(axis=1) & (z > 0)
+        surface_z = np.full(len(flat), np.nan)
+        surface_z[ahead] = sample_depth(depth, view, px[ahead], xy[ahead], window_px=1)
+        # the depth map's surface point on each sample's ray, in the marker frame
+        surface = np.column_stack([xy * surface_z[:, None], surface_z]) @ view.T_world_cam[:3, :3].T \
+            + view.T_world_cam[:3, 3]
+        offset = (surface - np.repeat(points_m, len(heights_m), axis=0)).reshape(samples.shape)
+        along = np.einsum("nsi,ni->ns", offset, normals)
+        off_line = np.linalg.norm(offset - along[..., None] * normals[:, None, :], axis=2)
+        per_view.append(np.where(off_line <= CROSSING_BAND_M, along, np.nan))
+    if not per_view:
+        return np.full(len(points_m), np.nan)
+    with warnings.catch_warnings():  # a line no view sees across is NaN, as documented
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmedian(np.stack([np.nanmedian(crossing, axis=1) for crossing in per_view]), axis=0)
+
+
+def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, RegisteredImage],
+                     depths: dict[str, DepthMap], window_m: float, smooth_samples: int = 7) -> SeamMap:
+    """The hybrid seam map; unchanged seams (with a warning) where no depth map sees them."""
+    if lifted.normals is None or not len(lifted) or not depths:
         return SeamMap(seam_map.seams, "hybrid", seam_map.warnings + ("no depth-lifted points: the hybrid seam is "
                                                                        "the triangulated one",))
     good = np.all(np.isfinite(lifted.normals), axis=1)
-    points, normals, weight = lifted.points_m[good], lifted.normals[good], lifted.weight[good]
-    tree = cKDTree(points)
-    seams, warnings = [], list(seam_map.warnings)
+    normal_source = LiftedPoints(lifted.points_m[good], lifted.view[good], lifted.weight[good], lifted.n_views[good],
+                                 lifted.views, lifted.method, lifted.normals[good])
+    tree = cKDTree(normal_source.points_m)
+    seams, notes = [], list(seam_map.warnings)
     for seam in seam_map.seams:
         P = seam.points_m
         tangent = np.gradient(P, axis=0)
         tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        normal = _surface_normals(P, tangent, normal_source, tree, window_m)
         height = np.full(len(P), np.nan)
-        normal = np.full((len(P), 3), np.nan)
-        for k, near in enumerate(tree.query_ball_point(P, SEARCH_RADIUS_M)):
-            if not near:
-                continue
-            near = np.asarray(near)
-            offset = points[near] - P[k]
-            in_window = np.abs(offset @ tangent[k]) <= 0.5 * window_m
-            near, offset = near[in_window], offset[in_window]
-            if len(near) < 3:
-                continue
-            n = normals[near].mean(axis=0)
-            n -= (n @ tangent[k]) * tangent[k]  # a surface normal is across the seam's direction
-            n /= np.linalg.norm(n)
-            h = offset @ n
-            order = np.argsort(h)
-            cum = np.cumsum(weight[near][order])
-            height[k] = h[order][np.searchsorted(cum, 0.5 * cum[-1])]  # weighted median
-            normal[k] = n
+        with_normal = np.isfinite(normal).all(axis=1)
+        if with_normal.any():
+            height[with_normal] = surface_heights(P[with_normal], normal[with_normal], views, depths)
         known = np.isfinite(height)
         if not known.any():
-            warnings.append(f"no depth-lifted point near the {seam.length_m * 1000:.0f} mm seam: left at the "
+            notes.append(f"no depth map sees the {seam.length_m * 1000:.0f} mm seam's surface: left at the "
                             "triangulated height")
             seams.append(seam)
             continue
@@ -73,4 +129,4 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, window_m: float, s
         height = median_filter(height, size=smooth_samples, mode="wrap" if seam.closed else "nearest")
         seams.append(SeamPolyline(P + height[:, None] * normal, seam.closed, seam.support_views, seam.agreement,
                                   seam.spread_m, normal))
-    return SeamMap(tuple(seams), "hybrid", tuple(warnings))
+    return SeamMap(tuple(seams), "hybrid", tuple(notes))

@@ -237,21 +237,67 @@ def test_oracle_switches_need_a_capture(tmp_path):
         localize(tmp_path, LocalizeOptions(poses="oracle"))
 
 
-def test_hybrid_takes_position_from_triangulation_and_height_from_depth():
+def _ridge_height_m(x_m: np.ndarray) -> np.ndarray:
+    """A bead on a convex 90 deg edge along y: the roof z = -|x| under a dome 1.5 mm above the ridge
+    whose toes lie 3 mm to either side (and 3 mm down)."""
+    return np.maximum(-np.abs(x_m), 0.0015 - 500.0 * x_m**2)
+
+
+def _ridge_depth(view: RegisteredImage) -> DepthMap:
+    """The view's depth map of the ridge, ray cast: marched in 1 mm steps, then bisected."""
+    cam = view.camera
+    u, v = np.meshgrid(np.arange(cam.width_px), np.arange(cam.height_px))
+    rays = np.column_stack([(u.ravel() - cam.cx_px) / cam.fx_px, (v.ravel() - cam.cy_px) / cam.fy_px,
+                            np.ones(u.size)]) @ view.T_world_cam[:3, :3].T
+
+    def inside(s: np.ndarray, k: np.ndarray) -> np.ndarray:
+        p = view.center_m + s[:, None] * rays[k]
+        return p[:, 2] <= _ridge_height_m(p[:, 0])
+
+    everyone = np.arange(len(rays))
+    hit = np.full(len(rays), np.nan)
+    for s in np.arange(0.15, 0.26, 0.001):  # the cameras stand 0.2 m from the ridge
+        new = np.isnan(hit) & inside(np.full(len(rays), s), everyone)
+        hit[new] = s
+    found = np.flatnonzero(np.isfinite(hit))
+    lo, hi = hit[found] - 0.001, hit[found]
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        under = inside(mid, found)
+        lo, hi = np.where(under, lo, mid), np.where(under, mid, hi)
+    depth = np.full(len(rays), np.nan)
+    depth[found] = hi  # the rays have unit z in the camera: their parameter is the depth
+    return DepthMap(depth.reshape(u.shape), distorted=False)
+
+
+def test_hybrid_raises_the_seam_to_the_crown_of_a_bead_on_a_convex_edge():
     from weldmap.seam.hybrid import raise_to_surface
 
-    y = np.arange(-0.05, 0.05, 0.001)
-    toe_line = np.column_stack([np.zeros_like(y), y, np.zeros_like(y)])  # where triangulation puts it
-    seam = SeamPolyline(toe_line, False, np.full(len(y), 3), np.ones(len(y)), np.zeros(len(y)))
-    rng = np.random.default_rng(0)
-    # depth-lifted points on the crown 2 mm up, scattered across the bead, only where y < 0.02
-    ys = rng.uniform(-0.05, 0.02, 2000)
-    surface = np.column_stack([rng.uniform(-0.0015, 0.0015, len(ys)), ys, np.full(len(ys), 0.002)])
-    tilted = np.tile([0.0, 0.3, 1.0], (len(ys), 1))  # normals with a component along the seam
-    lifted = LiftedPoints(surface, np.zeros(len(ys), int), np.ones(len(ys)), np.ones(len(ys), int), ("v0",), "depth",
-                          tilted / np.linalg.norm(tilted, axis=1, keepdims=True))
-    hybrid = raise_to_surface(SeamMap((seam,), "triangulation"), lifted, window_m=0.003)
+    camera = PinholeCamera(320, 240, 900.0, 900.0, 159.5, 119.5)
+    # two views from each flank's side, 45 and 60 deg up: each sees its near flank and the crown
+    views = {}
+    for k, (side, elevation) in enumerate([(1, 45), (-1, 45), (1, 60), (-1, 60)]):
+        el = np.radians(elevation)
+        eye = 0.2 * np.array([side * np.cos(el), 0.02 * k, np.sin(el)])
+        views[f"v{k}.png"] = RegisteredImage(f"v{k}.png", T_world_cam_looking_at(eye, np.zeros(3)), camera)
+    depths = {name: _ridge_depth(view) for name, view in views.items()}
+    y = np.arange(-0.01, 0.0101, 0.0005)
+    toe_chord = np.column_stack([np.zeros_like(y), y, np.full_like(y, -0.003)])  # where triangulation puts it
+    seam = SeamPolyline(toe_chord, False, np.full(len(y), 4), np.ones(len(y)), np.zeros(len(y)))
+    # the depth-lifted centreline points: the middles of each side's view of the bead, 2 mm down either
+    # flank (0.5 mm below the ridge, 2 mm below the crown), their normals the parent's, leaning to their side
+    ys = np.repeat(y, 2)
+    xs = np.tile([0.002, -0.002], len(y))
+    flank = np.column_stack([xs, ys, _ridge_height_m(xs)])
+    leaning = np.column_stack([np.sign(xs) * 0.5, np.zeros_like(xs), np.ones_like(xs)])
+    lifted = LiftedPoints(flank, np.zeros(len(ys), int), np.ones(len(ys)), np.ones(len(ys), int), tuple(views),
+                          "depth", leaning / np.linalg.norm(leaning, axis=1, keepdims=True))
+    hybrid = raise_to_surface(SeamMap((seam,), "triangulation"), lifted, views, depths, window_m=0.003)
     raised = hybrid.seams[0].points_m
     assert hybrid.method == "hybrid"
-    assert np.allclose(raised[:, 2], 0.002, atol=1e-9)  # beyond y = 0.02 the nearest known height
-    assert np.allclose(raised[:, :2], toe_line[:, :2], atol=1e-9)  # across and along: unchanged
+    assert np.allclose(raised[:, 2], 0.0015, atol=5e-5)  # the crown, not the flanks' -0.5 mm
+    assert np.allclose(raised[:, :2], toe_chord[:, :2], atol=1e-9)  # across and along: unchanged
+    assert np.allclose(hybrid.seams[0].normals, [0.0, 0.0, 1.0], atol=1e-9)
+    # no depth map: the triangulated seam, said so
+    unchanged = raise_to_surface(SeamMap((seam,), "triangulation"), lifted, views, {}, window_m=0.003)
+    assert np.array_equal(unchanged.seams[0].points_m, toe_chord) and unchanged.warnings
