@@ -265,19 +265,20 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes, np.array([along[0], 0.0, along[1]]))
 
 
-def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarray, half_span_m: float = 0.002,
-                  max_gap_m: float = 0.005) -> np.ndarray:
-    """Angle between each profile's laser (middle ray, (K, 3) unit, marker frame) and the
-    surface normal at its bead, from the profiles alone: the normal is square to the parent
-    surfaces' direction across the bead (across_m) and to the seam's direction, which the
-    crowns (K, 3, in scanning order) give over half_span_m either side. A profile whose crowns
-    around it span less than half of half_span_m (the scanner turning in place at the end of a
-    pass) takes the seam's direction from the nearest profile of its run that moved along the
-    seam, so that a steep profile there is still read as steep. NaN where no profile of a run
-    moved along the seam."""
+def laser_incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarray,
+                        half_span_m: float = 0.002, max_gap_m: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+    """How each profile's laser (middle ray, (K, 3) unit, marker frame) meets the surface at its
+    bead, from the profiles alone, as two angles from the surface normal: side_deg (K,) in the
+    plane square to the seam (the laser leaning to one flank) and lead_deg (K,) along the seam.
+    The normal is square to the parent surfaces' direction across the bead (across_m) and to the
+    seam's direction, which the crowns (K, 3, in scanning order) give over half_span_m either side.
+    A profile whose crowns around it span less than half of half_span_m (the scanner turning in
+    place at the end of a pass) takes the seam's direction from the nearest profile of its run
+    that moved along the seam, so that a steep profile there is still read as steep. NaN where no
+    profile of a run moved along the seam."""
     n = len(crowns_m)
     step = np.linalg.norm(np.diff(crowns_m, axis=0), axis=1)
-    out = np.full(n, np.nan)
+    side, lead = np.full(n, np.nan), np.full(n, np.nan)
     for run in np.split(np.arange(n), np.flatnonzero(step > max_gap_m) + 1):
         s = np.concatenate([[0.0], np.cumsum(step[run[:-1]])])  # arc length along the run
         lo = run[np.clip(np.searchsorted(s, s - half_span_m), 0, len(run) - 1)]
@@ -292,33 +293,49 @@ def incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarr
         after = moved[np.clip(slot, 0, len(moved) - 1)]
         before = moved[np.clip(slot - 1, 0, len(moved) - 1)]
         tangent = tangent[np.where(np.abs(before - index) < np.abs(after - index), before, after)]
-        normal = np.cross(across_m[run], tangent)
-        length = np.linalg.norm(normal, axis=1)
+        tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+        across = across_m[run] - np.einsum("ij,ij->i", across_m[run], tangent)[:, None] * tangent
+        length = np.linalg.norm(across, axis=1)
         ok = length > 1e-9
-        cos = np.abs(np.einsum("ij,ij->i", normal[ok], lasers_m[run][ok])) / length[ok]
-        out[run[ok]] = np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
-    return out
+        across = across[ok] / length[ok, None]
+        normal = np.cross(across, tangent[ok])
+        laser = lasers_m[run][ok]
+        side[run[ok]] = np.degrees(np.arctan2(np.abs(np.einsum("ij,ij->i", laser, across)),
+                                              np.abs(np.einsum("ij,ij->i", laser, normal))))
+        lead[run[ok]] = np.degrees(np.arcsin(np.clip(np.abs(np.einsum("ij,ij->i", laser, tangent[ok])), 0.0, 1.0)))
+    return side, lead
 
 
 MAX_INCIDENCE_DEG = 40.0
-"""The refined seam's limit on how far from the surface normal a profile's laser may meet the bead
-(see :func:`refine_seam`); the scan's choice of pose variants keeps under it."""
+"""The refined seam's limit on how far the laser may lean from the surface normal to one flank
+(the side angle of :func:`laser_incidence_deg`); the scan's choice of pose variants keeps under it."""
+MAX_LEAD_DEG = 60.0
+"""...and along the seam: leaning along it, the line still cuts the whole bead and neither flank
+shades the other. On the robot-executed ci scans of two tubes (the tube_butt_joint scene and
+tube_butt 1000006), profiles leading 40-50 deg lay 0.02-0.03 mm from the true seam (median, 350
+profiles), 50-70 deg 0.03 mm (30), as those within 20 deg did; no scan led further."""
 
 
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
-                height_tolerance: float = 0.2, max_incidence_deg: float = MAX_INCIDENCE_DEG) -> np.ndarray:
+                height_tolerance: float = 0.2, max_incidence_deg: float = MAX_INCIDENCE_DEG,
+                max_lead_deg: float = MAX_LEAD_DEG) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
     (there the line crossed something else, a corner or the table, along with the bead) or
     lower or higher than the median bead by more than height_tolerance of it (the line saw
     only part of the bead; the bead's own crown varies by about 12 %, so 0.2 keeps whole beads
-    and drops partial ones), and those whose laser
-    met the surface more than max_incidence_deg from its normal (:func:`incidence_deg`): one
-    flank then shades the other and the bead's middle leans (on two robot-executed scans of
-    the tube, profiles at 40-60 deg were 0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm; on
-    three, 45 deg gave refined seams of 0.06-0.11 mm, 40 deg 0.06-0.10 mm, with 1-12 % less of
-    the seam described)."""
+    and drops partial ones). A line leading along the seam cuts the bead obliquely and sees it
+    higher by 1 / cos(lead), so the heights are compared as the bead's own: on two tubes' scans
+    those leading 45-55 deg measured 1.25-1.53 times the median, their own heights 0.95-1.07
+    times the median of those.
+
+    Left out too are the profiles whose laser leant to one flank more than max_incidence_deg
+    from the surface normal (:func:`laser_incidence_deg`): that flank then shades the other and
+    the bead's middle leans (on two robot-executed scans of the tube, profiles at 40-60 deg were
+    0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm; on three, 45 deg gave refined seams of
+    0.06-0.11 mm, 40 deg 0.06-0.10 mm, with 1-12 % less of the seam described), and those that
+    led along the seam more than max_lead_deg."""
     beads = [(find_bead(points_scanner), T) for points_scanner, T in profiles]
     beads = [(b, T) for b, T in beads if b is not None]
     if not beads:
@@ -328,16 +345,16 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     on_step = np.mean([b.on_step for b, _ in beads]) > 0.5
     beads = [(b, T) for b, T in beads if b.on_step == on_step]
     crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
-    incidence = incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
-                              np.array([T[:3, 2] for _, T in beads]))
+    side, lead = laser_incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
+                                     np.array([T[:3, 2] for _, T in beads]))
     widths = np.array([b.toes_x_m[1] - b.toes_x_m[0] for b, _ in beads])
     typical = np.nanmedian(widths) if np.isfinite(widths).any() else np.nan
-    heights = np.array([b.height_m for b, _ in beads])
+    heights = np.array([b.height_m for b, _ in beads]) * np.where(np.isfinite(lead), np.cos(np.radians(lead)), 1.0)
     typical_height = float(np.median(heights))
     keep = np.abs(heights - typical_height) <= height_tolerance * typical_height
     if np.isfinite(typical):
         keep &= np.isfinite(widths) & (np.abs(widths - typical) <= width_tolerance * typical)
-    keep &= ~(incidence > max_incidence_deg)  # NaN (no neighbour to tell) is kept
+    keep &= ~(side > max_incidence_deg) & ~(lead > max_lead_deg)  # NaN (no neighbour to tell) is kept
     return drop_off_curve(crowns[keep])
 
 

@@ -209,12 +209,14 @@ def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
     assert not any((np.linalg.norm(kept - noisy[i], axis=1) < 1e-12).any() for i in (10, 77))
 
 
-def _tilted_pass(lead_deg: float, n: int = 60, spacing_m: float = 0.0002, start_m: float = 0.0):
+def _tilted_pass(lead_deg: float = 0.0, side_deg: float = 0.0, n: int = 60, spacing_m: float = 0.0002,
+                 start_m: float = 0.0):
     """Profiles of a butt weld along world y on the plane z = 0 from y = start_m, the laser
-    leading lead_deg along the seam: (points_scanner, T_marker_scanner) pairs in scanning order."""
-    theta = np.radians(lead_deg)
-    z_axis = np.array([0.0, np.sin(theta), -np.cos(theta)])
-    x_axis = np.array([1.0, 0.0, 0.0])
+    leading lead_deg along the seam or leaning side_deg to one flank (turned about the seam):
+    (points_scanner, T_marker_scanner) pairs in scanning order."""
+    lead, side = np.radians(lead_deg), np.radians(side_deg)
+    z_axis = np.array([np.sin(side) * np.cos(lead), np.sin(lead), -np.cos(side) * np.cos(lead)])
+    x_axis = np.array([np.cos(side), 0.0, np.sin(side)])  # the line, square to the seam
     R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
     x = np.linspace(-0.025, 0.025, 1280)
     h = _butt()(x)
@@ -223,7 +225,8 @@ def _tilted_pass(lead_deg: float, n: int = 60, spacing_m: float = 0.0002, start_
         seam_y = start_m + k * spacing_m
         origin = np.array([0.0, seam_y, 0.0]) - 0.1 * z_axis
         # surface points (x, y, h(x)) in the laser's plane, whose normal is the scanner's y axis
-        y = origin[1] - np.tan(theta) * (h - origin[2])
+        y_axis = R[:, 1]
+        y = origin[1] - (y_axis[0] * (x - origin[0]) + y_axis[2] * (h - origin[2])) / y_axis[1]
         world = np.column_stack([x, y, h])
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, origin
@@ -231,29 +234,46 @@ def _tilted_pass(lead_deg: float, n: int = 60, spacing_m: float = 0.0002, start_
     return out
 
 
-@pytest.mark.parametrize("lead_deg", [0.0, 30.0, 55.0])
-def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left_out(lead_deg):
-    from weldmap.seam.profiles import incidence_deg
+def _incidence(profiles):
+    from weldmap.seam.profiles import laser_incidence_deg
 
-    profiles = _tilted_pass(lead_deg)
     beads = [(find_bead(p), T) for p, T in profiles]
     crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
     across = np.array([T[:3, :3] @ b.across_scanner for b, T in beads])
-    angles = incidence_deg(crowns, across, np.array([T[:3, 2] for _, T in profiles]))
+    return laser_incidence_deg(crowns, across, np.array([T[:3, 2] for _, T in profiles]))
+
+
+@pytest.mark.parametrize("lead_deg, side_deg", [(0.0, 0.0), (30.0, 0.0), (55.0, 0.0), (65.0, 0.0), (0.0, 30.0),
+                                                (0.0, 50.0), (20.0, 45.0)])
+def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left_out(lead_deg, side_deg):
+    profiles = _tilted_pass(lead_deg, side_deg)
+    side, lead = _incidence(profiles)
     # the parent surface slopes 1 mm per metre across the seam: 0.06 deg
-    assert np.all(np.abs(angles[np.isfinite(angles)] - lead_deg) < 0.5) and np.isfinite(angles).mean() > 0.9
+    known = np.isfinite(side)
+    assert known.mean() > 0.9 and np.array_equal(known, np.isfinite(lead))
+    assert np.all(np.abs(side[known] - side_deg) < 0.5) and np.all(np.abs(lead[known] - lead_deg) < 0.5)
+    # leaning to a flank shades the other; leading along the seam cuts the whole bead, up to 60 deg
     refined = refine_seam(profiles)
-    assert len(refined) == (0 if lead_deg > 40 else len(profiles))
+    assert len(refined) == (0 if side_deg > 40 or lead_deg > 60 else len(profiles))
 
 
 def test_profiles_taken_while_the_scanner_turns_in_place_borrow_the_seam_direction_of_the_pass():
-    from weldmap.seam.profiles import incidence_deg
-
-    # a square pass, then the scanner tilting to 50 deg over its last seam point without moving on
-    profiles = _tilted_pass(0.0) + _tilted_pass(50.0, n=15, spacing_m=0.0, start_m=59 * 0.0002)
-    beads = [(find_bead(p), T) for p, T in profiles]
-    crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
-    across = np.array([T[:3, :3] @ b.across_scanner for b, T in beads])
-    angles = incidence_deg(crowns, across, np.array([T[:3, 2] for _, T in profiles]))
-    np.testing.assert_allclose(angles[60:], 50.0, atol=0.5)
+    # a square pass, then the scanner leaning 50 deg to a flank over its last seam point without moving on
+    profiles = _tilted_pass() + _tilted_pass(side_deg=50.0, n=15, spacing_m=0.0, start_m=59 * 0.0002)
+    side, lead = _incidence(profiles)
+    np.testing.assert_allclose(side[60:], 50.0, atol=0.5)
+    np.testing.assert_allclose(lead[60:], 0.0, atol=0.5)
     assert len(refine_seam(profiles)) == 60
+
+
+def test_a_bead_seen_leading_along_the_seam_is_measured_as_high_as_seen_square_to_it():
+    # a square pass, then the laser leading 50 deg on along the seam (it meets the 2 mm crown
+    # tan(50 deg) x 2 mm behind where it meets the plane, so that pass starts that much further):
+    # the oblique cut sees the bead 1 / cos(50 deg) = 1.56 times higher, its own height is the same
+    square = _tilted_pass(n=60)
+    leading = _tilted_pass(50.0, n=30, start_m=60 * 0.0002 + np.tan(np.radians(50.0)) * 0.002)
+    seen = [find_bead(p).height_m for p, _ in (square[0], leading[0])]
+    assert seen[1] / seen[0] == pytest.approx(1 / np.cos(np.radians(50.0)), rel=0.02)
+    refined = refine_seam(square + leading)
+    assert len(refined) == 90
+    assert np.abs(refined[60:, [0, 2]] - np.median(refined[:60, [0, 2]], axis=0)).max() < 2e-5  # its crown line
