@@ -313,7 +313,10 @@ MAX_LEAD_DEG = 60.0
 """...and along the seam: leaning along it, the line still cuts the whole bead and neither flank
 shades the other. On the robot-executed ci scans of two tubes (the tube_butt_joint scene and
 tube_butt 1000006), profiles leading 40-50 deg lay 0.02-0.03 mm from the true seam (median, 350
-profiles), 50-70 deg 0.03 mm (30), as those within 20 deg did; no scan led further."""
+profiles), 50-70 deg 0.03 mm (30), as those within 20 deg did. Where the surface curves along the
+seam they lean: on a pipe's (pipe_butt 1000000, 46 mm radius) 0.05 mm at 30-40 deg, 0.10-0.12 mm
+at 40-60 deg (median), and its refined seam was 0.038 mm over 85 % of the seam with a 40 deg
+limit, 0.055 mm over 97 % with this one (the tubes': 78-89 % -> 93-97 %, 0.02-0.04 mm)."""
 
 
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
