@@ -309,6 +309,12 @@ def laser_incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np
 MAX_INCIDENCE_DEG = 40.0
 """The refined seam's limit on how far the laser may lean from the surface normal to one flank
 (the side angle of :func:`laser_incidence_deg`); the scan's choice of pose variants keeps under it."""
+MAX_STEP_INCIDENCE_DEG = 30.0
+"""...and where the bead lies in a step (a lap joint) at this: there it is seen past the upper
+plate's edge, which hides its foot or shows the bare edge as soon as the laser leans. On the ci
+scans of lap joints, profiles leaning 20-30 deg lay 0.07 mm off the seam (median, 860 profiles),
+30-40 deg 0.9 mm (10) and, at lap_joint 1000002's ends, 1.4-1.9 mm; on the tubes' butt welds those
+leaning 30-40 deg lay 0.02 mm off."""
 MAX_LEAD_DEG = 60.0
 """...and along the seam: leaning along it, the line still cuts the whole bead and neither flank
 shades the other. On the robot-executed ci scans of two tubes (the tube_butt_joint scene and
@@ -337,8 +343,8 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     from the surface normal (:func:`laser_incidence_deg`): that flank then shades the other and
     the bead's middle leans (on two robot-executed scans of the tube, profiles at 40-60 deg were
     0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm; on three, 45 deg gave refined seams of
-    0.06-0.11 mm, 40 deg 0.06-0.10 mm, with 1-12 % less of the seam described), and those that
-    led along the seam more than max_lead_deg."""
+    0.06-0.11 mm, 40 deg 0.06-0.10 mm, with 1-12 % less of the seam described; a step's bead:
+    MAX_STEP_INCIDENCE_DEG), and those that led along the seam more than max_lead_deg."""
     beads = [(find_bead(points_scanner), T) for points_scanner, T in profiles]
     beads = [(b, T) for b, T in beads if b is not None]
     if not beads:
@@ -357,7 +363,8 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     keep = np.abs(heights - typical_height) <= height_tolerance * typical_height
     if np.isfinite(typical):
         keep &= np.isfinite(widths) & (np.abs(widths - typical) <= width_tolerance * typical)
-    keep &= ~(side > max_incidence_deg) & ~(lead > max_lead_deg)  # NaN (no neighbour to tell) is kept
+    max_side_deg = min(max_incidence_deg, MAX_STEP_INCIDENCE_DEG) if on_step else max_incidence_deg
+    keep &= ~(side > max_side_deg) & ~(lead > max_lead_deg)  # NaN (no neighbour to tell) is kept
     return drop_off_curve(crowns[keep])
 
 

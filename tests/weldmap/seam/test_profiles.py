@@ -210,16 +210,16 @@ def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
 
 
 def _tilted_pass(lead_deg: float = 0.0, side_deg: float = 0.0, n: int = 60, spacing_m: float = 0.0002,
-                 start_m: float = 0.0):
-    """Profiles of a butt weld along world y on the plane z = 0 from y = start_m, the laser
-    leading lead_deg along the seam or leaning side_deg to one flank (turned about the seam):
-    (points_scanner, T_marker_scanner) pairs in scanning order."""
+                 start_m: float = 0.0, surface=None):
+    """Profiles of a weld along world y (a butt weld on the plane z = 0, or the surface z(x) given)
+    from y = start_m, the laser leading lead_deg along the seam or leaning side_deg to one flank
+    (turned about the seam): (points_scanner, T_marker_scanner) pairs in scanning order."""
     lead, side = np.radians(lead_deg), np.radians(side_deg)
     z_axis = np.array([np.sin(side) * np.cos(lead), np.sin(lead), -np.cos(side) * np.cos(lead)])
     x_axis = np.array([np.cos(side), 0.0, np.sin(side)])  # the line, square to the seam
     R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
     x = np.linspace(-0.025, 0.025, 1280)
-    h = _butt()(x)
+    h = (surface or _butt())(x)
     out = []
     for k in range(n):
         seam_y = start_m + k * spacing_m
@@ -243,7 +243,7 @@ def _incidence(profiles):
     return laser_incidence_deg(crowns, across, np.array([T[:3, 2] for _, T in profiles]))
 
 
-@pytest.mark.parametrize("lead_deg, side_deg", [(0.0, 0.0), (30.0, 0.0), (55.0, 0.0), (65.0, 0.0), (0.0, 30.0),
+@pytest.mark.parametrize("lead_deg, side_deg", [(0.0, 0.0), (30.0, 0.0), (55.0, 0.0), (65.0, 0.0), (0.0, 35.0),
                                                 (0.0, 50.0), (20.0, 45.0)])
 def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left_out(lead_deg, side_deg):
     profiles = _tilted_pass(lead_deg, side_deg)
@@ -277,3 +277,12 @@ def test_a_bead_seen_leading_along_the_seam_is_measured_as_high_as_seen_square_t
     refined = refine_seam(square + leading)
     assert len(refined) == 90
     assert np.abs(refined[60:, [0, 2]] - np.median(refined[:60, [0, 2]], axis=0)).max() < 2e-5  # its crown line
+
+
+@pytest.mark.parametrize("side_deg", [20.0, -35.0])
+def test_a_lap_joints_profiles_leaning_past_the_step_limit_are_left_out(side_deg):
+    from weldmap.seam.profiles import MAX_STEP_INCIDENCE_DEG
+
+    profiles = _tilted_pass(side_deg=side_deg, surface=_lap)
+    assert all(find_bead(p).on_step for p, _ in profiles)
+    assert len(refine_seam(profiles)) == (0 if abs(side_deg) > MAX_STEP_INCIDENCE_DEG else len(profiles))
