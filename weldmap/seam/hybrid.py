@@ -40,6 +40,26 @@ CROSSING_BAND_M = 5e-4
 Across a bead 8 mm wide with a 2.3 mm crown the surface falls 0.04 mm this far from the crown."""
 
 
+HEIGHT_OUTLIER_MADS = 4.0
+HEIGHT_FLOOR_M = 5e-4
+"""A point's height counts within HEIGHT_OUTLIER_MADS robust deviations of the seam's median height
+(and at least HEIGHT_FLOOR_M of it); beyond, it takes its nearest neighbour's."""
+
+
+def plausible_heights(height_m: np.ndarray) -> np.ndarray:
+    """Which of a seam's heights (NaN: none found) to keep. A bead's height varies by some tens of
+    percent along a seam; far more is a normal line that met another surface (at a seam's end by
+    the table, where the depth maps' normals lean towards it: on the default capture of the tube
+    the last 6 mm of the seam were raised 3-5 mm instead of 1.5 mm, 1.8-2.5 mm off the crown)."""
+    known = np.isfinite(height_m)
+    if not known.any():
+        return known
+    median = np.median(height_m[known])
+    spread = 1.4826 * np.median(np.abs(height_m[known] - median))
+    with np.errstate(invalid="ignore"):
+        return known & (np.abs(height_m - median) <= max(HEIGHT_OUTLIER_MADS * spread, HEIGHT_FLOOR_M))
+
+
 def _fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
     """Unknown entries (along the curve) take the nearest known one."""
     idx = np.flatnonzero(known)
@@ -125,6 +145,7 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, R
                             "triangulated height")
             seams.append(seam)
             continue
+        known = plausible_heights(height)
         height, normal = _fill(height, known), _fill(normal, known)
         height = median_filter(height, size=smooth_samples, mode="wrap" if seam.closed else "nearest")
         seams.append(SeamPolyline(P + height[:, None] * normal, seam.closed, seam.support_views, seam.agreement,

@@ -301,3 +301,14 @@ def test_hybrid_raises_the_seam_to_the_crown_of_a_bead_on_a_convex_edge():
     # no depth map: the triangulated seam, said so
     unchanged = raise_to_surface(SeamMap((seam,), "triangulation"), lifted, views, {}, window_m=0.003)
     assert np.array_equal(unchanged.seams[0].points_m, toe_chord) and unchanged.warnings
+
+
+def test_a_height_far_beyond_the_seams_own_is_not_taken():
+    from weldmap.seam.hybrid import plausible_heights
+
+    rng = np.random.default_rng(0)
+    tube = np.r_[0.0015 + rng.normal(0, 1e-4, 60), [0.003, 0.004, 0.005, np.nan]]  # a line that met the table
+    assert np.array_equal(plausible_heights(tube), np.r_[np.ones(60, bool), [False] * 4])
+    corner = np.full(50, 0.004) + rng.normal(0, 2e-4, 50)  # a crown 4 mm above the toes' chord all along
+    assert plausible_heights(corner).all()
+    assert not plausible_heights(np.full(3, np.nan)).any()
