@@ -24,7 +24,7 @@ from scipy.ndimage import median_filter
 from scipy.spatial import cKDTree
 
 from weldmap.io.seam_map import SeamMap, SeamPolyline
-from weldmap.io.views import RegisteredImage
+from weldmap.io.views import RegisteredImage, distort_normalized
 from weldmap.seam.lift import DepthMap, LiftedPoints, sample_depth
 
 SEARCH_RADIUS_M = 0.006  # depth-lifted points of the same stretch lie within a few mm of the triangulated seam
@@ -69,19 +69,20 @@ def _fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
     return values[pick]
 
 
-def _surface_normals(points_m: np.ndarray, tangents: np.ndarray, lifted: LiftedPoints, tree: cKDTree,
-                     window_m: float) -> np.ndarray:
-    """Unit normals (N, 3) across the seam at its points: the mean of the depth-lifted points' normals
-    in the window around each (their parent surface's, facing the cameras); NaN where fewer than 3."""
+def _surface_normals(points_m: np.ndarray, tangents: np.ndarray, lifted_m: np.ndarray, lifted_normals: np.ndarray,
+                     tree: cKDTree, window_m: float) -> np.ndarray:
+    """Unit normals (N, 3) across the seam at its points: the mean of the depth-lifted points'
+    (lifted_m, with lifted_normals; tree over lifted_m) normals in the window around each (their
+    parent surface's, facing the cameras); NaN where fewer than 3."""
     normals = np.full((len(points_m), 3), np.nan)
     for k, near in enumerate(tree.query_ball_point(points_m, SEARCH_RADIUS_M)):
         if not near:
             continue
         near = np.asarray(near)
-        near = near[np.abs((lifted.points_m[near] - points_m[k]) @ tangents[k]) <= 0.5 * window_m]
+        near = near[np.abs((lifted_m[near] - points_m[k]) @ tangents[k]) <= 0.5 * window_m]
         if len(near) < 3:
             continue
-        n = lifted.normals[near].mean(axis=0)
+        n = lifted_normals[near].mean(axis=0)
         n -= (n @ tangents[k]) * tangents[k]  # a surface normal is across the seam's direction
         normals[k] = n / np.linalg.norm(n)
     return normals
@@ -93,22 +94,23 @@ def surface_heights(points_m: np.ndarray, normals: np.ndarray, views: dict[str, 
     depth maps' surface: per view, the median over the line's samples whose surface point lies within
     CROSSING_BAND_M of the line; over views, the median. NaN where no view sees the crossing."""
     heights_m = np.arange(-LINE_REACH_M, LINE_REACH_M + LINE_STEP_M / 2, LINE_STEP_M)
+    samples = points_m[:, None, :] + heights_m[None, :, None] * normals[:, None, :]  # (N, S, 3)
+    flat = samples.reshape(-1, 3)
     per_view = []
     for name, depth in depths.items():
         view = views[name]
-        samples = points_m[:, None, :] + heights_m[None, :, None] * normals[:, None, :]  # (N, S, 3)
-        flat = samples.reshape(-1, 3)
-        px, z = view.project_px(flat)
         cam = view.to_camera(flat)
+        z = cam[:, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             xy = cam[:, :2] / z[:, None]
         ahead = np.isfinite(xy).all(axis=1) & (z > 0)
         surface_z = np.full(len(flat), np.nan)
-        surface_z[ahead] = sample_depth(depth, view, px[ahead], xy[ahead], window_px=1)
+        surface_z[ahead] = sample_depth(depth, view, distort_normalized(view.camera, xy[ahead]), xy[ahead],
+                                        window_px=1)
         # the depth map's surface point on each sample's ray, in the marker frame
         surface = np.column_stack([xy * surface_z[:, None], surface_z]) @ view.T_world_cam[:3, :3].T \
             + view.T_world_cam[:3, 3]
-        offset = (surface - np.repeat(points_m, len(heights_m), axis=0)).reshape(samples.shape)
+        offset = surface.reshape(samples.shape) - points_m[:, None, :]
         along = np.einsum("nsi,ni->ns", offset, normals)
         off_line = np.linalg.norm(offset - along[..., None] * normals[:, None, :], axis=2)
         per_view.append(np.where(off_line <= CROSSING_BAND_M, along, np.nan))
@@ -126,26 +128,24 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, R
         return SeamMap(seam_map.seams, "hybrid", seam_map.warnings + ("no depth-lifted points: the hybrid seam is "
                                                                        "the triangulated one",))
     good = np.all(np.isfinite(lifted.normals), axis=1)
-    normal_source = LiftedPoints(lifted.points_m[good], lifted.view[good], lifted.weight[good], lifted.n_views[good],
-                                 lifted.views, lifted.method, lifted.normals[good])
-    tree = cKDTree(normal_source.points_m)
+    lifted_m, lifted_normals = lifted.points_m[good], lifted.normals[good]
+    tree = cKDTree(lifted_m)
     seams, notes = [], list(seam_map.warnings)
     for seam in seam_map.seams:
         P = seam.points_m
         tangent = np.gradient(P, axis=0)
         tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
-        normal = _surface_normals(P, tangent, normal_source, tree, window_m)
+        normal = _surface_normals(P, tangent, lifted_m, lifted_normals, tree, window_m)
         height = np.full(len(P), np.nan)
         with_normal = np.isfinite(normal).all(axis=1)
         if with_normal.any():
             height[with_normal] = surface_heights(P[with_normal], normal[with_normal], views, depths)
-        known = np.isfinite(height)
+        known = plausible_heights(height)
         if not known.any():
             notes.append(f"no depth map sees the {seam.length_m * 1000:.0f} mm seam's surface: left at the "
                             "triangulated height")
             seams.append(seam)
             continue
-        known = plausible_heights(height)
         height, normal = _fill(height, known), _fill(normal, known)
         height = median_filter(height, size=smooth_samples, mode="wrap" if seam.closed else "nearest")
         seams.append(SeamPolyline(P + height[:, None] * normal, seam.closed, seam.support_views, seam.agreement,

@@ -297,12 +297,11 @@ def laser_incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np
         across = across_m[run] - np.einsum("ij,ij->i", across_m[run], tangent)[:, None] * tangent
         length = np.linalg.norm(across, axis=1)
         ok = length > 1e-9
-        across = across[ok] / length[ok, None]
-        normal = np.cross(across, tangent[ok])
-        laser = lasers_m[run][ok]
+        tangent, across, laser = tangent[ok], across[ok] / length[ok, None], lasers_m[run][ok]
+        normal = np.cross(across, tangent)
         side[run[ok]] = np.degrees(np.arctan2(np.abs(np.einsum("ij,ij->i", laser, across)),
                                               np.abs(np.einsum("ij,ij->i", laser, normal))))
-        lead[run[ok]] = np.degrees(np.arcsin(np.clip(np.abs(np.einsum("ij,ij->i", laser, tangent[ok])), 0.0, 1.0)))
+        lead[run[ok]] = np.degrees(np.arcsin(np.clip(np.abs(np.einsum("ij,ij->i", laser, tangent)), 0.0, 1.0)))
     return side, lead
 
 
