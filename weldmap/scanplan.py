@@ -85,18 +85,24 @@ def _keep_above_table(points: np.ndarray, R: np.ndarray, closed: bool,
     point, is scanner_height_m above the table; (frames, tilted).
 
     One axis and sense for each stretch that needs a tilt, the one needing the smallest largest
-    angle over it, and the angle eased in and out along the seam (the largest need nearby,
-    averaged over smoothing_m): chosen point by point, neighbouring poses may swing between
-    tilts tens of degrees apart."""
+    angle over it (where no tilt up to max_tilt_deg is enough, the one that leaves the scanner
+    least short, at the tilt that lifts it highest), and the angle eased in and out along the
+    seam (the largest need nearby, averaged over smoothing_m): chosen point by point,
+    neighbouring poses may swing between tilts tens of degrees apart."""
     angles = np.radians(np.arange(0.0, options.max_tilt_deg + 1e-9, 1.0))
     choices = [(axis, sense) for axis in (0, 1) for sense in (1.0, -1.0)]
-    # need[c, k]: the smallest tilt of choice c that lifts frame k high enough (inf: none does)
+    # need[c, k]: the smallest tilt of choice c that lifts frame k high enough (inf: none does);
+    # highest[c, k], at_highest[c, k]: the scanner's greatest height under choice c and its tilt
     need = np.full((len(choices), len(R)), np.inf)
+    highest = np.full((len(choices), len(R)), -np.inf)
+    at_highest = np.zeros((len(choices), len(R)))
     for c, (axis, sense) in enumerate(choices):
         for angle in angles:
             turned = Rotation.from_rotvec(sense * angle * R[:, :, axis]).as_matrix() @ R
-            high = points[:, 2] - options.standoff_m * turned[:, 2, 2] >= options.scanner_height_m
-            need[c] = np.where(np.isinf(need[c]) & high, angle, need[c])
+            height = points[:, 2] - options.standoff_m * turned[:, 2, 2]
+            need[c] = np.where(np.isinf(need[c]) & (height >= options.scanner_height_m), angle, need[c])
+            at_highest[c] = np.where(height > highest[c], angle, at_highest[c])
+            highest[c] = np.maximum(highest[c], height)
     low = need.min(axis=0) > 0
     if not low.any():
         return R.copy(), low
@@ -108,9 +114,12 @@ def _keep_above_table(points: np.ndarray, R: np.ndarray, closed: bool,
     for stretch in _runs(maximum_filter1d(low, size=2 * reach + 1, mode=mode), closed):
         inside = stretch[low[stretch]]
         worst = np.where(np.isinf(need[:, inside]), angles[-1] + 1.0, need[:, inside]).max(axis=1)
-        c = int(np.argmin(worst))
+        # where no tilt lifts a frame high enough (low on a pipe's side, its normal facing down), the
+        # choice that comes closest: any other (a tilt the other way) sends the scanner under the table
+        shortfall = np.clip(options.scanner_height_m - highest[:, inside], 0.0, None).sum(axis=1)
+        c = int(np.lexsort((shortfall, worst))[0])
         choice_k[stretch] = c
-        angle_k[inside] = np.minimum(need[c, inside], angles[-1])
+        angle_k[inside] = np.where(np.isinf(need[c, inside]), at_highest[c, inside], need[c, inside])
     if reach:  # eased: the largest need within the reach, averaged over smoothing_m, never below the need
         eased = gaussian_filter1d(maximum_filter1d(angle_k, size=2 * reach + 1, mode=mode),
                                   options.smoothing_m / options.spacing_m, mode=mode)

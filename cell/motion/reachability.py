@@ -140,20 +140,41 @@ class ReachChecker:
         that only asks whether the line keeps that clearance has its answer). Samples lie at most
         max_step_rad apart on every joint, and closer near the cell: from a sample with clearance
         d the next lies where no point of the arm can have moved more than d / 4
-        (:meth:`_sweep_speed_m`), so between the two the clearance stays above d minus that move,
-        which is what counts. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into the
-        table between two samples 5 mm clear of it. Where a sample is less than twice stop_below_m
-        from the cell, the next lies closer still (the arm moving at most half of what it has over
-        stop_below_m, or a twentieth of its clearance), so that a line leaving a configuration
-        3.2 mm from the cell can be shown to keep 3 mm: with d / 4 alone its bound was 2.4 mm,
-        below a clearance of 3 mm whatever the line."""
+        (:meth:`_sweep_speed_m`). Between two samples the clearance falls from each by at most
+        that move, so it stays above the point where the two slopes meet: half the sum of the two
+        clearances less the move. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into
+        the table between two samples 5 mm clear of it. Where a sample is less than a third beyond
+        stop_below_m, the next lies closer still (the arm moving at most what it has over
+        stop_below_m, and at least a hundredth of its clearance), so that a line leaving a
+        configuration just beyond stop_below_m can be shown to keep it where it moves away from
+        the cell: bounded from each sample alone, with a twentieth as the least move, a line
+        leaving a configuration 3.04 mm from the cell (the end of a pass, on a T-joint's scan)
+        kept 2.9 mm at best whatever the line, and no motion from there was found."""
         dq = q_to - q_from
         span = float(np.abs(dq).max())
         # a clearance known beyond the margin is what lets the samples spread out away from the cell
         horizon = max(self.margin_m, PATH_HORIZON_M)
-        worst, worst_pair = self.clearance(q_to, horizon)
+        d_a, pair_a = self.clearance(q_from, horizon)
         if span == 0.0:
-            return worst, worst_pair
+            return d_a, pair_a
+        speed_a = self._sweep_speed_m(dq)
+        worst, worst_pair = d_a, pair_a
+        s = 0.0
+        while s < 1.0:
+            if d_a <= 1e-4:  # touching: no bound below this matters to any caller
+                return d_a, pair_a
+            move = max(min(0.25 * d_a, d_a - stop_below_m), 0.01 * d_a)
+            step = min(max_step_rad / span, move / speed_a if speed_a > 0 else np.inf, 1.0 - s)
+            d_b, pair_b = self.clearance(q_from + min(s + step, 1.0) * dq, horizon)
+            speed_b = self._sweep_speed_m(dq)
+            sweep = max(speed_a, speed_b) * step
+            bound = min(0.5 * (d_a + d_b - sweep), d_a, d_b)
+            if bound < worst:
+                worst, worst_pair = bound, (pair_a if d_a <= d_b else pair_b)
+                if worst < stop_below_m:
+                    return worst, worst_pair
+            s, d_a, pair_a, speed_a = s + step, d_b, pair_b, speed_b
+        return worst, worst_pair
         s = 0.0
         while s < 1.0:
             distance, pair = self.clearance(q_from + s * dq, horizon)

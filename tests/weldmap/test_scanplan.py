@@ -207,3 +207,25 @@ def test_a_seam_along_a_wall_low_over_the_table_is_tilted_one_way_and_gradually(
     assert (segment.poses[:, 2, 3] >= options.scanner_height_m - 1e-9).all()
     turn_deg = np.degrees(Rotation.from_matrix(np.einsum("kji,kjl->kil", R[:-1], R[1:])).magnitude())
     assert turn_deg.max() < 1.0
+
+
+def test_a_girth_seam_low_on_a_lying_pipe_is_scanned_from_above_where_no_tilt_is_enough():
+    """A pipe of 46 mm radius lying on the table, its girth seam seen down to 11 mm above the
+    table, where the wall faces 140 deg from up: there no tilt of 60 deg or less lifts the scanner
+    60 mm above the table, and the tilt chosen must be the one that comes closest (the other
+    sense had put the scanner under the table, looking up)."""
+    radius, axis_z = 0.046, 0.046
+    angle = np.linspace(np.radians(-140.0), np.radians(140.0), 400)  # from the wall's top, round both sides
+    points = np.column_stack([np.zeros_like(angle), radius * np.sin(angle), axis_z + radius * np.cos(angle)])
+    normals = np.column_stack([np.zeros_like(angle), np.sin(angle), np.cos(angle)])
+    n = len(points)
+    seam = SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 2e-4), normals),), "hybrid")
+    options = ScanPlanOptions(scanner_height_m=0.06, run_out_m=0.0)
+    plan = plan_scan(seam, options)
+    for segment in plan.segments:
+        laser, origins = segment.poses[:, :3, 2], segment.poses[:, :3, 3]
+        assert (laser[:, 2] < 0).all()  # looking down, never up from under the table
+        # at the seam's ends, 11 mm up, the laser 60 deg from the wall's normal leaves the scanner 28 mm up
+        assert origins[:, 2].min() > 0.02
+        targets = origins + options.standoff_m * laser
+        assert np.abs(np.linalg.norm(targets[:, 1:] - [0.0, axis_z], axis=1) - radius).max() < 1e-6

@@ -308,8 +308,9 @@ def test_poses_out_of_reach_are_listed_and_the_rest_is_scanned(tmp_path):
 
 
 def test_a_line_leaving_a_configuration_just_beyond_the_clearance_is_shown_to_keep_it(default_cell):
-    """From 3.2 mm off the cell, samples a quarter of the clearance apart bound the line's
-    clearance by 2.4 mm at best: no motion from there could be shown to keep 3 mm."""
+    """From 3.04 mm off the cell (where a scan's pass can end), a bound taken from each sample
+    alone, its samples at least a twentieth of the clearance apart, kept 2.9 mm at best: no
+    motion from there could be shown to keep 3 mm. The line back the way it came moves away."""
     from cell.motion.reachability import ReachChecker
 
     checker = ReachChecker(default_cell, margin_m=0.05)
@@ -319,13 +320,14 @@ def test_a_line_leaving_a_configuration_just_beyond_the_clearance_is_shown_to_ke
     lo, hi = 0.0, 1.0  # along home -> q_far: clear at lo, touching at hi
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if checker.clearance(q_home + mid * (q_far - q_home))[0] > 0.0032 else (lo, mid)
+        lo, hi = (mid, hi) if checker.clearance(q_home + mid * (q_far - q_home))[0] > 0.00304 else (lo, mid)
     q_near = q_home + lo * (q_far - q_home)
-    assert checker.clearance(q_near)[0] == pytest.approx(0.0032, abs=2e-5)
-    assert checker.path_clearance(q_near, q_home)[0] < 0.0025
+    assert checker.clearance(q_near)[0] == pytest.approx(0.00304, abs=2e-5)
     bound, _ = checker.path_clearance(q_near, q_home, stop_below_m=0.003)
     fine = min(checker.clearance(q_near + s * (q_home - q_near))[0] for s in np.linspace(0.0, 1.0, 601))
     assert 0.003 < bound <= fine + 1e-9
+    # on into the cell the bound falls below the clearance, as the line does
+    assert checker.path_clearance(q_near, q_far, stop_below_m=0.003)[0] < 0.003
 
 
 def test_path_clearance_is_a_lower_bound_between_its_samples(default_cell):
