@@ -82,7 +82,12 @@ class ArmKinematics:
         """Every branch (rad, each joint within half a turn of zero) that puts the flange at
         T_base_flange, from the closed form (which must exist). The library prints a line for
         every candidate its own check drops, thousands in an episode: standard output is
-        silenced for the call."""
+        silenced for the call. The rotation is made orthonormal first: the library's check drops
+        every branch of a rotation 1e-7 from orthonormal (a pose read back from a scan path's
+        seven decimals), and the IK was left with a descent from the reference configuration."""
+        U, _, Vt = np.linalg.svd(T_base_flange[:3, :3])
+        T_base_flange = T_base_flange.copy()
+        T_base_flange[:3, :3] = U @ Vt
         sys.stdout.flush()
         saved = os.dup(1)
         try:

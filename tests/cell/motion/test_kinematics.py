@@ -143,3 +143,21 @@ def test_a_closed_form_that_is_not_the_arms_is_refused(default_cell):
     unknown = replace(default_cell, robot=replace(default_cell.robot, closed_form_ik="ur99"))
     with pytest.raises(SceneError, match="not a model of ur_analytic_ik"):
         ArmKinematics.from_cell(unknown)
+
+
+def test_the_closed_form_gives_the_branches_of_a_pose_read_back_from_seven_decimals(default_cell, kin):
+    """A scan path stores its poses to seven decimals; the closed form's own check dropped every
+    branch of many such poses, whose rotation is 1e-7 from orthonormal."""
+    from cell.motion.ik import closed_form_branches
+
+    lower, upper = default_cell.joint_limits()
+    rng = np.random.default_rng(8)
+    fixed = IKOptions(free_roll=False)
+    counts = []
+    for q in rng.uniform(0.8 * lower, 0.8 * upper, (20, 6)):
+        T = kin.forward(q)
+        rounded = closed_form_branches(kin, T.round(7), q, lower, upper, fixed)
+        counts.append((len(rounded), len(closed_form_branches(kin, T, q, lower, upper, fixed))))
+        for b in rounded:
+            assert np.abs(kin.forward(b) - T).max() < 1e-6
+    assert all(r == exact for r, exact in counts), counts
