@@ -84,6 +84,10 @@ class Bead:
         return np.linalg.norm(self.toes_m[:, 1] - self.toes_m[:, 0], axis=1)
 
 
+FACE_SHARE = 0.9
+"""The most of a face's extent (see JointSections) a leg may cover."""
+
+
 def build_bead(seam: SeamPath, joint: JointSections, spec: BeadSpec, rng: np.random.Generator) -> Bead:
     """The bead along ``seam`` over the faces ``joint`` found there."""
     s = seam.arc_length_m
@@ -100,7 +104,10 @@ def build_bead(seam: SeamPath, joint: JointSections, spec: BeadSpec, rng: np.ran
     leg = leg0 * (1 + spec.leg_variation * smooth_random(rng, s, 0.05, length, seam.closed)) * size
     crown = crown0 * (1 + spec.crown_variation * smooth_random(rng, s, 0.03, length, seam.closed)) * size
     meander = spec.meander_m * smooth_random(rng, s, 0.04, length, seam.closed) * size
-    leg_a, leg_b = leg + meander, leg - meander
+    # a leg ends short of its face's far edge (a lap joint's upper plate edge is as high as the
+    # plate is thick): beyond it the bead would stand in the air over the corner
+    leg_a = np.minimum(leg + meander, FACE_SHARE * joint.extent_a_m)
+    leg_b = np.minimum(leg - meander, FACE_SHARE * joint.extent_b_m)
 
     p = joint.joint_m
     m = joint.air_direction

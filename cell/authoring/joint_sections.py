@@ -77,6 +77,10 @@ class JointSections:
     normal_b: np.ndarray
     opening_rad: np.ndarray
     joint_m: np.ndarray
+    extent_a_m: np.ndarray
+    """(S,) how far face a runs from the joint line before the part turns away (a lap joint's
+    upper plate edge: its thickness), out to the distance the cut was read over."""
+    extent_b_m: np.ndarray
 
     @property
     def air_direction(self) -> np.ndarray:
@@ -128,9 +132,11 @@ def _cut_through(segments: np.ndarray, start: int, foot: np.ndarray, reach_m: fl
 
 
 def _arms_at(mesh: trimesh.Trimesh, point: np.ndarray, tangent: np.ndarray, reach_m: float
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """(along_a, normal_a, along_b, normal_b, joint point) of the cut through ``point``, or None
-    where the cut there does not leave a joint line in two arms."""
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float] | None:
+    """(along_a, normal_a, along_b, normal_b, joint point, extent_a, extent_b) of the cut through
+    ``point``, or None where the cut there does not leave a joint line in two arms. An arm's
+    direction is read over the stretch of its face within reach_m of the joint, short of where
+    the cut turns away again (the extent)."""
     segments, face_index = trimesh.intersections.mesh_plane(mesh, tangent, point, return_faces=True)
     if len(segments) == 0:
         return None
@@ -158,10 +164,15 @@ def _arms_at(mesh: trimesh.Trimesh, point: np.ndarray, tangent: np.ndarray, reac
         corner, joint = at_foot, foot[nearest]
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(polyline, axis=0), axis=1))])
     arc -= arc[corner]
-    arms = []
+    arms, extents = [], []
     for side in (-1.0, 1.0):
+        # the arm's face ends at the first vertex beyond the joint where the cut turns a corner again
+        beyond = np.arange(corner + 1, len(polyline) - 1) if side > 0 else np.arange(corner - 1, 0, -1)
+        turned = beyond[turn[beyond - 1] > CORNER_TURN_RAD]
+        extent = abs(float(arc[turned[0]])) if len(turned) else float(arc[-1] if side > 0 else -arc[0])
+        extents.append(extent)
         # samples along the arm (a cut segment may be far longer than the bead's reach)
-        along = side * np.linspace(0.25 * reach_m, reach_m, 8)
+        along = side * np.linspace(0.25, 1.0, 8) * min(reach_m, extent)
         if not (arc[0] <= along.min() and along.max() <= arc[-1]):
             return None
         samples = np.stack([np.interp(along, arc, polyline[:, k]) for k in range(3)], axis=1)
@@ -171,7 +182,7 @@ def _arms_at(mesh: trimesh.Trimesh, point: np.ndarray, tangent: np.ndarray, reac
         for v in (direction, normal):
             v -= tangent * (v @ tangent)
             arms.append(v / max(np.linalg.norm(v), 1e-12))
-    return arms[0], arms[1], arms[2], arms[3], joint
+    return arms[0], arms[1], arms[2], arms[3], joint, extents[0], extents[1]
 
 
 def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_m: float = 0.004
@@ -188,12 +199,14 @@ def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_
     local = mesh.submesh([np.nonzero(in_box)[0]], append=True, repair=False)
     n = len(seam.points_m)
     arms = np.full((n, 4, 3), np.nan)
+    extents = np.full((n, 2), np.nan)
     joint = seam.points_m.copy()
     for i, (p, t) in enumerate(zip(seam.points_m, seam.tangents)):
         found = _arms_at(local, p, t, reach_m)
         if found is not None:
             arms[i] = np.stack(found[:4])
             joint[i] = found[4]
+            extents[i] = found[5:]
     ok = ~np.isnan(arms[:, 0, 0])
     if ok.mean() < 0.8:
         raise SceneError(f"the seam does not run along a joint of the part at {1 - ok.mean():.0%} of its length: "
@@ -207,6 +220,7 @@ def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_
         if ok[i] and ok[j] and (arms[i, 0] @ arms[j, 0] + arms[i, 2] @ arms[j, 2]
                                 < arms[i, 0] @ arms[j, 2] + arms[i, 2] @ arms[j, 0]):
             arms[i] = arms[i, [2, 3, 0, 1]]
+            extents[i] = extents[i, ::-1]
     idx = np.arange(n)
     period = n if seam.closed else None
     for c in range(3):
@@ -215,6 +229,8 @@ def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_
         # where no joint was read, the seam's offset from it is taken from the stations around
         offset = joint[ok, c] - seam.points_m[ok, c]
         joint[~ok, c] = seam.points_m[~ok, c] + np.interp(idx[~ok], idx[ok], offset, period=period)
+    for k in range(2):
+        extents[~ok, k] = np.interp(idx[~ok], idx[ok], extents[ok, k], period=period)
     spacing = seam.length_m / max(n - (0 if seam.closed else 1), 1)
     sigma = max(smoothing_m / spacing, 0.5)
     mode = "wrap" if seam.closed else "nearest"
@@ -228,4 +244,6 @@ def read_joint(mesh: trimesh.Trimesh, seam: SeamPath, reach_m: float, smoothing_
     air = normal_a + normal_b
     outside = np.einsum("ij,ij->i", air, along_a + along_b) < 0
     opening = np.where(outside, 2 * np.pi - opening, opening)
-    return JointSections(along_a, along_b, normal_a, normal_b, opening, joint)
+    # a face's extent is not averaged along the seam: a short face stays as short as it is anywhere near
+    extents = ndimage.minimum_filter1d(extents, 2 * int(np.ceil(sigma)) + 1, axis=0, mode=mode)
+    return JointSections(along_a, along_b, normal_a, normal_b, opening, joint, extents[:, 0], extents[:, 1])

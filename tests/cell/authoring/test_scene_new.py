@@ -253,3 +253,29 @@ def test_a_seam_drawn_a_little_off_the_corner_gives_the_bead_in_the_corner():
         dy0, dz0 = (beads[0].crown_m[:, 1:] - corner).T
         assert np.abs((dy + dz) - (dy0 + dz0)).max() / np.sqrt(2) < 5e-5
         assert np.abs(dy - dz).max() / np.sqrt(2) <= BeadSpec().meander_m * 1.01
+
+
+def test_a_fillet_on_a_lap_joints_edge_ends_below_the_upper_plates_top():
+    """The upper plate's edge of a lap joint is only as high as the plate is thick (5 mm here):
+    an 8 mm leg would stand in the air over its top corner, and the face's direction read past
+    that corner would lean onto the plate's top."""
+    base = trimesh.creation.box((0.2, 0.12, 0.008))
+    base.apply_translation((0, 0, 0.004))
+    upper = trimesh.creation.box((0.2, 0.08, 0.005))
+    upper.apply_translation((0, 0.03, 0.0105))
+    part = trimesh.boolean.union([base, upper], engine="manifold")
+    x = np.linspace(-0.08, 0.08, 9)
+    seam = resample_seam(np.column_stack([x, np.full_like(x, -0.01), np.full_like(x, 0.008)]), 0.0005, closed=False)
+    spec = BeadSpec(fillet_leg_m=0.008)
+    joint = read_joint(part, seam, spec.fillet_leg_m)
+    assert np.allclose(np.sort(np.stack([joint.extent_a_m, joint.extent_b_m], axis=1), axis=1)[:, 0], 0.005,
+                       atol=2e-4)
+    bead = build_bead(seam, joint, spec, np.random.default_rng(0))
+    # the toe on the edge face: on the face (y = -10 mm), below the top (z = 13 mm)
+    on_edge = np.argmax(bead.toes_m[:, :, 2].mean(axis=0))
+    toes = bead.toes_m[:, on_edge]
+    assert np.abs(toes[:, 1] + 0.01).max() < 2e-4 and toes[:, 2].max() < 0.013
+    # the toe on the base plate: as far out as the leg asks (the meander and the variation aside)
+    other = bead.toes_m[:, 1 - on_edge]
+    middle = np.abs(seam.points_m[:, 0]) < 0.06
+    assert np.median(-0.01 - other[middle, 1]) > 0.8 * spec.fillet_leg_m
