@@ -149,8 +149,10 @@ class CaptureConfig:
 STEREO_BASELINE_M = 0.04
 
 CAPTURE_PRESETS: dict[str, CaptureConfig] = {
-    # small and fast: enough views for a reconstruction, at a quarter of the pixels
-    "ci": CaptureConfig(strategy=StrategyConfig(n_views=14, elevations_deg=(35.0, 60.0),
+    # small and fast: enough views for a reconstruction, at a quarter of the pixels; the lower ring
+    # at 25 deg sees a lying pipe's seam down its sides (at 35 deg its last 12 mm above the table
+    # on either side were seen by five views at 64-86 deg from the wall's normal, and lost)
+    "ci": CaptureConfig(strategy=StrategyConfig(n_views=14, elevations_deg=(25.0, 55.0),
                                                 stereo_baseline_m=STEREO_BASELINE_M), width_px=960, height_px=540),
     "default": CaptureConfig(strategy=StrategyConfig(stereo_baseline_m=STEREO_BASELINE_M)),
     # the paper's 68 photos from all accessible sides, at 1920x1080
