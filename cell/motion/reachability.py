@@ -175,20 +175,6 @@ class ReachChecker:
                     return worst, worst_pair
             s, d_a, pair_a, speed_a = s + step, d_b, pair_b, speed_b
         return worst, worst_pair
-        s = 0.0
-        while s < 1.0:
-            distance, pair = self.clearance(q_from + s * dq, horizon)
-            if distance <= 1e-4:  # touching: no bound below this matters to any caller
-                return min(distance, worst), pair
-            speed = self._sweep_speed_m(dq)
-            move = max(min(0.25 * distance, 0.5 * (distance - stop_below_m)), 0.05 * distance)
-            step = min(max_step_rad / span, move / speed if speed > 0 else np.inf, 1.0 - s)
-            if distance - speed * step < worst:
-                worst, worst_pair = distance - speed * step, pair
-                if worst < stop_below_m:
-                    return worst, worst_pair
-            s += step
-        return worst, worst_pair
 
     def check(self, T_world_cam: np.ndarray, q_reference: np.ndarray, rng: np.random.Generator,
               q_safe: np.ndarray | None = None, path_margin_m: float = 0.005, ik: IKOptions | None = None,
