@@ -15,6 +15,10 @@ from cell.sim.paths import DEFAULT_SCENE
 
 SEAM_PRIOR_FILE = "seam_prior.json"  # in the scene folder: the user's CAD-level guess of the welds
 MAX_VIEWS = 500  # seven times the paper's 68 photos: more is a typing error, and hours of rendering
+WALL_SHARE = 0.1
+"""A seam prior that runs down walls over this share of its length or more takes the orbit's
+wall rings: the girth seams of the lying pipes and tubes of the part families run so over 32-50 %
+of their length, every other family's seam over none of it."""
 
 
 @dataclass(frozen=True)
@@ -29,6 +33,10 @@ class StrategyConfig:
     """Camera distance from the part centre (orbit, hemisphere) or from the seam (seam_aware), m."""
     elevations_deg: tuple[float, ...] = (30.0, 55.0)
     """Ring elevations of the orbit, deg above the table."""
+    wall_elevations_deg: tuple[float, ...] | None = None
+    """The orbit's rings instead where the seam prior runs down walls (over WALL_SHARE of its
+    length steeper than 45 deg to the table: a lying pipe's girth seam): a lower ring sees it
+    down to the table. None: elevations_deg whatever the seam."""
     min_elevation_deg: float = 20.0
     """Lowest view of the hemisphere and seam_aware strategies, deg."""
     jitter_deg: float = 3.0
@@ -44,8 +52,9 @@ class StrategyConfig:
             raise CellError(f"n_views must be between 1 and {MAX_VIEWS}, got {self.n_views}")
         if not self.radius_m > 0:
             raise CellError(f"radius_m must be positive, got {self.radius_m}")
-        if not self.elevations_deg or not all(0.0 < e <= 90.0 for e in self.elevations_deg):
-            raise CellError(f"elevations_deg {self.elevations_deg}: give one or more elevations in (0, 90] deg")
+        for name, rings in (("elevations_deg", self.elevations_deg), ("wall_elevations_deg", self.wall_elevations_deg)):
+            if (rings is not None or name == "elevations_deg") and not (rings and all(0.0 < e <= 90.0 for e in rings)):
+                raise CellError(f"{name} {rings}: give one or more elevations in (0, 90] deg")
         if not (self.stereo_baseline_m >= 0 and self.jitter_deg >= 0):
             raise CellError(f"stereo_baseline_m ({self.stereo_baseline_m}) and jitter_deg ({self.jitter_deg}) must "
                             "be 0 or more (0: no stereo partners, no jitter)")
@@ -58,14 +67,21 @@ class StrategyConfig:
             return None
         return SeamPrior.from_json(path)
 
+    def ring_elevations_deg(self, prior: SeamPrior | None) -> tuple[float, ...]:
+        """The orbit's rings for this seam prior (see wall_elevations_deg)."""
+        if self.wall_elevations_deg is not None and prior is not None and prior.steep_share() >= WALL_SHARE:
+            return self.wall_elevations_deg
+        return self.elevations_deg
+
     def strategy(self, prior: SeamPrior | None,
                  aim_wp_m: np.ndarray = DEFAULT_AIM_WP_M) -> Orbit | Hemisphere | SeamAware:
         """The strategy's generator, its views aimed at aim_wp_m (workpiece frame; see aim_point_wp);
         prior: what `prior` read (seam_aware places its stations along it)."""
         aim = tuple(float(v) for v in aim_wp_m)
         if self.name == "orbit":
-            per_ring = math.ceil(self.n_views / len(self.elevations_deg))
-            return Orbit(radii_m=(self.radius_m,), elevations_deg=self.elevations_deg, views_per_ring=per_ring,
+            rings = self.ring_elevations_deg(prior)
+            per_ring = math.ceil(self.n_views / len(rings))
+            return Orbit(radii_m=(self.radius_m,), elevations_deg=rings, views_per_ring=per_ring,
                          jitter_deg=self.jitter_deg, target_wp_m=aim)
         if self.name == "hemisphere":
             return Hemisphere(n_views=self.n_views, radius_m=self.radius_m, min_elevation_deg=self.min_elevation_deg,
@@ -149,10 +165,13 @@ class CaptureConfig:
 STEREO_BASELINE_M = 0.04
 
 CAPTURE_PRESETS: dict[str, CaptureConfig] = {
-    # small and fast: enough views for a reconstruction, at a quarter of the pixels; the lower ring
-    # at 25 deg sees a lying pipe's seam down its sides (at 35 deg its last 12 mm above the table
-    # on either side were seen by five views at 64-86 deg from the wall's normal, and lost)
-    "ci": CaptureConfig(strategy=StrategyConfig(n_views=14, elevations_deg=(25.0, 55.0),
+    # small and fast: enough views for a reconstruction, at a quarter of the pixels. Where the seam
+    # runs down walls, a lower ring at 25 deg sees it down to the table (at 35 deg a lying pipe's
+    # last 12 mm on either side were seen by five views at 64-86 deg from the wall's normal, and
+    # lost); a plate's seam is seen better from 35 deg (at 25 its camera centres lay 0.74 mm off,
+    # not 0.16)
+    "ci": CaptureConfig(strategy=StrategyConfig(n_views=14, elevations_deg=(35.0, 60.0),
+                                                wall_elevations_deg=(25.0, 55.0),
                                                 stereo_baseline_m=STEREO_BASELINE_M), width_px=960, height_px=540),
     "default": CaptureConfig(strategy=StrategyConfig(stereo_baseline_m=STEREO_BASELINE_M)),
     # the paper's 68 photos from all accessible sides, at 1920x1080

@@ -128,6 +128,17 @@ class SeamPrior:
     polylines_m: tuple[np.ndarray, ...]
     uncertainty_m: float
 
+    def steep_share(self, min_slope_deg: float = 45.0) -> float:
+        """The share of the seams' length that runs steeper than min_slope_deg to the table: down
+        a wall, as a lying pipe's or tube's girth seam does on either side."""
+        steps = [np.diff(line, axis=0) for line in self.polylines_m if len(line) > 1]
+        if not steps:
+            return 0.0
+        step = np.concatenate(steps)
+        length = np.linalg.norm(step, axis=1)
+        steep = np.abs(step[:, 2]) > np.sin(np.radians(min_slope_deg)) * length
+        return float(length[steep].sum() / max(length.sum(), 1e-12))
+
     @classmethod
     def from_json(cls, path: Path) -> SeamPrior:
         path = Path(path)

@@ -84,6 +84,28 @@ def test_bad_strategy_parameters_are_refused():
         Hemisphere(n_views=0)
 
 
+
+def test_the_orbit_takes_its_wall_rings_where_the_seam_runs_down_walls():
+    """A lying pipe's girth seam runs down the pipe's sides over half its length; a plate's seam
+    over none of it: only the first is photographed from the lower rings."""
+    from cell.capture.config import StrategyConfig
+
+    a = np.linspace(0.0, 2 * np.pi, 361)
+    girth = SeamPrior((np.column_stack([np.zeros_like(a), 0.046 * np.sin(a), 0.046 * (1 + np.cos(a))]),), 0.01)
+    plate = SeamPrior((np.array([[-0.1, 0.0, 0.01], [0.0, 0.02, 0.01], [0.1, 0.0, 0.012]]),), 0.01)
+    assert girth.steep_share() == pytest.approx(0.5, abs=0.01)
+    assert plate.steep_share() == 0.0 and SeamPrior((np.zeros((1, 3)),), 0.01).steep_share() == 0.0
+    config = StrategyConfig(n_views=4, elevations_deg=(35.0, 60.0), wall_elevations_deg=(25.0, 55.0))
+    assert config.ring_elevations_deg(girth) == (25.0, 55.0)
+    assert config.ring_elevations_deg(plate) == config.ring_elevations_deg(None) == (35.0, 60.0)
+    assert StrategyConfig(elevations_deg=(35.0,)).ring_elevations_deg(girth) == (35.0,)  # no wall rings asked
+    orbit = config.strategy(girth, np.array([0.0, 0.0, 0.046]))
+    assert orbit.elevations_deg == (25.0, 55.0) and orbit.n_views == 4
+    with pytest.raises(CellError, match="wall_elevations_deg"):
+        StrategyConfig(wall_elevations_deg=(0.0, 55.0))
+    with pytest.raises(CellError, match="wall_elevations_deg"):
+        StrategyConfig(wall_elevations_deg=())
+
 def test_views_aim_at_the_seam_prior_else_the_part_else_a_plate_weld_height(tmp_path):
     from cell.capture.config import StrategyConfig
     from cell.capture.viewpoints import DEFAULT_AIM_WP_M, aim_point_wp
