@@ -101,18 +101,61 @@ def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, options:
     return np.array([[path.getState(i)[j] for j in range(dof)] for i in range(path.getStateCount())])
 
 
+ESCAPE_M = 0.001
+"""An end of a motion closer to the cell than the clearance and this is first moved this far
+beyond the clearance, straight up the clearance's gradient (see _escaped)."""
+
+
+def _escaped(checker: ReachChecker, q: np.ndarray, options: MotionPlanningOptions) -> np.ndarray:
+    """Waypoints from q to a configuration ESCAPE_M beyond the clearance, along the joint-space
+    direction in which the clearance grows fastest (central differences), or q alone where it
+    is there already or no such move keeps the clearance. A pass may end a hair beyond the
+    clearance (3.01 mm from the cell for 3 mm, the forearm beside the scanner): any line from
+    there whose clearance cannot be shown to grow at once is refused, and RRT-Connect's lines,
+    which leave in any direction, were (on an outside corner's scan, every way in or out after
+    it, back home included)."""
+    distance = checker.clearance(q)[0]
+    if distance >= options.clearance_m + ESCAPE_M:
+        return q[None]
+    step = 1e-3
+    gradient = np.array([checker.clearance(np.clip(q + step * e, checker.lower, checker.upper))[0]
+                         - checker.clearance(np.clip(q - step * e, checker.lower, checker.upper))[0]
+                         for e in np.eye(len(q))]) / (2 * step)
+    rate = float(np.linalg.norm(gradient))
+    if rate <= 0:
+        return q[None]
+    # twice the length the gradient's rate asks: the clearance grows slower away from q
+    length = min(2 * (options.clearance_m + ESCAPE_M - distance) / rate, options.range_rad)
+    q_out = np.clip(q + length * gradient / rate, checker.lower, checker.upper)
+    if checker.path_clearance(q, q_out, options.step_rad, stop_below_m=options.clearance_m)[0] > options.clearance_m:
+        return np.array([q, q_out])
+    return q[None]
+
+
 def plan_clear_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray,
                     options: MotionPlanningOptions = MotionPlanningOptions()) -> np.ndarray:
-    """Waypoints (n, dof) from q_a to q_b whose straight pieces all keep the clearance."""
-    ends_m = np.inf
+    """Waypoints (n, dof) from q_a to q_b whose straight pieces all keep the clearance; an end
+    that lies just beyond the clearance is left (and reached) along the clearance's gradient."""
     for q, what in ((q_a, "start"), (q_b, "goal")):
         distance, pair = checker.clearance(q)
         if distance <= options.clearance_m:
             raise NoClearPath(f"the {what} configuration is {distance * 1000:.1f} mm from the cell ({pair}), "
                               f"within the {options.clearance_m * 1000:.0f} mm clearance")
-        ends_m = min(ends_m, distance)
     if checker.path_clearance(q_a, q_b, options.step_rad, stop_below_m=options.clearance_m)[0] > options.clearance_m:
         return np.array([q_a, q_b])
+    leave, arrive = _escaped(checker, q_a, options), _escaped(checker, q_b, options)[::-1]
+    q_a, q_b = leave[-1], arrive[0]
+    if (len(leave) > 1 or len(arrive) > 1) and checker.path_clearance(
+            q_a, q_b, options.step_rad, stop_below_m=options.clearance_m)[0] > options.clearance_m:
+        middle = np.array([q_a, q_b])
+    else:
+        middle = _searched(checker, q_a, q_b, options)
+    return np.concatenate([leave[:-1], middle, arrive[1:]])
+
+
+def _searched(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, options: MotionPlanningOptions) -> np.ndarray:
+    """RRT-Connect's path between two clear configurations, verified at the fine step."""
+    ends_m = min(checker.clearance(q_a)[0], checker.clearance(q_b)[0])
     worst, searches = "", 0
     for searches in range(1, options.attempts + 1):
         waypoints = _ompl_path(checker, q_a, q_b, options, ends_m)

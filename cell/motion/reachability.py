@@ -145,7 +145,7 @@ class ReachChecker:
         clearances less the move. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into
         the table between two samples 5 mm clear of it. Where a sample is less than a third beyond
         stop_below_m, the next lies closer still (the arm moving at most what it has over
-        stop_below_m, and at least a hundredth of its clearance), so that a line leaving a
+        stop_below_m, and at least a thousandth of its clearance), so that a line leaving a
         configuration just beyond stop_below_m can be shown to keep it where it moves away from
         the cell: bounded from each sample alone, with a twentieth as the least move, a line
         leaving a configuration 3.04 mm from the cell (the end of a pass, on a T-joint's scan)
@@ -163,7 +163,7 @@ class ReachChecker:
         while s < 1.0:
             if d_a <= 1e-4:  # touching: no bound below this matters to any caller
                 return d_a, pair_a
-            move = max(min(0.25 * d_a, d_a - stop_below_m), 0.01 * d_a)
+            move = max(min(0.25 * d_a, d_a - stop_below_m), 0.001 * d_a)
             step = min(max_step_rad / span, move / speed_a if speed_a > 0 else np.inf, 1.0 - s)
             d_b, pair_b = self.clearance(q_from + min(s + step, 1.0) * dq, horizon)
             speed_b = self._sweep_speed_m(dq)

@@ -330,6 +330,32 @@ def test_a_line_leaving_a_configuration_just_beyond_the_clearance_is_shown_to_ke
     assert checker.path_clearance(q_near, q_far, stop_below_m=0.003)[0] < 0.003
 
 
+
+def test_a_motion_from_a_hair_beyond_the_clearance_leaves_up_the_clearances_gradient(default_cell):
+    """3.003 mm from the cell (a pass can end so, for a clearance of 3 mm): the way out first
+    moves where the clearance grows fastest, then on; every piece keeps the clearance."""
+    from cell.motion.planning import ESCAPE_M, MotionPlanningOptions, _escaped, plan_clear_path
+    from cell.motion.reachability import ReachChecker
+
+    checker = ReachChecker(default_cell, margin_m=0.05)
+    q_home = default_cell.make_data().qpos[default_cell.qpos_indices].copy()
+    rng = np.random.default_rng(3)
+    q_far = next(q for q in (q_home + rng.uniform(-1.5, 1.5, 6) for _ in range(200)) if checker.clearance(q)[0] <= 0)
+    lo, hi = 0.0, 1.0
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if checker.clearance(q_home + mid * (q_far - q_home))[0] > 0.003003 else (lo, mid)
+    q_near = q_home + lo * (q_far - q_home)
+    options = MotionPlanningOptions(clearance_m=0.003)
+    out = _escaped(checker, q_near, options)
+    assert len(out) == 2 and np.array_equal(out[0], q_near)
+    assert checker.clearance(out[1])[0] >= 0.003 + ESCAPE_M and np.abs(out[1] - q_near).max() < 0.1
+    assert len(_escaped(checker, q_home, options)) == 1  # far from the cell: nothing to leave
+    waypoints = plan_clear_path(checker, q_near, q_home, options)
+    assert np.array_equal(waypoints[0], q_near) and np.array_equal(waypoints[-1], q_home)
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        assert min(checker.clearance(a + s * (b - a))[0] for s in np.linspace(0.0, 1.0, 201)) > 0.003
+
 def test_path_clearance_is_a_lower_bound_between_its_samples(default_cell):
     from cell.motion.reachability import ReachChecker
 
