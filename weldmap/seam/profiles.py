@@ -38,6 +38,9 @@ class BeadInProfile:
     across_scanner: np.ndarray
     on_step: bool = False
     """found between parents that form a step (a lap joint; see _bead_on_a_step)"""
+    bulge_m: float = np.nan
+    """on a step: how far the samples between the toes stand out of the toes' chord towards the
+    scanner (median; a bead's convex face stands out, a bare step's corner lies behind it)"""
 
 
 MIN_CURVE_SPAN_M = 0.008
@@ -197,8 +200,11 @@ def _bead_on_a_step(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: 
     bisector /= np.linalg.norm(bisector)
     from_middle = (p[lo:hi + 1] - 0.5 * (toe_a + toe_b))[:, [0, 2]]
     crown = p[lo + int(np.argmin(np.abs(from_middle @ np.array([-bisector[1], bisector[0]]))))]
+    out_of_chord = np.array([chord[1], -chord[0]]) / length
+    out_of_chord *= -np.sign(out_of_chord[1]) or 1.0  # towards the scanner: depth decreasing
+    bulge = float(np.median((p[lo:hi + 1] - toe_a)[:, [0, 2]] @ out_of_chord))
     return BeadInProfile(crown, float(off[k]), np.array([toe_a[0], toe_b[0]]),
-                         np.array([chord[0], 0.0, chord[1]]) / length, on_step=True)
+                         np.array([chord[0], 0.0, chord[1]]) / length, on_step=True, bulge_m=bulge)
 
 
 def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m: float = 0.0002,
@@ -314,6 +320,12 @@ plate's edge, which hides its foot or shows the bare edge as soon as the laser l
 scans of lap joints, profiles leaning 20-30 deg lay 0.07 mm off the seam (median, 860 profiles),
 30-40 deg 0.9 mm (10) and, at lap_joint 1000002's ends, 1.4-1.9 mm; on the tubes' butt welds those
 leaning 30-40 deg lay 0.02 mm off."""
+MIN_BULGE_TOLERANCE_M = 0.0002
+"""A step's bead is kept where its bulge (BeadInProfile.bulge_m) lies within half the scan's
+typical bulge of it, or within this. On lap_joint 1000012's ci scan the beads within 0.2 mm of
+the true seam bulged 0.32-0.45 mm (5th-95th percentile, median 0.38), the 409 more than 0.5 mm
+off -2.2-0.0 mm (in the craters, and beyond the bead's ends on the bare step, whose height as a
+step is the bead's: 5-6 mm)."""
 MAX_LEAD_DEG = 60.0
 """...and along the seam: leaning along it, the line still cuts the whole bead and neither flank
 shades the other. On the robot-executed ci scans of two tubes (the tube_butt_joint scene and
@@ -362,6 +374,12 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     keep = np.abs(heights - typical_height) <= height_tolerance * typical_height
     if np.isfinite(typical):
         keep &= np.isfinite(widths) & (np.abs(widths - typical) <= width_tolerance * typical)
+    if on_step:
+        # a step's "height" is the step's own, bead or not: the bead's bulge out of its toes' chord
+        # is what a crater or the bare edge beyond the bead's end lacks
+        bulges = np.array([b.bulge_m for b, _ in beads])
+        typical_bulge = float(np.nanmedian(bulges))
+        keep &= np.abs(bulges - typical_bulge) <= max(0.5 * abs(typical_bulge), MIN_BULGE_TOLERANCE_M)
     max_side_deg = min(max_incidence_deg, MAX_STEP_INCIDENCE_DEG) if on_step else max_incidence_deg
     keep &= ~(side > max_side_deg) & ~(lead > max_lead_deg)  # NaN (no neighbour to tell) is kept
     return drop_off_curve(crowns[keep])

@@ -286,3 +286,25 @@ def test_a_lap_joints_profiles_leaning_past_the_step_limit_are_left_out(side_deg
     profiles = _tilted_pass(side_deg=side_deg, surface=_lap)
     assert all(find_bead(p).on_step for p, _ in profiles)
     assert len(refine_seam(profiles)) == (0 if abs(side_deg) > MAX_STEP_INCIDENCE_DEG else len(profiles))
+
+
+def _lap_bulging(bulge_m: float):
+    """_lap's step, its face bulging bulge_m over its toes' chord (negative: lying behind it)."""
+    def z(x):
+        t = np.clip((x + 0.003) / 0.005, 0, 1)
+        face = 0.005 * t + bulge_m * np.sin(np.pi * t)
+        return np.where(x < -0.003, 0.0, np.where(x < 0.002, face, 0.006))
+    return z
+
+
+def test_a_lap_joints_profiles_without_the_beads_bulge_are_left_out():
+    """Past the bead's end the laser sees the bare step, a crater fills the corner only in part:
+    as high as a bead (the step's height is the step's), but lying behind the toes' chord."""
+    bead = find_bead(_profile(_lap))
+    hollow = find_bead(_profile(_lap_bulging(-0.0008)))
+    assert bead.on_step and hollow.on_step and bead.bulge_m > 0.00015 and hollow.bulge_m < 0
+    # leaning 20 deg, as the step's profiles that are kept do (see the step limit above)
+    profiles = _tilted_pass(side_deg=20.0, n=40, surface=_lap) + _tilted_pass(
+        side_deg=20.0, n=10, start_m=40 * 0.0002, surface=_lap_bulging(-0.0008))
+    refined = refine_seam(profiles)
+    assert len(refined) == 40 and refined[:, 1].max() < 40 * 0.0002
