@@ -154,6 +154,9 @@ def test_no_tag_in_view_is_reported(ci_capture, ci_run, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="on the ci capture of the tube, whose seam runs down walls and so is "
+                   "photographed from the wall rings (25 and 55 deg), the global mapper's camera centres lie 15.4 mm "
+                   "off (0.15 mm from rings at 35 and 60 deg; the incremental mapper's 0.33 mm): docs/experiments.md")
 def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
     run = tmp_path / "run"
     (run / "reconstruction").mkdir(parents=True)

@@ -297,7 +297,9 @@ def test_a_stretch_of_the_true_seam_is_scanned_by_the_robot_without_collision(tm
 def test_poses_out_of_reach_are_listed_and_the_rest_is_scanned(tmp_path):
     plan, short = _first_stretch(24)
     poses = short.poses.copy()
-    poses[10:13, 2, 3] += 1.5  # three poses 1.5 m above the part: past the arm's reach
+    # three poses 3 m above the part: past the reach of the arm hanging over it (1.5 m above, the
+    # scanner looking down from beside its base, is within it)
+    poses[10:13, 2, 3] += 3.0
     write_scan_path(replace(plan, segments=(replace(short, poses=poses),)), tmp_path / "scan_path.json",
                     tmp_path / "scan_path.csv")
     report = run_scan(tmp_path, DEFAULT_SCENE, max_segments=1)
