@@ -102,8 +102,8 @@ def _ompl_path(checker: ReachChecker, q_a: np.ndarray, q_b: np.ndarray, options:
 
 
 ESCAPE_M = 0.001
-"""An end of a motion closer to the cell than the clearance and this is first moved this far
-beyond the clearance, straight up the clearance's gradient (see _escaped)."""
+"""An end of a motion less than this beyond the clearance is first moved this far beyond it,
+straight up the clearance's gradient (see _escaped)."""
 
 
 def _escaped(checker: ReachChecker, q: np.ndarray, options: MotionPlanningOptions) -> np.ndarray:
