@@ -52,8 +52,11 @@ class StrategyConfig:
             raise CellError(f"n_views must be between 1 and {MAX_VIEWS}, got {self.n_views}")
         if not self.radius_m > 0:
             raise CellError(f"radius_m must be positive, got {self.radius_m}")
-        for name, rings in (("elevations_deg", self.elevations_deg), ("wall_elevations_deg", self.wall_elevations_deg)):
-            if (rings is not None or name == "elevations_deg") and not (rings and all(0.0 < e <= 90.0 for e in rings)):
+        rings_given = {"elevations_deg": self.elevations_deg}
+        if self.wall_elevations_deg is not None:
+            rings_given["wall_elevations_deg"] = self.wall_elevations_deg
+        for name, rings in rings_given.items():
+            if not rings or not all(0.0 < e <= 90.0 for e in rings):
                 raise CellError(f"{name} {rings}: give one or more elevations in (0, 90] deg")
         if not (self.stereo_baseline_m >= 0 and self.jitter_deg >= 0):
             raise CellError(f"stereo_baseline_m ({self.stereo_baseline_m}) and jitter_deg ({self.jitter_deg}) must "
