@@ -346,7 +346,8 @@ def _print_results(out: Path, rows: list[dict]) -> None:
 
 def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ...] | None = None,
               preset: Literal["ci", "default", "paper"] = "ci", address: str | None = None, workers: int | None = None,
-              timeout_s: float = 1800.0, texels_per_mm: float = 4.0, scene_checks: bool = True) -> None:
+              timeout_s: float = 1800.0, texels_per_mm: float = 4.0, scene_checks: bool = True,
+              shop_marks: int = 0) -> None:
     """The generalization benchmark: the episode on PARTS random parts of every family, never seen
     in training (seeds from the evaluation range), as Ray tasks like `cell sweep`.
 
@@ -366,6 +367,8 @@ def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ..
         timeout_s: per part, its scene included.
         texels_per_mm: texture density of the parts' scenes.
         scene_checks: check each part's scene as it is made (a failed check fails the part at "scene").
+        shop_marks: soapstone lines, labels and paint strokes painted on each part: look-alikes of a weld,
+            to measure that the seams found along them are flagged as not trustworthy.
     """
     from rich.live import Live
 
@@ -375,7 +378,8 @@ def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ..
     from cell.sweep.run import SweepOptions
 
     request = BenchmarkRequest(n_parts=parts, seed=seed, families=tuple(families or FAMILIES), preset=preset,
-                               timeout_s=timeout_s, part_texels_per_mm=texels_per_mm, scene_checks=scene_checks)
+                               timeout_s=timeout_s, part_texels_per_mm=texels_per_mm, scene_checks=scene_checks,
+                               shop_marks=shop_marks)
     options = SweepOptions(address=address, workers=workers)
     with Live("starting", refresh_per_second=2) as live:
         rows = run_benchmark(request, out, options, progress=lambda counts: live.update(_progress_line(counts)))
@@ -402,7 +406,8 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
               finish: Literal["mill_scale", "ground", "brushed", "primer", "galvanized",
                                                     "stainless", "rusty"] = "mill_scale",
               seed: int = 0, leg_mm: float | None = None, butt_width_mm: float | None = None,
-              crown_mm: float | None = None, texels_per_mm: float = 4.0, checks: bool = True) -> None:
+              crown_mm: float | None = None, texels_per_mm: float = 4.0, checks: bool = True,
+              shop_marks: int = 0) -> None:
     """Make a scene folder from a part mesh and its seam: the part placed on the table, a bead
     generated along the seam (unless --bead gives one), textures, collision proxies, marker
     sheets, seam.csv, seam_prior.json and a README with the checks' results.
@@ -423,6 +428,7 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
         crown_mm: fillet convexity or butt crown (defaults 0.8 and 1.8 mm).
         texels_per_mm: the part's texture density.
         checks: render the scene and check it (tags, weld mask, reach).
+        shop_marks: soapstone guide lines, labels and paint strokes painted on the part (none is a weld).
     """
     from cell.authoring.bead import BeadSpec
     from cell.authoring.part_import import Placement
@@ -443,11 +449,12 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
               + f" --offset-mm {offset_mm[0]:g} {offset_mm[1]:g} --finish {finish} --seed {seed}"
               + "".join(f" --{flag} {value:g}" for flag, value in (("leg-mm", leg_mm), ("butt-width-mm", butt_width_mm),
                                                                    ("crown-mm", crown_mm)) if value is not None)
-              + f" --texels-per-mm {texels_per_mm:g}")
+              + f" --texels-per-mm {texels_per_mm:g}" + (f" --shop-marks {shop_marks}" if shop_marks else ""))
     on_table = Placement(mode=placement, yaw_deg=yaw_deg, offset_xy_m=(offset_mm[0] / 1000, offset_mm[1] / 1000))
     request = SceneRequest(part=part, seam=seam, out=out, bead=bead, units=units, placement=on_table,
                            finish=finish, seed=seed,
-                           bead_spec=bead_spec, part_texels_per_m=texels_per_mm * 1000, checks=checks, remake=remake)
+                           bead_spec=bead_spec, part_texels_per_m=texels_per_mm * 1000, checks=checks, remake=remake,
+                           shop_marks=shop_marks)
     with Console().status(f"generating {out}"):
         summary = generate_scene(request)
     _print_scene(out, summary)
@@ -470,7 +477,8 @@ def _print_scene(out: Path, summary) -> None:
         print(f"warning: {out}: checks not passed: {', '.join(failed)}", file=sys.stderr)
 
 
-def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, texels_per_mm: float = 4.0) -> None:
+def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, texels_per_mm: float = 4.0,
+                 shop_marks: int = 0) -> None:
     """Make a scene of a random member of a part family (or of every family with --family all),
     by the same path as `cell scene new`; the same seed gives the same files.
 
@@ -482,6 +490,7 @@ def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, tex
         seed: draws the part's dimensions, its finish and its bead.
         checks: render the scene and check it (tags, weld mask, reach).
         texels_per_mm: the part's texture density.
+        shop_marks: soapstone guide lines, labels and paint strokes painted on the part (none is a weld).
     """
     from cell.authoring.families import FAMILIES
     from cell.authoring.scene_new import SceneRequest
@@ -497,7 +506,7 @@ def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, tex
     failed = []
     for name, target in targets:
         template = SceneRequest(part=Path(), seam=Path(), out=target, part_texels_per_m=texels_per_mm * 1000,
-                                checks=checks)
+                                checks=checks, shop_marks=shop_marks)
         try:
             with Console().status(f"generating {target}"):
                 summary = generate_random_scene(name, seed, target, template)

@@ -30,7 +30,9 @@ from cell.authoring.meshio import TexturedMesh, write_obj
 from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.part_import import (SEAM_SPACING_M, Placement, UserSeam, check_seam_on_part, load_part,
                                         placement_transform, raycasting_scene, read_user_seam)
-from cell.authoring.surface_texture import FINISHES, WELD_METAL, WeldSurroundings, build_atlas, paint
+from cell.authoring.shop_marks import paint_shop_marks
+from cell.authoring.surface_texture import (FINISHES, WELD_METAL, WeldSurroundings, atlas_image, build_atlas, paint,
+                                            paint_texels)
 from cell.authoring.table import TableTopSpec, write_table_top
 from cell.errors import SceneError
 from cell.sim.markers import A4_LANDSCAPE_M
@@ -80,6 +82,9 @@ class SceneRequest:
     collision_pieces: int = COLLISION_HULLS
     """most convex pieces of the part's collision proxy (CoACD); 1: the part's convex hull, at once but
     filling the part's concave insides, for scenes that are only rendered (training data)."""
+    shop_marks: int = 0
+    """soapstone guide lines, labels and paint strokes painted on the part (``cell.authoring.shop_marks``):
+    look-alikes of a weld that are none, for testing that a seam found along one is flagged."""
     description: str = ""
     """a paragraph for the README on where the part comes from."""
     remake: str = ""
@@ -99,6 +104,7 @@ class SceneSummary:
     marker_sheets: str = ""
     home: str = ""
     checks: dict = field(default_factory=dict)
+    shop_marks: list[str] = field(default_factory=list)
     seconds: dict = field(default_factory=dict)
 
 
@@ -244,6 +250,8 @@ def generate_scene(request: SceneRequest) -> SceneSummary:
         raise SceneError(f"unknown finish {request.finish!r}; finishes: {', '.join(FINISHES)}")
     if not out.parent.is_dir():
         raise SceneError(f"the folder {out.parent} for the new scene does not exist")
+    if request.shop_marks < 0:
+        raise SceneError(f"shop_marks is {request.shop_marks}: give 0 or more marks")
     if request.collision_pieces < 1:
         raise SceneError(f"collision_pieces is {request.collision_pieces}: the part needs at least one convex piece")
     finish = FINISHES[request.finish]
@@ -300,10 +308,11 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
         given = load_part(request.bead, request.units)
         given.apply_transform(T_wp_cad)
     reach = BEAD_REACH_FACTOR * max(spec.fillet_leg_m, spec.butt_half_width_m)
-    beads, rows, toes = [], [], []
+    beads, rows, toes, joint_lines = [], [], [], []
     for seam_id, pts, closed in zip(user_seam.ids, user_seam.polylines_m, user_seam.closed):
         path = resample_seam(pts, SEAM_SPACING_M, closed)
         joint = read_joint(mesh, path, reach)
+        joint_lines.append(path.points_m)
         opening = float(np.median(joint.opening_rad))
         if given is None:
             bead = build_bead(path, joint, spec, rng)
@@ -322,7 +331,13 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
 
     t = time.perf_counter()
     atlas = build_atlas(np.asarray(mesh.vertices), np.asarray(mesh.faces), request.part_texels_per_m)
-    image = paint(atlas, finish, request.seed, WeldSurroundings(np.concatenate(toes)))
+    all_toes = np.concatenate(toes)
+    rgb = paint_texels(atlas, finish, request.seed, WeldSurroundings(all_toes))
+    if request.shop_marks:
+        rgb, marks = paint_shop_marks(rgb, atlas.positions_m[atlas.covered], atlas.normals[atlas.covered], all_toes,
+                                      joint_lines, request.shop_marks, atlas.texels_per_m, request.seed + 11)
+        summary.shop_marks = [mark.describe() for mark in marks]
+    image = atlas_image(atlas, rgb)
     part.add_textured_geom("part", atlas.mesh, image, specular=finish.specular, shininess=finish.shininess,
                            collide=False)
     summary.part_texture_px = (image.shape[1], image.shape[0])
@@ -374,6 +389,8 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
              f"- Finish `{request.finish}`; one texture atlas {summary.part_texture_px[0]} x "
              f"{summary.part_texture_px[1]} px (xatlas charts) at {summary.part_texels_per_m / 1000:.2f} texels per "
              "mm, painted from solid noise so nothing repeats; heat tint and spatter beside the bead.",
+             *([f"- Shop marks painted on the part, none of them a weld: {'; '.join(summary.shop_marks)}."]
+               if summary.shop_marks else []),
              f"- Collisions against {summary.n_collision_hulls} convex pieces (CoACD, threshold "
              f"{COLLISION_THRESHOLD}) in geom group 3; the textured mesh is visual only.",
              f"- Marker sheets (A4, 15 tags of 40 mm each, tag36h11) centred at {summary.marker_sheets}; "

@@ -26,5 +26,6 @@ def generate_random_scene(family: str, seed: int, out: Path, template: SceneRequ
                           description=f"A member of the part family `{family}`, seed {seed}, drawn with "
                                       f"{json.dumps(part.parameters)}.",
                           remake=f"cell scene random --family {family} --seed {seed} --out NEW "
-                                 f"--texels-per-mm {base.part_texels_per_m / 1000:g}")
+                                 f"--texels-per-mm {base.part_texels_per_m / 1000:g}"
+                                 + (f" --shop-marks {base.shop_marks}" if base.shop_marks else ""))
         return generate_scene(request)

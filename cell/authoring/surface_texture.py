@@ -176,8 +176,12 @@ class WeldSurroundings:
 
 
 def paint(atlas: Atlas, finish: Finish, seed: int, weld: WeldSurroundings | None = None) -> np.ndarray:
-    """The atlas image, uint8 (H, W, 3): the finish, heat tint and spatter beside the weld,
-    and the charts' colours bled into the gutters so filtering at chart edges shows no seams."""
+    """The atlas image, uint8 (H, W, 3): the finish, heat tint and spatter beside the weld."""
+    return atlas_image(atlas, paint_texels(atlas, finish, seed, weld))
+
+
+def paint_texels(atlas: Atlas, finish: Finish, seed: int, weld: WeldSurroundings | None = None) -> np.ndarray:
+    """Linear RGB (N, 3) of the atlas's covered texels (row-major): the finish, heat tint and spatter."""
     rng = np.random.default_rng(seed)
     pts = atlas.positions_m[atlas.covered]
     blotch = solid_noise(pts, finish.blotch_m, seed, octaves=3)
@@ -198,6 +202,12 @@ def paint(atlas: Atlas, finish: Finish, seed: int, weld: WeldSurroundings | None
         w = w * (0.6 + 0.4 * solid_noise(pts, 0.004, seed + 3, octaves=1))
         rgb = rgb * (1 - w[:, None]) + tint * w[:, None]
         rgb = _spatter(rgb, pts, dist, weld, rng)
+    return rgb
+
+
+def atlas_image(atlas: Atlas, rgb: np.ndarray) -> np.ndarray:
+    """The atlas image, uint8 (H, W, 3), of the covered texels' colours rgb (N, 3), the charts' colours
+    bled into the gutters so that filtering at chart edges shows no seams."""
     image = np.zeros(atlas.covered.shape + (3,))
     image[atlas.covered] = rgb
     # gutters take the nearest chart texel's colour

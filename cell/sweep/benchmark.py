@@ -58,6 +58,9 @@ class BenchmarkRequest:
     scene_checks: bool = True
     """check every part's scene as it is made (``cell scene random`` does; a failed check is the part's
     failure at the stage "scene")"""
+    shop_marks: int = 0
+    """look-alikes of a weld painted on every part (``cell.authoring.shop_marks``): a benchmark of parts
+    that provoke wrong seams, which the seam map's confidence must flag"""
 
     def __post_init__(self) -> None:
         if not 1 <= self.n_parts <= MAX_PARTS:
@@ -67,6 +70,8 @@ class BenchmarkRequest:
         if not self.families:
             raise CellError(f"no part family given; families: {', '.join(FAMILIES)}")
         check_family_names(self.families)
+        if self.shop_marks < 0:
+            raise CellError(f"--shop-marks must be 0 or more, got {self.shop_marks}")
         if self.timeout_s <= 0 or self.part_texels_per_mm <= 0:
             raise CellError(f"timeout_s ({self.timeout_s}) and part_texels_per_mm ({self.part_texels_per_mm}) "
                             "must be positive")
@@ -90,6 +95,7 @@ class PartEpisode:
     part: BenchmarkPart
     part_texels_per_mm: float
     scene_checks: bool = True
+    shop_marks: int = 0
     episode: Callable[[EpisodeConfig, Path], dict] | None = None
     """the episode proper (default ``cell.episode.run.run_episode``), as ``SweepOptions.episode``"""
 
@@ -101,7 +107,8 @@ class PartEpisode:
         if not (scene / "scene.xml").is_file():
             try:
                 template = SceneRequest(part=Path(), seam=Path(), out=scene, checks=self.scene_checks,
-                                        part_texels_per_m=self.part_texels_per_mm * 1000.0)
+                                        part_texels_per_m=self.part_texels_per_mm * 1000.0,
+                                        shop_marks=self.shop_marks)
                 generate_random_scene(self.part.family, self.part.seed, scene, template)
             except Exception as err:
                 run.mkdir(parents=True, exist_ok=True)
@@ -130,7 +137,8 @@ def run_benchmark(request: BenchmarkRequest, out: Path, options: SweepOptions = 
     stored_path.write_text(json.dumps(wanted, indent=1) + "\n")
     parts = {part.name: part for part in request.parts()}
     tasks = {name: EpisodeTask(request.episode_config(part, out), out / "episodes" / name,
-                               PartEpisode(part, request.part_texels_per_mm, request.scene_checks, options.episode))
+                               PartEpisode(part, request.part_texels_per_mm, request.scene_checks, request.shop_marks,
+                                           options.episode))
              for name, part in parts.items()}
     todo = {name: task for name, task in tasks.items() if not is_finished(task.run, task.config)}
     counts = {"total": len(parts), "skipped": len(parts) - len(todo), "done": 0, "failed": 0, "running": 0,

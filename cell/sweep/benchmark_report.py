@@ -23,6 +23,11 @@ COLUMNS = (  # (results column, heading, format)
     ("scan.refined_completeness", "refined share", "{:.2f}"),
     ("stage_wall_s.total", "stages s", "{:.0f}"),
 )
+SEAM_COUNTS = (  # per part only (a family's median count says little), failed parts included
+    ("seam.n_seams", "seams", "{:.0f}"),
+    ("seam.wrong_seams", "wrong", "{:.0f}"),
+    ("seam.confident_wrong_seams", "wrong, trusted", "{:.0f}"),
+)
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,12 @@ def target_checks(table, targets: BenchmarkTargets = BenchmarkTargets()) -> list
              targets.min_refined_completeness, False)):
         met = all_done and bool(value <= target if below else value >= target)
         checks.append((f"{label} {'<=' if below else '>='} {target:g}", f"{value:.3f}", met))
+    # over every part localize finished, failed later or not: a wrong seam the scan plan refused is a flag that held
+    wrong, trusted = (np.nansum(_column(table, name)) for name in ("seam.wrong_seams", "seam.confident_wrong_seams"))
+    localized = int(np.isfinite(_column(table, "seam.n_seams")).sum())
+    checks.append(("no confident wrong seam (farther than 5 mm from the truth and trusted)",
+                   f"{trusted:.0f} of {wrong:.0f} wrong seams trusted, over {localized} parts localized",
+                   localized == len(table) and len(table) > 0 and trusted == 0))
     return checks
 
 
@@ -101,11 +112,12 @@ def write_benchmark_report(out: Path, targets: BenchmarkTargets = BenchmarkTarge
                    for name, _, _ in COLUMNS[:-1]}
         lines.append(f"| {family} | {len(rows)} | {len(rows_done)} | "
                      + " | ".join(_cell(medians, name, fmt) for name, _, fmt in COLUMNS[:-1]) + " |")
-    lines += ["", "## Parts", "", "| part | status | " + " | ".join(h for _, h, _ in COLUMNS) + " |",
-              "|---" * (len(COLUMNS) + 2) + "|"]
+    per_part = COLUMNS + SEAM_COUNTS
+    lines += ["", "## Parts", "", "| part | status | " + " | ".join(h for _, h, _ in per_part) + " |",
+              "|---" * (len(per_part) + 2) + "|"]
     for _, row in table.iterrows():
         lines.append(f"| {row['episode']} | {row['status']} | "
-                     + " | ".join(_cell(row, name, fmt) for name, _, fmt in COLUMNS) + " |")
+                     + " | ".join(_cell(row, name, fmt) for name, _, fmt in per_part) + " |")
     lines.append("")
     for name, column, ylabel in (("seam_rmse_by_family.png", "seam.rmse_mm", "seam RMSE [mm]"),
                                  ("iou_by_family.png", "segmentation.iou", "segmentation IoU"),

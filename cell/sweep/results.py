@@ -20,8 +20,10 @@ def episode_row(folder: Path, name: str, cell: dict) -> dict:
     row["status"] = "done" if finished else status.get("status", "not run")
     row["error"] = "" if finished else status.get("error", metrics.get("error", ""))
     row["wall_s"] = status.get("wall_s")
-    if finished:  # lists (per-axis errors) as JSON text: a table cell holds one value
-        row.update({k: json.dumps(v) if isinstance(v, list) else v for k, v in flatten_metrics(metrics).items()})
+    # a failed episode keeps the figures of the stages it finished (a seam map refused by the scan plan
+    # still shows how wrong its seams were); lists (per-axis errors) as JSON text: a cell holds one value
+    figures = {k: v for k, v in metrics.items() if k not in ("failed_stage", "error")}
+    row.update({k: json.dumps(v) if isinstance(v, list) else v for k, v in flatten_metrics(figures).items()})
     return row
 
 

@@ -105,6 +105,18 @@ def test_same_seed_gives_the_same_bytes(t_joint_scene, tmp_path):
     assert _tree_digest(again) == _tree_digest(t_joint_scene)
 
 
+def test_shop_marks_change_the_parts_colours_and_nothing_else(t_joint_scene, tmp_path):
+    user = t_joint_scene.parent
+    marked = tmp_path / t_joint_scene.name
+    summary = generate_scene(SceneRequest(part=user / "t_joint.stl", seam=user / "t_joint_seam.csv", out=marked,
+                                          seed=3, part_texels_per_m=2000.0, checks=False, shop_marks=3))
+    assert len(summary.shop_marks) == 3 and "Shop marks painted on the part" in (marked / "README.md").read_text()
+    plain, with_marks = _tree_digest(t_joint_scene), _tree_digest(marked)
+    assert plain.keys() == with_marks.keys()
+    changed = [name for name in plain if plain[name] != with_marks[name]]
+    assert len(changed) == 1 and Path(changed[0]).suffix == ".png" and "part" in Path(changed[0]).name, changed
+
+
 @pytest.fixture(scope="module")
 def user_files(tmp_path_factory) -> tuple[Path, Path, Path]:
     folder = tmp_path_factory.mktemp("bad")

@@ -40,7 +40,7 @@ def test_the_parts_cycle_over_every_family_with_seeds_no_training_draws():
 @pytest.mark.parametrize("kwargs, message", [
     ({"n_parts": 0}, "--parts"), ({"n_parts": 2, "seed": -1}, "--seed"),
     ({"n_parts": 2, "families": ("teapot",)}, "teapot"), ({"n_parts": 2, "families": ()}, "famil"),
-    ({"n_parts": 2, "timeout_s": 0}, "timeout_s")])
+    ({"n_parts": 2, "timeout_s": 0}, "timeout_s"), ({"n_parts": 2, "shop_marks": -1}, "--shop-marks")])
 def test_a_bad_request_is_refused(kwargs, message):
     with pytest.raises(CellError, match=message):
         BenchmarkRequest(**kwargs)
@@ -84,7 +84,7 @@ def test_a_part_whose_scene_cannot_be_made_fails_at_the_scene_stage(tmp_path):
     part = BenchmarkPart("plate_butt", EVALUATION_SEEDS_FROM)
     config = REQUEST.episode_config(part, tmp_path / "no_such_folder")  # its scenes/ folder does not exist
     run = tmp_path / "episodes" / part.name
-    status = run_supervised(config, str(run), 120, episode=PartEpisode(part, 1.0, False, run_probe_episode))
+    status = run_supervised(config, str(run), 120, episode=PartEpisode(part, 1.0, False, episode=run_probe_episode))
     assert status["status"] == "failed" and status["error"].startswith("scene: SceneError")
     assert "does not exist" in status["error"]
 
@@ -96,7 +96,8 @@ def _table(**columns):
     base = {"episode": [f"p{i}" for i in range(n)], "grid.family": ["a"] * n, "status": ["done"] * n,
             "error": [""] * n, "seam.rmse_mm": [0.4] * n, "seam.completeness": [0.99] * n,
             "segmentation.iou": [0.9] * n, "scan.coverage": [1.0] * n, "scan.refined_rmse_mm": [0.05] * n,
-            "scan.refined_completeness": [0.95] * n}
+            "scan.refined_completeness": [0.95] * n, "seam.n_seams": [1] * n, "seam.wrong_seams": [0] * n,
+            "seam.confident_wrong_seams": [0] * n}
     return pd.DataFrame({**base, **columns})
 
 
@@ -104,8 +105,8 @@ def test_targets_are_met_by_good_figures_and_missed_by_one_bad_part():
     assert all(met for _, _, met in target_checks(_table(**{"seam.rmse_mm": [0.3, 0.5, 0.6]})))
     checks = {label: met for label, _, met in target_checks(_table(**{"seam.rmse_mm": [0.3, 0.5, 1.6]}))}
     assert not checks["worst seam RMSE <= 1.5"] and checks["median seam RMSE <= 0.6"]
-    failed = _table(status=["done", "failed"], **{"seam.rmse_mm": [0.3, np.nan]})
-    assert not any(met for _, _, met in target_checks(failed))  # a failure fails every target
+    failed = _table(status=["done", "failed"], **{"seam.rmse_mm": [0.3, np.nan], "seam.n_seams": [1, np.nan]})
+    assert not any(met for _, _, met in target_checks(failed))  # a failure before localize fails every target
     strict = BenchmarkTargets(max_median_rmse_mm=0.2)
     assert not dict((label, met) for label, _, met in target_checks(_table(**{"seam.rmse_mm": [0.3]}),
                                                                      strict))["median seam RMSE <= 0.2"]
@@ -116,3 +117,15 @@ def test_the_report_lists_failures_with_their_stage(tmp_path):
            **{"seam.rmse_mm": [0.3, np.nan]}).to_parquet(tmp_path / "results.parquet")
     text = write_benchmark_report(Path(tmp_path)).read_text()
     assert "| p1 | failed | scene: SceneError: no room |" in text and "| every episode completes | 1 of 2 | no |" in text
+
+
+def test_a_wrong_seam_counts_against_the_benchmark_only_where_it_was_trusted():
+    label = "no confident wrong seam (farther than 5 mm from the truth and trusted)"
+    # the second part's only seam was wrong and flagged: the scan plan refused it, so the episode failed
+    flagged = _table(status=["done", "failed"], **{"seam.wrong_seams": [0, 1], "seam.confident_wrong_seams": [0, 0]})
+    checks = {name: (value, met) for name, value, met in target_checks(flagged)}
+    assert checks[label] == ("0 of 1 wrong seams trusted, over 2 parts localized", True)
+    trusted = _table(**{"seam.n_seams": [2, 1], "seam.wrong_seams": [1, 0], "seam.confident_wrong_seams": [1, 0]})
+    assert not dict((name, met) for name, _, met in target_checks(trusted))[label]
+    unlocalized = _table(status=["done", "failed"], **{"seam.n_seams": [1, np.nan]})
+    assert not dict((name, met) for name, _, met in target_checks(unlocalized))[label]
