@@ -25,6 +25,7 @@ import numpy as np
 from scipy import ndimage
 
 from cell.authoring import textures
+from cell.authoring.bead import FACE_SHARE
 from cell.authoring.meshio import TexturedMesh, grid_faces
 from cell.authoring.part_builder import PartBuilder, write_seam_csv
 from cell.authoring.table import TableTopSpec, write_table_top
@@ -69,6 +70,8 @@ class Fillet:
     corner_y_m: float
     corner_z_m: float
     sign_y: float
+    wall_height_m: float
+    """how far the vertical face rises above the corner (a lap joint's upper plate: its thickness)"""
 
 
 @dataclass(frozen=True)
@@ -98,14 +101,14 @@ def layout(spec: PlateJointSpec) -> tuple[list[Plate], list[Fillet]]:
         b, w = 0.5 * spec.base_width_m, 0.5 * spec.web_thickness_m
         plates = [Plate("plate_base", (-half, half), (-b, b), (0.0, t0)),
                   Plate("plate_web", (-half, half), (-w, w), (t0, t0 + spec.web_height_m))]
-        return plates, [Fillet(w, t0, 1.0), Fillet(-w, t0, -1.0)]
+        return plates, [Fillet(w, t0, 1.0, spec.web_height_m), Fillet(-w, t0, -1.0, spec.web_height_m)]
     # lap joint: the upper plate lies on the base plate's +y edge and is welded along its -y edge
     b = 0.5 * spec.base_width_m
     y_edge = b - spec.overlap_m
     plates = [Plate("plate_base", (-half, half), (-b, b), (0.0, t0)),
               Plate("plate_upper", (-half, half), (y_edge, y_edge + spec.upper_width_m),
                     (t0, t0 + spec.upper_thickness_m))]
-    return plates, [Fillet(y_edge, t0, -1.0)]
+    return plates, [Fillet(y_edge, t0, -1.0, spec.upper_thickness_m)]
 
 
 @dataclass(frozen=True)
@@ -126,12 +129,15 @@ def build_fillet(spec: PlateJointSpec, fillet: Fillet, rng: np.random.Generator)
     size = np.maximum(taper, 0.15)[:, None]
     leg = (spec.leg_m + spec.leg_variation_m * _smooth_random(rng, x, 0.05))[:, None] * size
     wander = spec.wander_m * _smooth_random(rng, x, 0.04)[:, None]
+    # the leg on the wall ends short of its top (a lap joint's 6 mm edge under a 6 mm leg): beyond
+    # it the bead would stand in the air over the upper plate's corner
+    wall_leg = np.minimum(leg - wander, FACE_SHARE * fillet.wall_height_m)
     xi = np.concatenate([[-1.08], np.linspace(-1.0, 1.0, 25), [1.08]])[None, :]
     sy, yc, zc = fillet.sign_y, fillet.corner_y_m, fillet.corner_z_m
     # xi = -1 is the toe on the horizontal face, +1 the toe on the vertical face
     f = 0.5 * (np.clip(xi, -1, 1) + 1.0)
     y_face = yc + sy * (leg + wander) * (1 - f)
-    z_face = zc + (leg - wander) * f
+    z_face = zc + wall_leg * f
     inside = np.clip(1.0 - xi**2, 0.0, None)
     ripple_phase = 2 * np.pi * (x[:, None] + 0.5 * leg * xi**2) / spec.ripple_pitch_m
     bulge = spec.convexity_m * size * inside**0.6 + spec.ripple_amplitude_m * inside * np.cos(ripple_phase)
@@ -140,12 +146,13 @@ def build_fillet(spec: PlateJointSpec, fillet: Fillet, rng: np.random.Generator)
     # the outer columns sink into the faces so no gap shows at the toes
     on_base, on_wall = xi < -1.0, xi > 1.0
     y_top = np.where(on_base, yc + sy * 1.08 * (leg + wander), np.where(on_wall, yc - sy * spec.toe_sink_m, y_top))
-    z_top = np.where(on_base, zc - spec.toe_sink_m, np.where(on_wall, zc + 1.08 * (leg - wander), z_top))
+    z_top = np.where(on_base, zc - spec.toe_sink_m, np.where(on_wall, zc + 1.08 * wall_leg, z_top))
     # bottom: from under the base toe into the corner and up behind the wall toe, inside the plates
     g = np.clip((xi + 1.08) / 2.16, 0, 1)
     corner_y, corner_z = yc - sy * 2 * spec.toe_sink_m, zc - 2 * spec.toe_sink_m
     y_bot = np.where(g < 0.5, (yc + sy * 1.08 * leg) * (1 - 2 * g) + corner_y * 2 * g, corner_y)
-    z_bot = np.where(g < 0.5, corner_z, corner_z * (2 - 2 * g) + (zc + 1.08 * leg) * (2 * g - 1))
+    behind = zc + 1.08 * np.minimum(leg, FACE_SHARE * fillet.wall_height_m)  # inside the wall, below its top
+    z_bot = np.where(g < 0.5, corner_z, corner_z * (2 - 2 * g) + behind * (2 * g - 1))
     X = np.broadcast_to(x[:, None], y_top.shape)
     surface = np.stack([X, y_top, z_top], axis=-1)
     bottom = np.stack([X, np.broadcast_to(y_bot, y_top.shape), np.broadcast_to(z_bot, y_top.shape)], axis=-1)

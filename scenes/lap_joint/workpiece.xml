@@ -65,7 +65,7 @@
       <geom name="plate_upper_xmin" pos="3.88578e-16 -2.35922e-16 -2.94903e-17" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" material="plate_upper_xmin" mesh="plate_upper_xmin"/>
       <geom name="plate_upper_xmax" pos="-3.88578e-16 -2.35922e-16 -2.94903e-17" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" material="plate_upper_xmax" mesh="plate_upper_xmax"/>
       <geom name="plate_upper_collision" size="0.15 0.06 0.003" pos="0 0.09 0.011" type="box" group="3" rgba="0.5 0.5 0.5 0"/>
-      <geom name="weld_bead_0" pos="2.08167e-17 -2.42861e-16 -9.36751e-17" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" material="weld_bead_0" mesh="weld_bead_0"/>
+      <geom name="weld_bead_0" pos="1.25767e-17 -2.42861e-16 -9.19403e-17" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" material="weld_bead_0" mesh="weld_bead_0"/>
       <geom name="marker_sheet_a" pos="0 1.63758e-15 -1.19262e-18" quat="1 0 0 0" type="mesh" material="marker_sheet_a" mesh="marker_sheet_a"/>
       <geom name="marker_sheet_b" pos="0 -2.22045e-15 -1.19262e-18" quat="1 0 0 0" type="mesh" material="marker_sheet_b" mesh="marker_sheet_b"/>
     </body>

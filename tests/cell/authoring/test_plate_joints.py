@@ -49,3 +49,10 @@ def test_beads_are_closed_and_marker_sheets_lie_beside_the_part(kind):
     y_lo, y_hi = min(p.y_m[0] for p in plates), max(p.y_m[1] for p in plates)
     corners = np.concatenate([t.corners_m for t in MarkerLayout.from_json(scene / "markers.json").tags])
     assert np.all((corners[:, 1] < y_lo - 0.01) | (corners[:, 1] > y_hi + 0.01))
+
+
+def test_the_lap_joints_bead_ends_below_the_upper_plates_top():
+    # a 6 mm leg on the 6 mm edge: beyond the top the bead would stand in the air over the corner
+    spec = PlateJointSpec(kind="lap_joint")
+    bead = trimesh.load(SCENES["lap_joint"] / "assets" / "weld_bead_0.obj", process=False)
+    assert bead.vertices[:, 2].max() < spec.base_thickness_m + spec.upper_thickness_m
