@@ -25,6 +25,7 @@ COLUMNS = (  # (results column, heading, format)
 )
 SEAM_COUNTS = (  # per part only (a family's median count says little), failed parts included
     ("seam.n_seams", "seams", "{:.0f}"),
+    ("seam.untrusted_seams", "untrusted", "{:.0f}"),
     ("seam.wrong_seams", "wrong", "{:.0f}"),
     ("seam.confident_wrong_seams", "wrong, trusted", "{:.0f}"),
 )
@@ -69,10 +70,13 @@ def target_checks(table, targets: BenchmarkTargets = BenchmarkTargets()) -> list
         met = all_done and bool(value <= target if below else value >= target)
         checks.append((f"{label} {'<=' if below else '>='} {target:g}", f"{value:.3f}", met))
     # over every part localize finished, failed later or not: a wrong seam the scan plan refused is a flag that held
-    wrong, trusted = (np.nansum(_column(table, name)) for name in ("seam.wrong_seams", "seam.confident_wrong_seams"))
+    seams, untrusted, wrong, trusted = (np.nansum(_column(table, f"seam.{name}")) for name in (
+        "n_seams", "untrusted_seams", "wrong_seams", "confident_wrong_seams"))
     localized = int(np.isfinite(_column(table, "seam.n_seams")).sum())
+    # the flags' other side: right seams flagged untrusted (a scan refused for nothing)
     checks.append(("no confident wrong seam (farther than 5 mm from the truth and trusted)",
-                   f"{trusted:.0f} of {wrong:.0f} wrong seams trusted, over {localized} parts localized",
+                   f"{trusted:.0f} of {wrong:.0f} wrong seams trusted, {untrusted - (wrong - trusted):.0f} of "
+                   f"{seams - wrong:.0f} right ones flagged, over {localized} parts localized",
                    localized == len(table) and len(table) > 0 and trusted == 0))
     return checks
 

@@ -96,8 +96,8 @@ def _table(**columns):
     base = {"episode": [f"p{i}" for i in range(n)], "grid.family": ["a"] * n, "status": ["done"] * n,
             "error": [""] * n, "seam.rmse_mm": [0.4] * n, "seam.completeness": [0.99] * n,
             "segmentation.iou": [0.9] * n, "scan.coverage": [1.0] * n, "scan.refined_rmse_mm": [0.05] * n,
-            "scan.refined_completeness": [0.95] * n, "seam.n_seams": [1] * n, "seam.wrong_seams": [0] * n,
-            "seam.confident_wrong_seams": [0] * n}
+            "scan.refined_completeness": [0.95] * n, "seam.n_seams": [1] * n, "seam.untrusted_seams": [0] * n,
+            "seam.wrong_seams": [0] * n, "seam.confident_wrong_seams": [0] * n}
     return pd.DataFrame({**base, **columns})
 
 
@@ -122,9 +122,10 @@ def test_the_report_lists_failures_with_their_stage(tmp_path):
 def test_a_wrong_seam_counts_against_the_benchmark_only_where_it_was_trusted():
     label = "no confident wrong seam (farther than 5 mm from the truth and trusted)"
     # the second part's only seam was wrong and flagged: the scan plan refused it, so the episode failed
-    flagged = _table(status=["done", "failed"], **{"seam.wrong_seams": [0, 1], "seam.confident_wrong_seams": [0, 0]})
+    flagged = _table(status=["done", "failed"], **{"seam.wrong_seams": [0, 1], "seam.untrusted_seams": [1, 1],
+                                                    "seam.n_seams": [2, 1]})
     checks = {name: (value, met) for name, value, met in target_checks(flagged)}
-    assert checks[label] == ("0 of 1 wrong seams trusted, over 2 parts localized", True)
+    assert checks[label] == ("0 of 1 wrong seams trusted, 1 of 2 right ones flagged, over 2 parts localized", True)
     trusted = _table(**{"seam.n_seams": [2, 1], "seam.wrong_seams": [1, 0], "seam.confident_wrong_seams": [1, 0]})
     assert not dict((name, met) for name, _, met in target_checks(trusted))[label]
     unlocalized = _table(status=["done", "failed"], **{"seam.n_seams": [1, np.nan]})
