@@ -196,6 +196,10 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
         raise WeldmapError(f"COLMAP registered no images of {capture.folder}: the views share too little texture or "
                            "overlap; use more views or a smaller orbit step")
     model = models[0]
+    weak = colmap.drop_weakly_posed(model)
+    if weak:
+        warnings.warn(f"left out {len(weak)} image(s) whose pose rests on fewer than {colmap.MIN_POSE_POINTS} "
+                      f"points of the model: {weak}", stacklevel=2)
     registered = colmap.registered_images(model)
     if len(models) > 1:
         others = [sorted(colmap.registered_images(m)) for m in models[1:]]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -154,18 +155,20 @@ def test_no_tag_in_view_is_reported(ci_capture, ci_run, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="on the ci capture of the tube, whose seam runs down walls and so is "
-                   "photographed from the wall rings (25 and 55 deg), the global mapper's camera centres lie 15.4 mm "
-                   "off (0.15 mm from rings at 35 and 60 deg; the incremental mapper's 0.33 mm): docs/experiments.md")
-def test_global_mapper_lands_as_well(ci_capture, ci_run, tmp_path):
+def test_global_mapper_lands_as_well_and_leaves_out_what_it_could_not_pose(ci_capture, ci_run, tmp_path):
     run = tmp_path / "run"
     (run / "reconstruction").mkdir(parents=True)
     for name in ("database.db", "database.json"):  # the features and matches, and what they were made from
         shutil.copy(ci_run / "reconstruction" / name, run / "reconstruction" / name)
-    reconstruct(ci_capture, run, ReconstructOptions(mapper="global", dense=False))
+    # on the wall rings' capture of the tube the global mapper places one view on 2 points, 425 mm off
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        reconstruct(ci_capture, run, ReconstructOptions(mapper="global", dense=False))
     metrics = evaluate_reconstruction(ci_capture, run)
-    assert metrics["n_registered"] == len(list((ci_capture / "images").iterdir()))
-    assert metrics["camera_center_error_mm"] <= 1.0
+    n_images = len(list((ci_capture / "images").iterdir()))
+    left_out = [str(w.message) for w in caught if "whose pose rests on fewer than" in str(w.message)]
+    assert metrics["n_registered"] >= n_images - 1 and bool(left_out) == (metrics["n_registered"] < n_images)
+    assert metrics["camera_center_error_mm"] <= 1.0 and metrics["camera_center_error_max_mm"] <= 2.0
 
 
 @pytest.mark.slow
@@ -226,6 +229,7 @@ def test_part_dimensions_take_each_face_from_the_first_cloud_that_has_it():
 def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_path):
     """Estimated poses and depth, the simulation's masks: what reconstruction and lifting cost."""
     import shutil
+import warnings
 
     from weldmap.eval.seam_eval import evaluate_seam_files
     from weldmap.localization import localize

@@ -135,6 +135,21 @@ def map_global(database: Path, image_dir: Path, out_dir: Path, refine_intrinsics
     return sorted(models.values(), key=lambda r: r.num_reg_images(), reverse=True)
 
 
+MIN_POSE_POINTS = 30
+"""A registered image whose pose rests on fewer 3D points than this is left out of the model: the
+incremental mapper registers none on fewer inliers (its ``abs_pose_min_num_inliers``), while the
+global mapper, which places every view of its view graph at once, placed one view of the ci capture of
+the tube on 2 points, 425 mm from where it was (the other 27 within 0.5 mm)."""
+
+
+def drop_weakly_posed(reconstruction: pycolmap.Reconstruction, min_points: int = MIN_POSE_POINTS) -> list[str]:
+    """Deregister the images whose pose rests on fewer than min_points 3D points; their names."""
+    weak = [image for image in reconstruction.images.values() if image.has_pose and image.num_points3D < min_points]
+    for image in weak:
+        reconstruction.deregister_frame(image.frame_id)
+    return sorted(image.name for image in weak)
+
+
 def registered_images(reconstruction: pycolmap.Reconstruction) -> dict[str, RegisteredImage]:
     out = {}
     for image in reconstruction.images.values():
