@@ -229,7 +229,6 @@ def test_part_dimensions_take_each_face_from_the_first_cloud_that_has_it():
 def test_ci_seam_from_true_masks_is_within_a_millimetre(ci_capture, ci_run, tmp_path):
     """Estimated poses and depth, the simulation's masks: what reconstruction and lifting cost."""
     import shutil
-import warnings
 
     from weldmap.eval.seam_eval import evaluate_seam_files
     from weldmap.localization import localize
