@@ -3,7 +3,7 @@
 Painted into the part's texture atlas, from each texel's 3D position and normal, so any part gets
 them by the same path. Three kinds, each pale or bright on the darker steel as a bead is:
 
-- guide lines: soapstone drawn beside the joint at a fixed distance (10-35 mm), 2-4 mm wide, over
+- guide lines: soapstone drawn beside the joint at a fixed distance (12-35 mm), 2-4 mm wide, over
   a stretch of the seam: a line parallel to the weld, the closest look-alike;
 - labels: pale rectangles (30-60 x 15-30 mm) with dark text rows, as nameplates and stickers;
 - strokes: paint-marker arcs (white, yellow or silver, 3-5 mm wide, 40-120 mm long).
