@@ -131,7 +131,8 @@ def build_fillet(spec: PlateJointSpec, fillet: Fillet, rng: np.random.Generator)
     wander = spec.wander_m * _smooth_random(rng, x, 0.04)[:, None]
     # the leg on the wall ends short of its top (a lap joint's 6 mm edge under a 6 mm leg): beyond
     # it the bead would stand in the air over the upper plate's corner
-    wall_leg = np.minimum(leg - wander, FACE_SHARE * fillet.wall_height_m)
+    wall_reach = FACE_SHARE * fillet.wall_height_m
+    wall_leg = np.minimum(leg - wander, wall_reach)
     xi = np.concatenate([[-1.08], np.linspace(-1.0, 1.0, 25), [1.08]])[None, :]
     sy, yc, zc = fillet.sign_y, fillet.corner_y_m, fillet.corner_z_m
     # xi = -1 is the toe on the horizontal face, +1 the toe on the vertical face
@@ -151,7 +152,7 @@ def build_fillet(spec: PlateJointSpec, fillet: Fillet, rng: np.random.Generator)
     g = np.clip((xi + 1.08) / 2.16, 0, 1)
     corner_y, corner_z = yc - sy * 2 * spec.toe_sink_m, zc - 2 * spec.toe_sink_m
     y_bot = np.where(g < 0.5, (yc + sy * 1.08 * leg) * (1 - 2 * g) + corner_y * 2 * g, corner_y)
-    behind = zc + 1.08 * np.minimum(leg, FACE_SHARE * fillet.wall_height_m)  # inside the wall, below its top
+    behind = zc + 1.08 * np.minimum(leg, wall_reach)  # inside the wall, below its top
     z_bot = np.where(g < 0.5, corner_z, corner_z * (2 - 2 * g) + behind * (2 * g - 1))
     X = np.broadcast_to(x[:, None], y_top.shape)
     surface = np.stack([X, y_top, z_top], axis=-1)

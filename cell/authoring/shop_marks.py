@@ -145,9 +145,9 @@ def paint_shop_marks(rgb: np.ndarray, pts: np.ndarray, normals: np.ndarray, toes
             placed = _guide_line(pts, seam_lines_m, rng)
         else:
             placed = None
+            place = _label if kind == "label" else _stroke
             for _ in range(PLACEMENT_TRIES if len(candidates) else 0):
                 at = candidates[rng.integers(len(candidates))]
-                place = _label if kind == "label" else _stroke
                 placed = place(pts, normals, pts[at], normals[at], texels_per_m, rng)
                 if placed is not None:
                     break
