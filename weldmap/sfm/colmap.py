@@ -135,11 +135,11 @@ def map_global(database: Path, image_dir: Path, out_dir: Path, refine_intrinsics
     return sorted(models.values(), key=lambda r: r.num_reg_images(), reverse=True)
 
 
-MIN_POSE_POINTS = 30
-"""A registered image whose pose rests on fewer 3D points than this is left out of the model: the
-incremental mapper registers none on fewer inliers (its ``abs_pose_min_num_inliers``), while the
-global mapper, which places every view of its view graph at once, placed one view of the ci capture of
-the tube on 2 points, 425 mm from where it was (the other 27 within 0.5 mm)."""
+MIN_POSE_POINTS = pycolmap.IncrementalPipelineOptions().mapper.abs_pose_min_num_inliers
+"""A registered image whose pose rests on fewer 3D points than this (30) is left out of the model:
+the incremental mapper's own least (``abs_pose_min_num_inliers``), below which it registers none,
+while the global mapper, which places every view of its view graph at once, placed one view of the
+ci capture of the tube on 2 points, 425 mm from where it was (the other 27 within 0.5 mm)."""
 
 
 def drop_weakly_posed(reconstruction: pycolmap.Reconstruction, min_points: int = MIN_POSE_POINTS) -> list[str]:
