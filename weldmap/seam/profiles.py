@@ -271,20 +271,33 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes, np.array([along[0], 0.0, along[1]]))
 
 
+@dataclass(frozen=True)
+class LaserIncidence:
+    """How each of K profiles' laser meets the bead, in degrees (NaN where the profiles cannot tell)."""
+    side_deg: np.ndarray
+    """(K,) the laser leaning to one flank, from the surface normal in the plane square to the seam"""
+    lead_deg: np.ndarray
+    """(K,) the laser leaning along the seam, from the surface normal"""
+    skew_deg: np.ndarray
+    """(K,) the laser's line turned in the surface from square to the seam: it then cuts the bead
+    over a stretch of the seam, and where the bead changes along it (its ends, a bend) its crown
+    there is not the seam's"""
+
+
 def laser_incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np.ndarray,
-                        half_span_m: float = 0.002, max_gap_m: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+                        half_span_m: float = 0.002, max_gap_m: float = 0.005) -> LaserIncidence:
     """How each profile's laser (middle ray, (K, 3) unit, marker frame) meets the surface at its
-    bead, from the profiles alone, as two angles from the surface normal: side_deg (K,) in the
-    plane square to the seam (the laser leaning to one flank) and lead_deg (K,) along the seam.
-    The normal is square to the parent surfaces' direction across the bead (across_m) and to the
-    seam's direction, which the crowns (K, 3, in scanning order) give over half_span_m either side.
+    bead, from the profiles alone: its angles from the surface normal, and its line's from square
+    to the seam (:class:`LaserIncidence`). The normal is square to the parent surfaces' direction
+    across the bead (across_m, along the laser's line) and to the seam's direction, which the
+    crowns (K, 3, in scanning order) give over half_span_m either side.
     A profile whose crowns around it span less than half of half_span_m (the scanner turning in
     place at the end of a pass) takes the seam's direction from the nearest profile of its run
     that moved along the seam, so that a steep profile there is still read as steep. NaN where no
     profile of a run moved along the seam."""
     n = len(crowns_m)
     step = np.linalg.norm(np.diff(crowns_m, axis=0), axis=1)
-    side, lead = np.full(n, np.nan), np.full(n, np.nan)
+    side, lead, skew = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
     for run in np.split(np.arange(n), np.flatnonzero(step > max_gap_m) + 1):
         s = np.concatenate([[0.0], np.cumsum(step[run[:-1]])])  # arc length along the run
         lo = run[np.clip(np.searchsorted(s, s - half_span_m), 0, len(run) - 1)]
@@ -300,15 +313,17 @@ def laser_incidence_deg(crowns_m: np.ndarray, across_m: np.ndarray, lasers_m: np
         before = moved[np.clip(slot - 1, 0, len(moved) - 1)]
         tangent = tangent[np.where(np.abs(before - index) < np.abs(after - index), before, after)]
         tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
-        across = across_m[run] - np.einsum("ij,ij->i", across_m[run], tangent)[:, None] * tangent
+        along = np.einsum("ij,ij->i", across_m[run], tangent)
+        across = across_m[run] - along[:, None] * tangent
         length = np.linalg.norm(across, axis=1)
         ok = length > 1e-9
+        skew[run[ok]] = np.degrees(np.arctan2(np.abs(along[ok]), length[ok]))
         tangent, across, laser = tangent[ok], across[ok] / length[ok, None], lasers_m[run][ok]
         normal = np.cross(across, tangent)
         side[run[ok]] = np.degrees(np.arctan2(np.abs(np.einsum("ij,ij->i", laser, across)),
                                               np.abs(np.einsum("ij,ij->i", laser, normal))))
         lead[run[ok]] = np.degrees(np.arcsin(np.clip(np.abs(np.einsum("ij,ij->i", laser, tangent)), 0.0, 1.0)))
-    return side, lead
+    return LaserIncidence(side, lead, skew)
 
 
 MAX_INCIDENCE_DEG = 40.0
@@ -336,9 +351,19 @@ at 40-60 deg (median), and its refined seam was 0.038 mm over 85 % of the seam w
 limit, 0.055 mm over 97 % with this one (the tubes': 78-89 % -> 93-97 %, 0.02-0.04 mm)."""
 
 
+MAX_SKEW_DEG = 15.0
+"""...and where its line turned from square to the seam (LaserIncidence.skew_deg), which a planned
+pass keeps within a few degrees and the scanner's turn in place at a pass's end does not. Over the
+robot-executed ci scans of 26 unseen parts (93 000 profiles the other limits kept) those within
+5 deg lay 0.036 mm from the true seam (median), 5-10 deg 0.1 mm, 10-15 deg 0.3 mm, beyond 15 deg
+1.2 mm (most at a bead's end). Replayed with this limit: t_joint 1001000's refined seam 0.119 ->
+0.043 mm (124 profiles of its scanner's turn at a crater), pipe_butt 1000010's 0.075 -> 0.043 mm,
+92-100 % of each seam still described; with 10 deg 3 % less of the pipes' seams for 0.01-0.02 mm."""
+
+
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
                 height_tolerance: float = 0.2, max_incidence_deg: float = MAX_INCIDENCE_DEG,
-                max_lead_deg: float = MAX_LEAD_DEG) -> np.ndarray:
+                max_lead_deg: float = MAX_LEAD_DEG, max_skew_deg: float = MAX_SKEW_DEG) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
@@ -355,7 +380,8 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     the bead's middle leans (on two robot-executed scans of the tube, profiles at 40-60 deg were
     0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm; on three, 45 deg gave refined seams of
     0.06-0.11 mm, 40 deg 0.06-0.10 mm, with 1-12 % less of the seam described; a step's bead:
-    MAX_STEP_INCIDENCE_DEG), and those that led along the seam more than max_lead_deg."""
+    MAX_STEP_INCIDENCE_DEG), those that led along the seam more than max_lead_deg, and those whose
+    line turned from square to the seam more than max_skew_deg."""
     beads = [(find_bead(points_scanner), T) for points_scanner, T in profiles]
     beads = [(b, T) for b, T in beads if b is not None]
     if not beads:
@@ -365,8 +391,9 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     on_step = np.mean([b.on_step for b, _ in beads]) > 0.5
     beads = [(b, T) for b, T in beads if b.on_step == on_step]
     crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
-    side, lead = laser_incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
-                                     np.array([T[:3, 2] for _, T in beads]))
+    incidence = laser_incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
+                                    np.array([T[:3, 2] for _, T in beads]))
+    side, lead = incidence.side_deg, incidence.lead_deg
     widths = np.array([b.toes_x_m[1] - b.toes_x_m[0] for b, _ in beads])
     typical = np.nanmedian(widths) if np.isfinite(widths).any() else np.nan
     heights = np.array([b.height_m for b, _ in beads]) * np.where(np.isfinite(lead), np.cos(np.radians(lead)), 1.0)
@@ -381,7 +408,8 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
         typical_bulge = float(np.nanmedian(bulges))
         keep &= np.abs(bulges - typical_bulge) <= max(0.5 * abs(typical_bulge), MIN_BULGE_TOLERANCE_M)
     max_side_deg = min(max_incidence_deg, MAX_STEP_INCIDENCE_DEG) if on_step else max_incidence_deg
-    keep &= ~(side > max_side_deg) & ~(lead > max_lead_deg)  # NaN (no neighbour to tell) is kept
+    # NaN (no neighbour to tell) is kept
+    keep &= ~(side > max_side_deg) & ~(lead > max_lead_deg) & ~(incidence.skew_deg > max_skew_deg)
     return drop_off_curve(crowns[keep])
 
 

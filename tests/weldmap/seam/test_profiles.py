@@ -210,13 +210,15 @@ def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
 
 
 def _tilted_pass(lead_deg: float = 0.0, side_deg: float = 0.0, n: int = 60, spacing_m: float = 0.0002,
-                 start_m: float = 0.0, surface=None):
+                 start_m: float = 0.0, surface=None, skew_deg: float = 0.0):
     """Profiles of a weld along world y (a butt weld on the plane z = 0, or the surface z(x) given)
     from y = start_m, the laser leading lead_deg along the seam or leaning side_deg to one flank
-    (turned about the seam): (points_scanner, T_marker_scanner) pairs in scanning order."""
-    lead, side = np.radians(lead_deg), np.radians(side_deg)
+    (turned about the seam), its line turned skew_deg from square to the seam (about the laser):
+    (points_scanner, T_marker_scanner) pairs in scanning order."""
+    lead, side, skew = np.radians(lead_deg), np.radians(side_deg), np.radians(skew_deg)
     z_axis = np.array([np.sin(side) * np.cos(lead), np.sin(lead), -np.cos(side) * np.cos(lead)])
-    x_axis = np.array([np.cos(side), 0.0, np.sin(side)])  # the line, square to the seam
+    square = np.array([np.cos(side), 0.0, np.sin(side)])  # the line square to the seam
+    x_axis = np.cos(skew) * square + np.sin(skew) * np.cross(z_axis, square)
     R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
     x = np.linspace(-0.025, 0.025, 1280)
     h = (surface or _butt())(x)
@@ -247,11 +249,15 @@ def _incidence(profiles):
                                                 (0.0, 50.0), (20.0, 45.0)])
 def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left_out(lead_deg, side_deg):
     profiles = _tilted_pass(lead_deg, side_deg)
-    side, lead = _incidence(profiles)
+    incidence = _incidence(profiles)
+    side, lead = incidence.side_deg, incidence.lead_deg
     # the parent surface slopes 1 mm per metre across the seam: 0.06 deg
     known = np.isfinite(side)
     assert known.mean() > 0.9 and np.array_equal(known, np.isfinite(lead))
     assert np.all(np.abs(side[known] - side_deg) < 0.5) and np.all(np.abs(lead[known] - lead_deg) < 0.5)
+    # leading and leaning at once, the laser's plane meets the surface along a line turned from square
+    trace_deg = np.degrees(np.arctan(np.tan(np.radians(lead_deg)) * np.sin(np.radians(side_deg))))
+    assert np.all(np.abs(incidence.skew_deg[known] - trace_deg) < 0.5)
     # leaning to a flank shades the other; leading along the seam cuts the whole bead, up to 60 deg
     refined = refine_seam(profiles)
     assert len(refined) == (0 if side_deg > 40 or lead_deg > 60 else len(profiles))
@@ -260,10 +266,20 @@ def test_the_laser_incidence_is_read_from_the_profiles_and_oblique_ones_are_left
 def test_profiles_taken_while_the_scanner_turns_in_place_borrow_the_seam_direction_of_the_pass():
     # a square pass, then the scanner leaning 50 deg to a flank over its last seam point without moving on
     profiles = _tilted_pass() + _tilted_pass(side_deg=50.0, n=15, spacing_m=0.0, start_m=59 * 0.0002)
-    side, lead = _incidence(profiles)
-    np.testing.assert_allclose(side[60:], 50.0, atol=0.5)
-    np.testing.assert_allclose(lead[60:], 0.0, atol=0.5)
+    incidence = _incidence(profiles)
+    np.testing.assert_allclose(incidence.side_deg[60:], 50.0, atol=0.5)
+    np.testing.assert_allclose(incidence.lead_deg[60:], 0.0, atol=0.5)
     assert len(refine_seam(profiles)) == 60
+
+
+@pytest.mark.parametrize("skew_deg", [8.0, 30.0])
+def test_profiles_whose_line_turned_from_square_to_the_seam_are_left_out(skew_deg):
+    # a square pass, then the scanner turning its line about the laser over the pass's last seam point
+    from weldmap.seam.profiles import MAX_SKEW_DEG
+
+    profiles = _tilted_pass() + _tilted_pass(skew_deg=skew_deg, n=15, spacing_m=0.0, start_m=59 * 0.0002)
+    np.testing.assert_allclose(_incidence(profiles).skew_deg[60:], skew_deg, atol=0.5)
+    assert len(refine_seam(profiles)) == (60 if skew_deg > MAX_SKEW_DEG else 75)
 
 
 def test_a_bead_seen_leading_along_the_seam_is_measured_as_high_as_seen_square_to_it():
