@@ -43,7 +43,8 @@ def test_open_seams_are_scanned_a_run_out_beyond_their_ends():
     options = ScanPlanOptions(spacing_m=0.001, run_out_m=0.008)
     (segment,) = plan_scan(_arc_seam(), options).segments
     start = segment.poses[0, :3, 3] + options.standoff_m * segment.poses[0, :3, 2]
-    assert np.allclose(start, [0.1, -0.008, 0.02], atol=1e-4)  # 8 mm before the seam's start, along its tangent
+    # 8 mm before the seam's start, on along its circle (a straight run-out: 0.32 mm off it)
+    assert np.allclose(start, [0.1 * np.cos(-0.08), 0.1 * np.sin(-0.08), 0.02], atol=5e-5)
     assert segment.arc_m[-1] == pytest.approx(0.1 * np.pi / 2 + 0.016, abs=0.002)
 
 

@@ -20,9 +20,9 @@ class ScanPlanOptions:
     """The line is widened by this many times each point's localization spread."""
     min_uncertainty_m: float = 0.0005
     run_out_m: float = 0.008
-    """An open seam's pass starts and ends this far beyond its ends along its direction: where
-    localization stopped short (a seam fading into a corner or towards the table), the scan
-    still reaches the end. Never below ``min_target_height_m`` above the table."""
+    """An open seam's pass starts and ends this far beyond its ends, on along its direction and
+    its bend: where localization stopped short (a seam fading into a corner or towards the
+    table), the scan still reaches the end. Never below ``min_target_height_m`` above the table."""
     min_target_height_m: float = 0.002
     scanner_height_m: float = 0.06
     """The scanner's origin stays this high above the table (the marker frame's z = 0): where
