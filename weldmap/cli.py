@@ -126,7 +126,7 @@ def train(data: Path, out: Path, epochs: int = 20, batch_size: int = 4, steps_pe
 def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
              lifting: Literal["auto", "depth", "triangulation", "hybrid"] = "auto",
              poses: Literal["estimated", "oracle"] = "estimated", depth: Literal["estimated", "oracle"] = "estimated",
-             overwrite: bool = False) -> None:
+             drawing: Path | None = None, overwrite: bool = False) -> None:
     """Seam map from a run's reconstruction and masks; writes RUN/seam.json, RUN/seam.ply, RUN/localize/.
 
     Args:
@@ -136,13 +136,15 @@ def localize(run: tyro.conf.Positional[Path], capture: Path | None = None,
             triangulated seam's position across the bead and the depth maps' height.
         poses: estimated (the reconstruction's) or oracle (the simulation's, error budgets only).
         depth: estimated (the reconstruction's depth maps) or oracle (gt/depth, error budgets only).
+        drawing: the drawing's weld lines (a seam_prior.json, marker frame); a seam lying farther from them than
+            their uncertainty is not trusted. Default: the capture folder's seam_prior.json, if it has one.
         overwrite: recompute what already exists.
     """
     from weldmap.localization import LocalizeOptions
     from weldmap.localization import localize as run_stage
 
     result = run_stage(run, LocalizeOptions(lifting=lifting, poses=poses, depth=depth, capture=capture,
-                                            overwrite=overwrite))
+                                            drawing=drawing, overwrite=overwrite))
     report = json.loads((Path(run) / "localize" / "localize.json").read_text())
     for method, entry in report["lifted"].items():
         lengths = ", ".join(f"{s['length_m'] * 1000:.0f} mm{' closed' if s['closed'] else ''}" for s in entry["seams"])
@@ -181,7 +183,7 @@ def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["mode
     """Reconstruct, segment and localize a capture folder (simulated or real photos) into OUT.
 
     Args:
-        capture: capture folder (images/, optionally cameras.json, poses.json, markers.json).
+        capture: capture folder (images/, optionally cameras.json, poses.json, markers.json, seam_prior.json).
         out: run folder.
         segmenter: model (the learned SegFormer) or oracle (true masks, simulated captures only).
         weights: segmentation checkpoint (default: the shipped weights).

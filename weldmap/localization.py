@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 
 from weldmap.errors import InputFileError
 from weldmap.io.seam_map import SeamMap, untrusted_warnings, write_seam_json, write_seam_ply
+from weldmap.io.seam_prior import SEAM_PRIOR_FILE, SeamPrior
 from weldmap.io.stage_record import is_done, options_doc, stage_key, write_record
 from weldmap.io.views import RegisteredImage, read_oracle_views, read_views
 from weldmap.seam.centerline import Centerline, CenterlineOptions, extract_centerlines, weld_mask
@@ -78,7 +79,12 @@ class LocalizeOptions:
     poses: Literal["estimated", "oracle"] = "estimated"
     depth: Literal["estimated", "oracle"] = "estimated"
     capture: Path | None = None
-    """Capture folder; needed only by the oracle switches."""
+    """Capture folder; needed only by the oracle switches and for its drawing (``seam_prior.json``)."""
+    drawing: Path | None = None
+    """The drawing's weld lines (a ``seam_prior.json``, marker frame) that every seam found is checked
+    against: one lying farther from them than their uncertainty is not trusted (a weld the drawing
+    does not ask for: a tack, an old repair, a look-alike). Default: the capture folder's, where
+    ``capture`` is given and holds one; without a drawing the check is left out."""
     centerline: CenterlineOptions = field(default_factory=CenterlineOptions)
     triangulation: TriangulationOptions = field(default_factory=TriangulationOptions)
     fusion: FusionOptions = field(default_factory=FusionOptions)
@@ -127,6 +133,17 @@ def _oracle_capture(options: LocalizeOptions) -> Path:
     return Path(options.capture)
 
 
+def _drawing_file(options: LocalizeOptions) -> Path | None:
+    """The drawing the seams are checked against: the one named (which must exist), else the capture's."""
+    if options.drawing is not None:
+        if not Path(options.drawing).is_file():
+            raise InputFileError(f"drawing {options.drawing} does not exist: give a seam_prior.json (the weld lines "
+                                 "in the marker frame) or leave --drawing out")
+        return Path(options.drawing)
+    found = Path(options.capture) / SEAM_PRIOR_FILE if options.capture is not None else None
+    return found if found is not None and found.is_file() else None
+
+
 def _centerlines_doc(lines: dict[str, list[Centerline]]) -> dict:
     return {name: [{"points_px": np.round(line.points_px, 3).tolist(), "weight": np.round(line.weight, 3).tolist()}
                    for line in pieces] for name, pieces in lines.items()}
@@ -146,7 +163,10 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
                       if p.is_file())
     if options.depth == "oracle":
         inputs.extend(sorted((_oracle_capture(options) / "gt" / "depth").glob("*.png")))
-    key = stage_key(replace(options, capture=None), inputs)
+    drawing_file = _drawing_file(options)
+    if drawing_file is not None:
+        inputs.append(drawing_file)
+    key = stage_key(replace(options, capture=None, drawing=None), inputs)
     if (run / "seam.json").is_file() and is_done(out / "localize.json", key) and not options.overwrite:
         return None
     timings: dict[str, float] = {}
@@ -196,8 +216,9 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     evidence = Evidence(views, probabilities, masks,
                         {n: np.concatenate([line.points_px for line in pieces]) for n, pieces in lines.items() if pieces},
                         depths, options.fusion.occlusion_tolerance_m)
-    seam_maps = {method: assess(seam_map, [seam_maps[m] for m in SECOND_OPINION[method]], evidence, options.trust)
-                 for method, seam_map in seam_maps.items()}
+    drawing = SeamPrior.from_json(drawing_file) if drawing_file is not None else None
+    seam_maps = {method: assess(seam_map, [seam_maps[m] for m in SECOND_OPINION[method]], evidence, options.trust,
+                                drawing) for method, seam_map in seam_maps.items()}
     timings["confidence"] = time.perf_counter() - t
     chosen = options.lifting
     if chosen == "auto":

@@ -9,11 +9,11 @@ from typing import Literal
 
 import numpy as np
 
-from cell.capture.viewpoints import DEFAULT_AIM_WP_M, Hemisphere, Orbit, SeamAware, SeamPrior
+from cell.capture.viewpoints import DEFAULT_AIM_WP_M, Hemisphere, Orbit, SeamAware
 from cell.errors import CellError
 from cell.sim.paths import DEFAULT_SCENE
+from weldmap.io.seam_prior import SEAM_PRIOR_FILE, SeamPrior
 
-SEAM_PRIOR_FILE = "seam_prior.json"  # in the scene folder: the user's CAD-level guess of the welds
 MAX_VIEWS = 500  # seven times the paper's 68 photos: more is a typing error, and hours of rendering
 WALL_SHARE = 0.1
 """A seam prior that runs down walls over this share of its length or more takes the orbit's
@@ -68,6 +68,10 @@ class StrategyConfig:
         path = self.seam_prior or Path(scene_dir) / SEAM_PRIOR_FILE
         if self.seam_prior is None and self.name != "seam_aware" and not path.is_file():
             return None
+        if not path.is_file():
+            raise CellError(f"seam prior {path} does not exist; {self.name} needs one (a CAD-level guess of the weld "
+                            "lines: {\"frame\": \"workpiece\", \"polylines\": [[[x, y, z], ...]], "
+                            "\"uncertainty_m\": 0.01})")
         return SeamPrior.from_json(path)
 
     def ring_elevations_deg(self, prior: SeamPrior | None) -> tuple[float, ...]:

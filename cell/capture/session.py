@@ -1,7 +1,8 @@
 """A simulated photo session: plan views, reach them, order them, move, expose, write the capture folder.
 
 Capture folder (DESIGN.md): ``images/``, ``cameras.json``, ``poses.json`` (what the robot
-reports), ``markers.json`` (the printed tag layout, which the user knows), ``capture.json``
+reports), ``markers.json`` (the printed tag layout, which the user knows), ``seam_prior.json``
+(the drawing's weld lines, where the scene or the strategy has them), ``capture.json``
 (what produced it), and ``gt/`` (true poses, depth, weld masks, seam, scene placement) kept
 apart for evaluation.
 
@@ -42,6 +43,7 @@ from cell.sim.scene import Cell, load_cell
 from weldmap.io.camera import write_cameras_json
 from weldmap.io.ground_truth import PART_SURFACE_FILE
 from weldmap.io.markers import MarkerLayout
+from weldmap.io.seam_prior import SEAM_PRIOR_FILE
 from weldmap.io.stage_record import write_record
 from weldmap.sfm.dense import DEPTH_UNIT_M, write_depth_png
 from weldmap.sfm.tags import detect_tags, detector_for
@@ -344,6 +346,9 @@ class CaptureSession:
                                        log[:, 1 + n_joints:]), self.out / "joint_states.csv")
         # the printed marker layout is something the user knows, as they made the sheets
         self.markers.to_json(self.out / "markers.json")
+        prior = self.config.strategy.prior(self.config.scene)
+        if prior is not None:  # and so are the drawing's weld lines: localize checks its seams against them
+            prior.to_json(self.out / SEAM_PRIOR_FILE)
         self._write_ground_truth(data)
         return {"acquisition_time_s": acquisition_time, "max_tracking_error_rad": worst_tracking,
                 "hand_eye_error": hand_eye.describe()}

@@ -7,14 +7,13 @@ the first photo: the part's placement and, for ``seam_aware``, a seam prior the 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from cell.errors import CellError
 from cell.transforms import apply, look_at
+from weldmap.io.seam_prior import SeamPrior
 
 DEFAULT_AIM_WP_M = np.array([0.0, 0.0, 0.03])
 """Where views look when neither a seam prior nor the part's shape is known: 30 mm above the
@@ -118,40 +117,6 @@ class Hemisphere:
             eye = target + self.radius_m * _direction(az, el)
             out.append(_view_at(T_world_wp, f"hemi_{k:03d}", eye, target))
         return out
-
-
-@dataclass(frozen=True)
-class SeamPrior:
-    """Where the user expects welds, before any photo: polylines in the workpiece frame (m)
-    and how far off the guess may be (m). Read from a ``seam_prior.json``."""
-
-    polylines_m: tuple[np.ndarray, ...]
-    uncertainty_m: float
-
-    def steep_share(self, min_slope_deg: float = 45.0) -> float:
-        """The share of the seams' length that runs steeper than min_slope_deg to the table: down
-        a wall, as a lying pipe's or tube's girth seam does on either side."""
-        steps = [np.diff(line, axis=0) for line in self.polylines_m if len(line) > 1]
-        if not steps:
-            return 0.0
-        step = np.concatenate(steps)
-        length = np.linalg.norm(step, axis=1)
-        steep = np.abs(step[:, 2]) > np.sin(np.radians(min_slope_deg)) * length
-        return float(length[steep].sum() / max(length.sum(), 1e-12))
-
-    @classmethod
-    def from_json(cls, path: Path) -> SeamPrior:
-        path = Path(path)
-        if not path.is_file():
-            raise CellError(f"seam prior {path} does not exist; seam_aware needs one (a CAD-level guess of the "
-                            "weld lines: {\"frame\": \"workpiece\", \"polylines\": [[[x, y, z], ...]], "
-                            "\"uncertainty_m\": 0.01})")
-        doc = json.loads(path.read_text())
-        try:
-            lines = tuple(np.asarray(p, float).reshape(-1, 3) for p in doc["polylines"])
-            return cls(lines, float(doc.get("uncertainty_m", 0.01)))
-        except (KeyError, ValueError) as err:
-            raise CellError(f"{path} is not a seam prior: {err}") from err
 
 
 @dataclass(frozen=True)

@@ -52,18 +52,21 @@ class SeamConfidence:
     reprojection_px: float
     lifting_agreement: float
     """Share of the points near another lifting method's seam; NaN where there was none to compare."""
+    drawing_offset_m: float = float("nan")
+    """How far the seam lies from the drawing's weld lines (median); NaN without a drawing."""
 
     def to_json(self) -> dict:
         return {"trusted": self.trusted, "reasons": list(self.reasons),
-                **{k: _finite_or_none(getattr(self, k)) for k in ("support_views", "agreement", "mask_probability",
-                                                                  "reprojection_px", "lifting_agreement")}}
+                **{k: _finite_or_none(getattr(self, k)) for k in CONFIDENCE_FIGURES}}
 
     @classmethod
     def from_json(cls, doc: dict) -> SeamConfidence:
         return cls(trusted=bool(doc["trusted"]), reasons=tuple(str(r) for r in doc["reasons"]),
-                   **{k: float("nan") if doc.get(k) is None else float(doc[k])
-                      for k in ("support_views", "agreement", "mask_probability", "reprojection_px",
-                                "lifting_agreement")})
+                   **{k: float("nan") if doc.get(k) is None else float(doc[k]) for k in CONFIDENCE_FIGURES})
+
+
+CONFIDENCE_FIGURES = ("support_views", "agreement", "mask_probability", "reprojection_px", "lifting_agreement",
+                      "drawing_offset_m")
 
 
 def _finite_or_none(value: float) -> float | None:

@@ -13,7 +13,10 @@ other lifting methods. Per point:
   least one is wrong).
 
 Per seam, the medians of these and of the fused support and agreement, checked against
-``TrustOptions``: a seam failing any gate is not trustworthy, and its reasons say which.
+``TrustOptions``: a seam failing any gate is not trustworthy, and its reasons say which. Where
+the user gives the drawing's weld lines (``seam_prior.json``), a seam lying farther from them
+than their stated uncertainty (median) is not trusted either: the photos alone cannot tell the
+weld asked for from a tack, an old repair bead or a look-alike beside it.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline
+from weldmap.io.seam_prior import SeamPrior
 
 REFERENCE_WIDTH_PX = 960
 
@@ -115,12 +119,15 @@ def _median(values: np.ndarray) -> float:
     return float(np.median(finite)) if len(finite) else float("nan")
 
 
-def judge(seam: SeamPolyline, options: TrustOptions, compared: bool) -> SeamConfidence:
-    """The seam's medians and the gates it fails."""
+def judge(seam: SeamPolyline, options: TrustOptions, compared: bool, drawing: SeamPrior | None = None
+          ) -> SeamConfidence:
+    """The seam's medians and the gates it fails; with the drawing's weld lines, whether it lies on them."""
     figures = {"support_views": _median(seam.support_views.astype(float)), "agreement": _median(seam.agreement),
                "mask_probability": _median(seam.mask_probability), "reprojection_px": _median(seam.reprojection_px),
                "lifting_agreement": (float(np.mean(seam.lifting_offset_m <= options.lifting_tolerance_m))
-                                     if compared else float("nan"))}
+                                     if compared else float("nan")),
+               "drawing_offset_m": (float(np.median(drawing.distance_m(seam.points_m))) if drawing is not None
+                                    else float("nan"))}
     reasons = []
     if not figures["support_views"] >= options.min_support_views:
         reasons.append(f"{figures['support_views']:.0f} views support it (at least {options.min_support_views:.0f})")
@@ -136,13 +143,17 @@ def judge(seam: SeamPolyline, options: TrustOptions, compared: bool) -> SeamConf
         reasons.append(f"{figures['lifting_agreement']:.2f} of it lies within "
                        f"{options.lifting_tolerance_m * 1000:.0f} mm of another lifting's seam (at least "
                        f"{options.min_lifting_agreement})")
+    if drawing is not None and not figures["drawing_offset_m"] <= drawing.uncertainty_m:
+        reasons.append(f"it lies {figures['drawing_offset_m'] * 1000:.0f} mm from the drawing's weld lines "
+                       f"(seam_prior.json; at most their uncertainty, {drawing.uncertainty_m * 1000:.0f} mm): a weld "
+                       "the drawing does not ask for, or not a weld")
     return SeamConfidence(trusted=not reasons, reasons=tuple(reasons), **figures)
 
 
-def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options: TrustOptions = TrustOptions()
-           ) -> SeamMap:
+def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options: TrustOptions = TrustOptions(),
+           drawing: SeamPrior | None = None) -> SeamMap:
     """The seam map with every seam's per-point evidence and its verdict; ``others`` are the seam
-    maps of the other lifting methods, the second opinions."""
+    maps of the other lifting methods, the second opinions; ``drawing`` the weld lines asked for."""
     reference = [m.points_m for m in others if len(m.points_m)]
     tree = cKDTree(np.concatenate(reference)) if reference else None
     seams = []
@@ -150,5 +161,5 @@ def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options
         probability, reprojection = _per_point(seam.points_m, evidence, options)
         offset = tree.query(seam.points_m)[0] if tree is not None else np.full(len(seam.points_m), np.nan)
         seam = replace(seam, mask_probability=probability, reprojection_px=reprojection, lifting_offset_m=offset)
-        seams.append(replace(seam, confidence=judge(seam, options, compared=tree is not None)))
+        seams.append(replace(seam, confidence=judge(seam, options, compared=tree is not None, drawing=drawing)))
     return replace(seam_map, seams=tuple(seams))

@@ -7,6 +7,7 @@ import pytest
 
 from cell.capture.viewpoints import Hemisphere, Orbit, SeamAware, SeamPrior
 from cell.errors import CellError
+from weldmap.errors import InputFileError
 
 from ...conftest import DEFAULT_SCENE
 
@@ -73,7 +74,7 @@ def test_seam_aware_views_follow_the_prior_not_the_truth():
 
 
 def test_seam_aware_without_a_prior_says_what_it_needs(tmp_path):
-    with pytest.raises(CellError, match="seam prior .* does not exist"):
+    with pytest.raises(InputFileError, match="seam prior .* does not exist"):
         SeamPrior.from_json(tmp_path / "seam_prior.json")
 
 

@@ -121,3 +121,20 @@ def test_the_evaluation_counts_wrong_seams_and_the_confident_ones():
     metrics = evaluate_seam(_map("hybrid", (TRUE, True), (far, True), (far + [0, 0, 0.01], False)), truth)
     assert (metrics["n_seams"], metrics["wrong_seams"], metrics["untrusted_seams"]) == (3, 2, 1)
     assert metrics["confident_wrong_seams"] == 1
+
+
+def test_a_weld_the_drawing_does_not_ask_for_is_not_trusted(tmp_path):
+    # every view shows the same bead; the drawing's joint line lies 4 mm from its crown, or elsewhere
+    from weldmap.io.seam_prior import SeamPrior
+
+    seam_map = SeamMap((_seam(TRUE),), "triangulation")
+    asked = assess(seam_map, [], EVIDENCE, drawing=SeamPrior((U_SEAM + [0.004, 0.0, 0.0],), 0.01)).seams[0]
+    assert asked.confidence.trusted and asked.confidence.drawing_offset_m == pytest.approx(0.004, abs=3e-4)
+    stray = assess(seam_map, [], EVIDENCE, drawing=SeamPrior((U_SEAM + [0.06, 0.0, 0.0],), 0.01)).seams[0]
+    assert not stray.confidence.trusted and len(stray.confidence.reasons) == 1
+    assert "60 mm from the drawing's weld lines" in stray.confidence.reasons[0]
+    write_seam_json(SeamMap((stray,), "triangulation"), tmp_path / "seam.json")
+    again = read_seam_json(tmp_path / "seam.json").seams[0].confidence
+    assert again.reasons == stray.confidence.reasons and again.drawing_offset_m == pytest.approx(0.06, abs=1e-3)
+    # without a drawing there is nothing to ask
+    assert np.isnan(assess(seam_map, [], EVIDENCE).seams[0].confidence.drawing_offset_m)
