@@ -70,6 +70,9 @@ class SeamPrior:
         except (KeyError, ValueError, TypeError, json.JSONDecodeError) as err:
             raise InputFileError(f"{path} is not a seam prior ({err}): it needs \"polylines\" (lists of [x, y, z] "
                                  "in metres, workpiece frame) and optionally \"uncertainty_m\"") from err
+        if doc.get("frame", "workpiece") not in ("workpiece", "marker"):
+            raise InputFileError(f"{path} gives its lines in the frame {doc['frame']!r}: give them in the workpiece "
+                                 "frame, the one markers.json places the tags in")
         if not lines or not all(len(line) and np.isfinite(line).all() for line in lines):
             raise InputFileError(f"{path} holds an empty or non-finite polyline: give each weld line as at least "
                                  "one [x, y, z] point in metres")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -24,11 +25,12 @@ def test_distances_are_to_the_lines_not_to_their_vertices(tmp_path):
 @pytest.mark.parametrize("doc, says", [({"lines": []}, "not a seam prior"),
                                        ({"polylines": [[[0.0, 0.0]]]}, "not a seam prior"),
                                        ({"polylines": [[[0.0, "nan", 0.0]]]}, "non-finite"),
-                                       ({"polylines": [[[0.0, 0.0, 0.0]]], "uncertainty_m": 0}, "uncertainty_m")])
+                                       ({"polylines": [[[0.0, 0.0, 0.0]]], "uncertainty_m": 0}, "uncertainty_m"),
+                                       ({"polylines": [[[0.0, 0.0, 0.0]]], "frame": "robot_base"}, "frame")])
 def test_a_file_that_is_not_a_drawing_is_refused_by_name(tmp_path, doc, says):
     path = tmp_path / "seam_prior.json"
     path.write_text(json.dumps(doc))
-    with pytest.raises(InputFileError, match=f"{path}.*{says}|{says}.*{path}" if says != "uncertainty_m" else says):
+    with pytest.raises(InputFileError, match=re.escape(str(path)) + ".*" + says):
         SeamPrior.from_json(path)
 
 
