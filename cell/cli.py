@@ -347,7 +347,7 @@ def _print_results(out: Path, rows: list[dict]) -> None:
 def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ...] | None = None,
               preset: Literal["ci", "default", "paper"] = "ci", address: str | None = None, workers: int | None = None,
               timeout_s: float = 1800.0, texels_per_mm: float = 4.0, scene_checks: bool = True,
-              shop_marks: int = 0) -> None:
+              shop_marks: int = 0, unasked_welds: int = 0) -> None:
     """The generalization benchmark: the episode on PARTS random parts of every family, never seen
     in training (seeds from the evaluation range), as Ray tasks like `cell sweep`.
 
@@ -369,6 +369,9 @@ def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ..
         scene_checks: check each part's scene as it is made (a failed check fails the part at "scene").
         shop_marks: soapstone lines, labels and paint strokes painted on each part: look-alikes of a weld,
             to measure that the seams found along them are flagged as not trustworthy.
+        unasked_welds: on each part, up to this many of its welds (always leaving one) left out of the drawing
+            and the truth: real welds not asked for, whose seams must be flagged (t_joint and curved_bracket
+            have two).
     """
     from rich.live import Live
 
@@ -379,7 +382,7 @@ def benchmark(out: Path, parts: int = 20, seed: int = 0, families: tuple[str, ..
 
     request = BenchmarkRequest(n_parts=parts, seed=seed, families=tuple(families or FAMILIES), preset=preset,
                                timeout_s=timeout_s, part_texels_per_mm=texels_per_mm, scene_checks=scene_checks,
-                               shop_marks=shop_marks)
+                               shop_marks=shop_marks, unasked_welds=unasked_welds)
     options = SweepOptions(address=address, workers=workers)
     with Live("starting", refresh_per_second=2) as live:
         rows = run_benchmark(request, out, options, progress=lambda counts: live.update(_progress_line(counts)))
@@ -407,7 +410,7 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
                                                     "stainless", "rusty"] = "mill_scale",
               seed: int = 0, leg_mm: float | None = None, butt_width_mm: float | None = None,
               crown_mm: float | None = None, texels_per_mm: float = 4.0, checks: bool = True,
-              shop_marks: int = 0) -> None:
+              shop_marks: int = 0, unasked_welds: int = 0) -> None:
     """Make a scene folder from a part mesh and its seam: the part placed on the table, a bead
     generated along the seam (unless --bead gives one), textures, collision proxies, marker
     sheets, seam.csv, seam_prior.json and a README with the checks' results.
@@ -429,6 +432,8 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
         texels_per_mm: the part's texture density.
         checks: render the scene and check it (tags, weld mask, reach).
         shop_marks: soapstone guide lines, labels and paint strokes painted on the part (none is a weld).
+        unasked_welds: up to this many of the seams, the last ones (always leaving one), get their beads but stay
+            out of seam.csv and seam_prior.json: welds the drawing does not ask for.
     """
     from cell.authoring.bead import BeadSpec
     from cell.authoring.part_import import Placement
@@ -449,12 +454,13 @@ def scene_new(part: Path, seam: Path, out: Path, bead: Path | None = None,
               + f" --offset-mm {offset_mm[0]:g} {offset_mm[1]:g} --finish {finish} --seed {seed}"
               + "".join(f" --{flag} {value:g}" for flag, value in (("leg-mm", leg_mm), ("butt-width-mm", butt_width_mm),
                                                                    ("crown-mm", crown_mm)) if value is not None)
-              + f" --texels-per-mm {texels_per_mm:g}" + (f" --shop-marks {shop_marks}" if shop_marks else ""))
+              + f" --texels-per-mm {texels_per_mm:g}" + (f" --shop-marks {shop_marks}" if shop_marks else "")
+              + (f" --unasked-welds {unasked_welds}" if unasked_welds else ""))
     on_table = Placement(mode=placement, yaw_deg=yaw_deg, offset_xy_m=(offset_mm[0] / 1000, offset_mm[1] / 1000))
     request = SceneRequest(part=part, seam=seam, out=out, bead=bead, units=units, placement=on_table,
                            finish=finish, seed=seed,
                            bead_spec=bead_spec, part_texels_per_m=texels_per_mm * 1000, checks=checks, remake=remake,
-                           shop_marks=shop_marks)
+                           shop_marks=shop_marks, unasked_welds=unasked_welds)
     with Console().status(f"generating {out}"):
         summary = generate_scene(request)
     _print_scene(out, summary)
@@ -478,7 +484,7 @@ def _print_scene(out: Path, summary) -> None:
 
 
 def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, texels_per_mm: float = 4.0,
-                 shop_marks: int = 0) -> None:
+                 shop_marks: int = 0, unasked_welds: int = 0) -> None:
     """Make a scene of a random member of a part family (or of every family with --family all),
     by the same path as `cell scene new`; the same seed gives the same files.
 
@@ -491,6 +497,8 @@ def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, tex
         checks: render the scene and check it (tags, weld mask, reach).
         texels_per_mm: the part's texture density.
         shop_marks: soapstone guide lines, labels and paint strokes painted on the part (none is a weld).
+        unasked_welds: up to this many of the part's welds (always leaving one) stay out of seam.csv and
+            seam_prior.json: welds the drawing does not ask for.
     """
     from cell.authoring.families import FAMILIES
     from cell.authoring.scene_new import SceneRequest
@@ -506,7 +514,7 @@ def scene_random(family: str, out: Path, seed: int = 0, checks: bool = True, tex
     failed = []
     for name, target in targets:
         template = SceneRequest(part=Path(), seam=Path(), out=target, part_texels_per_m=texels_per_mm * 1000,
-                                checks=checks, shop_marks=shop_marks)
+                                checks=checks, shop_marks=shop_marks, unasked_welds=unasked_welds)
         try:
             with Console().status(f"generating {target}"):
                 summary = generate_random_scene(name, seed, target, template)

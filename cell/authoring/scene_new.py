@@ -85,6 +85,10 @@ class SceneRequest:
     shop_marks: int = 0
     """soapstone guide lines, labels and paint strokes painted on the part (``cell.authoring.shop_marks``):
     look-alikes of a weld that are none, for testing that a seam found along one is flagged."""
+    unasked_welds: int = 0
+    """up to this many of the part's welds, the last ones (always leaving one), are made but left out of
+    ``seam.csv`` and ``seam_prior.json``: welds the drawing does not ask for (one fillet of two to be
+    ground), which the photos show as any other; a seam found along one is a wrong seam to be flagged."""
     description: str = ""
     """a paragraph for the README on where the part comes from."""
     remake: str = ""
@@ -250,8 +254,9 @@ def generate_scene(request: SceneRequest) -> SceneSummary:
         raise SceneError(f"unknown finish {request.finish!r}; finishes: {', '.join(FINISHES)}")
     if not out.parent.is_dir():
         raise SceneError(f"the folder {out.parent} for the new scene does not exist")
-    if request.shop_marks < 0:
-        raise SceneError(f"shop_marks is {request.shop_marks}: give 0 or more marks")
+    if request.shop_marks < 0 or request.unasked_welds < 0:
+        raise SceneError(f"shop_marks ({request.shop_marks}) and unasked_welds ({request.unasked_welds}) must be "
+                         "0 or more")
     if request.collision_pieces < 1:
         raise SceneError(f"collision_pieces is {request.collision_pieces}: the part needs at least one convex piece")
     finish = FINISHES[request.finish]
@@ -367,8 +372,13 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
 
     part.add_marker_sheets_at(sheets, request.seed, request.marker_texels_per_m)
     summary.marker_sheets = ", ".join(f"({x * 1000:.0f}, {y * 1000:.0f}) mm" for x, y in sheets)
-    write_seam_csv(np.concatenate(rows), tmp / "seam.csv")
-    _write_seam_prior(user_seam, f"user seam {Path(request.seam).name}", tmp / "seam_prior.json")
+    # the drawing and the truth hold the welds asked for; the beads of the others are made all the same
+    asked = len(rows) - min(request.unasked_welds, len(rows) - 1)
+    for seam in summary.seams[asked:]:
+        seam["asked"] = False
+    write_seam_csv(np.concatenate(rows[:asked]), tmp / "seam.csv")
+    _write_seam_prior(UserSeam(*(values[:asked] for values in (user_seam.polylines_m, user_seam.closed, user_seam.ids))),
+                      f"user seam {Path(request.seam).name}", tmp / "seam_prior.json")
     write_table_top(table, part.assets)
     part.write()
     _write_scene_xml(tmp, out, out.name)
@@ -398,7 +408,9 @@ def readme(request: SceneRequest, summary: SceneSummary) -> str:
              "", "## The seams"]
     for seam in summary.seams:
         lines.append(f"- seam {seam['seam_id']}: {'closed' if seam['closed'] else 'open'}, {seam['length_mm']} mm, "
-                     f"bead {seam['bead']}, faces opening {seam['opening_deg_median']} deg (median).")
+                     f"bead {seam['bead']}, faces opening {seam['opening_deg_median']} deg (median)"
+                     + ("; a weld the drawing does not ask for: not in `seam.csv` nor `seam_prior.json`."
+                        if seam.get("asked") is False else "."))
     b = request.bead_spec
     if request.bead is None:
         lines.append(f"- Generated beads: fillet leg {b.fillet_leg_m * 1000:.2f} mm with "

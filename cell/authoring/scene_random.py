@@ -27,5 +27,6 @@ def generate_random_scene(family: str, seed: int, out: Path, template: SceneRequ
                                       f"{json.dumps(part.parameters)}.",
                           remake=f"cell scene random --family {family} --seed {seed} --out NEW "
                                  f"--texels-per-mm {base.part_texels_per_m / 1000:g}"
-                                 + (f" --shop-marks {base.shop_marks}" if base.shop_marks else ""))
+                                 + (f" --shop-marks {base.shop_marks}" if base.shop_marks else "")
+                                 + (f" --unasked-welds {base.unasked_welds}" if base.unasked_welds else ""))
         return generate_scene(request)

@@ -61,6 +61,9 @@ class BenchmarkRequest:
     shop_marks: int = 0
     """look-alikes of a weld painted on every part (``cell.authoring.shop_marks``): a benchmark of parts
     that provoke wrong seams, which the seam map's confidence must flag"""
+    unasked_welds: int = 0
+    """on every part, up to this many of its welds (always leaving one) stay out of its drawing and its
+    truth (``SceneRequest.unasked_welds``): real welds not asked for, whose seams must be flagged"""
 
     def __post_init__(self) -> None:
         if not 1 <= self.n_parts <= MAX_PARTS:
@@ -70,8 +73,9 @@ class BenchmarkRequest:
         if not self.families:
             raise CellError(f"no part family given; families: {', '.join(FAMILIES)}")
         check_family_names(self.families)
-        if self.shop_marks < 0:
-            raise CellError(f"--shop-marks must be 0 or more, got {self.shop_marks}")
+        if self.shop_marks < 0 or self.unasked_welds < 0:
+            raise CellError(f"--shop-marks ({self.shop_marks}) and --unasked-welds ({self.unasked_welds}) must be "
+                            "0 or more")
         if self.timeout_s <= 0 or self.part_texels_per_mm <= 0:
             raise CellError(f"timeout_s ({self.timeout_s}) and part_texels_per_mm ({self.part_texels_per_mm}) "
                             "must be positive")
@@ -96,6 +100,7 @@ class PartEpisode:
     part_texels_per_mm: float
     scene_checks: bool = True
     shop_marks: int = 0
+    unasked_welds: int = 0
     episode: Callable[[EpisodeConfig, Path], dict] | None = None
     """the episode proper (default ``cell.episode.run.run_episode``), as ``SweepOptions.episode``"""
 
@@ -108,7 +113,7 @@ class PartEpisode:
             try:
                 template = SceneRequest(part=Path(), seam=Path(), out=scene, checks=self.scene_checks,
                                         part_texels_per_m=self.part_texels_per_mm * 1000.0,
-                                        shop_marks=self.shop_marks)
+                                        shop_marks=self.shop_marks, unasked_welds=self.unasked_welds)
                 generate_random_scene(self.part.family, self.part.seed, scene, template)
             except Exception as err:
                 run.mkdir(parents=True, exist_ok=True)
@@ -138,7 +143,7 @@ def run_benchmark(request: BenchmarkRequest, out: Path, options: SweepOptions = 
     parts = {part.name: part for part in request.parts()}
     tasks = {name: EpisodeTask(request.episode_config(part, out), out / "episodes" / name,
                                PartEpisode(part, request.part_texels_per_mm, request.scene_checks, request.shop_marks,
-                                           options.episode))
+                                           request.unasked_welds, options.episode))
              for name, part in parts.items()}
     todo = {name: task for name, task in tasks.items() if not is_finished(task.run, task.config)}
     counts = {"total": len(parts), "skipped": len(parts) - len(todo), "done": 0, "failed": 0, "running": 0,

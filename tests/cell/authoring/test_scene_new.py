@@ -17,6 +17,7 @@ from cell.authoring.scene_new import SceneRequest, generate_scene
 from cell.authoring.scene_random import generate_random_scene
 from cell.cli import main
 from weldmap.io.ground_truth import read_seam_csv
+from weldmap.io.seam_prior import SeamPrior
 
 from .parts import BASE_MM, PIPE_MM, PLATE_MM, WEB_MM, pipe_on_plate_mm, t_joint_mm, write_part
 
@@ -115,6 +116,27 @@ def test_shop_marks_change_the_parts_colours_and_nothing_else(t_joint_scene, tmp
     assert plain.keys() == with_marks.keys()
     changed = [name for name in plain if plain[name] != with_marks[name]]
     assert len(changed) == 1 and Path(changed[0]).suffix == ".png" and "part" in Path(changed[0]).name, changed
+
+
+def test_a_weld_the_drawing_does_not_ask_for_is_made_and_left_out_of_the_truth(tmp_path):
+    # both feet of the web welded; the drawing asks for the +y one alone
+    from cell.authoring.part_import import write_user_seam
+
+    part, seam = t_joint_mm()
+    part_path = tmp_path / "t_joint.stl"
+    part.export(part_path)
+    write_user_seam((seam, seam * [1.0, -1.0, 1.0]), tmp_path / "t_joint_seams.csv")
+    out = tmp_path / "scene"
+    summary = generate_scene(SceneRequest(part=part_path, seam=tmp_path / "t_joint_seams.csv", out=out, seed=3,
+                                          part_texels_per_m=1000.0, checks=False, collision_pieces=1,
+                                          unasked_welds=1))
+    assert [s.get("asked", True) for s in summary.seams] == [True, False]
+    truth = read_seam_csv(out / "seam.csv")
+    assert set(truth.seam_id) == {0} and (truth.points_m[:, 1] > 0).all()
+    drawing = SeamPrior.from_json(out / "seam_prior.json")
+    assert len(drawing.polylines_m) == 1 and (drawing.polylines_m[0][:, 1] > 0).all()
+    assert "weld_bead_1" in (out / "workpiece.xml").read_text()  # the unasked bead is on the part
+    assert "a weld the drawing does not ask for" in (out / "README.md").read_text()
 
 
 @pytest.fixture(scope="module")
