@@ -377,8 +377,8 @@ def _build(request: SceneRequest, tmp: Path, out: Path, mesh: trimesh.Trimesh, T
     for seam in summary.seams[asked:]:
         seam["asked"] = False
     write_seam_csv(np.concatenate(rows[:asked]), tmp / "seam.csv")
-    _write_seam_prior(UserSeam(*(values[:asked] for values in (user_seam.polylines_m, user_seam.closed, user_seam.ids))),
-                      f"user seam {Path(request.seam).name}", tmp / "seam_prior.json")
+    drawing = UserSeam(user_seam.polylines_m[:asked], user_seam.closed[:asked], user_seam.ids[:asked])
+    _write_seam_prior(drawing, f"user seam {Path(request.seam).name}", tmp / "seam_prior.json")
     write_table_top(table, part.assets)
     part.write()
     _write_scene_xml(tmp, out, out.name)
