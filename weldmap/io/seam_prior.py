@@ -38,8 +38,9 @@ class SeamPrior:
         steep = np.abs(step[:, 2]) > np.sin(np.radians(min_slope_deg)) * length
         return float(length[steep].sum() / max(length.sum(), 1e-12))
 
-    def distance_m(self, points_m: np.ndarray) -> np.ndarray:
-        """(N,) each point's distance to the nearest of the lines."""
+    def nearest(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) each point's distance to the nearest of the lines, and (N,) where on them: the index of
+        the nearest of their samples, every SAMPLE_SPACING_M along each line in turn."""
         samples = []
         for line in self.polylines_m:
             if len(line) < 2:
@@ -49,7 +50,11 @@ class SeamPrior:
             arc = np.r_[0.0, np.cumsum(step)]
             s = np.linspace(0.0, arc[-1], max(2, int(np.ceil(arc[-1] / SAMPLE_SPACING_M)) + 1))
             samples.append(np.column_stack([np.interp(s, arc, line[:, i]) for i in range(3)]))
-        return cKDTree(np.concatenate(samples)).query(np.reshape(points_m, (-1, 3)))[0]
+        return cKDTree(np.concatenate(samples)).query(np.reshape(points_m, (-1, 3)))
+
+    def distance_m(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,) each point's distance to the nearest of the lines."""
+        return self.nearest(points_m)[0]
 
     def to_json(self, path: Path) -> None:
         doc = {"frame": "workpiece", "units": "m", "uncertainty_m": self.uncertainty_m,

@@ -162,4 +162,45 @@ def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options
         offset = tree.query(seam.points_m)[0] if tree is not None else np.full(len(seam.points_m), np.nan)
         seam = replace(seam, mask_probability=probability, reprojection_px=reprojection, lifting_offset_m=offset)
         seams.append(replace(seam, confidence=judge(seam, options, compared=tree is not None, drawing=drawing)))
+    if drawing is not None:
+        seams = _beside_the_asked(seams, drawing)
     return replace(seam_map, seams=tuple(seams))
+
+
+BESIDE_SHARE = 0.5
+"""The drawing asks for one weld along each of its lines: a seam following the same stretch of a line
+as another seam that lies nearer it, over more than this share of its length, is beside the weld asked
+for (the two fillets either side of a web follow one line of a drawing that asks for one, 10-15 mm
+apart, both within the drawing's usual 10 mm of it)."""
+BESIDE_SLACK_M = 0.004
+"""Stretches of a line this close along it count as the same (the seams' ends fray)."""
+
+
+def _beside_the_asked(seams: list[SeamPolyline], drawing: SeamPrior) -> list[SeamPolyline]:
+    """The seams, those beside another's stretch of the drawing (BESIDE_SHARE) not trusted, with the reason."""
+    from weldmap.io.seam_prior import SAMPLE_SPACING_M
+
+    nearest = [drawing.nearest(seam.points_m)[1] for seam in seams]
+    n_samples = int(max((idx.max() for idx in nearest if len(idx)), default=0)) + 1
+    slack = int(round(BESIDE_SLACK_M / SAMPLE_SPACING_M))
+    followed = []
+    for idx in nearest:
+        on = np.zeros(n_samples + 2 * slack + 1, int)  # a difference array: the stretches' starts and ends
+        np.add.at(on, np.clip(idx, 0, None), 1)
+        np.add.at(on, np.clip(idx, 0, None) + 2 * slack + 1, -1)
+        followed.append(np.cumsum(on)[slack:slack + n_samples] > 0)
+    out = []
+    for i, seam in enumerate(seams):
+        # only a seam its own evidence trusts can claim a stretch: a doubtful one must not push the weld aside
+        offset = seam.confidence.drawing_offset_m
+        nearer = [j for j, other in enumerate(seams) if j != i and other.confidence.trusted
+                  and other.confidence.drawing_offset_m < offset and np.mean(followed[j][nearest[i]]) > BESIDE_SHARE]
+        if nearer:
+            j = min(nearer, key=lambda k: seams[k].confidence.drawing_offset_m)
+            reason = (f"seam {j} follows the same stretch of the drawing's weld line nearer it "
+                      f"({seams[j].confidence.drawing_offset_m * 1000:.0f} mm against {offset * 1000:.0f} mm): "
+                      "this one lies beside the weld asked for")
+            seam = replace(seam, confidence=replace(seam.confidence, trusted=False,
+                                                    reasons=seam.confidence.reasons + (reason,)))
+        out.append(seam)
+    return out

@@ -138,3 +138,20 @@ def test_a_weld_the_drawing_does_not_ask_for_is_not_trusted(tmp_path):
     assert again.reasons == stray.confidence.reasons and again.drawing_offset_m == pytest.approx(0.06, abs=1e-3)
     # without a drawing there is nothing to ask
     assert np.isnan(assess(seam_map, [], EVIDENCE).seams[0].confidence.drawing_offset_m)
+
+
+def test_of_two_seams_along_one_line_of_the_drawing_the_nearer_is_the_weld_asked_for():
+    # both within the drawing's 10 mm of its line, one 4 mm from it, the other beside it 8 mm off;
+    # two pieces of the one weld, one after the other along the line, are both the weld asked for
+    from weldmap.io.seam_prior import SeamPrior
+
+    drawing = SeamPrior((U_SEAM + [0.004, 0.0, 0.0],), 0.01)
+    beside = TRUE + [0.012, 0.0, 0.0]
+    asked, other = assess(SeamMap((_seam(TRUE), _seam(beside)), "triangulation"), [], EVIDENCE,
+                          drawing=drawing).seams
+    assert asked.confidence.trusted and other.confidence.drawing_offset_m < drawing.uncertainty_m
+    assert not other.confidence.trusted and "seam 0 follows the same stretch" in other.confidence.reasons[-1]
+    half = len(TRUE) // 2
+    pieces = assess(SeamMap((_seam(TRUE[:half]), _seam(TRUE[half:])), "triangulation"), [], EVIDENCE,
+                    drawing=drawing).seams
+    assert all(piece.confidence.trusted for piece in pieces)
