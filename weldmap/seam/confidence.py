@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
+from scipy.ndimage import median_filter
 from scipy.spatial import cKDTree
 
 from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline
@@ -157,7 +158,9 @@ def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options
     reference = [m.points_m for m in others if len(m.points_m)]
     tree = cKDTree(np.concatenate(reference)) if reference else None
     seams = []
-    for seam in seam_map.seams:
+    pieces = seam_map.seams if drawing is None else [piece for seam in seam_map.seams
+                                                     for piece in split_at_the_drawing(seam, drawing)]
+    for seam in pieces:
         probability, reprojection = _per_point(seam.points_m, evidence, options)
         offset = tree.query(seam.points_m)[0] if tree is not None else np.full(len(seam.points_m), np.nan)
         seam = replace(seam, mask_probability=probability, reprojection_px=reprojection, lifting_offset_m=offset)
@@ -165,6 +168,31 @@ def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options
     if drawing is not None:
         seams = _beside_the_asked(seams, drawing)
     return replace(seam_map, seams=tuple(seams))
+
+
+MIN_OFF_DRAWING_M = 0.01
+"""A seam is cut where it leaves the drawing's lines (farther than their uncertainty) or comes back
+for at least this long; shorter stretches keep their neighbours' side (a seam's frayed end)."""
+
+
+def split_at_the_drawing(seam: SeamPolyline, drawing: SeamPrior) -> list[SeamPolyline]:
+    """The seam in pieces that lie on the drawing's weld lines and pieces that do not: localization can
+    join the weld asked for to one beside it (on a T-joint whose drawing asks for one fillet, both
+    fillets round the web's end as one seam), and each is to be judged on its own. Pieces are open."""
+    off = drawing.distance_m(seam.points_m) > drawing.uncertainty_m
+    step = np.linalg.norm(np.diff(seam.points_m, axis=0), axis=1)
+    spacing = float(np.median(step)) if len(step) else 0.0
+    window = 2 * int(round(0.5 * MIN_OFF_DRAWING_M / max(spacing, 1e-6))) + 1
+    if len(off) > window:
+        off = median_filter(off.astype(np.uint8), size=window, mode="wrap" if seam.closed else "nearest") > 0
+    changes = np.flatnonzero(np.diff(off.astype(np.int8))) + 1
+    if not len(changes):
+        return [seam]
+    order = np.arange(len(off))
+    if seam.closed:  # start at a change, so that the piece across the loop's start stays whole
+        order = np.roll(order, -int(changes[0]))
+        changes = np.flatnonzero(np.diff(off[order].astype(np.int8))) + 1
+    return [replace(seam.subset(run), closed=False) for run in np.split(order, changes) if len(run) >= 2]
 
 
 BESIDE_SHARE = 0.5

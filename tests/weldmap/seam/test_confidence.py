@@ -155,3 +155,20 @@ def test_of_two_seams_along_one_line_of_the_drawing_the_nearer_is_the_weld_asked
     pieces = assess(SeamMap((_seam(TRUE[:half]), _seam(TRUE[half:])), "triangulation"), [], EVIDENCE,
                     drawing=drawing).seams
     assert all(piece.confidence.trusted for piece in pieces)
+
+
+def test_a_seam_that_runs_on_from_the_weld_asked_for_to_one_beside_it_is_cut_there():
+    # localization joined the U-shaped weld to a second one 40 mm off it: the drawing asks for the U
+    from weldmap.io.seam_prior import SeamPrior
+
+    beside = TRUE[::-1] + [0.04, 0.0, 0.0]
+    link = np.linspace(TRUE[-1], beside[0], 40)[1:-1]
+    joined = np.vstack([TRUE, link, beside])
+    pieces = assess(SeamMap((_seam(joined),), "triangulation"), [], EVIDENCE,
+                    drawing=SeamPrior((U_SEAM + [0.004, 0.0, 0.0],), 0.01)).seams
+    assert len(pieces) == 2 and not pieces[0].closed
+    assert pieces[0].confidence.trusted and len(pieces[0].points_m) >= len(TRUE)
+    assert not pieces[1].confidence.trusted
+    assert any("mm from the drawing's weld lines" in reason for reason in pieces[1].confidence.reasons)
+    # without a drawing it stays one seam
+    assert len(assess(SeamMap((_seam(joined),), "triangulation"), [], EVIDENCE).seams) == 1
