@@ -72,11 +72,10 @@ RUN_OUT_BEND_M = 0.010
 """A run-out continues the bend of its seam's last 2 x this: the turn from one such stretch's
 direction to the next's. A seam that localization stopped short of the table on a pipe or round a
 tube's corner curves on, where a straight run-out leaves it by run-out^2 / (2 radius); a seam's
-last millimetres are its least sure, so the stretches are long. Scanner parked at the planned
-poses of the 26 unseen parts' localized seams: coverage better on 8 (tube_butt 1000006 0.983 ->
-0.990, set_on_branch 1001002 0.988 -> 1.000, where the ends of a loop localized open bend on
-towards each other), worse on one (tube_butt 1000016 0.975 -> 0.963, its ends hooking out by
-1.2 mm); with 5 mm stretches t_joint 1001000 0.994 -> 0.977 (a straight seam's hooked end)."""
+last millimetres are its least sure, so the stretches are long. The 26 unseen parts' scans planned
+again and executed by the robot: coverage tube_butt 1000016 0.988 -> 1.000, curved_bracket 1001003
+0.985 -> 0.990, three more up to 1.000, none lower. With 5 mm stretches a straight seam's hooked end
+bent its run-out away (t_joint 1001000 with the scanner parked at the poses: 0.994 -> 0.977)."""
 
 
 def _run_out(points: np.ndarray, normals: np.ndarray, options: ScanPlanOptions) -> tuple[np.ndarray, np.ndarray]:
