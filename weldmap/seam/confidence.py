@@ -14,9 +14,11 @@ other lifting methods. Per point:
 
 Per seam, the medians of these and of the fused support and agreement, checked against
 ``TrustOptions``: a seam failing any gate is not trustworthy, and its reasons say which. Where
-the user gives the drawing's weld lines (``seam_prior.json``), a seam lying farther from them
-than their stated uncertainty (median) is not trusted either: the photos alone cannot tell the
-weld asked for from a tack, an old repair bead or a look-alike beside it.
+the user gives the drawing's weld lines (``seam_prior.json``), the photos' seams are first cut
+where they leave those lines, then a seam lying farther from them than their stated uncertainty
+(median), or beside another seam that follows the same stretch of a line nearer it, is not
+trusted either: the photos alone cannot tell the weld asked for from a tack, an old repair bead,
+a second fillet or a look-alike beside it.
 """
 
 from __future__ import annotations
@@ -25,11 +27,11 @@ from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
-from scipy.ndimage import median_filter
+from scipy.ndimage import maximum_filter1d, median_filter
 from scipy.spatial import cKDTree
 
 from weldmap.io.seam_map import SeamConfidence, SeamMap, SeamPolyline
-from weldmap.io.seam_prior import SeamPrior
+from weldmap.io.seam_prior import SAMPLE_SPACING_M, SeamPrior
 
 REFERENCE_WIDTH_PX = 960
 
@@ -206,17 +208,14 @@ BESIDE_SLACK_M = 0.004
 
 def _beside_the_asked(seams: list[SeamPolyline], drawing: SeamPrior) -> list[SeamPolyline]:
     """The seams, those beside another's stretch of the drawing (BESIDE_SHARE) not trusted, with the reason."""
-    from weldmap.io.seam_prior import SAMPLE_SPACING_M
-
     nearest = [drawing.nearest(seam.points_m)[1] for seam in seams]
     n_samples = int(max((idx.max() for idx in nearest if len(idx)), default=0)) + 1
     slack = int(round(BESIDE_SLACK_M / SAMPLE_SPACING_M))
-    followed = []
+    followed = []  # per seam: the drawing's samples it follows, widened by the slack
     for idx in nearest:
-        on = np.zeros(n_samples + 2 * slack + 1, int)  # a difference array: the stretches' starts and ends
-        np.add.at(on, np.clip(idx, 0, None), 1)
-        np.add.at(on, np.clip(idx, 0, None) + 2 * slack + 1, -1)
-        followed.append(np.cumsum(on)[slack:slack + n_samples] > 0)
+        on = np.zeros(n_samples, bool)
+        on[idx] = True
+        followed.append(maximum_filter1d(on, 2 * slack + 1))
     out = []
     for i, seam in enumerate(seams):
         # only a seam its own evidence trusts can claim a stretch: a doubtful one must not push the weld aside
