@@ -95,10 +95,11 @@ def _run_out(points: np.ndarray, normals: np.ndarray, options: ScanPlanOptions) 
 
     # the last stretch's chord is the seam's direction at its middle: turned on to the end
     position, direction, normal = p2, turn(0.5 * (back[2] - back[1])).apply(last), normals[-1]
+    half_step, step = turn(0.5 * options.spacing_m), turn(options.spacing_m)
     out, out_normals = [], []
     for _ in range(int(round(options.run_out_m / options.spacing_m))):
-        position = position + options.spacing_m * turn(0.5 * options.spacing_m).apply(direction)  # the step's chord
-        direction, normal = turn(options.spacing_m).apply(direction), turn(options.spacing_m).apply(normal)
+        position = position + options.spacing_m * half_step.apply(direction)  # along the step's chord
+        direction, normal = step.apply(direction), step.apply(normal)
         if position[2] < options.min_target_height_m:
             break  # heading down onto the table
         out.append(position)

@@ -12,7 +12,7 @@ import numpy as np
 from cell.capture.viewpoints import DEFAULT_AIM_WP_M, Hemisphere, Orbit, SeamAware
 from cell.errors import CellError
 from cell.sim.paths import DEFAULT_SCENE
-from weldmap.io.seam_prior import SEAM_PRIOR_FILE, SeamPrior
+from weldmap.io.seam_prior import SEAM_PRIOR_FILE, SEAM_PRIOR_FORMAT, SeamPrior
 
 MAX_VIEWS = 500  # seven times the paper's 68 photos: more is a typing error, and hours of rendering
 WALL_SHARE = 0.1
@@ -69,9 +69,7 @@ class StrategyConfig:
         if self.seam_prior is None and self.name != "seam_aware" and not path.is_file():
             return None
         if not path.is_file():
-            raise CellError(f"seam prior {path} does not exist; {self.name} needs one (a CAD-level guess of the weld "
-                            "lines: {\"frame\": \"workpiece\", \"polylines\": [[[x, y, z], ...]], "
-                            "\"uncertainty_m\": 0.01})")
+            raise CellError(f"seam prior {path} does not exist; {self.name} needs one ({SEAM_PRIOR_FORMAT})")
         return SeamPrior.from_json(path)
 
     def ring_elevations_deg(self, prior: SeamPrior | None) -> tuple[float, ...]:

@@ -9,15 +9,19 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from weldmap.errors import InputFileError
+from weldmap.eval.seam_eval import densify
 
 SEAM_PRIOR_FILE = "seam_prior.json"
 SAMPLE_SPACING_M = 0.0005  # the lines are densified to this before distances are taken
+SEAM_PRIOR_FORMAT = ('a CAD-level guess of the weld lines: {"frame": "workpiece", "polylines": [[[x, y, z], ...]], '
+                     '"uncertainty_m": 0.01}')
 
 
 @dataclass(frozen=True)
@@ -38,19 +42,16 @@ class SeamPrior:
         steep = np.abs(step[:, 2]) > np.sin(np.radians(min_slope_deg)) * length
         return float(length[steep].sum() / max(length.sum(), 1e-12))
 
+    @cached_property
+    def _samples(self) -> cKDTree:
+        """The lines' points every SAMPLE_SPACING_M or closer, one line after the other, in a tree: made
+        once, as every seam of every lifting is measured against them."""
+        return cKDTree(np.concatenate([densify(line, False, SAMPLE_SPACING_M) for line in self.polylines_m]))
+
     def nearest(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N,) each point's distance to the nearest of the lines, and (N,) where on them: the index of
         the nearest of their samples, every SAMPLE_SPACING_M along each line in turn."""
-        samples = []
-        for line in self.polylines_m:
-            if len(line) < 2:
-                samples.append(line)
-                continue
-            step = np.linalg.norm(np.diff(line, axis=0), axis=1)
-            arc = np.r_[0.0, np.cumsum(step)]
-            s = np.linspace(0.0, arc[-1], max(2, int(np.ceil(arc[-1] / SAMPLE_SPACING_M)) + 1))
-            samples.append(np.column_stack([np.interp(s, arc, line[:, i]) for i in range(3)]))
-        return cKDTree(np.concatenate(samples)).query(np.reshape(points_m, (-1, 3)))
+        return self._samples.query(np.reshape(points_m, (-1, 3)))
 
     def distance_m(self, points_m: np.ndarray) -> np.ndarray:
         """(N,) each point's distance to the nearest of the lines."""
@@ -65,9 +66,7 @@ class SeamPrior:
     def from_json(cls, path: Path) -> SeamPrior:
         path = Path(path)
         if not path.is_file():
-            raise InputFileError(f"seam prior {path} does not exist; write one (a CAD-level guess of the weld "
-                                 "lines: {\"frame\": \"workpiece\", \"polylines\": [[[x, y, z], ...]], "
-                                 "\"uncertainty_m\": 0.01})")
+            raise InputFileError(f"seam prior {path} does not exist; write one ({SEAM_PRIOR_FORMAT})")
         try:
             doc = json.loads(path.read_text())
             lines = tuple(np.asarray(p, float).reshape(-1, 3) for p in doc["polylines"])
