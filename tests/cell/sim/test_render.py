@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from cell.sim.camera_tool import FREE_CAMERA
 from cell.sim.visibility import visible_points
 from cell.transforms import apply, invert, look_at
 from weldmap.io.ground_truth import read_seam_csv
@@ -98,3 +99,33 @@ def test_marker_corners_match_apriltag_detection(default_cell, renderer):
             assert error_px.max() < 1.0, (tag_id, error_px)
             checked += 1
     assert checked >= 20
+
+
+def test_frames_equal_mujoco_renderers_three_drawings(default_cell, renderer):
+    """Colour, depth and weld mask from two drawings are the pixels mujoco.Renderer gives from three."""
+    import mujoco
+
+    data = default_cell.make_data("park")  # the arm out of the free camera's way
+    T_world_cam = _view(default_cell, data, -90, 45)
+    frame = renderer.render(data, T_world_cam=T_world_cam)
+    h, w = frame.depth_m.shape
+    reference = mujoco.Renderer(default_cell.model, h, w)
+    camera = FREE_CAMERA  # where render() left it
+    try:
+        reference.update_scene(data, camera=camera)
+        rgb = reference.render()
+        reference.enable_depth_rendering()
+        reference.update_scene(data, camera=camera)
+        depth = reference.render()
+        reference.disable_depth_rendering()
+        reference.enable_segmentation_rendering()
+        reference.update_scene(data, camera=camera)
+        segments = reference.render()
+    finally:
+        reference.close()
+    weld = (segments[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(segments[..., 0], default_cell.weld_geom_ids())
+    assert weld.sum() > 1000  # the bead is in view
+    assert np.array_equal(frame.rgb, rgb)
+    assert np.array_equal(frame.weld_mask, weld)
+    seen = np.isfinite(frame.depth_m)
+    assert seen.mean() > 0.5 and np.array_equal(frame.depth_m[seen], depth[seen])
