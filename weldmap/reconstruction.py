@@ -10,9 +10,11 @@ timings). Steps whose outputs exist are skipped unless ``overwrite``.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Literal
@@ -279,9 +281,31 @@ def _write_dense_cloud(clouds: list[np.ndarray], out: Path) -> int:
     return len(cloud.points)
 
 
+def _stereo_view(capture: Capture, name: str, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray,
+                 options: DenseOptions) -> np.ndarray | str:
+    """The depth map of one image from its stereo partner, or why it has none."""
+    image = images[name]
+    T_cam_world = np.linalg.inv(image.T_world_cam)
+    z = (sparse_xyz @ T_cam_world[:3, :3].T + T_cam_world[:3, 3])[:, 2]
+    z = z[z > 0]
+    if len(z) < 20:
+        return "too few sparse points in front of the camera"
+    depth_range = (0.9 * float(np.percentile(z, 5)), 1.1 * float(np.percentile(z, 95)))
+    partner = choose_partner(name, images, float(np.median(z)), options)
+    if partner is None:
+        return "no neighbour close and parallel enough for stereo"
+    try:
+        return stereo_depth(cv2.imread(str(capture.folder / "images" / name)),
+                            cv2.imread(str(capture.folder / "images" / partner)),
+                            image, images[partner], depth_range, options)
+    except ValueError as err:
+        return str(err)
+
+
 def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, out: Path) -> dict:
     """Depth maps in ``depth/`` (uint16, 0.1 mm, undistorted geometry) and their fused cloud
-    ``dense.ply``: COLMAP's PatchMatch where pycolmap has CUDA, else semi-global matching."""
+    ``dense.ply``: COLMAP's PatchMatch where pycolmap has CUDA, else semi-global matching, one
+    pair per core at a time (OpenCV's four-path SGBM keeps only part of a second core busy)."""
     options = DenseOptions()
     depth_dir = out / "depth"
     depth_dir.mkdir(exist_ok=True)
@@ -289,27 +313,16 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
         return _patch_match(capture, images, out, options)
     skipped: dict[str, str] = {}
     clouds = []
-    for name, image in sorted(images.items()):
-        T_cam_world = np.linalg.inv(image.T_world_cam)
-        z = (sparse_xyz @ T_cam_world[:3, :3].T + T_cam_world[:3, 3])[:, 2]
-        z = z[z > 0]
-        if len(z) < 20:
-            skipped[name] = "too few sparse points in front of the camera"
-            continue
-        depth_range = (0.9 * float(np.percentile(z, 5)), 1.1 * float(np.percentile(z, 95)))
-        partner = choose_partner(name, images, float(np.median(z)), options)
-        if partner is None:
-            skipped[name] = "no neighbour close and parallel enough for stereo"
-            continue
-        try:
-            depth = stereo_depth(cv2.imread(str(capture.folder / "images" / name)),
-                                 cv2.imread(str(capture.folder / "images" / partner)),
-                                 image, images[partner], depth_range, options)
-        except ValueError as err:
-            skipped[name] = str(err)
-            continue
-        write_depth_png(depth, depth_dir / f"{Path(name).stem}.png")
-        clouds.append(backproject(drop_depth_edges(depth, options.edge_jump_ratio, options.edge_band_px), image))
+    names = sorted(images)
+    with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
+        maps = pool.map(lambda name: _stereo_view(capture, name, images, sparse_xyz, options), names)
+        for name, depth in zip(names, maps):
+            if isinstance(depth, str):
+                skipped[name] = depth
+                continue
+            write_depth_png(depth, depth_dir / f"{Path(name).stem}.png")
+            clouds.append(backproject(drop_depth_edges(depth, options.edge_jump_ratio, options.edge_band_px),
+                                      images[name]))
     return {"n_depth_maps": len(clouds), "skipped": skipped, "n_points": _write_dense_cloud(clouds, out),
             "method": f"OpenCV SGBM on rectified pairs ({options.aggregation} aggregation)"}
 
