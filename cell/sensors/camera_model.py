@@ -154,9 +154,13 @@ def srgb_uint8(linear: np.ndarray) -> np.ndarray:
     return (np.clip(_linear_to_srgb(linear), 0, 1) * 255 + 0.5).astype(np.uint8)
 
 
+_LINEAR_OF_UINT8 = _srgb_to_linear(np.arange(256, dtype=np.float32) / 255.0).astype(np.float32)
+"""Linear light of every 8-bit sRGB value: a lookup, the same values as the formula per pixel."""
+
+
 def linear_light(rgb_uint8: np.ndarray) -> np.ndarray:
     """The renderer's sRGB output as linear light, float32 in [0, 1]."""
-    return _srgb_to_linear(rgb_uint8.astype(np.float32) / 255.0).astype(np.float32)
+    return _LINEAR_OF_UINT8[rgb_uint8]
 
 
 def encode(model: CameraModel, rgb: np.ndarray) -> tuple[bytes, str]:

@@ -375,3 +375,25 @@ def test_path_clearance_is_a_lower_bound_between_its_samples(default_cell):
         else:  # it found the line touching (a depth is not what it measures): so does the fine sampling
             assert fine < 0.002, (bound, fine)
     assert near >= 2  # some clear lines pass close to the cell, where the bound matters
+
+
+def test_clearance_is_the_smallest_distance_over_every_pair(default_cell):
+    """Leaving out the pairs whose bounding boxes lie beyond the horizon changes no answer: the
+    same distance as measuring every pair, near the cell, in it and away from it."""
+    import mujoco
+
+    from cell.motion.reachability import ReachChecker
+
+    checker = ReachChecker(default_cell)
+    model, data = default_cell.model, checker.data
+    q_home = default_cell.make_data().qpos[default_cell.qpos_indices].copy()
+    rng = np.random.default_rng(5)
+    distances = []
+    for q in [q_home + rng.uniform(-1.5, 1.5, 6) for _ in range(150)]:
+        for horizon in (0.01, 0.1):
+            got = checker.clearance(q, horizon)[0]
+            every = min(mujoco.mj_geomDistance(model, data, a, b, horizon, np.zeros(6)) for a, b in checker._pairs)
+            assert got == every
+            distances.append(got)
+    distances = np.array(distances)
+    assert (distances < 0).sum() >= 5 and ((distances > 0) & (distances < 0.01)).sum() >= 5
