@@ -30,7 +30,7 @@ PLANS = {
     "1 pass": ((INFERENCE_LONG_SIDE_PX, False, False),),
     "2 passes (+ mirrored)": ((INFERENCE_LONG_SIDE_PX, False, False), (INFERENCE_LONG_SIDE_PX, True, False)),
     "2 passes (+ upside down)": ((INFERENCE_LONG_SIDE_PX, False, False), (INFERENCE_LONG_SIDE_PX, False, True)),
-    "4 flips": Inference().passes,
+    "4 flips": Inference(vflip=True).passes,
 }
 DOUBLE = {"1 pass at 2x": ((2 * INFERENCE_LONG_SIDE_PX, False, False),),
           "1x + 2x": ((INFERENCE_LONG_SIDE_PX, False, False), (2 * INFERENCE_LONG_SIDE_PX, False, False))}

@@ -1,5 +1,5 @@
 """Segmenter throughput on this machine: inference images/s at capture resolutions as the segment
-stage runs it (a pass at 960 px in four flips by default, and weldmap.seg.options.TWO_SCALES; torch
+stage runs it (a pass at 960 px as is and mirrored by default, and weldmap.seg.options.TWO_SCALES; torch
 in float32 and bfloat16 where fast, and the ONNX twin in ONNX Runtime), each against the raw
 torch SegFormer forwards of the same passes, and training steps/s in float32 and bfloat16.
 

@@ -63,7 +63,7 @@ def segment(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["
         segmenter: model (the learned SegFormer) or oracle (the simulation's true masks, for error budgets).
         weights: checkpoint (default: the shipped weights).
         two_scales: the mean of four passes of the model (960 and 1920 px, each also mirrored) instead
-            of four flips at 960 px: it sees narrow beads at twice the scale, but with the shipped
+            of the two at 960 px: it sees narrow beads at twice the scale, but with the shipped
             weights scores below the default on the synthetic test set (docs/experiments.md).
         backend: what runs the model: onnxruntime (the weights' ONNX twin, see `weldmap export-onnx`), torch,
             or auto (the twin where it matches the weights and no GPU or bfloat16 is in use).

@@ -25,13 +25,15 @@ class Inference:
     side in long_sides_px (None: the image as it is), each also on the image mirrored left-right
     when hflip is set, and each of those also on the image turned upside down when vflip is set,
     its edges then refined on the image (edge_refined) unless guided_radius_px is None; weld
-    where it exceeds threshold. The default is the trained scale in the four flips that training
-    also shows the model: each flipped pass errs in places of its own, which the mean partly
-    cancels."""
+    where it exceeds threshold. The default is the trained scale, as is and mirrored: each
+    flipped pass errs in places of its own, which the mean partly cancels. On 183 images of 32
+    parts no training saw (benchmarks/inference_plan_bench.py, refined) the mirror bought 0.008
+    IoU over one pass and the two upside-down passes 0.002 more, for twice the time; a pass that
+    buys less than 0.005 is left out (docs/experiments.md)."""
 
     long_sides_px: tuple[int | None, ...] = (INFERENCE_LONG_SIDE_PX,)
     hflip: bool = True
-    vflip: bool = True
+    vflip: bool = False
     threshold: float = 0.5
     guided_radius_px: int | None = OUTPUT_STRIDE_PX
     """Window radius of the guided filter, in pixels of the coarsest pass's input (None: no filter)."""
@@ -83,8 +85,8 @@ class SegmentOptions:
     """Checkpoint to use; default: the shipped weights."""
     inference: Inference = Inference()
     """The passes of the model whose mean is the probability map, its edge refinement and the
-    mask's threshold: a pass at 960 px in four flips (as is, mirrored, upside down, both), refined,
-    by default; TWO_SCALES adds twice the scale, for narrow beads."""
+    mask's threshold: a pass at 960 px as is and mirrored, refined, by default; TWO_SCALES adds
+    twice the scale, for narrow beads."""
     backend: Literal["auto", "torch", "onnxruntime"] = "auto"
     """What runs the model: onnxruntime (its ONNX twin beside the weights, `weldmap export-onnx`;
     faster than torch on CPUs at the same probabilities), torch, or auto: the

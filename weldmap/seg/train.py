@@ -53,7 +53,7 @@ class TrainConfig:
     hardware runs it fast (about twice the speed on a CPU with AMX)."""
     inference: Inference = Inference()
     """Validation and test images are segmented as the segment stage does by default (a pass at 960 px
-    in four flips, refined; Inference(hflip=False, vflip=False) scores one pass at a quarter of the cost)."""
+    as is and mirrored, refined; Inference(hflip=False) scores one pass at half the cost)."""
     seed: int = 0
     init: Path | None = None
     """Start from these weights (fine-tuning the shipped model); default: random init."""
