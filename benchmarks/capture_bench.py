@@ -1,9 +1,9 @@
 """Capture costs against the raw libraries on the same input.
 
 Reports, for one 1920x1080 view of the default cell:
-- rendering: raw ``mujoco.Renderer`` RGB time, our three-pass render (RGB, depth, segmentation)
-  and the whole per-image chain (render, lens warp, sensor noise, JPEG, ground-truth files),
-  each as a ratio to the raw RGB render;
+- rendering: raw ``mujoco.Renderer`` RGB time, the same renderer's three drawings for RGB, depth
+  and segmentation, ours (RGB, then depth and segmentation from one drawing) and the whole
+  per-image chain (render, lens warp, sensor noise, JPEG), each as a ratio to the raw RGB render;
 - planning per view: IK with the reach check (ratio to one Pinocchio forward kinematics call)
   and the trajectory to the next view with its limit and clearance checks (ratio to the raw
   ruckig calculation).
@@ -62,8 +62,20 @@ def main() -> None:
         raw.update_scene(data, camera=cell.camera_name)
         raw.render()
 
+    def raw_three() -> None:
+        raw_rgb()
+        raw.enable_depth_rendering()
+        raw.update_scene(data, camera=cell.camera_name)
+        raw.render()
+        raw.disable_depth_rendering()
+        raw.enable_segmentation_rendering()
+        raw.update_scene(data, camera=cell.camera_name)
+        raw.render()
+        raw.disable_segmentation_rendering()
+
     raw_rgb()
     t_raw = median_time(raw_rgb, 10)
+    t_raw_three = median_time(raw_three, 10)
     raw.close()
     warp = lens_warp(lens, pad)
     with CellRenderer(cell) as renderer, tempfile.TemporaryDirectory() as tmp:
@@ -94,7 +106,8 @@ def main() -> None:
     t_leg = median_time(planned_leg, 5)
     print(f"{'quantity':58s} {'time':>10s} {'ratio':>8s}")
     rows = [("raw mujoco.Renderer RGB, 1920x1080 + margin", t_raw, t_raw),
-            ("CellRenderer: RGB + depth + segmentation", t_ours, t_raw),
+            ("mujoco.Renderer: RGB, depth, segmentation (3 drawings)", t_raw_three, t_raw),
+            ("CellRenderer: RGB + depth + segmentation (2 drawings)", t_ours, t_raw),
             ("per image: render, lens, noise, JPEG", t_chain, t_raw),
             ("Pinocchio forward kinematics", t_fk, t_fk),
             ("reach check per view (IK seeds, clearance, path)", t_reach, t_fk),
