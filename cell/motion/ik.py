@@ -122,6 +122,17 @@ def _nearest_turn(q: np.ndarray, q_reference: np.ndarray, lower: np.ndarray, upp
     return turns[np.argmin(gap, axis=0), np.arange(len(q))]
 
 
+def follow(kin: ArmKinematics, T_world_target: np.ndarray, q_near: np.ndarray, lower: np.ndarray,
+           upper: np.ndarray, options: IKOptions) -> IKResult:
+    """The solution on q_near's branch: where the arm has a closed form, the descent from the
+    branch nearest q_near (on every joint), which already holds the pose (about 50 us); else the
+    descent from q_near itself (a few iterations of about 0.2 ms each). Following a path of
+    nearby poses, as a scan's pass does, both land on the same branch."""
+    branches = closed_form_branches(kin, T_world_target, q_near, lower, upper, options)
+    start = min(branches, key=lambda q: float(np.abs(q - q_near).max())) if branches else q_near
+    return solve_from(kin, T_world_target, start, lower, upper, options)
+
+
 def solve_ik_all(kin: ArmKinematics, T_world_target: np.ndarray, q_reference: np.ndarray, lower: np.ndarray,
                  upper: np.ndarray, rng: np.random.Generator, options: IKOptions = IKOptions()) -> list[IKResult]:
     """Every distinct converged solution, nearest q_reference first: the descent from each

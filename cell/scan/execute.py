@@ -26,7 +26,7 @@ from scipy.interpolate import BSpline, make_interp_spline
 from scipy.spatial.transform import Rotation
 
 from cell.errors import CellError
-from cell.motion.ik import IKOptions, IKResult, solve_from, solve_ik_all
+from cell.motion.ik import IKOptions, IKResult, follow, solve_ik_all
 from cell.motion.planning import MotionPlanningOptions, NoClearPath, plan_clear_path, timed_motion
 from cell.motion.reachability import ReachChecker
 from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, JointTrajectory, check_limits
@@ -161,7 +161,7 @@ def _continue(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: i
     qs = [q0]
     for j in range(k + 1, len(targets)):
         T = varied(targets[j], standoff_m, variant)
-        r = solve_from(checker.kin, T, qs[-1], checker.lower, checker.upper, SCANNER_IK)
+        r = follow(checker.kin, T, qs[-1], checker.lower, checker.upper, SCANNER_IK)
         if not r.success or np.abs(r.q - qs[-1]).max() > options.max_joint_step_rad or \
                 checker.clearance(r.q)[0] <= options.clearance_m or not _sees(sight, r.q, T, variant):
             break
@@ -300,7 +300,7 @@ def _clear_solution(checker: ReachChecker, T: np.ndarray, q_near: np.ndarray, op
                     max_step_rad: float) -> np.ndarray | None:
     """The configuration for T reached from q_near within max_step_rad on every joint and with
     the clearance; None where there is none."""
-    r = solve_from(checker.kin, T, q_near, checker.lower, checker.upper, SCANNER_IK)
+    r = follow(checker.kin, T, q_near, checker.lower, checker.upper, SCANNER_IK)
     if r.success and np.abs(r.q - q_near).max() < max_step_rad and checker.clearance(r.q)[0] > options.clearance_m:
         return r.q
     return None

@@ -161,3 +161,24 @@ def test_the_closed_form_gives_the_branches_of_a_pose_read_back_from_seven_decim
         for b in rounded:
             assert np.abs(kin.forward(b) - T).max() < 1e-6
     assert all(r == exact for r, exact in counts), counts
+
+
+def test_following_a_path_stays_on_the_branch_the_descent_stays_on(default_cell, kin):
+    """Along a path of nearby camera poses, the branch nearest the last configuration (closed
+    form) and the descent from that configuration give the same joints, each holding its pose."""
+    from cell.motion.ik import follow, solve_from
+
+    lower, upper = default_cell.joint_limits()
+    options = IKOptions(free_roll=False)
+    q = default_cell.make_data().qpos[default_cell.qpos_indices].copy()
+    rng = np.random.default_rng(7)
+    direction = rng.normal(0.0, 1.0, 6)
+    direction *= 0.02 / np.abs(direction).max()  # a path whose joints move 0.02 rad a pose
+    for k in range(30):
+        T = kin.forward(q + direction, "camera")
+        followed = follow(kin, T, q, lower, upper, options)
+        descended = solve_from(kin, T, q, lower, upper, options)
+        assert followed.success and descended.success
+        assert np.abs(followed.q - descended.q).max() < 1e-3
+        assert np.abs(kin.forward(followed.q, "camera")[:3, 3] - T[:3, 3]).max() < 1e-5
+        q = followed.q
