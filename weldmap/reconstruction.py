@@ -124,7 +124,7 @@ def _database_key(capture: Capture, names: list[str], camera, options: Reconstru
     lens = json.loads(json.dumps(asdict(camera), default=str)) if camera is not None else None
     return {"images": images, "camera": lens,
             "max_image_size": options.max_image_size, "pose_priors": priors,
-            "spatial_neighbors": options.spatial_neighbors if use_priors else None}
+            "spatial_neighbors": options.spatial_neighbors if use_priors else None, "verification_seed": options.seed}
 
 
 def _features_and_matches(capture: Capture, names: list[str], camera, options: ReconstructOptions, use_priors: bool,
@@ -148,9 +148,10 @@ def _features_and_matches(capture: Capture, names: list[str], camera, options: R
         centres = {name: T[:3, 3] for name, T in capture.poses_world_cam.items()}
         # the robot's poses are good to a few mm; the prior only picks which pairs to match
         colmap.write_position_priors(partial, centres, sigma_m=0.01)
-        colmap.match(partial, spatial_neighbors=min(options.spatial_neighbors, len(names) - 1), max_distance_m=10.0)
+        colmap.match(partial, spatial_neighbors=min(options.spatial_neighbors, len(names) - 1), max_distance_m=10.0,
+                     seed=options.seed)
     else:
-        colmap.match(partial)
+        colmap.match(partial, seed=options.seed)
     timings["matching_s"] = time.perf_counter() - started
     partial.replace(database)
     write_record(record, key)
@@ -281,16 +282,28 @@ def _write_dense_cloud(clouds: list[np.ndarray], out: Path) -> int:
     return len(cloud.points)
 
 
+def _depths_in_view(points_m: np.ndarray, image: RegisteredImage) -> np.ndarray:
+    """Camera depths (m) of the points in front of the camera that fall inside its image."""
+    T_cam_world = np.linalg.inv(image.T_world_cam)
+    cam = points_m @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
+    cam = cam[cam[:, 2] > 0]
+    K = image.camera.K
+    u, v = K[0, 0] * cam[:, 0] / cam[:, 2] + K[0, 2], K[1, 1] * cam[:, 1] / cam[:, 2] + K[1, 2]
+    inside = (u >= 0) & (u < image.camera.width_px) & (v >= 0) & (v < image.camera.height_px)
+    return cam[inside, 2]
+
+
 def _stereo_view(capture: Capture, name: str, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray,
                  options: DenseOptions) -> np.ndarray | str:
     """The depth map of one image from its stereo partner, or why it has none."""
     image = images[name]
-    T_cam_world = np.linalg.inv(image.T_world_cam)
-    z = (sparse_xyz @ T_cam_world[:3, :3].T + T_cam_world[:3, 3])[:, 2]
-    z = z[z > 0]
+    z = _depths_in_view(sparse_xyz, image)
     if len(z) < 20:
-        return "too few sparse points in front of the camera"
-    depth_range = (0.9 * float(np.percentile(z, 5)), 1.1 * float(np.percentile(z, 95)))
+        return "too few sparse points in the camera's view"
+    # SGBM's cost grows with the disparities it searches: the depths of all the image sees, not
+    # of every point in front of the camera; all of them, since the top of a tall part can be
+    # the nearest hundredth of its points and out of range is matched wrong, not left unknown
+    depth_range = (0.95 * float(z.min()), 1.05 * float(z.max()))
     partner = choose_partner(name, images, float(np.median(z)), options)
     if partner is None:
         return "no neighbour close and parallel enough for stereo"
