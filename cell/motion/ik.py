@@ -14,10 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
 
 from cell.motion.kinematics import ArmKinematics
-from cell.transforms import make_T
 
 
 @dataclass(frozen=True)
@@ -94,32 +92,36 @@ def closed_form_branches(kin: ArmKinematics, T_world_target: np.ndarray, q_refer
         return []
     rolls = np.linspace(0.0, 2 * np.pi, options.roll_samples, endpoint=False) if options.free_roll else [0.0]
     T_frame_flange = np.linalg.inv(kin.T_flange_frame[options.frame])
-    T_base_world = np.linalg.inv(kin.T_world_base)
+    T_base_target = np.linalg.inv(kin.T_world_base) @ T_world_target
     branches = []
     for roll in rolls:
-        turn = make_T(Rotation.from_rotvec([0.0, 0.0, roll]).as_matrix(), np.zeros(3))
-        for q in kin.closed_form_inverse(T_base_world @ T_world_target @ turn @ T_frame_flange):
-            # the angles as the closed form gives them (within half a turn of zero) and turned
-            # nearest q_reference: the two often reach the pose turning a wrist opposite ways,
-            # and which way keeps clear of the cell on the way there depends on where the arm is
-            near = _nearest_turn(q, q_reference, lower, upper)  # within the limits, or None
-            if near is not None:
-                branches.append(near)
+        turn = np.eye(4)
+        turn[:2, :2] = [[np.cos(roll), -np.sin(roll)], [np.sin(roll), np.cos(roll)]]
+        given = kin.closed_form_inverse(T_base_target @ turn @ T_frame_flange)
+        if not given:
+            continue
+        # the angles as the closed form gives them (within half a turn of zero) and turned
+        # nearest q_reference: the two often reach the pose turning a wrist opposite ways,
+        # and which way keeps clear of the cell on the way there depends on where the arm is
+        near, turnable = _nearest_turns(np.array(given), q_reference, lower, upper)
+        for q, q_near, ok in zip(given, near, turnable):
+            if ok:
+                branches.append(q_near)
             if np.all((q >= lower) & (q <= upper)):
                 branches.append(q)
     return branches  # solve_ik_all keeps each solution once
 
 
-def _nearest_turn(q: np.ndarray, q_reference: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray | None:
-    """q with every joint turned by the whole turns that bring it nearest q_reference within
-    [lower, upper]; None where a joint has no such angle."""
-    near = q + 2 * np.pi * np.round((q_reference - q) / (2 * np.pi))
-    turns = near[None] + 2 * np.pi * np.array([[0.0], [-1.0], [1.0]])
+def _nearest_turns(qs: np.ndarray, q_reference: np.ndarray, lower: np.ndarray,
+                   upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each row of qs (n, dof) with every joint turned by the whole turns that bring it nearest
+    q_reference within [lower, upper], and whether every joint of the row has such an angle."""
+    near = qs + 2 * np.pi * np.round((q_reference - qs) / (2 * np.pi))
+    turns = near[:, None, :] + 2 * np.pi * np.array([0.0, -1.0, 1.0])[None, :, None]  # (n, 3, dof)
     inside = (turns >= lower) & (turns <= upper)
-    if not inside.any(axis=0).all():
-        return None
     gap = np.where(inside, np.abs(turns - q_reference), np.inf)
-    return turns[np.argmin(gap, axis=0), np.arange(len(q))]
+    best = np.take_along_axis(turns, np.argmin(gap, axis=1)[:, None, :], axis=1)[:, 0, :]
+    return best, inside.any(axis=1).all(axis=1)
 
 
 def follow(kin: ArmKinematics, T_world_target: np.ndarray, q_near: np.ndarray, lower: np.ndarray,
