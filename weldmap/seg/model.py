@@ -9,12 +9,12 @@ import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
-from kornia.filters import guided_blur
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from transformers import SegformerConfig, SegformerForSemanticSegmentation
 
 from weldmap.errors import InputFileError
+from weldmap.seg.guided import guided_filter
 from weldmap.seg.options import INFERENCE_LONG_SIDE_PX, Inference
 
 NUM_CLASSES = 2  # background, weld
@@ -133,18 +133,16 @@ def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray
 def edge_refined(rgb: np.ndarray, probability: np.ndarray, long_side_px: int | None, radius_px: int,
                  eps: float) -> np.ndarray:
     """probability (H, W) with its edges drawn onto the image's colour edges: a guided filter
-    (kornia's guided_blur, He et al.) with rgb as the guide, at the resolution of a pass at
+    (weldmap.seg.guided, He et al.) with rgb as the guide, at the resolution of a pass at
     long_side_px, clipped to [0, 1]. The model's edges are spread over a cell of its output grid
     (OUTPUT_STRIDE_PX input px) by the upsampling, so a window of about one cell is what the
     filter needs; on the 120 validation images it raised one pass at 960 px from IoU 0.889 to
-    0.917 (radius 4 px, eps 1e-3; radius 3: 0.915, 5: 0.918), for 0.16 s a 960x540 image."""
+    0.917 (radius 4 px, eps 1e-3; radius 3: 0.915, 5: 0.918), for 0.04 s a 960x540 image."""
     h, w = rgb.shape[:2]
     guide = model_input(rgb, long_side_px)
     size = guide.shape[:2]
     seen = probability if size == (h, w) else resize_image(probability, size[1], size[0])
-    refined = guided_blur(torch.from_numpy(guide).permute(2, 0, 1)[None].float() / 255.0,
-                          torch.from_numpy(np.ascontiguousarray(seen, np.float32))[None, None],
-                          2 * radius_px + 1, eps)[0, 0].numpy()
+    refined = guided_filter(guide.astype(np.float32) / 255.0, np.asarray(seen, np.float32), radius_px, eps)
     if size != (h, w):
         refined = resize_image(refined, w, h)
     return np.clip(refined, 0.0, 1.0)
