@@ -124,7 +124,7 @@ def _database_key(capture: Capture, names: list[str], camera, options: Reconstru
     lens = json.loads(json.dumps(asdict(camera), default=str)) if camera is not None else None
     return {"images": images, "camera": lens,
             "max_image_size": options.max_image_size, "pose_priors": priors,
-            "spatial_neighbors": options.spatial_neighbors if use_priors else None, "verification_seed": options.seed}
+            "spatial_neighbors": options.spatial_neighbors if use_priors else None}
 
 
 def _features_and_matches(capture: Capture, names: list[str], camera, options: ReconstructOptions, use_priors: bool,
@@ -148,10 +148,9 @@ def _features_and_matches(capture: Capture, names: list[str], camera, options: R
         centres = {name: T[:3, 3] for name, T in capture.poses_world_cam.items()}
         # the robot's poses are good to a few mm; the prior only picks which pairs to match
         colmap.write_position_priors(partial, centres, sigma_m=0.01)
-        colmap.match(partial, spatial_neighbors=min(options.spatial_neighbors, len(names) - 1), max_distance_m=10.0,
-                     seed=options.seed)
+        colmap.match(partial, spatial_neighbors=min(options.spatial_neighbors, len(names) - 1), max_distance_m=10.0)
     else:
-        colmap.match(partial, seed=options.seed)
+        colmap.match(partial)
     timings["matching_s"] = time.perf_counter() - started
     partial.replace(database)
     write_record(record, key)

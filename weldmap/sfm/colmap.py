@@ -77,29 +77,28 @@ def write_position_priors(database: Path, positions_m: dict[str, np.ndarray], si
         db.close()
 
 
-def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: float = 1.0, seed: int = 0,
-          num_threads: int = -1) -> None:
+MATCHING_THREADS = 1
+"""COLMAP's threaded matching verifies pairs in an order that varies from run to run, and the
+mapping that follows varies with it (camera centres by 0.1-0.2 mm); on one thread the same
+images give the same matches and model, for 2.2 s more on the ci capture (7.7 s instead of 5.5 s
+on 2 cores)."""
+
+
+def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: float = 1.0,
+          num_threads: int = MATCHING_THREADS) -> None:
     """SIFT matching and geometric verification: exhaustive, or among the nearest neighbours of
-    each image by its pose prior when spatial_neighbors is given. Every pair's RANSAC starts from
-    seed: with COLMAP's default (each thread drawing on from its own generator) the pairs' models
-    depended on which thread verified them in what order, and the mapping that follows moved the
-    camera centres by 0.1-0.2 mm from run to run; seeded, any number of threads gives the same
-    verified pairs to the bit (on 2 cores in half the time of one)."""
+    each image by its pose prior when spatial_neighbors is given."""
     matching = pycolmap.FeatureMatchingOptions()
     matching.use_gpu = False
     matching.num_threads = num_threads
-    verification = pycolmap.TwoViewGeometryOptions()
-    verification.ransac.random_seed = seed
     if spatial_neighbors is None:
-        pycolmap.match_exhaustive(database, matching_options=matching, verification_options=verification,
-                                  device=pycolmap.Device.cpu)
+        pycolmap.match_exhaustive(database, matching_options=matching, device=pycolmap.Device.cpu)
         return
     pairing = pycolmap.SpatialPairingOptions()
     pairing.max_num_neighbors = spatial_neighbors
     pairing.max_distance = max_distance_m
     pairing.ignore_z = False
-    pycolmap.match_spatial(database, matching_options=matching, pairing_options=pairing,
-                           verification_options=verification, device=pycolmap.Device.cpu)
+    pycolmap.match_spatial(database, matching_options=matching, pairing_options=pairing, device=pycolmap.Device.cpu)
 
 
 MAPPING_THREADS = 1
