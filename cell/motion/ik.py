@@ -127,9 +127,9 @@ def _nearest_turns(qs: np.ndarray, q_reference: np.ndarray, lower: np.ndarray,
 def follow(kin: ArmKinematics, T_world_target: np.ndarray, q_near: np.ndarray, lower: np.ndarray,
            upper: np.ndarray, options: IKOptions) -> IKResult:
     """The solution on q_near's branch: where the arm has a closed form, the descent from the
-    branch nearest q_near (on every joint), which already holds the pose (about 50 us); else the
-    descent from q_near itself (a few iterations of about 0.2 ms each). Following a path of
-    nearby poses, as a scan's pass does, both land on the same branch."""
+    branch nearest q_near (on every joint), which already holds the pose and only checks it; else
+    the descent from q_near itself (about three iterations between a scan's poses). Following a
+    path of nearby poses, as a scan's pass does, both land on the same branch."""
     branches = closed_form_branches(kin, T_world_target, q_near, lower, upper, options)
     start = min(branches, key=lambda q: float(np.abs(q - q_near).max())) if branches else q_near
     return solve_from(kin, T_world_target, start, lower, upper, options)

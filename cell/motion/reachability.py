@@ -101,7 +101,10 @@ class ReachChecker:
         distances beyond horizon_m (default: the margin) count as horizon_m. Only pairs whose
         world-aligned bounding boxes lie closer than that are measured (``mj_geomDistance``): the
         boxes' gap is a lower bound on the geoms' distance, so the result is the smallest
-        distance over all pairs, at a fifth to a half of the cost of measuring each."""
+        distance over all pairs (the ci capture's queries measured an eighth of the pairs, in
+        less than half the time)."""
+        if not self._pairs:
+            return np.inf, ""
         model, data = self.cell.model, self.data
         data.qpos[self.cell.qpos_indices] = q
         mujoco.mj_kinematics(model, data)
