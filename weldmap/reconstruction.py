@@ -283,11 +283,9 @@ def _write_dense_cloud(clouds: list[np.ndarray], out: Path) -> int:
 
 def _depths_in_view(points_m: np.ndarray, image: RegisteredImage) -> np.ndarray:
     """Camera depths (m) of the points in front of the camera that fall inside its image."""
-    T_cam_world = np.linalg.inv(image.T_world_cam)
-    cam = points_m @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
+    cam = image.to_camera(points_m)
     cam = cam[cam[:, 2] > 0]
-    K = image.camera.K
-    u, v = K[0, 0] * cam[:, 0] / cam[:, 2] + K[0, 2], K[1, 1] * cam[:, 1] / cam[:, 2] + K[1, 2]
+    u, v = image.camera.project(cam).T
     inside = (u >= 0) & (u < image.camera.width_px) & (v >= 0) & (v < image.camera.height_px)
     return cam[inside, 2]
 
