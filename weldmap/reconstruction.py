@@ -30,8 +30,8 @@ from weldmap.io.stage_record import file_digest, is_done, stage_key, write_recor
 from weldmap.io.views import RegisteredImage
 from weldmap.seg.data import read_image
 from weldmap.sfm import colmap
-from weldmap.sfm.dense import (DenseOptions, backproject, choose_partner, drop_depth_edges, resample_depth,
-                               stereo_depth, write_depth_png)
+from weldmap.sfm.dense import (DenseOptions, StereoPair, backproject, choose_partner, depth_map, drop_depth_edges,
+                               pairs_to_match, resample_depth, stereo_points, write_depth_png)
 from weldmap.sfm.metric_frame import fit_marker_frame, triangulate_tag_corners
 from weldmap.sfm.tags import TagDetections, detect_tags, detector_for
 
@@ -290,26 +290,35 @@ def _depths_in_view(points_m: np.ndarray, image: RegisteredImage) -> np.ndarray:
     return cam[inside, 2]
 
 
-def _stereo_view(capture: Capture, name: str, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray,
-                 options: DenseOptions) -> np.ndarray | str:
-    """The depth map of one image from its stereo partner, or why it has none."""
-    image = images[name]
-    z = _depths_in_view(sparse_xyz, image)
+def _stereo_pair(name: str, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray,
+                 options: DenseOptions) -> StereoPair | str:
+    """The pair one image's depth map comes from, or why it has none."""
+    z = _depths_in_view(sparse_xyz, images[name])
     if len(z) < 20:
         return "too few sparse points in the camera's view"
-    # SGBM's cost grows with the disparities it searches: the depths of all the image sees, not
-    # of every point in front of the camera; all of them, since the top of a tall part can be
-    # the nearest hundredth of its points and out of range is matched wrong, not left unknown
-    depth_range = (0.95 * float(z.min()), 1.05 * float(z.max()))
     partner = choose_partner(name, images, float(np.median(z)), options)
     if partner is None:
         return "no neighbour close and parallel enough for stereo"
+    # SGBM's cost grows with the disparities it searches: the depths of all the image sees, not
+    # of every point in front of the camera; all of them, since the top of a tall part can be
+    # the nearest hundredth of its points and out of range is matched wrong, not left unknown
+    return StereoPair(name, partner, (0.95 * float(z.min()), 1.05 * float(z.max())))
+
+
+def _stereo_maps(capture: Capture, pair: StereoPair, both: bool, images: dict[str, RegisteredImage],
+                 options: DenseOptions) -> dict[str, np.ndarray] | str:
+    """The depth maps of a pair's view (and of its partner where ``both``), or why there are none."""
+    ref, other = images[pair.name], images[pair.partner]
     try:
-        return stereo_depth(cv2.imread(str(capture.folder / "images" / name)),
-                            cv2.imread(str(capture.folder / "images" / partner)),
-                            image, images[partner], depth_range, options)
+        points = stereo_points(cv2.imread(str(capture.folder / "images" / pair.name)),
+                               cv2.imread(str(capture.folder / "images" / pair.partner)),
+                               ref, other, pair.depth_range_m, options)
     except ValueError as err:
         return str(err)
+    maps = {pair.name: depth_map(points, ref, options)}
+    if both:
+        maps[pair.partner] = depth_map(points, other, options, source=ref)
+    return maps
 
 
 def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, out: Path) -> dict:
@@ -321,20 +330,25 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
     depth_dir.mkdir(exist_ok=True)
     if colmap.has_cuda():
         return _patch_match(capture, images, out, options)
-    skipped: dict[str, str] = {}
-    clouds = []
     names = sorted(images)
+    pairs = {name: _stereo_pair(name, images, sparse_xyz, options) for name in names}
+    skipped = {name: why for name, why in pairs.items() if isinstance(why, str)}
+    jobs = pairs_to_match(pairs)
+    maps: dict[str, np.ndarray] = {}
     with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
-        maps = pool.map(lambda name: _stereo_view(capture, name, images, sparse_xyz, options), names)
-        for name, depth in zip(names, maps):
-            if isinstance(depth, str):
-                skipped[name] = depth
-                continue
-            write_depth_png(depth, depth_dir / f"{Path(name).stem}.png")
-            clouds.append(backproject(drop_depth_edges(depth, options.edge_jump_ratio, options.edge_band_px),
-                                      images[name]))
+        results = pool.map(lambda job: _stereo_maps(capture, *job, images, options), jobs)
+        for (pair, both), result in zip(jobs, results):
+            if isinstance(result, str):
+                skipped.update({name: result for name in ((pair.name, pair.partner) if both else (pair.name,))})
+            else:
+                maps.update(result)
+    clouds = []
+    for name in sorted(maps):
+        write_depth_png(maps[name], depth_dir / f"{Path(name).stem}.png")
+        clouds.append(backproject(drop_depth_edges(maps[name], options.edge_jump_ratio, options.edge_band_px),
+                                  images[name]))
     return {"n_depth_maps": len(clouds), "skipped": skipped, "n_points": _write_dense_cloud(clouds, out),
-            "method": f"OpenCV SGBM on rectified pairs ({options.aggregation} aggregation)"}
+            "method": f"OpenCV SGBM on rectified pairs ({options.aggregation} aggregation), each pair matched once"}
 
 
 def _unique_cameras(cams: dict[str, PinholeCamera]) -> dict[str, PinholeCamera]:

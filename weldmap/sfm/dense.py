@@ -6,7 +6,9 @@ Each registered image is paired with the neighbour whose baseline suits its scen
 which looks the same way (a capture with stereo partners gives such pairs; orbits alone are
 too wide for SGM). The pair is rectified and matched with OpenCV's SGBM (four-path
 aggregation, left-right checked, speckles removed) and the disparities become a depth map of
-the reference image in its undistorted pinhole geometry (intrinsics K, no distortion).
+the reference image in its undistorted pinhole geometry (intrinsics K, no distortion). Two
+views that chose each other are matched once: the matched surface seen from the partner is
+the partner's map.
 """
 
 from __future__ import annotations
@@ -72,6 +74,28 @@ def choose_partner(ref: str, images: dict[str, RegisteredImage], scene_depth_m: 
     return best
 
 
+@dataclass(frozen=True)
+class StereoPair:
+    """A view to be matched against its partner over the depths it sees (m)."""
+
+    name: str
+    partner: str
+    depth_range_m: tuple[float, float]
+
+
+def pairs_to_match(pairs: dict[str, StereoPair | str]) -> list[tuple[StereoPair, bool]]:
+    """The pairs to match of each view's choice (or why it has none), each with whether it gives
+    its partner's map too: two views that chose each other are matched once, from the first
+    name, and their matches give both maps (half the cost of a capture of stereo pairs)."""
+    chosen = {name: p.partner for name, p in pairs.items() if isinstance(p, StereoPair)}
+    jobs = []
+    for name, partner in chosen.items():
+        mutual = chosen.get(partner) == name
+        if not (mutual and partner < name):
+            jobs.append((pairs[name], mutual))
+    return jobs
+
+
 def _scaled(image: RegisteredImage, scale: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     """K, distortion and size of the camera at a resolution scale (pixel centres stay at integers)."""
     K = image.camera.K.copy()
@@ -85,6 +109,13 @@ def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
                  depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
     """Depth (H, W) float32 in metres of the reference view's undistorted pinhole image at full
     resolution; NaN where unknown."""
+    return depth_map(stereo_points(ref_img, other_img, ref, other, depth_range_m, options), ref, options)
+
+
+def stereo_points(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
+                  depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
+    """The matched surface (N, 3) in the reference camera's frame, metres: one point per pixel of
+    the rectified reference image at matching resolution whose disparity passed the checks."""
     s = options.scale or max(1.0, options.min_match_width_px / ref.camera.width_px)
     K1, D1, size = _scaled(ref, s)
     K2, D2, _ = _scaled(other, s)
@@ -131,8 +162,19 @@ def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
     pts = points[valid].reshape(-1, 3) @ R1  # R1 turns the camera into the rectified frame
     z = pts[:, 2]
     keep = (z > 0.8 * depth_range_m[0]) & (z < 1.25 * depth_range_m[1])
-    pts, z = pts[keep], z[keep]
-    return splat_depth(pts, ref.camera.K, (ref.camera.height_px, ref.camera.width_px), options.front_tolerance_ratio)
+    return pts[keep]
+
+
+def depth_map(points_cam_m: np.ndarray, image: RegisteredImage, options: DenseOptions,
+              source: RegisteredImage | None = None) -> np.ndarray:
+    """Depth (H, W) of an image's undistorted pinhole geometry from points in the frame of
+    ``source``'s camera (the image's own by default). A pair's matches hold both views' depth:
+    the partner's map is the reference's points seen from the partner, less only what the
+    reference cannot see (a few pixels beside occluding edges at a stereo baseline)."""
+    if source is not None:
+        points_cam_m = image.to_camera(points_cam_m @ source.T_world_cam[:3, :3].T + source.T_world_cam[:3, 3])
+    return splat_depth(points_cam_m, image.camera.K, (image.camera.height_px, image.camera.width_px),
+                       options.front_tolerance_ratio)
 
 
 def splat_depth(points_cam_m: np.ndarray, K: np.ndarray, shape_hw: tuple[int, int],

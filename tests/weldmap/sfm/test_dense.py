@@ -137,3 +137,43 @@ def test_with_cuda_the_depth_maps_come_from_patch_match_in_each_image_geometry(t
     depth = read_depth_png(tmp_path / "depth" / "view_0.png")
     assert depth.shape == (120, 160) and np.nanmax(np.abs(depth - 0.45)) < 1e-4 and np.isfinite(depth).mean() > 0.85
     assert (tmp_path / "dense.ply").is_file()
+
+
+def test_a_pair_matched_once_gives_the_partner_its_own_depth_of_the_surface():
+    """The reference's matches seen from the partner are the partner's depth map: as close to
+    the plane as the partner matched against the reference itself."""
+    import cv2
+
+    from weldmap.sfm.dense import depth_map, stereo_points
+
+    from ..planes import Plane, looking_at, render
+
+    camera = PinholeCamera(640, 480, 700.0, 700.0, 319.5, 239.5)
+    table = Plane(0.0, lambda x, y: np.ones_like(x, bool), seed=4, mean=120.0, contrast=50.0, cell_m=0.0004)
+    centre = np.array([-0.35 * np.cos(np.radians(50)), 0.0, 0.35 * np.sin(np.radians(50))])
+    ref = looking_at(camera, centre, [0.0, 0.0, 0.0], "a.png")
+    other = looking_at(camera, centre + [0.0, 0.04, 0.0], [0.0, 0.04, 0.0], "b.png")
+    images = [cv2.cvtColor(render(view, [table]), cv2.COLOR_GRAY2BGR) for view in (ref, other)]
+    options = DenseOptions(scale=2.0)
+    v, u = np.mgrid[0:480, 0:640].astype(float)
+    rays = np.stack([(u - 319.5) / 700.0, (v - 239.5) / 700.0, np.ones_like(u)], -1) @ other.T_world_cam[:3, :3].T
+    truth = -other.center_m[2] / rays[..., 2]
+    derived = depth_map(stereo_points(*images, ref, other, (0.25, 0.6), options), other, options, source=ref)
+    own = stereo_depth(*images[::-1], other, ref, (0.25, 0.6), options)
+    for depth in (derived, own):
+        assert np.isfinite(depth).mean() > 0.7
+    known = np.isfinite(derived) & np.isfinite(own)
+    assert known.mean() > 0.7
+    error_mm = (derived[known] - truth[known]) * 1000
+    own_error_mm = (own[known] - truth[known]) * 1000
+    assert abs(np.median(error_mm)) < 0.1  # unbiased
+    assert np.median(np.abs(error_mm)) < 1.1 * np.median(np.abs(own_error_mm))  # and no noisier (0.2 mm each)
+
+
+def test_views_that_chose_each_other_are_matched_once_and_others_alone():
+    from weldmap.sfm.dense import StereoPair, pairs_to_match
+
+    pairs = {"a": StereoPair("a", "b", (0.2, 0.5)), "b": StereoPair("b", "a", (0.2, 0.5)),
+             "c": StereoPair("c", "b", (0.2, 0.5)), "d": "no neighbour close and parallel enough for stereo"}
+    jobs = pairs_to_match(pairs)
+    assert [(pair.name, pair.partner, both) for pair, both in jobs] == [("a", "b", True), ("c", "b", False)]
