@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Literal
 
@@ -21,6 +22,7 @@ def _merge_metrics(run: Path, block: str, values: dict) -> None:
 
 
 def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | None = None, no_pose_priors: bool = False,
+                mapper: Literal["auto", "known_poses", "incremental", "global"] | None = None,
                 refine_intrinsics: bool = False, overwrite: bool = False) -> None:
     """Reconstruct a capture folder in the metric AprilTag frame; writes OUT/reconstruction/.
 
@@ -29,6 +31,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
         out: run folder.
         markers: marker layout file (default: the capture's markers.json).
         no_pose_priors: match exhaustively even when poses.json exists.
+        mapper: how the images are posed: known_poses (poses.json's, triangulated and adjusted), COLMAP's
+            incremental or global mapper, or auto (known_poses where poses.json exists); default: the stage's.
         refine_intrinsics: refine focal length and distortion in bundle adjustment even where cameras.json
             gives them (they are refined anyway where there is no cameras.json).
         overwrite: recompute what already exists.
@@ -39,6 +43,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
 
     options = ReconstructOptions(markers=markers, use_pose_priors=not no_pose_priors,
                                  refine_intrinsics=True if refine_intrinsics else None, overwrite=overwrite)
+    if mapper is not None:
+        options = replace(options, mapper=mapper)
     folder = run_stage(capture, out, options)
     report = json.loads((folder / "reconstruction.json").read_text())
     print(f"registered {report['n_registered']} of {report['n_images']} images, reprojection error "

@@ -48,14 +48,23 @@ class ReconstructOptions:
     """Match each image only with its spatial neighbours when poses.json gives robot-reported poses."""
     spatial_neighbors: int = 8
     """Neighbours per image for pose-prior matching."""
-    mapper: Literal["incremental", "global"] = "incremental"
-    """COLMAP's incremental mapper, or its global one (rotation averaging and global positioning)."""
+    mapper: Literal["auto", "known_poses", "incremental", "global"] = "incremental"
+    """How the images are posed: "known_poses" triangulates the matches from poses.json's poses
+    and adjusts poses and points together (:func:`colmap.map_known_poses`); "incremental" is
+    COLMAP's incremental mapper, "global" its global one (rotation averaging and global
+    positioning); "auto" takes the known poses where poses.json gives them, else incremental."""
     refine_intrinsics: bool | None = None
     """Refine focal length and distortion in bundle adjustment; None: where there is no cameras.json
     (photos whose lens nobody measured: COLMAP's first guess from the image size or EXIF is
     centimetres off at the tags), and trust cameras.json where there is one."""
     max_image_size: int = 3200
     """SIFT runs on images downscaled to this longest side, px."""
+    sift_min_side_px: int = 1920
+    """SIFT starts an octave below the images (upsampled twice, COLMAP's default) where their
+    longest side is shorter than this, else at the images themselves: native SIFT at 960 px lost
+    two of the ci capture's 28 views, while at 1920 px it gave the default capture's seam as the
+    upsampled images did, with half the features and 40 % of the features', matching's and
+    mapping's time (docs/experiments.md)."""
     dense: bool = True
     """Depth maps by semi-global matching for every image with a close, parallel partner view."""
     seed: int = 0
@@ -117,22 +126,29 @@ the matching; the database is reused only when these agree, and it is renamed in
 once its matching finished, so an interrupted or stale one is never trusted."""
 
 
-def _database_key(capture: Capture, names: list[str], camera, options: ReconstructOptions, use_priors: bool) -> dict:
+def _first_octave(size_px: tuple[int, int], options: ReconstructOptions) -> int:
+    """SIFT's first octave for images of this size (see ReconstructOptions.sift_min_side_px)."""
+    return -1 if min(max(size_px), options.max_image_size) < options.sift_min_side_px else 0
+
+
+def _database_key(capture: Capture, names: list[str], camera, camera_size_px: tuple[int, int],
+                  options: ReconstructOptions, use_priors: bool) -> dict:
     images = {name: file_digest(capture.folder / "images" / name) for name in names}
     priors = ({name: np.round(T[:3, 3], 6).tolist() for name, T in sorted(capture.poses_world_cam.items())}
               if use_priors else None)
     lens = json.loads(json.dumps(asdict(camera), default=str)) if camera is not None else None
     return {"images": images, "camera": lens,
-            "max_image_size": options.max_image_size, "pose_priors": priors,
+            "max_image_size": options.max_image_size, "first_octave": _first_octave(camera_size_px, options),
+            "pose_priors": priors,
             "spatial_neighbors": options.spatial_neighbors if use_priors else None}
 
 
-def _features_and_matches(capture: Capture, names: list[str], camera, options: ReconstructOptions, use_priors: bool,
-                          out: Path, timings: dict[str, float]) -> Path:
+def _features_and_matches(capture: Capture, names: list[str], camera, size_px: tuple[int, int],
+                          options: ReconstructOptions, use_priors: bool, out: Path, timings: dict[str, float]) -> Path:
     """SIFT features and verified matches of the images in out/database.db, made anew unless the
     database's record says it was made from the same input."""
     database, record = out / DATABASE, out / DATABASE_RECORD
-    key = _database_key(capture, names, camera, options, use_priors)
+    key = _database_key(capture, names, camera, size_px, options, use_priors)
     if database.is_file() and record.is_file() and json.loads(record.read_text()) == key:
         timings["features_s"] = timings["matching_s"] = 0.0
         return database
@@ -141,7 +157,8 @@ def _features_and_matches(capture: Capture, names: list[str], camera, options: R
     partial = out / f".{DATABASE}.partial"
     partial.unlink(missing_ok=True)
     started = time.perf_counter()
-    colmap.extract_sift(partial, capture.folder / "images", names, camera, options.max_image_size)
+    colmap.extract_sift(partial, capture.folder / "images", names, camera, options.max_image_size,
+                        first_octave=_first_octave(size_px, options))
     timings["features_s"] = time.perf_counter() - started
     started = time.perf_counter()
     if use_priors:
@@ -166,6 +183,9 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     if not Path(marker_file).is_file():
         raise InputFileError(f"no marker layout: {marker_file} does not exist; pass the tag family, size and layout "
                              "as a markers.json (see weldmap/io/markers.py)")
+    if options.mapper == "known_poses" and not capture.poses_world_cam:
+        raise InputFileError(f"the known_poses mapper needs the images' poses, and {capture.folder / 'poses.json'} "
+                             "does not exist: use the incremental mapper (or auto) for photos without poses")
     inputs = [*capture.images, Path(marker_file),
               *(p for p in (capture.folder / "cameras.json", capture.folder / "poses.json") if p.is_file())]
     key = stage_key(options, inputs)
@@ -179,16 +199,20 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
                 shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
     out.mkdir(parents=True, exist_ok=True)
     timings: dict[str, float] = {}
-    check_images(capture)
+    size_px = check_images(capture)
     layout = MarkerLayout.from_json(marker_file)
     camera = capture.camera_of(capture.images[0])
     names = [p.name for p in capture.images]
     use_priors = options.use_pose_priors and bool(capture.poses_world_cam)
-    database = _features_and_matches(capture, names, camera, options, use_priors, out, timings)
+    database = _features_and_matches(capture, names, camera, size_px, options, use_priors, out, timings)
 
     started = time.perf_counter()
     refine = options.refine_intrinsics if options.refine_intrinsics is not None else camera is None
-    if options.mapper == "incremental":
+    mapper = options.mapper if options.mapper != "auto" else "known_poses" if capture.poses_world_cam else "incremental"
+    if mapper == "known_poses":
+        models = colmap.map_known_poses(database, capture.folder / "images", out / "models", capture.poses_world_cam,
+                                        refine, options.mapping_threads)
+    elif mapper == "incremental":
         models = colmap.map_incremental(database, capture.folder / "images", out / "models", refine, options.seed,
                                         options.mapping_threads)
     else:
@@ -241,7 +265,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
         "n_images": len(names), "n_registered": len(registered), "unregistered": missing,
         "n_models": len(models), "mean_reprojection_error_px": colmap.mean_reprojection_error_px(model),
         "n_points": int(len(xyz)), "matching": "spatial (pose priors)" if use_priors else "exhaustive",
-        "mapper": options.mapper, "intrinsics": "refined" if refine else "from cameras.json",
+        "mapper": mapper, "intrinsics": "refined" if refine else "from cameras.json",
         "marker_frame": {"frame": layout.frame, "scale": fit.scale, "residual_mm": fit.residual_mm,
                          "tags_used": list(fit.used), "tags_rejected": list(fit.rejected),
                          "unknown_tag_ids": list(fit.unknown_ids),

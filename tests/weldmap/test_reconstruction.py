@@ -172,6 +172,36 @@ def test_global_mapper_lands_as_well_and_leaves_out_what_it_could_not_pose(ci_ca
 
 
 @pytest.mark.slow
+def test_known_poses_triangulated_and_adjusted_land_every_view_within_a_millimetre(ci_capture, ci_run, tmp_path):
+    """The robot's poses (1 mm and 0.1 deg of hand-eye error) as the start: the adjustment moves
+    them to where the images put them, and the tags then set the frame."""
+    run = tmp_path / "run"
+    (run / "reconstruction").mkdir(parents=True)
+    for name in ("database.db", "database.json"):
+        shutil.copy(ci_run / "reconstruction" / name, run / "reconstruction" / name)
+    folder = reconstruct(ci_capture, run, ReconstructOptions(mapper="auto", dense=False))
+    report = json.loads((folder / "reconstruction.json").read_text())
+    assert report["mapper"] == "known_poses" and report["timings"]["features_s"] == 0.0
+    metrics = evaluate_reconstruction(ci_capture, run)
+    assert metrics["n_registered"] == len(list((ci_capture / "images").iterdir()))
+    assert metrics["camera_center_error_mm"] <= 0.6 and metrics["camera_center_error_max_mm"] <= 1.0
+    assert report["mean_reprojection_error_px"] < 0.5
+
+
+def test_known_poses_without_poses_are_refused_before_any_work(tmp_path):
+    import cv2
+
+    photos = tmp_path / "photos"
+    (photos / "images").mkdir(parents=True)
+    for k in range(3):
+        cv2.imwrite(str(photos / "images" / f"view_{k:03d}.jpg"), np.full((48, 64, 3), 40 * k, np.uint8))
+    shutil.copy(DEFAULT_SCENE / "markers.json", photos / "markers.json")
+    with pytest.raises(InputFileError, match="poses.json.*does not exist"):
+        reconstruct(photos, tmp_path / "run", ReconstructOptions(mapper="known_poses"))
+    assert not (tmp_path / "run" / "reconstruction" / "database.db").exists()
+
+
+@pytest.mark.slow
 def test_orbit_alone_has_no_stereo_pairs_and_says_so(tmp_path):
     from cell.capture.config import CAPTURE_PRESETS
     from cell.capture.session import capture
@@ -257,8 +287,8 @@ def test_features_and_matches_are_reused_only_for_the_same_images(ci_capture, tm
     def made(capture) -> dict:
         timings: dict = {}
         names = [p.name for p in capture.images]
-        _features_and_matches(capture, names, capture.camera_of(capture.images[0]), ReconstructOptions(), False,
-                              out, timings)
+        _features_and_matches(capture, names, capture.camera_of(capture.images[0]), (960, 540), ReconstructOptions(),
+                              False, out, timings)
         return timings
 
     capture = read_capture(folder)
@@ -287,3 +317,14 @@ def test_images_are_numbered_in_the_order_of_their_names_whatever_thread_finishe
         assert all(db.num_keypoints_for_image(image.image_id) > 100 for image in images)
     finally:
         db.close()
+
+
+def test_sift_upsamples_only_images_below_the_resolution_it_needs():
+    from weldmap.reconstruction import _first_octave
+
+    options = ReconstructOptions()
+    assert _first_octave((960, 540), options) == -1 and _first_octave((1280, 720), options) == -1
+    assert _first_octave((1920, 1080), options) == 0 and _first_octave((1080, 1920), options) == 0
+    # downscaled to max_image_size first: a 6000 px photo is matched at 3200 px, natively
+    assert _first_octave((6000, 4000), options) == 0
+    assert _first_octave((6000, 4000), replace(options, max_image_size=1600)) == -1

@@ -28,8 +28,9 @@ def _opencv_params(camera: PinholeCamera) -> str:
 
 
 def extract_sift(database: Path, image_dir: Path, image_names: list[str], camera: PinholeCamera | None,
-                 max_image_size: int = 3200, num_threads: int = -1) -> None:
-    """SIFT features of the named images into the database; one shared camera.
+                 max_image_size: int = 3200, num_threads: int = -1, first_octave: int = -1) -> None:
+    """SIFT features of the named images into the database; one shared camera. first_octave -1
+    starts on the images upsampled twice (COLMAP's default), 0 on the images themselves.
 
     With a known camera the OPENCV model is set from it (k3 must be zero: COLMAP's OPENCV
     model has four distortion terms); otherwise COLMAP guesses from the image size. The images
@@ -46,6 +47,7 @@ def extract_sift(database: Path, image_dir: Path, image_names: list[str], camera
         reader.camera_params = _opencv_params(camera)
     extraction = pycolmap.FeatureExtractionOptions()
     extraction.max_image_size = max_image_size
+    extraction.sift.first_octave = first_octave
     extraction.num_threads = num_threads
     extraction.use_gpu = False
     pycolmap.Database.open(database).close()  # import_images needs the file
@@ -133,6 +135,67 @@ def map_global(database: Path, image_dir: Path, out_dir: Path, refine_intrinsics
     out_dir.mkdir(parents=True, exist_ok=True)
     models = pycolmap.global_mapping(database, image_dir, out_dir, options=options)
     return sorted(models.values(), key=lambda r: r.num_reg_images(), reverse=True)
+
+
+KNOWN_POSE_ROUNDS = 2
+"""Triangulation and adjustment alternate this often: the first triangulation (and its outlier
+filter) sees the poses' errors, the second the adjusted poses; a third changed nothing on the ci
+capture (the same points and seam to the digit)."""
+
+
+def map_known_poses(database: Path, image_dir: Path, out_dir: Path, T_world_cam: dict[str, np.ndarray],
+                    refine_intrinsics: bool, num_threads: int = MAPPING_THREADS) -> list[pycolmap.Reconstruction]:
+    """The model of images whose poses are known (camera to world, OpenCV axes: a robot's, through
+    its hand-eye calibration): the matches triangulated with the poses held (COLMAP's
+    ``triangulate_points``, its retriangulation and point-only adjustments), then a bundle
+    adjustment of poses and points, so that the images correct the poses' own errors; twice
+    (KNOWN_POSE_ROUNDS). The adjustment fixes no frame (two cameras pin its gauge): the model
+    keeps the poses' frame and scale only approximately, and the tags set both afterwards.
+    Images without a pose are left unregistered. A list of the one model, as the mappers return
+    theirs."""
+    model = pycolmap.Reconstruction()
+    db = pycolmap.Database.open(database)
+    try:
+        cameras, rigs = db.read_all_cameras(), db.read_all_rigs()
+        images, frames = db.read_all_images(), db.read_all_frames()
+    finally:
+        db.close()
+    # the database's own cameras, rigs, frames and images, so that every id agrees with it (the
+    # triangulator loads the database into the model and checks them)
+    for camera in cameras:
+        model.add_camera(camera)
+    for rig in rigs:
+        model.add_rig(rig)
+    by_id = {image.image_id: image for image in images}
+    posed = []
+    for frame in frames:
+        ids = [data.id for data in frame.image_ids]
+        name = by_id[ids[0]].name if len(ids) == 1 else None
+        if name in T_world_cam:
+            # a trivial rig (one camera, as import_images makes): the rig's pose is the camera's
+            frame.rig_from_world = pycolmap.Rigid3d(np.ascontiguousarray(np.linalg.inv(T_world_cam[name])[:3, :]))
+            posed.append(frame.frame_id)
+        model.add_frame(frame)
+    for image in images:
+        model.add_image(image)
+    for frame_id in posed:
+        model.register_frame(frame_id)
+    if len(posed) < 2:
+        return []
+    options = pycolmap.IncrementalPipelineOptions()
+    options.num_threads = num_threads
+    adjustment = pycolmap.BundleAdjustmentOptions()
+    adjustment.refine_focal_length = refine_intrinsics
+    adjustment.refine_principal_point = False
+    adjustment.refine_extra_params = refine_intrinsics
+    adjustment.print_summary = False
+    adjustment.ceres.solver_options.num_threads = num_threads
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for _ in range(KNOWN_POSE_ROUNDS):
+        model = pycolmap.triangulate_points(model, database, image_dir, out_dir, clear_points=True, options=options,
+                                            refine_intrinsics=False)
+        pycolmap.bundle_adjustment(model, adjustment)
+    return [model]
 
 
 MIN_POSE_POINTS = pycolmap.IncrementalPipelineOptions().mapper.abs_pose_min_num_inliers
