@@ -131,14 +131,14 @@ def _first_octave(size_px: tuple[int, int], options: ReconstructOptions) -> int:
     return -1 if min(max(size_px), options.max_image_size) < options.sift_min_side_px else 0
 
 
-def _database_key(capture: Capture, names: list[str], camera, camera_size_px: tuple[int, int],
+def _database_key(capture: Capture, names: list[str], camera, size_px: tuple[int, int],
                   options: ReconstructOptions, use_priors: bool) -> dict:
     images = {name: file_digest(capture.folder / "images" / name) for name in names}
     priors = ({name: np.round(T[:3, 3], 6).tolist() for name, T in sorted(capture.poses_world_cam.items())}
               if use_priors else None)
     lens = json.loads(json.dumps(asdict(camera), default=str)) if camera is not None else None
     return {"images": images, "camera": lens,
-            "max_image_size": options.max_image_size, "first_octave": _first_octave(camera_size_px, options),
+            "max_image_size": options.max_image_size, "first_octave": _first_octave(size_px, options),
             "pose_priors": priors,
             "spatial_neighbors": options.spatial_neighbors if use_priors else None}
 
