@@ -46,22 +46,36 @@ def test_splatted_depth_is_the_surface_at_the_pixel_centre_and_the_front_one_at_
     np.testing.assert_allclose(both, depth, rtol=1e-6)
 
 
-def test_a_slanted_plane_comes_out_at_its_depth_with_four_path_aggregation():
-    """A table seen at 45 deg: its depth grows up the image, the slope along which one-sided
-    aggregation paths lag (OpenCV's 3-way mode puts it 0.17 mm too far here)."""
+TABLE_CAMERA = PinholeCamera(640, 480, 700.0, 700.0, 319.5, 239.5)
+
+
+def _table_pair(seed: int, elevation_deg: float) -> tuple[RegisteredImage, RegisteredImage, list[np.ndarray]]:
+    """Two views 40 mm apart of a textured table (z = 0) from 0.35 m at an elevation, and their images."""
     import cv2
 
     from ..planes import Plane, looking_at, render
 
-    camera = PinholeCamera(640, 480, 700.0, 700.0, 319.5, 239.5)
-    table = Plane(0.0, lambda x, y: np.ones_like(x, bool), seed=3, mean=120.0, contrast=50.0, cell_m=0.0004)
-    centre = np.array([-0.35 * np.cos(np.radians(45)), 0.0, 0.35 * np.sin(np.radians(45))])
-    ref = looking_at(camera, centre, [0.0, 0.0, 0.0], "a.png")
-    other = looking_at(camera, centre + [0.0, 0.04, 0.0], [0.0, 0.04, 0.0], "b.png")
-    images = [cv2.cvtColor(render(view, [table]), cv2.COLOR_GRAY2BGR) for view in (ref, other)]
-    v, u = np.mgrid[0:480, 0:640].astype(float)
-    rays = np.stack([(u - 319.5) / 700.0, (v - 239.5) / 700.0, np.ones_like(u)], -1) @ ref.T_world_cam[:3, :3].T
-    truth = -centre[2] / rays[..., 2]  # the rays have unit depth, so the plane's parameter is its depth
+    table = Plane(0.0, lambda x, y: np.ones_like(x, bool), seed=seed, mean=120.0, contrast=50.0, cell_m=0.0004)
+    e = np.radians(elevation_deg)
+    centre = np.array([-0.35 * np.cos(e), 0.0, 0.35 * np.sin(e)])
+    ref = looking_at(TABLE_CAMERA, centre, [0.0, 0.0, 0.0], "a.png")
+    other = looking_at(TABLE_CAMERA, centre + [0.0, 0.04, 0.0], [0.0, 0.04, 0.0], "b.png")
+    return ref, other, [cv2.cvtColor(render(view, [table]), cv2.COLOR_GRAY2BGR) for view in (ref, other)]
+
+
+def _table_depth(view: RegisteredImage) -> np.ndarray:
+    """The table's depth (H, W) at every pixel centre of a view."""
+    c = TABLE_CAMERA
+    v, u = np.mgrid[0:c.height_px, 0:c.width_px].astype(float)
+    rays = np.stack([(u - c.cx_px) / c.fx_px, (v - c.cy_px) / c.fy_px, np.ones_like(u)], -1) @ view.T_world_cam[:3, :3].T
+    return -view.center_m[2] / rays[..., 2]  # the rays have unit depth, so the plane's parameter is its depth
+
+
+def test_a_slanted_plane_comes_out_at_its_depth_with_four_path_aggregation():
+    """A table seen at 45 deg: its depth grows up the image, the slope along which one-sided
+    aggregation paths lag (OpenCV's 3-way mode puts it 0.17 mm too far here)."""
+    ref, other, images = _table_pair(seed=3, elevation_deg=45.0)
+    truth = _table_depth(ref)
     bias_mm = {}
     for options in (DenseOptions(scale=2.0), DenseOptions(scale=2.0, aggregation="3way")):
         depth = stereo_depth(*images, ref, other, (0.25, 0.6), options)
@@ -142,22 +156,11 @@ def test_with_cuda_the_depth_maps_come_from_patch_match_in_each_image_geometry(t
 def test_a_pair_matched_once_gives_the_partner_its_own_depth_of_the_surface():
     """The reference's matches seen from the partner are the partner's depth map: as close to
     the plane as the partner matched against the reference itself."""
-    import cv2
-
     from weldmap.sfm.dense import depth_map, stereo_points
 
-    from ..planes import Plane, looking_at, render
-
-    camera = PinholeCamera(640, 480, 700.0, 700.0, 319.5, 239.5)
-    table = Plane(0.0, lambda x, y: np.ones_like(x, bool), seed=4, mean=120.0, contrast=50.0, cell_m=0.0004)
-    centre = np.array([-0.35 * np.cos(np.radians(50)), 0.0, 0.35 * np.sin(np.radians(50))])
-    ref = looking_at(camera, centre, [0.0, 0.0, 0.0], "a.png")
-    other = looking_at(camera, centre + [0.0, 0.04, 0.0], [0.0, 0.04, 0.0], "b.png")
-    images = [cv2.cvtColor(render(view, [table]), cv2.COLOR_GRAY2BGR) for view in (ref, other)]
+    ref, other, images = _table_pair(seed=4, elevation_deg=50.0)
     options = DenseOptions(scale=2.0)
-    v, u = np.mgrid[0:480, 0:640].astype(float)
-    rays = np.stack([(u - 319.5) / 700.0, (v - 239.5) / 700.0, np.ones_like(u)], -1) @ other.T_world_cam[:3, :3].T
-    truth = -other.center_m[2] / rays[..., 2]
+    truth = _table_depth(other)
     derived = depth_map(stereo_points(*images, ref, other, (0.25, 0.6), options), other, options, source=ref)
     own = stereo_depth(*images[::-1], other, ref, (0.25, 0.6), options)
     for depth in (derived, own):
