@@ -152,7 +152,7 @@ def stereo_points(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredIma
                                  uniquenessRatio=options.uniqueness_ratio, speckleWindowSize=options.speckle_window,
                                  speckleRange=2, mode=SGBM_MODES[options.aggregation])
     disparity = sgbm.compute(np.ascontiguousarray(a), np.ascontiguousarray(b)).astype(np.float32) / 16.0
-    valid = disparity >= min_disp
+    valid = (disparity >= min_disp) & (disparity > 0)  # zero: a match at infinity, no surface in range
     if mirrored:
         disparity, valid = -disparity[:, ::-1], valid[:, ::-1]
     if vertical:
