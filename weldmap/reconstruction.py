@@ -358,19 +358,17 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
     pairs = {name: _stereo_pair(name, images, sparse_xyz, options) for name in names}
     skipped = {name: why for name, why in pairs.items() if isinstance(why, str)}
     jobs = pairs_to_match(pairs)
-    maps: dict[str, np.ndarray] = {}
+    clouds = []
     with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
         results = pool.map(lambda job: _stereo_maps(capture, *job, images, options), jobs)
         for (pair, both), result in zip(jobs, results):
             if isinstance(result, str):
                 skipped.update({name: result for name in ((pair.name, pair.partner) if both else (pair.name,))})
-            else:
-                maps.update(result)
-    clouds = []
-    for name in sorted(maps):
-        write_depth_png(maps[name], depth_dir / f"{Path(name).stem}.png")
-        clouds.append(backproject(drop_depth_edges(maps[name], options.edge_jump_ratio, options.edge_band_px),
-                                  images[name]))
+                continue
+            for name, depth in result.items():
+                write_depth_png(depth, depth_dir / f"{Path(name).stem}.png")
+                clouds.append(backproject(drop_depth_edges(depth, options.edge_jump_ratio, options.edge_band_px),
+                                          images[name]))
     return {"n_depth_maps": len(clouds), "skipped": skipped, "n_points": _write_dense_cloud(clouds, out),
             "method": f"OpenCV SGBM on rectified pairs ({options.aggregation} aggregation), each pair matched once"}
 

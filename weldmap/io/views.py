@@ -39,6 +39,11 @@ class RegisteredImage:
         R, t = self.T_world_cam[:3, :3], self.T_world_cam[:3, 3]
         return (points_world_m - t) @ R
 
+    def to_world(self, points_cam_m: np.ndarray) -> np.ndarray:
+        """(N, 3) points of this camera's frame in the world (marker) frame: to_camera's inverse."""
+        R, t = self.T_world_cam[:3, :3], self.T_world_cam[:3, 3]
+        return points_cam_m @ R.T + t
+
     def project_px(self, points_world_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distorted pixel coordinates (N, 2) of world points and their depth z (N,) in metres."""
         cam = self.to_camera(points_world_m)

@@ -172,7 +172,7 @@ def depth_map(points_cam_m: np.ndarray, image: RegisteredImage, options: DenseOp
     the partner's map is the reference's points seen from the partner, less only what the
     reference cannot see (a few pixels beside occluding edges at a stereo baseline)."""
     if source is not None:
-        points_cam_m = image.to_camera(points_cam_m @ source.T_world_cam[:3, :3].T + source.T_world_cam[:3, 3])
+        points_cam_m = image.to_camera(source.to_world(points_cam_m))
     return splat_depth(points_cam_m, image.camera.K, (image.camera.height_px, image.camera.width_px),
                        options.front_tolerance_ratio)
 
@@ -242,4 +242,4 @@ def backproject(depth_m: np.ndarray, image: RegisteredImage) -> np.ndarray:
     z = depth_m[v, u]
     K = image.camera.K
     cam = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
-    return cam @ image.T_world_cam[:3, :3].T + image.T_world_cam[:3, 3]
+    return image.to_world(cam)
