@@ -52,7 +52,8 @@ class ReconstructOptions:
     """How the images are posed: "known_poses" triangulates the matches from poses.json's poses
     and adjusts poses and points together (:func:`colmap.map_known_poses`); "incremental" is
     COLMAP's incremental mapper, "global" its global one (rotation averaging and global
-    positioning); "auto" takes the known poses where poses.json gives them, else incremental."""
+    positioning); "auto" takes the known poses where poses.json gives those of MIN_IMAGES images or more,
+    else incremental."""
     refine_intrinsics: bool | None = None
     """Refine focal length and distortion in bundle adjustment; None: where there is no cameras.json
     (photos whose lens nobody measured: COLMAP's first guess from the image size or EXIF is
@@ -183,9 +184,12 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     if not Path(marker_file).is_file():
         raise InputFileError(f"no marker layout: {marker_file} does not exist; pass the tag family, size and layout "
                              "as a markers.json (see weldmap/io/markers.py)")
-    if options.mapper == "known_poses" and not capture.poses_world_cam:
-        raise InputFileError(f"the known_poses mapper needs the images' poses, and {capture.folder / 'poses.json'} "
-                             "does not exist: use the incremental mapper (or auto) for photos without poses")
+    n_posed = sum(p.name in capture.poses_world_cam for p in capture.images)
+    if options.mapper == "known_poses" and n_posed < MIN_IMAGES:
+        raise InputFileError(f"the known_poses mapper needs the poses of at least {MIN_IMAGES} images, and "
+                             f"{capture.folder / 'poses.json'} " + ("does not exist" if not capture.poses_world_cam else
+                                                                   f"gives {n_posed} of the images' poses")
+                             + ": use the incremental mapper (or auto) for photos without poses")
     inputs = [*capture.images, Path(marker_file),
               *(p for p in (capture.folder / "cameras.json", capture.folder / "poses.json") if p.is_file())]
     key = stage_key(options, inputs)
@@ -208,7 +212,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
 
     started = time.perf_counter()
     refine = options.refine_intrinsics if options.refine_intrinsics is not None else camera is None
-    mapper = options.mapper if options.mapper != "auto" else "known_poses" if capture.poses_world_cam else "incremental"
+    mapper = options.mapper if options.mapper != "auto" else "known_poses" if n_posed >= MIN_IMAGES else "incremental"
     if mapper == "known_poses":
         models = colmap.map_known_poses(database, capture.folder / "images", out / "models", capture.poses_world_cam,
                                         refine, options.mapping_threads)

@@ -198,6 +198,11 @@ def test_known_poses_without_poses_are_refused_before_any_work(tmp_path):
     shutil.copy(DEFAULT_SCENE / "markers.json", photos / "markers.json")
     with pytest.raises(InputFileError, match="poses.json.*does not exist"):
         reconstruct(photos, tmp_path / "run", ReconstructOptions(mapper="known_poses"))
+    # two posed views pin no model of three: refused as well, not left to fail as "no overlap"
+    pose = {"T_world_cam": np.eye(4).tolist()}
+    (photos / "poses.json").write_text(json.dumps({"poses": {"view_000.jpg": pose, "view_001.jpg": pose}}))
+    with pytest.raises(InputFileError, match="poses.json gives 2 of the images' poses"):
+        reconstruct(photos, tmp_path / "run", ReconstructOptions(mapper="known_poses"))
     assert not (tmp_path / "run" / "reconstruction" / "database.db").exists()
 
 
