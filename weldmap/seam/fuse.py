@@ -5,10 +5,18 @@
    projection (within a few pixels of slack for pose error). A false weld that one view
    believes finds no support in the others and is dropped.
 2. Statistical outliers are removed (Open3D).
-3. Points closer than ``link_m`` form one seam; each seam is ordered along the longest path of
-   its minimum spanning tree (closed when the path's ends meet), averaged in windows along
-   that path (which merges the duplicates of overlapping views) and smoothed by a spline whose
-   residual is bounded by ``smoothing_tolerance_m``.
+3. Points closer than ``link_m`` form one seam. Its course is found on nodes ``course_spacing_m``
+   apart that cover its points, each the mean of the points round it: the longest path of the
+   nodes' minimum spanning tree, closed when the points at its two ends come within
+   ``closed_gap_m``. Nodes, not the points themselves, because the views' points lie in strands
+   side by side (each view's centreline lands a little to its own side of a convex bead: 4 mm
+   apart on an outside corner), and a path through the points walks up one strand and back
+   down the next. Side arms of the tree that reach farther than ``branch_length_m`` from the
+   path are branches of the seam, fused as seams of their own.
+4. The points are averaged in windows along the course, once over windows as wide as the
+   nodes' spacing (a finer course where the seam bends) and then over ``window_m`` along that
+   (which merges the duplicates of overlapping views), and smoothed by a spline whose residual
+   is bounded by ``smoothing_tolerance_m``.
 """
 
 from __future__ import annotations
@@ -25,7 +33,6 @@ from scipy.spatial import cKDTree
 from weldmap.io.seam_map import SeamMap, SeamPolyline
 from weldmap.io.views import RegisteredImage, undistort_px
 from weldmap.seam.lift import DepthMap, LiftedPoints, sample_depth
-
 
 @dataclass(frozen=True)
 class FusionOptions:
@@ -44,7 +51,14 @@ class FusionOptions:
     spacing_m: float = 0.001
     smoothing_tolerance_m: float = 0.0003
     """RMS deviation the smoothing spline may take from the averaged samples."""
+    course_spacing_m: float = 0.005
+    """Least distance between the nodes the seam's course is found on: wider than the strands the
+    views' points lie in side by side, finer than the seam's bends."""
+    branch_length_m: float = 0.01
+    """A side arm of the seam's course reaching farther than this from it is a branch (fused on
+    its own); shorter ones are the strands of one bead."""
     closed_gap_m: float = 0.01
+    """A seam whose ends come this close is closed (if four times as long)."""
 
 
 def visible_projections(points_m: np.ndarray, image: RegisteredImage, depth: DepthMap | None,
@@ -91,11 +105,17 @@ def _remove_statistical_outliers(points_m: np.ndarray, options: FusionOptions) -
     return np.asarray(kept, int)
 
 
-def _longest_path(points_m: np.ndarray, pairs: np.ndarray) -> np.ndarray:
-    """Node indices along the longest path of the minimum spanning tree of a connected graph."""
+def _spanning_tree(points_m: np.ndarray, pairs: np.ndarray):
+    """The minimum spanning tree (sparse, by distance) of the graph of points linked by pairs."""
     n = len(points_m)
     weights = np.linalg.norm(points_m[pairs[:, 0]] - points_m[pairs[:, 1]], axis=1) + 1e-12
-    tree = minimum_spanning_tree(coo_matrix((weights, (pairs[:, 0], pairs[:, 1])), shape=(n, n)).tocsr())
+    return minimum_spanning_tree(coo_matrix((weights, (pairs[:, 0], pairs[:, 1])), shape=(n, n)).tocsr())
+
+
+def _longest_path(tree) -> np.ndarray:
+    """Node indices along the longest path of a tree (two sweeps of shortest paths)."""
+    if tree.shape[0] == 1:
+        return np.zeros(1, int)
     first = shortest_path(tree, directed=False, indices=0)
     a = int(np.argmax(np.where(np.isfinite(first), first, -1)))
     dist, pred = shortest_path(tree, directed=False, indices=a, return_predecessors=True)
@@ -106,28 +126,131 @@ def _longest_path(points_m: np.ndarray, pairs: np.ndarray) -> np.ndarray:
     return np.array(path[::-1])
 
 
-def _order_and_smooth(points_m: np.ndarray, weight: np.ndarray, pairs: np.ndarray, options: FusionOptions
-                      ) -> tuple[np.ndarray, bool] | None:
-    path = _longest_path(points_m, pairs)
-    backbone = points_m[path]
-    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(backbone, axis=0), axis=1))]
-    if arc[-1] < options.min_seam_length_m:
-        return None
-    closed = bool(np.linalg.norm(backbone[-1] - backbone[0]) < options.closed_gap_m and
-                  arc[-1] > 4 * options.closed_gap_m)
-    s = arc[cKDTree(backbone).query(points_m)[1]]
-    centres = np.arange(0.5 * options.spacing_m, arc[-1], options.spacing_m)
-    samples, sample_w = [], []
+def _side_arms(tree, nodes_m: np.ndarray, path: np.ndarray) -> list[np.ndarray]:
+    """The nodes hanging off the path in the tree, arm by arm, with the path node each hangs on
+    first."""
+    on_path = np.zeros(len(nodes_m), bool)
+    on_path[path] = True
+    coo = tree.tocoo()
+    # the tree without the path's own edges falls apart into one piece per path node
+    keep = ~(on_path[coo.row] & on_path[coo.col])
+    forest = coo_matrix((coo.data[keep], (coo.row[keep], coo.col[keep])), shape=tree.shape)
+    _, piece = connected_components(forest, directed=False)
+    arms = []
+    for node in path:
+        members = np.flatnonzero((piece == piece[node]) & ~on_path)
+        if len(members):
+            arms.append(np.r_[node, members])
+    return arms
+
+
+def _cover(points_m: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Indices of points no two closer than spacing_m, every point within spacing_m of one."""
+    tree = cKDTree(points_m)
+    covered = np.zeros(len(points_m), bool)
+    seeds = []
+    for i in range(len(points_m)):
+        if not covered[i]:
+            seeds.append(i)
+            covered[tree.query_ball_point(points_m[i], spacing_m)] = True
+    return np.array(seeds)
+
+
+def _course(points_m: np.ndarray, pairs: np.ndarray, options: FusionOptions
+            ) -> tuple[np.ndarray, bool, np.ndarray]:
+    """(course, closed, on_course): the seam's course through its linked points as a polyline of
+    node means (the first node repeated at its end when closed), whether it is closed, and
+    which points it describes; the others lie on side arms of the nodes' tree that reach
+    farther than ``branch_length_m`` from it: branches, fused on their own."""
+    seeds = _cover(points_m, options.course_spacing_m)
+    owner = cKDTree(points_m[seeds]).query(points_m)[1]
+    # each node the mean of the points within twice the spacing, so that it lies between strands
+    # side by side (seeds taken on alternate strands would zigzag between them)
+    balls = cKDTree(points_m).query_ball_point(points_m[seeds], 2 * options.course_spacing_m)
+    nodes = np.array([points_m[ball].mean(axis=0) for ball in balls])
+    links = np.unique(np.sort(owner[pairs], axis=1), axis=0)
+    links = links[links[:, 0] != links[:, 1]]
+    tree = _spanning_tree(nodes, links)
+    path = _longest_path(tree)
+    branch_nodes = [arm[1:] for arm in _side_arms(tree, nodes, path)
+                    if np.linalg.norm(nodes[arm[1:]] - nodes[arm[0]], axis=1).max() > options.branch_length_m]
+    on_course = ~np.isin(owner, np.concatenate(branch_nodes)) if branch_nodes else np.ones(len(points_m), bool)
+    course = nodes[path]
+    length = float(np.linalg.norm(np.diff(course, axis=0), axis=1).sum())
+    closed = False
+    if len(path) > 4 and length > 4 * options.closed_gap_m:
+        # closed where the points of the path's first two nodes come near those of its last two
+        head, tail = points_m[np.isin(owner, path[:2])], points_m[np.isin(owner, path[-2:])]
+        closed = bool(cKDTree(tail).query(head)[0].min() < options.closed_gap_m)
+    return (np.vstack([course, course[:1]]) if closed else course), closed, on_course
+
+
+def _along(course_m: np.ndarray, points_m: np.ndarray, closed: bool, run_on_m: float) -> np.ndarray:
+    """Arc length of each point's nearest place on the course, looked for on the two segments
+    beside the point's nearest vertex; an open course runs on past its ends along its end
+    segments by run_on_m, so that the points beyond its end nodes (their means) keep their
+    place."""
+    a, seg = course_m[:-1], np.diff(course_m, axis=0)
+    seg_len = np.maximum(np.linalg.norm(seg, axis=1), 1e-9)
+    lo, hi = np.zeros(len(seg)), np.ones(len(seg))
+    if not closed:
+        lo[0], hi[-1] = -run_on_m / seg_len[0], 1.0 + run_on_m / seg_len[-1]
+    vertex = cKDTree(course_m).query(points_m)[1]
+    n_seg = len(seg)
+    best_s, best_d = np.zeros(len(points_m)), np.full(len(points_m), np.inf)
+    for k in (vertex - 1, vertex):  # the segments ending and starting at the vertex
+        k = np.mod(k, n_seg) if closed else np.clip(k, 0, n_seg - 1)
+        t = np.clip(np.einsum("nk,nk->n", points_m - a[k], seg[k]) / seg_len[k] ** 2, lo[k], hi[k])
+        d = np.linalg.norm(points_m - a[k] - t[:, None] * seg[k], axis=1)
+        better = d < best_d
+        start = np.r_[0.0, np.cumsum(seg_len)][k]
+        best_s[better], best_d[better] = (start + t * seg_len[k])[better], d[better]
+    return best_s
+
+
+def _window_means(points_m: np.ndarray, weight: np.ndarray, s: np.ndarray, first: float, last: float,
+                  spacing_m: float, window_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(samples, counts): the weighted mean point every spacing_m of arc length from first to
+    last, over the points within half window_m of it, and how many points each has."""
+    centres = np.arange(first + 0.5 * spacing_m, last, spacing_m)
     order = np.argsort(s)
     s_sorted = s[order]
-    half = 0.5 * options.window_m
-    for c in centres:
-        lo, hi = np.searchsorted(s_sorted, [c - half, c + half])
-        if hi > lo:
-            idx = order[lo:hi]
-            samples.append(np.average(points_m[idx], axis=0, weights=weight[idx] + 1e-6))
-            sample_w.append(hi - lo)
-    samples = np.asarray(samples)
+    lo, hi = np.searchsorted(s_sorted, centres - 0.5 * window_m), np.searchsorted(s_sorted, centres + 0.5 * window_m)
+    filled = hi > lo
+    samples = [np.average(points_m[order[a:b]], axis=0, weights=weight[order[a:b]] + 1e-6)
+               for a, b in zip(lo[filled], hi[filled])]
+    return np.asarray(samples).reshape(-1, 3), (hi - lo)[filled]
+
+
+def _order_and_smooth(points_m: np.ndarray, weight: np.ndarray, pairs: np.ndarray, options: FusionOptions
+                      ) -> tuple[np.ndarray, bool, np.ndarray] | None:
+    """(curve, closed, on_course): the seam's smoothed curve, whether it is closed, and which of
+    its points lie on that course (the rest belong to a branch); None for no seam."""
+    course, closed, on_course = _course(points_m, pairs, options)
+    if len(course) < 2:  # all within a node's reach: far shorter than a seam
+        return None
+    s = _along(course, points_m[on_course], closed, 2 * options.course_spacing_m)
+    if closed:
+        loop = float(np.linalg.norm(np.diff(course, axis=0), axis=1).sum())
+        s, first, last = np.mod(s, loop), 0.0, loop
+    else:
+        first, last = float(s.min()), float(s.max())
+    if last - first < options.min_seam_length_m:
+        return None
+    points_m, weight = points_m[on_course], weight[on_course]
+    # once more along a finer course where the seam bends: means over windows as wide as the
+    # nodes' spacing, which no strand's own wiggle survives
+    coarse, _ = _window_means(points_m, weight, s, first, last, options.spacing_m, options.course_spacing_m)
+    if len(coarse) < 2:
+        return None
+    fine = np.vstack([coarse, coarse[:1]]) if closed else coarse
+    s = _along(fine, points_m, closed, 2 * options.course_spacing_m)
+    if closed:
+        last = float(np.linalg.norm(np.diff(fine, axis=0), axis=1).sum())
+        s = np.mod(s, last)
+    else:
+        first, last = float(s.min()), float(s.max())
+    samples, sample_w = _window_means(points_m, weight, s, first, last, options.spacing_m, options.window_m)
     if len(samples) < 4:
         return None
     # the spline's smoothing: sum of squared weighted residuals <= m * tolerance^2
@@ -136,13 +259,27 @@ def _order_and_smooth(points_m: np.ndarray, weight: np.ndarray, pairs: np.ndarra
     try:
         tck, _ = splprep(samples.T, w=w, s=len(samples) * options.smoothing_tolerance_m**2, per=int(closed), quiet=2)
     except (ValueError, TypeError):
-        return samples, closed
+        return samples, closed, on_course
     dense = np.column_stack(splev(np.linspace(0, 1, 20 * len(samples)), tck))
     length = float(np.linalg.norm(np.diff(dense, axis=0), axis=1).sum())
     n_out = max(int(np.ceil(length / options.spacing_m)), 2)
     cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))]
     u = np.interp(np.linspace(0, cum[-1], n_out, endpoint=not closed), cum, np.linspace(0, 1, len(dense)))
-    return np.column_stack(splev(u, tck)), closed
+    return np.column_stack(splev(u, tck)), closed, on_course
+
+
+def _linked_groups(members: np.ndarray, pairs: np.ndarray, n: int) -> list[np.ndarray]:
+    """The points ``members`` split where no link joins them, largest first."""
+    if not len(members):
+        return []
+    inside = np.zeros(n, bool)
+    inside[members] = True
+    remap = -np.ones(n, int)
+    remap[members] = np.arange(len(members))
+    links = remap[pairs[inside[pairs[:, 0]] & inside[pairs[:, 1]]]]
+    _, labels = connected_components(coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])),
+                                                shape=(len(members), len(members))), directed=False)
+    return [members[labels == label] for label in np.argsort(-np.bincount(labels))]
 
 
 def fuse(lifted: LiftedPoints, views: dict[str, RegisteredImage], masks: dict[str, np.ndarray],
@@ -167,20 +304,22 @@ def fuse(lifted: LiftedPoints, views: dict[str, RegisteredImage], masks: dict[st
     info["n_after_outlier_filter"] = int(len(idx))
     pts, wts = lifted.points_m[idx], lifted.weight[idx]
     pairs = cKDTree(pts).query_pairs(options.link_m, output_type="ndarray")
-    n_comp, labels = connected_components(coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
-                                                     shape=(len(pts), len(pts))), directed=False)
     seams = []
-    for label in np.argsort(-np.bincount(labels)):
-        members = np.flatnonzero(labels == label)
+    groups = _linked_groups(np.arange(len(pts)), pairs, len(pts))
+    while groups:
+        members = groups.pop(0)
         if len(members) < 4:
-            break
+            continue
         remap = -np.ones(len(pts), int)
         remap[members] = np.arange(len(members))
-        sub_pairs = remap[pairs[(labels[pairs[:, 0]] == label)]]
+        sub_pairs = remap[pairs]
+        sub_pairs = sub_pairs[(sub_pairs >= 0).all(axis=1)]
         result = _order_and_smooth(pts[members], wts[members], sub_pairs, options)
         if result is None:
             continue
-        curve, closed = result
+        curve, closed, on_course = result
+        groups.extend(_linked_groups(members[~on_course], pairs, len(pts)))  # its branches, fused on their own
+        members = members[on_course]
         # per curve point: the raw points near it give its support, agreement and spread
         near = cKDTree(pts[members]).query_ball_point(curve, 0.5 * options.window_m + options.spacing_m)
         raw_tree = cKDTree(curve)

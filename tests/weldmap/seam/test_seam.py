@@ -150,6 +150,54 @@ def test_a_closed_seam_is_closed():
     assert seam_map.seams[0].length_m == pytest.approx(0.3, abs=0.01)
 
 
+def _lifted_from(curves_per_view: list[np.ndarray], views, rng) -> LiftedPoints:
+    """Each view's lifted points: its curve, sampled every 0.5 mm, with 0.2 mm of noise."""
+    chunks = [c + rng.normal(0, 0.0002, c.shape) for c in curves_per_view]
+    points = np.concatenate(chunks)
+    return LiftedPoints(points, np.concatenate([np.full(len(c), k) for k, c in enumerate(chunks)]),
+                        np.ones(len(points)), np.ones(len(points), int), tuple(sorted(views)), "depth")
+
+
+def _reversals(points_m: np.ndarray) -> int:
+    step = np.diff(points_m, axis=0)
+    step /= np.linalg.norm(step, axis=1)[:, None]
+    return int((np.einsum("ij,ij->i", step[:-1], step[1:]) < -0.5).sum())
+
+
+def test_strands_side_by_side_fuse_into_one_open_seam_between_them():
+    """Each view's centreline lands on its own side of a convex bead: strands 4 mm apart, which
+    a path through the points walked up one and back down the other, closing a loop."""
+    line = np.array([[0.0, 0.05, 0.05], [0.0, -0.05, 0.05]])
+    truth = densify(line, closed=False, step_m=0.0005)
+    views = _views()
+    lifted = _lifted_from([truth + [0.002 * (-1) ** k, 0.0, 0.0] for k in range(len(views))], views,
+                          np.random.default_rng(1))
+    seam_map, _ = fuse(lifted, views, _masks(views, line), {})
+    assert len(seam_map.seams) == 1
+    seam = seam_map.seams[0]
+    assert not seam.closed and _reversals(seam.points_m) == 0
+    assert np.abs(seam.points_m[:, 0]).max() < 0.0006  # between the strands, not on either
+    assert 0.097 < seam.length_m < 0.1005
+    assert np.abs(np.sort(seam.points_m[[0, -1], 1]) - [-0.05, 0.05]).max() < 0.002
+
+
+def test_a_branch_of_the_seam_is_fused_as_a_seam_of_its_own():
+    """A T: a weld running down from the middle of another. One longest path would drop an arm."""
+    main, branch = np.array([[0.0, 0.05, 0.05], [0.0, -0.05, 0.05]]), np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.0]])
+    views = _views()
+    both = np.vstack([densify(main, False, 0.0005), densify(branch, False, 0.0005)])
+    lifted = _lifted_from([both] * 3, views, np.random.default_rng(2))
+    main_masks, branch_masks = _masks(views, main), _masks(views, branch)
+    seam_map, _ = fuse(lifted, views, {n: main_masks[n] | branch_masks[n] for n in views}, {})
+    assert len(seam_map.seams) == 2
+    across, down = sorted(seam_map.seams, key=lambda seam: -np.ptp(seam.points_m[:, 1]))
+    assert abs(across.length_m - 0.1) < 0.004 and abs(down.length_m - 0.045) < 0.008
+    # the bead across keeps its line but where the branch joins it
+    away = np.abs(across.points_m[:, 1]) > 0.005
+    assert np.abs(across.points_m[away, 2] - 0.05).max() < 0.0005 and across.points_m[:, 2].min() > 0.044
+    assert np.abs(down.points_m[:, 1]).max() < 0.0005 and down.points_m[:, 2].min() < 0.002
+
+
 def test_seam_metrics_of_a_shifted_and_a_partial_estimate():
     truth_pts = densify(U_SEAM, closed=False, step_m=0.0005)
     hidden = truth_pts[:, 2] < 0.01  # the bottom ends touch the table
