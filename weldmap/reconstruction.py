@@ -32,6 +32,7 @@ from weldmap.seg.data import read_image
 from weldmap.sfm import colmap
 from weldmap.sfm.dense import (DenseOptions, StereoPair, backproject, choose_partner, depth_map, drop_depth_edges,
                                pairs_to_match, resample_depth, stereo_points, write_depth_png)
+from weldmap.sfm.fusion import VoxelFusion
 from weldmap.sfm.metric_frame import fit_marker_frame, triangulate_tag_corners
 from weldmap.sfm.tags import TagDetections, detect_tags, detector_for
 
@@ -285,25 +286,35 @@ def _patch_match(capture: Capture, images: dict[str, RegisteredImage], out: Path
     """Depth maps from COLMAP's PatchMatch stereo (with CUDA), in each image's own undistorted
     geometry (``depth/``), and their fused cloud."""
     maps = colmap.patch_match_depth(out / "sparse", capture.folder / "images", out / "patch_match", sorted(images))
-    clouds = []
+    fusion = VoxelFusion(DENSE_VOXEL_M)
     for name, (depth, camera) in maps.items():
-        resampled = resample_depth(depth, camera, images[name].camera)
-        write_depth_png(resampled, out / "depth" / f"{Path(name).stem}.png")
-        clouds.append(backproject(drop_depth_edges(resampled, options.edge_jump_ratio, options.edge_band_px),
-                                  images[name]))
+        _keep_depth_map(resample_depth(depth, camera, images[name].camera), images[name], out, options, fusion)
     skipped = {name: "PatchMatch gave no depth map" for name in sorted(set(images) - set(maps))}
-    return {"n_depth_maps": len(maps), "skipped": skipped, "n_points": _write_dense_cloud(clouds, out),
+    return {"n_depth_maps": len(maps), "skipped": skipped, "n_points": _write_dense_cloud(fusion, out),
             "method": "COLMAP PatchMatch stereo (CUDA), geometric consistency"}
 
 
-def _write_dense_cloud(clouds: list[np.ndarray], out: Path) -> int:
-    """The depth maps' points fused into ``dense.ply``; returns its size."""
+DENSE_VOXEL_M = 0.001
+"""The fused cloud's voxel: finer than the stereo noise."""
+
+
+def _keep_depth_map(depth_m: np.ndarray, image: RegisteredImage, out: Path, options: DenseOptions,
+                    fusion: VoxelFusion) -> None:
+    """One view's depth map written to ``depth/`` and its points added to the fused cloud."""
+    write_depth_png(depth_m, out / "depth" / f"{Path(image.name).stem}.png")
+    fusion.add(backproject(drop_depth_edges(depth_m, options.edge_jump_ratio, options.edge_band_px), image))
+
+
+def _write_dense_cloud(fusion: VoxelFusion, out: Path) -> int:
+    """The fused cloud, its stray points left out, as ``dense.ply``; returns its size."""
     import open3d as o3d
 
-    if not clouds:
+    points, _ = fusion.points_and_counts()
+    if not len(points):
         return 0
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.concatenate(clouds)))
-    cloud = cloud.voxel_down_sample(0.001)  # 1 mm: finer than the stereo noise
+    # the voxels come ordered along the grid, which makes the filter's neighbour search two to
+    # three times faster than on the same points unordered
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     cloud, _ = cloud.remove_statistical_outlier(nb_neighbors=20, std_ratio=2.0)
     o3d.io.write_point_cloud(str(out / "dense.ply"), cloud)
     return len(cloud.points)
@@ -354,15 +365,14 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
     ``dense.ply``: COLMAP's PatchMatch where pycolmap has CUDA, else semi-global matching, one
     pair per core at a time (OpenCV's four-path SGBM keeps only part of a second core busy)."""
     options = DenseOptions()
-    depth_dir = out / "depth"
-    depth_dir.mkdir(exist_ok=True)
+    (out / "depth").mkdir(exist_ok=True)
     if colmap.has_cuda():
         return _patch_match(capture, images, out, options)
     names = sorted(images)
     pairs = {name: _stereo_pair(name, images, sparse_xyz, options) for name in names}
     skipped = {name: why for name, why in pairs.items() if isinstance(why, str)}
     jobs = pairs_to_match(pairs)
-    clouds = []
+    fusion, n_maps = VoxelFusion(DENSE_VOXEL_M), 0
     with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
         results = pool.map(lambda job: _stereo_maps(capture, *job, images, options), jobs)
         for (pair, both), result in zip(jobs, results):
@@ -370,10 +380,9 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
                 skipped.update({name: result for name in ((pair.name, pair.partner) if both else (pair.name,))})
                 continue
             for name, depth in result.items():
-                write_depth_png(depth, depth_dir / f"{Path(name).stem}.png")
-                clouds.append(backproject(drop_depth_edges(depth, options.edge_jump_ratio, options.edge_band_px),
-                                          images[name]))
-    return {"n_depth_maps": len(clouds), "skipped": skipped, "n_points": _write_dense_cloud(clouds, out),
+                _keep_depth_map(depth, images[name], out, options, fusion)
+            n_maps += len(result)
+    return {"n_depth_maps": n_maps, "skipped": skipped, "n_points": _write_dense_cloud(fusion, out),
             "method": f"OpenCV SGBM on rectified pairs ({options.aggregation} aggregation), each pair matched once"}
 
 
