@@ -34,6 +34,7 @@ from weldmap.io.seam_map import SeamMap, SeamPolyline
 from weldmap.io.views import RegisteredImage, undistort_px
 from weldmap.seam.lift import DepthMap, LiftedPoints, sample_depth
 
+
 @dataclass(frozen=True)
 class FusionOptions:
     mask_slack_px: int = 3
