@@ -302,7 +302,10 @@ def _keep_depth_map(depth_m: np.ndarray, image: RegisteredImage, out: Path, opti
                     fusion: VoxelFusion) -> None:
     """One view's depth map written to ``depth/`` and its points added to the fused cloud."""
     write_depth_png(depth_m, out / "depth" / f"{Path(image.name).stem}.png")
-    fusion.add(backproject(drop_depth_edges(depth_m, options.edge_jump_ratio, options.edge_band_px), image))
+    # pixels no more than half a voxel apart, which leaves each voxel several: at 1920 px the
+    # surfaces near the camera cost a quarter as much
+    fusion.add(backproject(drop_depth_edges(depth_m, options.edge_jump_ratio, options.edge_band_px), image,
+                           spacing_m=0.5 * DENSE_VOXEL_M))
 
 
 def _write_dense_cloud(fusion: VoxelFusion, out: Path) -> int:

@@ -169,8 +169,10 @@ def _course(points_m: np.ndarray, pairs: np.ndarray, options: FusionOptions
     # side by side (seeds taken on alternate strands would zigzag between them)
     balls = cKDTree(points_m).query_ball_point(points_m[seeds], 2 * options.course_spacing_m)
     nodes = np.array([points_m[ball].mean(axis=0) for ball in balls])
-    links = np.unique(np.sort(owner[pairs], axis=1), axis=0)
-    links = links[links[:, 0] != links[:, 1]]
+    ends = np.sort(owner[pairs], axis=1)
+    ends = ends[ends[:, 0] != ends[:, 1]]
+    key = np.unique(ends[:, 0] * len(seeds) + ends[:, 1])  # the links between nodes, each once
+    links = np.column_stack([key // len(seeds), key % len(seeds)])
     tree = _spanning_tree(nodes, links)
     path = _longest_path(tree)
     branch_nodes = [arm[1:] for arm in _side_arms(tree, nodes, path)

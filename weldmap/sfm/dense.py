@@ -236,10 +236,20 @@ def read_depth_png(path: Path) -> np.ndarray:
     return np.where(units > 0, units.astype(np.float32) * DEPTH_UNIT_M, np.nan)
 
 
-def backproject(depth_m: np.ndarray, image: RegisteredImage) -> np.ndarray:
-    """World (marker frame) points (N, 3) of every known pixel of an undistorted depth map."""
-    v, u = np.nonzero(np.isfinite(depth_m))
-    z = depth_m[v, u]
+def backproject(depth_m: np.ndarray, image: RegisteredImage, spacing_m: float = 0.0) -> np.ndarray:
+    """World (marker frame) points (N, 3) of the known pixels of an undistorted depth map: all of
+    them, or with spacing_m only as many as keep the points that close: where two pixels' width
+    (their depth over the focal length) is under spacing_m, only every other pixel of every
+    other row."""
+    known = np.isfinite(depth_m)
     K = image.camera.K
+    if spacing_m > 0:
+        off_grid = np.zeros_like(known)
+        off_grid[1::2, :] = True
+        off_grid[:, 1::2] = True
+        with np.errstate(invalid="ignore"):
+            known &= ~(off_grid & (depth_m < 0.5 * spacing_m * K[0, 0]))
+    v, u = np.nonzero(known)
+    z = depth_m[v, u]
     cam = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
     return image.to_world(cam)

@@ -180,3 +180,23 @@ def test_views_that_chose_each_other_are_matched_once_and_others_alone():
              "c": StereoPair("c", "b", (0.2, 0.5)), "d": "no neighbour close and parallel enough for stereo"}
     jobs = pairs_to_match(pairs)
     assert [(pair.name, pair.partner, both) for pair, both in jobs] == [("a", "b", True), ("c", "b", False)]
+
+
+def test_backprojected_points_thin_out_only_where_pixels_are_finer_than_half_the_spacing():
+    from weldmap.sfm.dense import backproject
+
+    camera = PinholeCamera(64, 48, 1000.0, 1000.0, 31.5, 23.5)
+    view = RegisteredImage("v.png", np.eye(4), camera)
+    depth = np.full((48, 64), 0.8)  # 0.8 mm pixels: two of them are wider than 1 mm
+    depth[:, :32] = 0.3  # 0.3 mm pixels on the left half
+    depth[0, 0] = np.nan
+    every = backproject(depth, view)
+    thinned = backproject(depth, view, spacing_m=0.001)
+    assert len(every) == 48 * 64 - 1
+    # the far half whole, the near half every other pixel of every other row (less the unknown one)
+    assert len(thinned) == 48 * 32 + 24 * 16 - 1
+    assert np.allclose(every[:, 2][every[:, 2] > 0.5], 0.8) and np.isin(thinned, every).all()
+    # every point where its pixel puts it
+    u, v = thinned[:, 0] / thinned[:, 2] * 1000.0 + 31.5, thinned[:, 1] / thinned[:, 2] * 1000.0 + 23.5
+    near = thinned[:, 2] < 0.5
+    assert np.allclose(u, np.round(u)) and np.all(np.round(u[near]) % 2 == 0) and np.all(np.round(v[near]) % 2 == 0)
