@@ -10,7 +10,7 @@ solutions nearest the reference configuration come first.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -131,8 +131,24 @@ def follow(kin: ArmKinematics, T_world_target: np.ndarray, q_near: np.ndarray, l
     the descent from q_near itself (about three iterations between a scan's poses). Following a
     path of nearby poses, as a scan's pass does, both land on the same branch."""
     branches = closed_form_branches(kin, T_world_target, q_near, lower, upper, options)
-    start = min(branches, key=lambda q: float(np.abs(q - q_near).max())) if branches else q_near
+    if not branches:
+        return solve_from(kin, T_world_target, q_near, lower, upper, _unreached(kin, options))
+    start = min(branches, key=lambda q: float(np.abs(q - q_near).max()))
     return solve_from(kin, T_world_target, start, lower, upper, options)
+
+
+UNREACHED_ITERATIONS = 20
+"""Iterations of the descent where the closed form has no branch within the limits: the pose is
+out of reach (but at a singularity the closed form can miss, where a descent from nearby lands
+in a few iterations), and the descent only measures how far; a full one, failing over its 150
+iterations, was a fifth of a scan's IK."""
+
+
+def _unreached(kin: ArmKinematics, options: IKOptions) -> IKOptions:
+    """The options of a descent where the arm's closed form found no branch."""
+    if kin.closed_form is None:
+        return options
+    return replace(options, max_iterations=min(options.max_iterations, UNREACHED_ITERATIONS))
 
 
 def solve_ik_all(kin: ArmKinematics, T_world_target: np.ndarray, q_reference: np.ndarray, lower: np.ndarray,
@@ -145,7 +161,9 @@ def solve_ik_all(kin: ArmKinematics, T_world_target: np.ndarray, q_reference: np
     seeds = closed_form_branches(kin, T_world_target, q_reference, lower, upper, options)
     if kin.closed_form is None:
         seeds = [q_reference] + [rng.uniform(lower, upper) for _ in range(options.random_seeds)]
-    elif options.free_roll or not seeds:
+    elif not seeds:
+        return [solve_from(kin, T_world_target, q_reference, lower, upper, _unreached(kin, options))]
+    elif options.free_roll:
         seeds = [q_reference, *seeds]
     results = [solve_from(kin, T_world_target, seed, lower, upper, options) for seed in seeds]
     return distinct_converged(results, q_reference) or [
