@@ -59,6 +59,8 @@ class ReachChecker:
                 ba, bb = model.geom_bodyid[a], model.geom_bodyid[b]
                 if (ba in own or bb in own) and self._mujoco_would_collide(a, b, excluded):
                     self._pairs.append((a, b))
+        self._pair_names = [" - ".join(model.geom(g).name or model.body(model.geom_bodyid[g]).name for g in pair)
+                            for pair in self._pairs]
         # for the bounding-box test that leaves out pairs farther apart than a query's horizon
         self._pair_geoms = np.array(self._pairs, dtype=int).reshape(-1, 2)
         self._box_geoms, self._pair_boxes = np.unique(self._pair_geoms, return_inverse=True)
@@ -82,6 +84,7 @@ class ReachChecker:
             return body == joint_body
 
         self._carried = np.array([[carried_by(j, g) for g in self._moving] for j in self._joints])
+        self._moving_rbound = model.geom_rbound[self._moving]
 
     def _mujoco_would_collide(self, a: int, b: int, excluded: set) -> bool:
         """MuJoCo's own pair filter: contype/conaffinity bits, welded bodies, parent-child, excludes."""
@@ -113,14 +116,12 @@ class ReachChecker:
         near = np.flatnonzero((gap < horizon) | self._always)
         best, best_pair = horizon, int(near[0]) if len(near) else int(np.argmin(gap))
         fromto = np.zeros(6)
-        for k in near:
-            a, b = self._pair_geoms[k]
+        for k in near.tolist():
+            a, b = self._pairs[k]
             d = mujoco.mj_geomDistance(model, data, a, b, horizon, fromto)
             if d < best:
-                best, best_pair = d, int(k)
-        a, b = self._pair_geoms[best_pair]
-        return best, f"{model.geom(a).name or model.body(model.geom_bodyid[a]).name} - " \
-                     f"{model.geom(b).name or model.body(model.geom_bodyid[b]).name}"
+                best, best_pair = d, k
+        return best, self._pair_names[best_pair]
 
     def _box_gaps_m(self) -> np.ndarray:
         """Per pair, the gap between the world-aligned boxes round the two geoms' own bounding
@@ -153,11 +154,11 @@ class ReachChecker:
         the line parameter along joint direction dq, at the configuration last put in
         ``self.data``: the sum over joints of |dq_j| times the farthest reach of the geoms joint j
         carries (their bounding spheres) from its axis."""
-        data, model = self.data, self.cell.model
+        data = self.data
         anchor, axis = data.xanchor[self._joints], data.xaxis[self._joints]
         r = data.geom_xpos[self._moving][None, :, :] - anchor[:, None, :]
         perpendicular = r - np.einsum("jgk,jk->jg", r, axis)[..., None] * axis[:, None, :]
-        reach = np.where(self._carried, np.linalg.norm(perpendicular, axis=2) + model.geom_rbound[self._moving], 0.0)
+        reach = np.where(self._carried, np.linalg.norm(perpendicular, axis=2) + self._moving_rbound, 0.0)
         return float(np.abs(dq) @ reach.max(axis=1))
 
     def path_clearance(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03,
