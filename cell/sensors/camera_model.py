@@ -10,6 +10,7 @@ the Generator passed in.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import cv2
@@ -122,6 +123,14 @@ def warp_nearest(image: np.ndarray, warp: LensWarp) -> np.ndarray:
     return cv2.remap(image, warp.map_x, warp.map_y, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
 
 
+@functools.lru_cache(maxsize=4)
+def _vignetting(h: int, w: int, amount: float) -> np.ndarray:
+    """(h, w) float32 brightness fall-off towards the corners, by amount at the corners."""
+    yy, xx = np.mgrid[0:h, 0:w]
+    r2 = ((xx - (w - 1) / 2) ** 2 + (yy - (h - 1) / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
+    return (1.0 - amount * r2).astype(np.float32)
+
+
 def apply_camera(model: CameraModel, rgb_linear_padded: np.ndarray, warp: LensWarp,
                  rng: np.random.Generator) -> np.ndarray:
     """The camera's 8-bit sRGB image from a padded pinhole render in linear light (H', W', 3) float.
@@ -135,18 +144,32 @@ def apply_camera(model: CameraModel, rgb_linear_padded: np.ndarray, warp: LensWa
         img = cv2.GaussianBlur(img, (0, 0), model.defocus_sigma_px)
     h, w = img.shape[:2]
     if model.vignetting > 0:
-        yy, xx = np.mgrid[0:h, 0:w]
-        r2 = ((xx - (w - 1) / 2) ** 2 + (yy - (h - 1) / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
-        img *= (1.0 - model.vignetting * r2)[..., None].astype(np.float32)
+        img *= _vignetting(h, w, model.vignetting)[..., None]
     gain = (1.0 + model.exposure_jitter * rng.standard_normal()) * \
         (1.0 + model.white_balance_jitter * rng.standard_normal(3))
     img = img * gain.astype(np.float32)
     if np.isfinite(model.full_well_electrons):
-        electrons = np.clip(img, 0.0, None) * model.full_well_electrons
-        electrons = rng.poisson(electrons).astype(np.float32)
-        electrons += rng.normal(0.0, model.read_noise_electrons, electrons.shape).astype(np.float32)
-        img = electrons / model.full_well_electrons
+        img = sensor_noise(np.clip(img, 0.0, None) * model.full_well_electrons, model.read_noise_electrons,
+                           rng) / model.full_well_electrons
     return srgb_uint8(img)
+
+
+POISSON_BELOW_ELECTRONS = 100.0
+"""Shot noise is drawn from the Poisson law where a pixel holds fewer electrons than this, and
+from its Gaussian limit (the same mean and variance) above, where the Poisson law's skew, under a
+tenth of its spread, is lost in the read noise and the 8-bit encoding; the Poisson draw was half
+of the camera model's cost, a quarter second for every image of 1920 x 1080."""
+
+
+def sensor_noise(electrons: np.ndarray, read_noise_electrons: float, rng: np.random.Generator) -> np.ndarray:
+    """The electrons (float32) a pixel of ``electrons`` expected ones reads: shot noise, then read noise."""
+    electrons = electrons.astype(np.float32)
+    noisy = electrons + np.sqrt(electrons + np.float32(read_noise_electrons**2)) * \
+        rng.standard_normal(electrons.shape, dtype=np.float32)
+    few = electrons < POISSON_BELOW_ELECTRONS
+    if few.any():
+        noisy[few] = rng.poisson(electrons[few]) + rng.normal(0.0, read_noise_electrons, int(few.sum()))
+    return noisy
 
 
 def srgb_uint8(linear: np.ndarray) -> np.ndarray:

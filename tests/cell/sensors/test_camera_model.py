@@ -56,6 +56,25 @@ def test_sensor_noise_has_the_modelled_spread(level):
     assert measured == pytest.approx(expected, rel=0.15)
 
 
+@pytest.mark.parametrize("expected_electrons", [3.0, 40.0, 400.0])
+def test_read_electrons_have_the_shot_and_read_noise_mean_and_spread(expected_electrons):
+    from cell.sensors.camera_model import sensor_noise
+
+    read = sensor_noise(np.full(200_000, expected_electrons), 2.5, np.random.default_rng(3))
+    assert read.dtype == np.float32
+    assert read.mean() == pytest.approx(expected_electrons, abs=0.05)
+    assert read.std() == pytest.approx(np.sqrt(expected_electrons + 2.5**2), rel=0.02)
+
+
+def test_a_dark_pixel_counts_whole_electrons_by_the_poisson_law():
+    from cell.sensors.camera_model import sensor_noise
+
+    read = sensor_noise(np.full(200_000, 3.0), 0.0, np.random.default_rng(4))
+    # the Gaussian limit would read below zero 4 % of the time; Poisson reads none 5 % of the time
+    assert (read == np.round(read)).all() and read.min() == 0.0
+    assert np.mean(read == 0) == pytest.approx(np.exp(-3.0), abs=0.003)
+
+
 def test_vignetting_darkens_the_corners_by_its_amount():
     model = CameraModel(distortion=(0, 0, 0, 0, 0), vignetting=0.3, exposure_jitter=0, white_balance_jitter=0,
                         full_well_electrons=np.inf, read_noise_electrons=0, jpeg_quality=None)
