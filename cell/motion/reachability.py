@@ -33,6 +33,8 @@ VIEW_RAY_CUTOFF_M = 5.0
 """Lines of sight end this far from the camera (MuJoCo culls geoms beyond it)."""
 PATH_HORIZON_M = 0.10
 """How far path_clearance measures the distance to the cell: its steps grow with it."""
+PROBE_WITHIN = 4.0
+"""path_clearance looks ahead where the clearance falls within this many times the one asked for."""
 
 
 class ReachChecker:
@@ -165,7 +167,9 @@ class ReachChecker:
                        stop_below_m: float = 0.0) -> tuple[float, str]:
         """A lower bound on the clearance along the straight joint-space line between two
         configurations; once the bound falls below stop_below_m the search ends there (a caller
-        that only asks whether the line keeps that clearance has its answer). Samples lie at most
+        that only asks whether the line keeps that clearance has its answer), as it does where
+        a configuration on the line is found closer than that (its clearance is returned then,
+        see PROBE_WITHIN). Samples lie at most
         max_step_rad apart on every joint, and closer near the cell: from a sample with clearance
         d the next lies where no point of the arm can have moved more than d / 4
         (:meth:`_sweep_speed_m`). Between two samples the clearance falls from each by at most
@@ -187,13 +191,25 @@ class ReachChecker:
             return d_a, pair_a
         speed_a = self._sweep_speed_m(dq)
         worst, worst_pair = d_a, pair_a
-        s = 0.0
+        s = probed = 0.0
         while s < 1.0:
             if d_a <= 1e-4:  # touching: no bound below this matters to any caller
                 return d_a, pair_a
             move = max(min(0.25 * d_a, d_a - stop_below_m), 0.001 * d_a)
             step = min(max_step_rad / span, move / speed_a if speed_a > 0 else np.inf, 1.0 - s)
             d_b, pair_b = self.clearance(q_from + min(s + step, 1.0) * dq, horizon)
+            if stop_below_m > 0 and d_b < d_a and d_b < PROBE_WITHIN * stop_below_m:
+                # closing in on stop_below_m, where the steps shrink to a thousandth of the
+                # clearance: a look ahead to where the clearance, falling as it does, would be
+                # half of it; a configuration there that is that close ends the search (the
+                # bounds would have come down to it step by step: three quarters of the capture's
+                # samples did), one that is not leaves the search as it was
+                ahead = s + step + (d_b - 0.5 * stop_below_m) * step / (d_a - d_b)
+                if probed < ahead < 1.0:
+                    probed = ahead
+                    d_ahead, pair_ahead = self.clearance(q_from + ahead * dq, horizon)
+                    if d_ahead < stop_below_m:
+                        return d_ahead, pair_ahead
             speed_b = self._sweep_speed_m(dq)
             sweep = max(speed_a, speed_b) * step
             bound = min(0.5 * (d_a + d_b - sweep), d_a, d_b)

@@ -377,6 +377,30 @@ def test_path_clearance_is_a_lower_bound_between_its_samples(default_cell):
     assert near >= 2  # some clear lines pass close to the cell, where the bound matters
 
 
+def test_looking_ahead_ends_a_line_into_the_cell_sooner_with_the_same_answer(default_cell, monkeypatch):
+    """Lines from home to random configurations, many into the cell: whether each keeps 5 mm is
+    the same with the look-ahead as with the bounds alone, for fewer clearance queries."""
+    import cell.motion.reachability as reachability
+
+    checker = reachability.ReachChecker(default_cell, margin_m=0.05)
+    q_home = default_cell.make_data().qpos[default_cell.qpos_indices].copy()
+    rng = np.random.default_rng(7)
+    ends = [q_home + rng.uniform(-1.5, 1.5, 6) for _ in range(12)]
+    queries = []
+    clearance = checker.clearance
+    monkeypatch.setattr(checker, "clearance", lambda *a: queries.append(1) or clearance(*a))
+
+    def verdicts():
+        queries.clear()
+        return [checker.path_clearance(q_home, q, stop_below_m=0.005)[0] >= 0.005 for q in ends], len(queries)
+
+    ahead, n_ahead = verdicts()
+    monkeypatch.setattr(reachability, "PROBE_WITHIN", 0.0)
+    alone, n_alone = verdicts()
+    assert ahead == alone and 2 <= ahead.count(False) <= 10
+    assert n_ahead < 0.8 * n_alone
+
+
 def test_clearance_is_the_smallest_distance_over_every_pair(default_cell):
     """Leaving out the pairs whose bounding boxes lie beyond the horizon changes no answer: the
     same distance as measuring every pair, near the cell, in it and away from it."""
