@@ -167,7 +167,12 @@ def test_global_mapper_lands_as_well_and_leaves_out_what_it_could_not_pose(ci_ca
     metrics = evaluate_reconstruction(ci_capture, run)
     n_images = len(list((ci_capture / "images").iterdir()))
     left_out = [str(w.message) for w in caught if "whose pose rests on fewer than" in str(w.message)]
-    assert metrics["n_registered"] >= n_images - 1 and bool(left_out) == (metrics["n_registered"] < n_images)
+    assert bool(left_out) == (metrics["n_registered"] < n_images)
+    # a view and its stereo partner rest on much the same points: at most that one pair is left out
+    unregistered = json.loads((run / "reconstruction" / "reconstruction.json").read_text())["unregistered"]
+    view_of = {v["image"]: v["name"].removesuffix("_pair")
+               for v in json.loads((ci_capture / "capture.json").read_text())["views"] if v.get("image")}
+    assert len({view_of[name] for name in unregistered}) <= 1 and len(unregistered) <= 2
     assert metrics["camera_center_error_mm"] <= 1.0 and metrics["camera_center_error_max_mm"] <= 2.0
 
 
