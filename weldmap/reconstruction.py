@@ -187,10 +187,10 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
                              "as a markers.json (see weldmap/io/markers.py)")
     n_posed = sum(p.name in capture.poses_world_cam for p in capture.images)
     if options.mapper == "known_poses" and n_posed < MIN_IMAGES:
+        found = "does not exist" if not capture.poses_world_cam else f"gives {n_posed} of the images' poses"
         raise InputFileError(f"the known_poses mapper needs the poses of at least {MIN_IMAGES} images, and "
-                             f"{capture.folder / 'poses.json'} " + ("does not exist" if not capture.poses_world_cam else
-                                                                   f"gives {n_posed} of the images' poses")
-                             + ": use the incremental mapper (or auto) for photos without poses")
+                             f"{capture.folder / 'poses.json'} {found}: use the incremental mapper (or auto) for "
+                             "photos without poses")
     inputs = [*capture.images, Path(marker_file),
               *(p for p in (capture.folder / "cameras.json", capture.folder / "poses.json") if p.is_file())]
     key = stage_key(options, inputs)
