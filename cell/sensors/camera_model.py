@@ -28,7 +28,7 @@ class CameraModel:
     vignetting: relative fall-off of brightness in the image corners (0 = none).
     exposure_jitter: relative standard deviation of the exposure from shot to shot (auto-exposure).
     white_balance_jitter: relative standard deviation of each colour channel's gain.
-    full_well_electrons: electrons at full scale; shot noise is Poisson in electrons.
+    full_well_electrons: electrons at full scale; shot noise is Poisson in electrons (see sensor_noise).
     read_noise_electrons: Gaussian read noise. jpeg_quality: 1-100, None writes PNG (lossless).
     exposure_time_s: shutter time; moving captures blur over it.
     """
