@@ -169,10 +169,9 @@ class ReachChecker:
         configurations; once the bound falls below stop_below_m the search ends there (a caller
         that only asks whether the line keeps that clearance has its answer), as it does where
         a configuration on the line is found closer than that (its clearance is returned then,
-        see PROBE_WITHIN). Samples lie at most
-        max_step_rad apart on every joint, and closer near the cell: from a sample with clearance
-        d the next lies where no point of the arm can have moved more than d / 4
-        (:meth:`_sweep_speed_m`). Between two samples the clearance falls from each by at most
+        see PROBE_WITHIN). Samples lie at most max_step_rad apart on every joint, and closer near
+        the cell: from a sample with clearance d the next lies where no point of the arm can have
+        moved more than d / 4 (:meth:`_sweep_speed_m`). Between two samples the clearance falls from each by at most
         that move, so it stays above the point where the two slopes meet: half the sum of the two
         clearances less the move. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into
         the table between two samples 5 mm clear of it. Where a sample is less than a third beyond
