@@ -127,10 +127,10 @@ def _longest_path(tree) -> np.ndarray:
     return np.array(path[::-1])
 
 
-def _side_arms(tree, nodes_m: np.ndarray, path: np.ndarray) -> list[np.ndarray]:
+def _side_arms(tree, path: np.ndarray) -> list[np.ndarray]:
     """The nodes hanging off the path in the tree, arm by arm, with the path node each hangs on
     first."""
-    on_path = np.zeros(len(nodes_m), bool)
+    on_path = np.zeros(tree.shape[0], bool)
     on_path[path] = True
     coo = tree.tocoo()
     # the tree without the path's own edges falls apart into one piece per path node
@@ -175,7 +175,7 @@ def _course(points_m: np.ndarray, pairs: np.ndarray, options: FusionOptions
     links = np.column_stack([key // len(seeds), key % len(seeds)])
     tree = _spanning_tree(nodes, links)
     path = _longest_path(tree)
-    branch_nodes = [arm[1:] for arm in _side_arms(tree, nodes, path)
+    branch_nodes = [arm[1:] for arm in _side_arms(tree, path)
                     if np.linalg.norm(nodes[arm[1:]] - nodes[arm[0]], axis=1).max() > options.branch_length_m]
     on_course = ~np.isin(owner, np.concatenate(branch_nodes)) if branch_nodes else np.ones(len(points_m), bool)
     course = nodes[path]
@@ -271,15 +271,19 @@ def _order_and_smooth(points_m: np.ndarray, weight: np.ndarray, pairs: np.ndarra
     return np.column_stack(splev(u, tck)), closed, on_course
 
 
+def _links_within(members: np.ndarray, pairs: np.ndarray, n: int) -> np.ndarray:
+    """The pairs (of n points) that join two of ``members``, as indices into members."""
+    remap = -np.ones(n, int)
+    remap[members] = np.arange(len(members))
+    links = remap[pairs]
+    return links[(links >= 0).all(axis=1)]
+
+
 def _linked_groups(members: np.ndarray, pairs: np.ndarray, n: int) -> list[np.ndarray]:
     """The points ``members`` split where no link joins them, largest first."""
     if not len(members):
         return []
-    inside = np.zeros(n, bool)
-    inside[members] = True
-    remap = -np.ones(n, int)
-    remap[members] = np.arange(len(members))
-    links = remap[pairs[inside[pairs[:, 0]] & inside[pairs[:, 1]]]]
+    links = _links_within(members, pairs, n)
     _, labels = connected_components(coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])),
                                                 shape=(len(members), len(members))), directed=False)
     return [members[labels == label] for label in np.argsort(-np.bincount(labels))]
@@ -313,11 +317,7 @@ def fuse(lifted: LiftedPoints, views: dict[str, RegisteredImage], masks: dict[st
         members = groups.pop(0)
         if len(members) < 4:
             continue
-        remap = -np.ones(len(pts), int)
-        remap[members] = np.arange(len(members))
-        sub_pairs = remap[pairs]
-        sub_pairs = sub_pairs[(sub_pairs >= 0).all(axis=1)]
-        result = _order_and_smooth(pts[members], wts[members], sub_pairs, options)
+        result = _order_and_smooth(pts[members], wts[members], _links_within(members, pairs, len(pts)), options)
         if result is None:
             continue
         curve, closed, on_course = result
