@@ -107,6 +107,28 @@ def _run_out(points: np.ndarray, normals: np.ndarray, options: ScanPlanOptions) 
     return np.reshape(out, (-1, 3)), np.reshape(out_normals, (-1, 3))
 
 
+MAX_TILT_RATE_DEG_MM = 3.0
+"""The tilt eases in and out along the seam by at most this much per millimetre, from the need of
+every pose (then averaged over smoothing_m): 40 deg/s at the default scan speed. Taking the
+largest need within 2 x smoothing_m instead tilted the laser on a lying pipe's girth seam to
+what the wall needed 15 deg further down (at 60 mm above the table: 47 deg from the normal where
+14 deg lifted the scanner high enough), and the profiles leading 50-65 deg along the seam there
+lay 0.3-2 mm off it, so the refined seam left them out."""
+
+
+def _ramped(need: np.ndarray, rate: float, closed: bool) -> np.ndarray:
+    """The least values at or above need (K,) that change by at most rate from one sample to the
+    next: the upper envelope of ramps of that slope down from every need (on a closed seam round
+    its end)."""
+    n = len(need)
+    values = np.tile(need, 3) if closed else need
+    k = np.arange(len(values)) * rate
+    up = np.maximum.accumulate(values + k) - k
+    down = (np.maximum.accumulate((values - k)[::-1]) + k[::-1])[::-1]
+    envelope = np.maximum(up, down)
+    return envelope[n:2 * n] if closed else envelope
+
+
 def _keep_above_table(points: np.ndarray, R: np.ndarray, closed: bool,
                       options: ScanPlanOptions) -> tuple[np.ndarray, np.ndarray]:
     """Tilt the frames about their x (the line: the laser then looks along the seam, as onto a
@@ -137,7 +159,10 @@ def _keep_above_table(points: np.ndarray, R: np.ndarray, closed: bool,
     if not low.any():
         return R.copy(), low
     mode = "wrap" if closed else "nearest"
-    reach = max(1, int(round(2 * options.smoothing_m / options.spacing_m))) if options.smoothing_m else 0
+    rate = np.radians(MAX_TILT_RATE_DEG_MM) * 1000.0 * options.spacing_m  # per sample
+    # how far the eased tilt reaches beyond a stretch: its ramp down from the largest tilt, and the average
+    reach = (int(np.ceil(angles[-1] / rate)) + int(round(2 * options.smoothing_m / options.spacing_m))
+             if options.smoothing_m else 0)
     angle_k = np.zeros(len(R))
     choice_k = np.zeros(len(R), int)
     # stretches less than twice the reach apart are one: the eased angles would meet between them
@@ -150,10 +175,9 @@ def _keep_above_table(points: np.ndarray, R: np.ndarray, closed: bool,
         c = int(np.lexsort((shortfall, worst))[0])
         choice_k[stretch] = c
         angle_k[inside] = np.where(np.isinf(need[c, inside]), at_highest[c, inside], need[c, inside])
-    if reach:  # eased: the largest need within the reach, averaged over smoothing_m, never below the need
-        eased = gaussian_filter1d(maximum_filter1d(angle_k, size=2 * reach + 1, mode=mode),
-                                  options.smoothing_m / options.spacing_m, mode=mode)
-        angle_k = np.maximum(eased, angle_k)
+    if reach:  # eased: under a ramp of bounded slope from every need, averaged over smoothing_m, never below the need
+        ramp = _ramped(angle_k, rate, closed)
+        angle_k = np.maximum(gaussian_filter1d(ramp, options.smoothing_m / options.spacing_m, mode=mode), angle_k)
     # beyond a stretch, where the eased angle reaches, the nearest stretch's axis and sense
     nearest = _nearest_in(low, closed)
     axes = np.array([choices[choice_k[j]][0] for j in nearest])

@@ -210,17 +210,47 @@ def test_a_seam_along_a_wall_low_over_the_table_is_tilted_one_way_and_gradually(
     assert turn_deg.max() < 1.0
 
 
+def _girth_seam(radius_m: float, axis_z_m: float, down_to_deg: float) -> SeamMap:
+    """The girth seam of a pipe lying along x, its axis axis_z_m above the table, from the wall's
+    top round both sides to down_to_deg from up, with the wall's true normals."""
+    angle = np.linspace(np.radians(-down_to_deg), np.radians(down_to_deg), 400)
+    points = np.column_stack([np.zeros_like(angle), radius_m * np.sin(angle), axis_z_m + radius_m * np.cos(angle)])
+    normals = np.column_stack([np.zeros_like(angle), np.sin(angle), np.cos(angle)])
+    n = len(points)
+    return SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 2e-4), normals),), "hybrid")
+
+
+def test_a_girth_seam_low_on_a_pipe_is_tilted_no_more_than_the_scanner_height_needs():
+    """On a pipe of 35 mm radius whose axis is 50 mm up, the wall's normal points sideways and then
+    down towards the seam's ends: the laser leans along the seam there, and by little more than
+    the least lean that keeps the scanner 60 mm up (the farther it leans, the worse the profiles;
+    easing the tilt in from the largest need 10 mm ahead leant it 22 deg too far)."""
+    radius, axis_z = 0.035, 0.05
+    options = ScanPlanOptions(scanner_height_m=0.06, run_out_m=0.0)
+    plan = plan_scan(_girth_seam(radius, axis_z, 120.0), options)
+    leans = np.radians(np.arange(0.0, 60.05, 0.1))
+    for segment in plan.segments:
+        laser, origins = segment.poses[:, :3, 2], segment.poses[:, :3, 3]
+        targets = origins + options.standoff_m * laser
+        wall = np.arctan2(targets[:, 1], targets[:, 2] - axis_z)
+        # the least lean along the seam (towards its upward direction) that lifts the scanner 60 mm up
+        rise = np.abs(np.sin(wall))[:, None] * np.sin(leans) + np.cos(wall)[:, None] * np.cos(leans)
+        lifted = targets[:, 2:] + options.standoff_m * rise >= options.scanner_height_m - 1e-9
+        least_deg = np.degrees(leans[np.argmax(lifted, axis=1)])
+        normal = np.column_stack([np.zeros_like(wall), np.sin(wall), np.cos(wall)])
+        lean_deg = np.degrees(np.arccos(np.clip(-np.einsum("ki,ki->k", laser, normal), -1.0, 1.0)))
+        assert lifted.any(axis=1).all() and (origins[:, 2] >= options.scanner_height_m - 1e-6).all()
+        assert (lean_deg <= least_deg + 6.0).all()
+        assert lean_deg.max() > 40.0  # the ends do lean
+
+
 def test_a_girth_seam_low_on_a_lying_pipe_is_scanned_from_above_where_no_tilt_is_enough():
     """A pipe of 46 mm radius lying on the table, its girth seam seen down to 11 mm above the
     table, where the wall faces 140 deg from up: there no tilt of 60 deg or less lifts the scanner
     60 mm above the table, and the tilt chosen must be the one that comes closest (the other
     sense had put the scanner under the table, looking up)."""
     radius, axis_z = 0.046, 0.046
-    angle = np.linspace(np.radians(-140.0), np.radians(140.0), 400)  # from the wall's top, round both sides
-    points = np.column_stack([np.zeros_like(angle), radius * np.sin(angle), axis_z + radius * np.cos(angle)])
-    normals = np.column_stack([np.zeros_like(angle), np.sin(angle), np.cos(angle)])
-    n = len(points)
-    seam = SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 2e-4), normals),), "hybrid")
+    seam = _girth_seam(radius, axis_z, 140.0)
     options = ScanPlanOptions(scanner_height_m=0.06, run_out_m=0.0)
     plan = plan_scan(seam, options)
     for segment in plan.segments:
