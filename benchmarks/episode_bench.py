@@ -4,11 +4,16 @@ Runs (or resumes) the ci and default episodes into WORKDIR, then measures on eac
 own capture:
 - capture vs raw ``mujoco.Renderer``: one RGB frame per captured view at the captured joint
   positions and the capture's resolution (no depth, segmentation, lens, noise, motion, JPEG);
+  and, as the library's whole share, the depth and segmentation frames the capture writes
+  as ground truth too (``mujoco.Renderer`` draws each of the three anew);
 - reconstruct vs pycolmap's own pipeline run directly: ``extract_features``,
   ``match_exhaustive`` and ``incremental_mapping`` with their defaults on the same images (no
-  pose priors, tags, metric frame or dense stereo);
+  pose priors, tags, metric frame or dense stereo); and, as the libraries' whole share, that
+  plus OpenCV's SGBM matching of the stage's own stereo pairs, rectified as the stage
+  rectifies them (the matcher's ``compute`` alone, as many at once as the stage runs);
 - segment vs the bare SegFormer forward pass on every image at the stage's inference size.
-The ratio stage / raw is the overhead (or, for reconstruct, what the extra steps cost).
+The ratio stage / raw is the overhead (or, for reconstruct against the first raw, what the
+extra steps cost).
 
 Run: ``MUJOCO_GL=egl python benchmarks/episode_bench.py [--workdir DIR] [--presets ci default]``.
 """
@@ -17,8 +22,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -29,7 +36,9 @@ from cell.episode.run import EpisodeConfig, run_episode
 from cell.sim.scene import load_cell
 
 
-def raw_render_s(run: Path, scene: Path) -> float:
+def raw_render_s(run: Path, scene: Path, ground_truth: bool = False) -> float:
+    """Seconds of mujoco.Renderer's RGB frames of the captured views (and, with ground_truth,
+    their depth and segmentation frames)."""
     capture = json.loads((run / "capture" / "capture.json").read_text())
     width, height = capture["config"]["width_px"], capture["config"]["height_px"]
     cell = load_cell(scene)
@@ -42,7 +51,42 @@ def raw_render_s(run: Path, scene: Path) -> float:
             mujoco.mj_forward(cell.model, data)
             renderer.update_scene(data, camera=cell.camera_name)
             renderer.render()
+            if ground_truth:
+                for enable, disable in ((renderer.enable_depth_rendering, renderer.disable_depth_rendering),
+                                        (renderer.enable_segmentation_rendering,
+                                         renderer.disable_segmentation_rendering)):
+                    enable()
+                    renderer.render()
+                    disable()
         return time.perf_counter() - started
+
+
+def raw_sgbm_s(run: Path) -> float:
+    """Seconds of OpenCV's SGBM on the stage's stereo pairs, rectified as the stage does it, as
+    many at once as the stage matches (one a core)."""
+    import open3d as o3d
+
+    from weldmap.io.views import read_views
+    from weldmap.reconstruction import stereo_pairs
+    from weldmap.sfm.dense import DenseOptions, StereoPair, pairs_to_match, rectify_pair, sgbm_matcher
+
+    options, rec, images_dir = DenseOptions(), run / "reconstruction", run / "capture" / "images"
+    views = read_views(rec)
+    sparse = np.asarray(o3d.io.read_point_cloud(str(rec / "points.ply")).points)
+
+    def rectified(pair: StereoPair):
+        try:
+            return rectify_pair(cv2.imread(str(images_dir / pair.name)), cv2.imread(str(images_dir / pair.partner)),
+                                views[pair.name], views[pair.partner], pair.depth_range_m, options)
+        except ValueError:
+            return None  # the stage skips such a pair too
+
+    pairs = [p for p in (rectified(pair) for pair, _ in pairs_to_match(stereo_pairs(views, sparse, options)))
+             if p is not None]
+    started = time.perf_counter()
+    with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
+        list(pool.map(lambda p: sgbm_matcher(p, options).compute(p.left, p.right), pairs))
+    return time.perf_counter() - started
 
 
 def raw_sfm_s(run: Path) -> float:
@@ -103,17 +147,21 @@ def main() -> None:
         started = time.perf_counter()
         metrics = run_episode(config, run)
         wall = metrics["stage_wall_s"]
-        raw = {"capture": raw_render_s(run, config.capture.scene), "reconstruct": raw_sfm_s(run),
-               "segment": raw_segmentation_s(run)}
+        sfm = raw_sfm_s(run)
+        raw = {"capture": (raw_render_s(run, config.capture.scene), raw_render_s(run, config.capture.scene, True)),
+               "reconstruct": (sfm, sfm + raw_sgbm_s(run)), "segment": (raw_segmentation_s(run),) * 2}
         rows.append((preset, metrics["n_views_captured"], wall, raw, time.perf_counter() - started))
-    print(f"{'preset':8s} {'stage':12s} {'stage s':>9s} {'raw s':>9s} {'ratio':>7s}  raw = the library alone")
-    names = {"capture": "mujoco.Renderer RGB only", "reconstruct": "pycolmap extract+match+map",
+    print(f"{'preset':8s} {'stage':12s} {'stage s':>9s} {'raw s':>9s} {'ratio':>7s} {'all s':>9s} {'ratio':>7s}  "
+          "raw = the library alone; all = every library call of the stage's outputs")
+    names = {"capture": "mujoco.Renderer RGB; all: + depth and segmentation frames",
+             "reconstruct": "pycolmap extract+match+map; all: + OpenCV SGBM of the stage's pairs",
              "segment": "SegFormer forwards (the stage's backend)"}
     for preset, n_views, wall, raw, _ in rows:
         for stage, seconds in wall.items():
             if stage in raw:
-                print(f"{preset:8s} {stage:12s} {seconds:9.1f} {raw[stage]:9.1f} {seconds / raw[stage]:7.2f}  "
-                      f"{names[stage]}")
+                alone, whole = raw[stage]
+                print(f"{preset:8s} {stage:12s} {seconds:9.1f} {alone:9.1f} {seconds / alone:7.2f} {whole:9.1f} "
+                      f"{seconds / whole:7.2f}  {names[stage]}")
             else:
                 print(f"{preset:8s} {stage:12s} {seconds:9.1f}")
         print(f"{preset:8s} {n_views} views")

@@ -347,6 +347,12 @@ def _stereo_pair(name: str, images: dict[str, RegisteredImage], sparse_xyz: np.n
     return StereoPair(name, partner, (0.95 * float(z.min()), 1.05 * float(z.max())))
 
 
+def stereo_pairs(images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, options: DenseOptions
+                 ) -> dict[str, StereoPair | str]:
+    """Every image's stereo pair (or why it has none), by image name."""
+    return {name: _stereo_pair(name, images, sparse_xyz, options) for name in sorted(images)}
+
+
 def _stereo_maps(capture: Capture, pair: StereoPair, both: bool, images: dict[str, RegisteredImage],
                  options: DenseOptions) -> dict[str, np.ndarray] | str:
     """The depth maps of a pair's view (and of its partner where ``both``), or why there are none."""
@@ -371,8 +377,7 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
     (out / "depth").mkdir(exist_ok=True)
     if colmap.has_cuda():
         return _patch_match(capture, images, out, options)
-    names = sorted(images)
-    pairs = {name: _stereo_pair(name, images, sparse_xyz, options) for name in names}
+    pairs = stereo_pairs(images, sparse_xyz, options)
     skipped = {name: why for name, why in pairs.items() if isinstance(why, str)}
     jobs = pairs_to_match(pairs)
     fusion, n_maps = VoxelFusion(DENSE_VOXEL_M), 0

@@ -112,10 +112,27 @@ def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
     return depth_map(stereo_points(ref_img, other_img, ref, other, depth_range_m, options), ref, options)
 
 
-def stereo_points(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
-                  depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
-    """The matched surface (N, 3) in the reference camera's frame, metres: one point per pixel of
-    the rectified reference image at matching resolution whose disparity passed the checks."""
+@dataclass(frozen=True)
+class RectifiedPair:
+    """A pair rectified for SGBM at matching resolution: left (reference) and right images (H, W)
+    uint8 with matches along rows, the disparities to search, and how to carry disparities back
+    into the reference's rectified image (turned from one above the other, mirrored) and on to 3D
+    (Q, and R1 from the reference camera into its rectified frame)."""
+
+    left: np.ndarray
+    right: np.ndarray
+    min_disparity: int
+    num_disparities: int
+    vertical: bool
+    mirrored: bool
+    Q: np.ndarray
+    R1: np.ndarray
+
+
+def rectify_pair(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
+                 depth_range_m: tuple[float, float], options: DenseOptions) -> RectifiedPair:
+    """The two images (BGR, full resolution) rectified for matching over depth_range_m; ValueError
+    where that range's disparities do not fit the rectified width."""
     s = options.scale or max(1.0, options.min_match_width_px / ref.camera.width_px)
     K1, D1, size = _scaled(ref, s)
     K2, D2, _ = _scaled(other, s)
@@ -147,19 +164,33 @@ def stereo_points(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredIma
     if num_disp >= a.shape[1] // 2 or min_disp + num_disp >= a.shape[1] - options.block_size:
         raise ValueError(f"disparity range {min_disp}-{min_disp + num_disp} px does not fit a {a.shape[1]} px wide "
                          "rectified pair: the baseline is too wide for this scene depth")
-    sgbm = cv2.StereoSGBM_create(minDisparity=min_disp, numDisparities=num_disp, blockSize=options.block_size,
-                                 P1=8 * options.block_size**2, P2=32 * options.block_size**2, disp12MaxDiff=1,
+    return RectifiedPair(np.ascontiguousarray(a), np.ascontiguousarray(b), min_disp, num_disp, bool(vertical),
+                         bool(mirrored), Q, R1)
+
+
+def sgbm_matcher(pair: RectifiedPair, options: DenseOptions) -> cv2.StereoSGBM:
+    """OpenCV's semi-global matcher for a rectified pair's disparity range."""
+    return cv2.StereoSGBM_create(minDisparity=pair.min_disparity, numDisparities=pair.num_disparities,
+                                 blockSize=options.block_size, P1=8 * options.block_size**2,
+                                 P2=32 * options.block_size**2, disp12MaxDiff=1,
                                  uniquenessRatio=options.uniqueness_ratio, speckleWindowSize=options.speckle_window,
                                  speckleRange=2, mode=SGBM_MODES[options.aggregation])
-    disparity = sgbm.compute(np.ascontiguousarray(a), np.ascontiguousarray(b)).astype(np.float32) / 16.0
-    valid = (disparity >= min_disp) & (disparity > 0)  # zero: a match at infinity, no surface in range
-    if mirrored:
+
+
+def stereo_points(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
+                  depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
+    """The matched surface (N, 3) in the reference camera's frame, metres: one point per pixel of
+    the rectified reference image at matching resolution whose disparity passed the checks."""
+    pair = rectify_pair(ref_img, other_img, ref, other, depth_range_m, options)
+    disparity = sgbm_matcher(pair, options).compute(pair.left, pair.right).astype(np.float32) / 16.0
+    valid = (disparity >= pair.min_disparity) & (disparity > 0)  # zero: a match at infinity, no surface in range
+    if pair.mirrored:
         disparity, valid = -disparity[:, ::-1], valid[:, ::-1]
-    if vertical:
+    if pair.vertical:
         disparity, valid = disparity.T, valid.T
     # signed disparity as Q expects it -> 3D in the rectified reference frame -> reference camera
-    points = cv2.reprojectImageTo3D(np.ascontiguousarray(np.where(valid, disparity, 0.0), np.float32), Q)
-    pts = points[valid].reshape(-1, 3) @ R1  # R1 turns the camera into the rectified frame
+    points = cv2.reprojectImageTo3D(np.ascontiguousarray(np.where(valid, disparity, 0.0), np.float32), pair.Q)
+    pts = points[valid].reshape(-1, 3) @ pair.R1  # R1 turns the camera into the rectified frame
     z = pts[:, 2]
     keep = (z > 0.8 * depth_range_m[0]) & (z < 1.25 * depth_range_m[1])
     return pts[keep]
