@@ -21,6 +21,7 @@ refined seam (docs/experiments.md has what each filter buys).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import comb
 
 import numpy as np
 
@@ -50,17 +51,42 @@ bead's height varies), else as a line."""
 
 
 def _robust_fit(x: np.ndarray, z: np.ndarray, degree: int, iterations: int = 3) -> np.ndarray | None:
-    """Polynomial coefficients of z(x), refitted on the points within 3 MADs of the previous fit."""
+    """Polynomial coefficients of z(x) (highest power first, as np.polyval takes them), refitted on
+    the points within 3 MADs of the previous fit. The fits solve the normal equations in x
+    centred and scaled to [-1/2, 1/2] (well conditioned for the degrees used, 1 and 2): np.polyfit's
+    SVD cost more than the rest of the bead finder."""
+    if len(x) < 5 + degree:
+        return None
+    centre, scale = float(x.mean()), max(float(np.ptp(x)), 1e-12)
+    basis = ((x - centre) / scale)[:, None] ** np.arange(degree, -1, -1)  # (N, degree + 1), highest first
     keep = np.ones(len(x), bool)
     coef = None
     for _ in range(iterations):
         if keep.sum() < 5 + degree:
-            return coef
-        coef = np.polyfit(x[keep], z[keep], degree)
-        r = z - np.polyval(coef, x)
-        mad = np.median(np.abs(r[keep])) + 1e-7
+            break
+        kept = basis[keep]
+        coef = np.linalg.solve(kept.T @ kept, kept.T @ z[keep])
+        r = z - basis @ coef
+        mad = _median(np.abs(r[keep])) + 1e-7
         keep = np.abs(r) < 3 * 1.4826 * mad
-    return coef
+    return None if coef is None else _unscaled(coef, centre, scale)
+
+
+def _median(values: np.ndarray) -> float:
+    """np.median of a 1-D array without its checks and dispatch (the same value)."""
+    n = len(values)
+    lo, hi = (n - 1) // 2, n // 2
+    part = np.partition(values, (lo, hi))
+    return 0.5 * (float(part[lo]) + float(part[hi]))
+
+
+def _unscaled(coef: np.ndarray, centre: float, scale: float) -> np.ndarray:
+    """Coefficients in x of a polynomial given in u = (x - centre) / scale (highest power first):
+    the binomial expansion of each power of u."""
+    ascending = coef[::-1]
+    out = [sum(ascending[k] * comb(k, j) * (-centre) ** (k - j) / scale**k for k in range(j, len(ascending)))
+           for j in range(len(ascending))]
+    return np.array(out[::-1])
 
 
 SIDE_SEED_M = 0.004

@@ -324,3 +324,19 @@ def test_a_lap_joints_profiles_without_the_beads_bulge_are_left_out():
         side_deg=20.0, n=10, start_m=40 * 0.0002, surface=_lap_bulging(-0.0008))
     refined = refine_seam(profiles)
     assert len(refined) == 40 and refined[:, 1].max() < 40 * 0.0002
+
+
+@pytest.mark.parametrize("degree", [1, 2])
+def test_a_parent_surface_fit_recovers_the_surface_through_outliers(degree):
+    """The robust fit of a side's surface (in metres, far from x = 0, as a profile's side lies)
+    gives the polynomial in x itself, whatever points a bead or the table put off it."""
+    from weldmap.seam.profiles import _robust_fit
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(0.007, 0.025, 400)
+    true = np.array([0.8, -0.03, 0.1])[-(degree + 1):]  # highest power first
+    z = np.polyval(true, x) + rng.normal(0.0, 1e-6, len(x))
+    z[rng.choice(len(x), 40, replace=False)] += 0.002  # a tenth of the samples 2 mm off
+    coef = _robust_fit(x, z, degree)
+    assert len(coef) == degree + 1
+    assert np.abs(np.polyval(coef, x) - np.polyval(true, x)).max() < 1e-6
