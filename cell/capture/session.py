@@ -18,6 +18,7 @@ import json
 import shutil
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -283,55 +284,63 @@ class CaptureSession:
 
         log_joints()
 
-        with CellRenderer(cell) as renderer:
-            period = cell.model.opt.timestep
-            exposure_steps = max(int(round(self.camera_model.exposure_time_s / period)), 1)
-            fly = self.config.mode == "fly"
-            n_sub = max(self.config.blur_subframes, 2) if fly else 1
-            for n, leg in enumerate(legs):
-                record = records[leg.view]
-                tracking = 0.0
-                traj = leg.trajectory
-                n_steps = len(traj.t_s) - 1
-                # fly: the sub-frames span the last exposure_steps of the move, ending at the view
-                sub_steps = {n_steps - int(round(exposure_steps * (1 - i / (n_sub - 1)))) for i in range(n_sub)} \
-                    if fly else set()
-                shots = []
-                # the servo acts on the target of the step's start; the state after the step is
-                # compared with the target of its end
-                for k in range(n_steps):
-                    cell.command(data, traj.q[k], traj.qd[k], traj.qdd[k])
-                    step()
-                    tracking = max(tracking, float(np.abs(data.qpos[cell.qpos_indices] - traj.q[k + 1]).max()))
-                    if k + 1 in sub_steps:
+        # each view's camera model, files and tag count are worked out on a second thread while
+        # the arm moves on (the servo loop and the renders keep the first): one thread, so the
+        # views draw their noise from self.rng in order, as one after the other would
+        pending: list[tuple[ViewRecord, Shot, float, Future]] = []
+        with CellRenderer(cell) as renderer, ThreadPoolExecutor(1) as writer:
+            try:
+                period = cell.model.opt.timestep
+                exposure_steps = max(int(round(self.camera_model.exposure_time_s / period)), 1)
+                fly = self.config.mode == "fly"
+                n_sub = max(self.config.blur_subframes, 2) if fly else 1
+                for n, leg in enumerate(legs):
+                    record = records[leg.view]
+                    tracking = 0.0
+                    traj = leg.trajectory
+                    n_steps = len(traj.t_s) - 1
+                    # fly: the sub-frames span the last exposure_steps of the move, ending at the view
+                    sub_steps = {n_steps - int(round(exposure_steps * (1 - i / (n_sub - 1)))) for i in range(n_sub)} \
+                        if fly else set()
+                    shots = []
+                    # the servo acts on the target of the step's start; the state after the step is
+                    # compared with the target of its end
+                    for k in range(n_steps):
+                        cell.command(data, traj.q[k], traj.qd[k], traj.qdd[k])
+                        step()
+                        tracking = max(tracking, float(np.abs(data.qpos[cell.qpos_indices] - traj.q[k + 1]).max()))
+                        if k + 1 in sub_steps:
+                            shots.append(self._shot(renderer, data))
+                    cell.command(data, traj.q[-1], traj.qd[-1])
+                    if not fly:
+                        settle_until = data.time + self.config.max_settle_s
+                        while (np.abs(data.qvel[cell.dof_indices]).max() > self.config.settle_tolerance_rad_s
+                               and data.time < settle_until):
+                            step()
                         shots.append(self._shot(renderer, data))
-                cell.command(data, traj.q[-1], traj.qd[-1])
-                if not fly:
-                    settle_until = data.time + self.config.max_settle_s
-                    while (np.abs(data.qvel[cell.dof_indices]).max() > self.config.settle_tolerance_rad_s
-                           and data.time < settle_until):
-                        step()
-                    shots.append(self._shot(renderer, data))
-                    for _ in range(exposure_steps):  # the shutter stays open while the arm waits
-                        step()
-                try:
+                        for _ in range(exposure_steps):  # the shutter stays open while the arm waits
+                            step()
                     shot = self._combine(shots)
-                    name = f"view_{n:03d}"
-                    record.image = self._write_view(name, shot)
-                    record.status = "captured"
-                except Exception as err:  # one bad frame must not lose the others
-                    record.status, record.reason = "failed", f"{type(err).__name__}: {err}"
-                    continue
-                record.q_rad = [float(x) for x in shot.q_rad]
-                record.exposure_time_s = shot.time_s
-                record.camera_speed_m_s = shot.camera_speed_m_s
-                record.tracking_error_rad = tracking
-                worst_tracking = max(worst_tracking, tracking)
-                record.tags_seen = len(detect_tags(self.out / "images" / record.image, detector).corners_px)
-                T_reported = kin.forward(shot.q_rad, "flange") @ hand_eye.T_flange_cam(kin, shot.q_rad)
-                reported[record.image] = {"T_world_cam": T_reported.round(9).tolist()}
-                truth[record.image] = {"T_world_cam": shot.T_world_cam.round(12).tolist(), "q_rad": record.q_rad}
-                self.progress("capture", n + 1, len(legs))
+                    pending.append((record, shot, tracking,
+                                    writer.submit(self._write_view, f"view_{n:03d}", shot, detector)))
+                    self.progress("capture", n + 1, len(legs))
+            finally:
+                # what was captured is kept, whatever stopped the session
+                for record, shot, tracking, written in pending:
+                    try:
+                        record.image, record.tags_seen = written.result()
+                        record.status = "captured"
+                    except Exception as err:  # one bad frame must not lose the others
+                        record.status, record.reason = "failed", f"{type(err).__name__}: {err}"
+                        continue
+                    record.q_rad = [float(x) for x in shot.q_rad]
+                    record.exposure_time_s = shot.time_s
+                    record.camera_speed_m_s = shot.camera_speed_m_s
+                    record.tracking_error_rad = tracking
+                    worst_tracking = max(worst_tracking, tracking)
+                    T_reported = kin.forward(shot.q_rad, "flange") @ hand_eye.T_flange_cam(kin, shot.q_rad)
+                    reported[record.image] = {"T_world_cam": T_reported.round(9).tolist()}
+                    truth[record.image] = {"T_world_cam": shot.T_world_cam.round(12).tolist(), "q_rad": record.q_rad}
             acquisition_time = float(data.time)
         convention = "T_world_cam maps OpenCV camera coordinates (x right, y down, z forward) to the cell's world frame, m"
         (self.out / "poses.json").write_text(json.dumps({"frame": "world", "convention": convention,
@@ -353,7 +362,9 @@ class CaptureSession:
         return {"acquisition_time_s": acquisition_time, "max_tracking_error_rad": worst_tracking,
                 "hand_eye_error": hand_eye.describe()}
 
-    def _write_view(self, name: str, shot: Shot) -> str:
+    def _write_view(self, name: str, shot: Shot, detector) -> tuple[str, int]:
+        """The view's image (through the camera model) and its ground truth written; (the image's
+        file name, the tags the pipeline's detector finds in it)."""
         frame = shot.frame
         if self.camera_model.is_ideal:
             p, h, w = self.warp.pad_px, self.lens.height_px, self.lens.width_px
@@ -370,7 +381,7 @@ class CaptureSession:
         (self.out / "images" / image_name).write_bytes(data)
         write_depth_png(depth, self.out / "gt" / "depth" / f"{name}.png")
         cv2.imwrite(str(self.out / "gt" / "masks" / f"{name}.png"), mask.astype(np.uint8) * 255)
-        return image_name
+        return image_name, len(detect_tags(self.out / "images" / image_name, detector).corners_px)
 
     def _write_ground_truth(self, data: mujoco.MjData) -> None:
         scene = Path(self.config.scene)
