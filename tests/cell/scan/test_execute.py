@@ -377,28 +377,45 @@ def test_path_clearance_is_a_lower_bound_between_its_samples(default_cell):
     assert near >= 2  # some clear lines pass close to the cell, where the bound matters
 
 
-def test_looking_ahead_ends_a_line_into_the_cell_sooner_with_the_same_answer(default_cell, monkeypatch):
-    """Lines from home to random configurations, many into the cell: whether each keeps 5 mm is
-    the same with the look-ahead as with the bounds alone, for fewer clearance queries."""
-    import cell.motion.reachability as reachability
-
-    checker = reachability.ReachChecker(default_cell, margin_m=0.05)
-    q_home = default_cell.make_data().qpos[default_cell.qpos_indices].copy()
+def _verdicts_from_home(checker, q_home: np.ndarray, monkeypatch) -> tuple[list[bool], int]:
+    """Whether each of 12 lines from home to random configurations (many into the cell) keeps
+    5 mm, and the clearance queries that took."""
     rng = np.random.default_rng(7)
     ends = [q_home + rng.uniform(-1.5, 1.5, 6) for _ in range(12)]
     queries = []
     clearance = checker.clearance
     monkeypatch.setattr(checker, "clearance", lambda *a: queries.append(1) or clearance(*a))
+    verdicts = [checker.path_clearance(q_home, q, stop_below_m=0.005)[0] >= 0.005 for q in ends]
+    monkeypatch.setattr(checker, "clearance", clearance)
+    return verdicts, len(queries)
 
-    def verdicts():
-        queries.clear()
-        return [checker.path_clearance(q_home, q, stop_below_m=0.005)[0] >= 0.005 for q in ends], len(queries)
 
-    ahead, n_ahead = verdicts()
+def test_looking_ahead_ends_a_line_into_the_cell_sooner_with_the_same_answer(default_cell, monkeypatch):
+    """Whether each line keeps 5 mm is the same with the look-ahead as with the bounds alone, for
+    fewer clearance queries."""
+    import cell.motion.reachability as reachability
+
+    checker = reachability.ReachChecker(default_cell, margin_m=0.05)
+    q_home = default_cell.make_data().qpos[default_cell.qpos_indices].copy()
+    ahead, n_ahead = _verdicts_from_home(checker, q_home, monkeypatch)
     monkeypatch.setattr(reachability, "PROBE_WITHIN", 0.0)
-    alone, n_alone = verdicts()
+    alone, n_alone = _verdicts_from_home(checker, q_home, monkeypatch)
     assert ahead == alone and 2 <= ahead.count(False) <= 10
     assert n_ahead < 0.8 * n_alone
+
+
+def test_longer_steps_far_from_the_cell_give_the_same_answer(default_cell, monkeypatch):
+    """Samples farther apart where the arm is far from the cell (FAR_MOVE_SHARE) leave every
+    verdict as it was with the short steps throughout, for fewer clearance queries."""
+    import cell.motion.reachability as reachability
+
+    checker = reachability.ReachChecker(default_cell, margin_m=0.05)
+    q_home = default_cell.make_data().qpos[default_cell.qpos_indices].copy()
+    far, n_far = _verdicts_from_home(checker, q_home, monkeypatch)
+    monkeypatch.setattr(reachability, "FAR_MOVE_SHARE", 0.25)
+    short, n_short = _verdicts_from_home(checker, q_home, monkeypatch)
+    assert far == short and far.count(True) >= 2
+    assert n_far < 0.9 * n_short
 
 
 def test_clearance_is_the_smallest_distance_over_every_pair(default_cell):
