@@ -39,9 +39,8 @@ FAR_MOVE_SHARE = 0.5
 """From a sample at least FAR_WITHIN times the clearance asked from the cell, the next lies where
 no point of the arm can have moved more than this share of its clearance (a quarter nearer): the
 bound between the two then stays above half that clearance (the arm's speed bound changing little
-over a step), twice the one asked. The ci capture's
-lines from the safe pose took 15 477 -> 10 550 queries, the same verdicts, captured poses and scan
-trajectory byte for byte."""
+over a step), twice the one asked. The ci capture's lines from the safe pose took 15 477 -> 10 550
+queries, with the same verdicts, captured poses and scan trajectory byte for byte."""
 FAR_WITHIN = 4.0
 
 
