@@ -290,38 +290,9 @@ class CaptureSession:
         pending: list[tuple[ViewRecord, Shot, float, Future]] = []
         with CellRenderer(cell) as renderer, ThreadPoolExecutor(1) as writer:
             try:
-                period = cell.model.opt.timestep
-                exposure_steps = max(int(round(self.camera_model.exposure_time_s / period)), 1)
-                fly = self.config.mode == "fly"
-                n_sub = max(self.config.blur_subframes, 2) if fly else 1
                 for n, leg in enumerate(legs):
-                    record = records[leg.view]
-                    tracking = 0.0
-                    traj = leg.trajectory
-                    n_steps = len(traj.t_s) - 1
-                    # fly: the sub-frames span the last exposure_steps of the move, ending at the view
-                    sub_steps = {n_steps - int(round(exposure_steps * (1 - i / (n_sub - 1)))) for i in range(n_sub)} \
-                        if fly else set()
-                    shots = []
-                    # the servo acts on the target of the step's start; the state after the step is
-                    # compared with the target of its end
-                    for k in range(n_steps):
-                        cell.command(data, traj.q[k], traj.qd[k], traj.qdd[k])
-                        step()
-                        tracking = max(tracking, float(np.abs(data.qpos[cell.qpos_indices] - traj.q[k + 1]).max()))
-                        if k + 1 in sub_steps:
-                            shots.append(self._shot(renderer, data))
-                    cell.command(data, traj.q[-1], traj.qd[-1])
-                    if not fly:
-                        settle_until = data.time + self.config.max_settle_s
-                        while (np.abs(data.qvel[cell.dof_indices]).max() > self.config.settle_tolerance_rad_s
-                               and data.time < settle_until):
-                            step()
-                        shots.append(self._shot(renderer, data))
-                        for _ in range(exposure_steps):  # the shutter stays open while the arm waits
-                            step()
-                    shot = self._combine(shots)
-                    pending.append((record, shot, tracking,
+                    shot, tracking = self._move_and_expose(renderer, data, leg, step)
+                    pending.append((records[leg.view], shot, tracking,
                                     writer.submit(self._write_view, f"view_{n:03d}", shot, detector)))
                     self.progress("capture", n + 1, len(legs))
             finally:
@@ -361,6 +332,40 @@ class CaptureSession:
         self._write_ground_truth(data)
         return {"acquisition_time_s": acquisition_time, "max_tracking_error_rad": worst_tracking,
                 "hand_eye_error": hand_eye.describe()}
+
+    def _move_and_expose(self, renderer: CellRenderer, data: mujoco.MjData, leg: Leg, step: Callable[[], None]
+                         ) -> tuple[Shot, float]:
+        """The servos along the leg's trajectory to its view and the exposure there (stop: settled,
+        then the shutter open while the arm waits; fly: sub-frames over the move's last exposure);
+        (the shot, the largest tracking error on the way, rad)."""
+        cell = self.cell
+        exposure_steps = max(int(round(self.camera_model.exposure_time_s / cell.model.opt.timestep)), 1)
+        fly = self.config.mode == "fly"
+        n_sub = max(self.config.blur_subframes, 2) if fly else 1
+        traj, tracking = leg.trajectory, 0.0
+        n_steps = len(traj.t_s) - 1
+        # fly: the sub-frames span the last exposure_steps of the move, ending at the view
+        sub_steps = {n_steps - int(round(exposure_steps * (1 - i / (n_sub - 1)))) for i in range(n_sub)} \
+            if fly else set()
+        shots = []
+        # the servo acts on the target of the step's start; the state after the step is
+        # compared with the target of its end
+        for k in range(n_steps):
+            cell.command(data, traj.q[k], traj.qd[k], traj.qdd[k])
+            step()
+            tracking = max(tracking, float(np.abs(data.qpos[cell.qpos_indices] - traj.q[k + 1]).max()))
+            if k + 1 in sub_steps:
+                shots.append(self._shot(renderer, data))
+        cell.command(data, traj.q[-1], traj.qd[-1])
+        if not fly:
+            settle_until = data.time + self.config.max_settle_s
+            while (np.abs(data.qvel[cell.dof_indices]).max() > self.config.settle_tolerance_rad_s
+                   and data.time < settle_until):
+                step()
+            shots.append(self._shot(renderer, data))
+            for _ in range(exposure_steps):  # the shutter stays open while the arm waits
+                step()
+        return self._combine(shots), tracking
 
     def _write_view(self, name: str, shot: Shot, detector) -> tuple[str, int]:
         """The view's image (through the camera model) and its ground truth written; (the image's
