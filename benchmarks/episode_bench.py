@@ -36,29 +36,31 @@ from cell.episode.run import EpisodeConfig, run_episode
 from cell.sim.scene import load_cell
 
 
-def raw_render_s(run: Path, scene: Path, ground_truth: bool = False) -> float:
-    """Seconds of mujoco.Renderer's RGB frames of the captured views (and, with ground_truth,
-    their depth and segmentation frames)."""
+def raw_render_s(run: Path, scene: Path) -> tuple[float, float]:
+    """Seconds of mujoco.Renderer's RGB frames of the captured views, and of those with their
+    depth and segmentation frames."""
     capture = json.loads((run / "capture" / "capture.json").read_text())
     width, height = capture["config"]["width_px"], capture["config"]["height_px"]
     cell = load_cell(scene)
     data = cell.make_data()
     q_views = [v["q_rad"] for v in capture["views"] if v["status"] == "captured"]
+    rgb_s = ground_truth_s = 0.0
     with mujoco.Renderer(cell.model, height, width) as renderer:
-        started = time.perf_counter()
         for q in q_views:
+            started = time.perf_counter()
             cell.set_joints(data, np.asarray(q))
             mujoco.mj_forward(cell.model, data)
             renderer.update_scene(data, camera=cell.camera_name)
             renderer.render()
-            if ground_truth:
-                for enable, disable in ((renderer.enable_depth_rendering, renderer.disable_depth_rendering),
-                                        (renderer.enable_segmentation_rendering,
-                                         renderer.disable_segmentation_rendering)):
-                    enable()
-                    renderer.render()
-                    disable()
-        return time.perf_counter() - started
+            rgb_done = time.perf_counter()
+            for enable, disable in ((renderer.enable_depth_rendering, renderer.disable_depth_rendering),
+                                    (renderer.enable_segmentation_rendering, renderer.disable_segmentation_rendering)):
+                enable()
+                renderer.render()
+                disable()
+            rgb_s += rgb_done - started
+            ground_truth_s += time.perf_counter() - rgb_done
+    return rgb_s, rgb_s + ground_truth_s
 
 
 def raw_sgbm_s(run: Path) -> float:
@@ -148,8 +150,8 @@ def main() -> None:
         metrics = run_episode(config, run)
         wall = metrics["stage_wall_s"]
         sfm = raw_sfm_s(run)
-        raw = {"capture": (raw_render_s(run, config.capture.scene), raw_render_s(run, config.capture.scene, True)),
-               "reconstruct": (sfm, sfm + raw_sgbm_s(run)), "segment": (raw_segmentation_s(run),) * 2}
+        raw = {"capture": raw_render_s(run, config.capture.scene), "reconstruct": (sfm, sfm + raw_sgbm_s(run)),
+               "segment": (raw_segmentation_s(run),) * 2}
         rows.append((preset, metrics["n_views_captured"], wall, raw, time.perf_counter() - started))
     print(f"{'preset':8s} {'stage':12s} {'stage s':>9s} {'raw s':>9s} {'ratio':>7s} {'all s':>9s} {'ratio':>7s}  "
           "raw = the library alone; all = every library call of the stage's outputs")

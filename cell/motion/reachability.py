@@ -178,9 +178,9 @@ class ReachChecker:
         a configuration on the line is found closer than that (its clearance is returned then,
         see PROBE_WITHIN). Samples lie at most max_step_rad apart on every joint, and closer near
         the cell: from a sample with clearance d the next lies where no point of the arm can have
-        moved more than d / 4 (d / 2 far from the cell, FAR_MOVE_SHARE; :meth:`_sweep_speed_m`). Between two samples the clearance falls from each by at most
-        that move, so it stays above the point where the two slopes meet: half the sum of the two
-        clearances less the move. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into
+        moved more than d / 4 (d / 2 far from the cell, FAR_MOVE_SHARE; :meth:`_sweep_speed_m`).
+        Between two samples the clearance falls from each by at most that move, so it stays above
+        the point where the two slopes meet: half the sum of the two clearances less the move. Sampling alone at 0.02 rad let a planned motion pass 2.4 mm into
         the table between two samples 5 mm clear of it. Where a sample is less than a third beyond
         stop_below_m, the next lies closer still (the arm moving at most what it has over
         stop_below_m, and at least a thousandth of its clearance), so that a line leaving a
