@@ -64,30 +64,44 @@ def raw_render_s(run: Path, scene: Path) -> tuple[float, float]:
 
 
 def raw_sgbm_s(run: Path) -> float:
-    """Seconds of OpenCV's SGBM on the stage's stereo pairs, rectified as the stage does it, as
-    many at once as the stage matches (one a core)."""
+    """Seconds of OpenCV's SGBM on the stage's stereo pairs, rectified as the stage does it, over
+    the windows the stage matches (the whole pairs; or the strips round the welds and the whole
+    pairs at the coarser scale), as many pairs at once as the stage matches (one a core)."""
     import open3d as o3d
 
+    from weldmap.io.masks import weld_pixels
     from weldmap.io.views import read_views
     from weldmap.reconstruction import stereo_pairs
-    from weldmap.sfm.dense import DenseOptions, StereoPair, pairs_to_match, rectify_pair, sgbm_matcher
+    from weldmap.sfm.dense import (DenseOptions, StereoPair, context_options, match_windows, pairs_to_match,
+                                   rectify_pair, sgbm_matcher)
 
     options, rec, images_dir = DenseOptions(), run / "reconstruction", run / "capture" / "images"
     views = read_views(rec)
     sparse = np.asarray(o3d.io.read_point_cloud(str(rec / "points.ply")).points)
+    region = json.loads((rec / "reconstruction.json").read_text())["dense"].get("region", "image")
+    welds = weld_pixels(run / "masks", sorted(views), options.weld_band_probability) if region == "welds" else None
 
-    def rectified(pair: StereoPair):
-        try:
-            return rectify_pair(cv2.imread(str(images_dir / pair.name)), cv2.imread(str(images_dir / pair.partner)),
-                                views[pair.name], views[pair.partner], pair.depth_range_m, options)
-        except ValueError:
-            return None  # the stage skips such a pair too
+    def calls(pair: StereoPair) -> list:
+        """(matcher, left, right) of each SGBM call the stage makes for the pair."""
+        ref, other = views[pair.name], views[pair.partner]
+        images = cv2.imread(str(images_dir / pair.name)), cv2.imread(str(images_dir / pair.partner))
+        masks = None if welds is None else (welds[pair.name], welds[pair.partner])
+        matches = [(options, masks)] if masks is None else [(context_options(ref, options), None)] + (
+            [(options, masks)] if masks[0].any() or masks[1].any() else [])
+        out = []
+        for opts, band in matches:
+            try:
+                p = rectify_pair(*images, ref, other, pair.depth_range_m, opts, band)
+            except ValueError:
+                return []  # the stage skips such a pair too
+            out += [(sgbm_matcher(p, opts), np.ascontiguousarray(p.left[w.rows, w.cols]),
+                     np.ascontiguousarray(p.right[w.rows, w.cols])) for w in match_windows(p, opts)]
+        return out
 
-    pairs = [p for p in (rectified(pair) for pair, _ in pairs_to_match(stereo_pairs(views, sparse, options)))
-             if p is not None]
+    jobs = [calls(pair) for pair, _ in pairs_to_match(stereo_pairs(views, sparse, options))]
     started = time.perf_counter()
     with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
-        list(pool.map(lambda p: sgbm_matcher(p, options).compute(p.left, p.right), pairs))
+        list(pool.map(lambda job: [matcher.compute(left, right) for matcher, left, right in job], jobs))
     return time.perf_counter() - started
 
 

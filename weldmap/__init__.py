@@ -5,8 +5,9 @@ docs/formats.md)::
 
     from weldmap import reconstruct, segment, localize, plan_scan, write_scan_path, read_seam_json
 
-    reconstruct(capture_dir, run_dir, ReconstructOptions())  # poses, intrinsics, depth in the marker frame
     segment(capture_dir, run_dir, SegmentOptions())          # weld masks
+    reconstruct(capture_dir, run_dir, ReconstructOptions(dense_region="welds"))  # poses, intrinsics and
+                                                             # depth round the welds, in the marker frame
     localize(run_dir, LocalizeOptions())                     # run_dir/seam.json
     plan = plan_scan(read_seam_json(run_dir / "seam.json"), ScanPlanOptions())
     write_scan_path(plan, run_dir / "scan_path.json", run_dir / "scan_path.csv")

@@ -23,7 +23,8 @@ def _merge_metrics(run: Path, block: str, values: dict) -> None:
 
 def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | None = None, no_pose_priors: bool = False,
                 mapper: Literal["auto", "known_poses", "incremental", "global"] | None = None,
-                refine_intrinsics: bool = False, overwrite: bool = False) -> None:
+                refine_intrinsics: bool = False, dense_region: Literal["image", "welds"] = "image",
+                overwrite: bool = False) -> None:
     """Reconstruct a capture folder in the metric AprilTag frame; writes OUT/reconstruction/.
 
     Args:
@@ -35,6 +36,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
             incremental or global mapper, or auto (known_poses where poses.json exists); default: the stage's.
         refine_intrinsics: refine focal length and distortion in bundle adjustment even where cameras.json
             gives them (they are refined anyway where there is no cameras.json).
+        dense_region: where the depth maps are matched: the whole images, or only round the welds of
+            OUT/masks/ (run `weldmap segment` first; a quarter to a half of the matching's time).
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_reconstruction
@@ -42,7 +45,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
     from weldmap.reconstruction import reconstruct as run_stage
 
     options = ReconstructOptions(markers=markers, use_pose_priors=not no_pose_priors,
-                                 refine_intrinsics=True if refine_intrinsics else None, overwrite=overwrite)
+                                 refine_intrinsics=True if refine_intrinsics else None, dense_region=dense_region,
+                                 overwrite=overwrite)
     if mapper is not None:
         options = replace(options, mapper=mapper)
     folder = run_stage(capture, out, options)
@@ -186,7 +190,8 @@ def _evaluate_seam(capture: Path, run: Path, chosen: str) -> None:
 def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["model", "oracle"] = "model",
         weights: Path | None = None, two_scales: bool = False, markers: Path | None = None,
         overwrite: bool = False) -> None:
-    """Reconstruct, segment and localize a capture folder (simulated or real photos) into OUT.
+    """Segment, reconstruct (the depth maps round the welds found) and localize a capture folder
+    (simulated or real photos) into OUT.
 
     Args:
         capture: capture folder (images/, optionally cameras.json, poses.json, markers.json, seam_prior.json).
@@ -197,8 +202,8 @@ def run(capture: tyro.conf.Positional[Path], out: Path, segmenter: Literal["mode
         markers: marker layout file (default: the capture's markers.json).
         overwrite: recompute what already exists.
     """
-    reconstruct(capture, out, markers=markers, overwrite=overwrite)
     segment(capture, out, segmenter=segmenter, weights=weights, two_scales=two_scales, overwrite=overwrite)
+    reconstruct(capture, out, markers=markers, dense_region="welds", overwrite=overwrite)
     localize(out, capture=capture, overwrite=overwrite)
 
 

@@ -68,7 +68,9 @@ touching the box along a line, does not)."""
 def faces_to_measure(vertices_m: np.ndarray, faces: np.ndarray, box_min_m: np.ndarray, box_max_m: np.ndarray,
                      tolerance_m: float = 1e-4) -> set[str]:
     """The sides of the box ("xmin", ..., "zmax") where the true surface (vertices, faces) is flat
-    over at least MIN_FACE_AREA_M2: the dimensions between them can be measured."""
+    over at least MIN_FACE_AREA_M2: the dimensions between them can be measured; and "top spans
+    x" / "top spans y" where the flat top reaches across nine tenths of the box along that axis,
+    so that its extent is the part's (a T-joint's top is its web's, far narrower than its flange)."""
     tri = vertices_m[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = 0.5 * np.linalg.norm(cross, axis=1)
@@ -79,6 +81,11 @@ def faces_to_measure(vertices_m: np.ndarray, faces: np.ndarray, box_min_m: np.nd
             on = (np.abs(tri[:, :, axis] - value).max(axis=1) < tolerance_m) & (np.abs(normal[:, axis]) > 0.99)
             if area[on].sum() >= MIN_FACE_AREA_M2:
                 out.add(f"{label}{side}")
+            if label == "z" and side == "max" and on.any():
+                for across, name in ((0, "x"), (1, "y")):
+                    reach = np.ptp(tri[on][:, :, across])
+                    if reach >= 0.9 * (box_max_m[across] - box_min_m[across]):
+                        out.add(f"top spans {name}")
     return out
 
 
@@ -122,6 +129,10 @@ def part_dimensions_m(clouds_m: dict[str, np.ndarray], box_min_m: np.ndarray, bo
         if ends is not None:
             dims.append(ends[1] - ends[0])
             how.append(f"top-face ends in the images ({source['zmax']} top plane)")
+            continue
+        if measurable is not None and f"top spans {label}" not in measurable:
+            dims.append(np.nan)
+            how.append("too few points on the faces, and the top is narrower than the part")
             continue
         top = fill[(np.abs(fill[:, 2] - box_max_m[2]) < FACE_SLAB_M) &
                    np.all(np.abs(fill[:, :2] - 0.5 * (box_min_m[:2] + box_max_m[:2])) <

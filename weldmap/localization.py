@@ -15,11 +15,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
-import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
 from weldmap.errors import InputFileError
+from weldmap.io.masks import SEGMENT_REPORT, read_weld_probabilities
 from weldmap.io.seam_map import SeamMap, untrusted_warnings, write_seam_json, write_seam_ply
 from weldmap.io.seam_prior import SEAM_PRIOR_FILE, SeamPrior
 from weldmap.io.stage_record import is_done, options_doc, stage_key, write_record
@@ -99,25 +99,6 @@ class LocalizeResult:
     report: dict
 
 
-def _read_masks(mask_dir: Path, names: list[str]) -> tuple[dict[str, np.ndarray], list[str]]:
-    """Weld probability (H, W) in [0, 1] per image (the probability map where there is one)."""
-    if not mask_dir.is_dir():
-        raise InputFileError(f"{mask_dir} does not exist: run `weldmap segment` first")
-    probabilities, missing = {}, []
-    for name in names:
-        stem = Path(name).stem
-        path = mask_dir / f"{stem}_prob.png"
-        path = path if path.is_file() else mask_dir / f"{stem}.png"
-        if not path.is_file():
-            missing.append(name)
-            continue
-        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if image is None or image.ndim != 2:
-            raise InputFileError(f"{path} is not a single-channel mask PNG")
-        probabilities[name] = image.astype(np.float32) / (65535.0 if image.dtype == np.uint16 else 255.0)
-    return probabilities, missing
-
-
 def _read_depths(folder: Path, views: dict[str, RegisteredImage], distorted: bool) -> dict[str, DepthMap]:
     out = {}
     for name in views:
@@ -156,7 +137,7 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     rec = run / "reconstruction"
     # the reports of the stages before carry their own keys: a new reconstruction or new masks redo this one;
     # the capture folder counts by what the oracle switches read from it, not by where it lies
-    inputs = [p for p in (rec / "reconstruction.json", run / "masks" / "segment.json") if p.is_file()]
+    inputs = [p for p in (rec / "reconstruction.json", run / "masks" / SEGMENT_REPORT) if p.is_file()]
     if options.poses == "oracle":
         truth = _oracle_capture(options)
         inputs.extend(p for p in (truth / "gt" / "poses.json", truth / "gt" / "scene.json", truth / "cameras.json")
@@ -172,7 +153,7 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     timings: dict[str, float] = {}
     started = time.perf_counter()
     views = read_oracle_views(_oracle_capture(options)) if options.poses == "oracle" else read_views(rec)
-    probabilities, unmasked = _read_masks(run / "masks", sorted(views))
+    probabilities, unmasked = read_weld_probabilities(run / "masks", sorted(views))
     warnings = []
     if unmasked:
         warnings.append(f"{len(unmasked)} registered images have no mask and are left out: {', '.join(unmasked)}")

@@ -26,12 +26,14 @@ from weldmap.errors import InputFileError, WeldmapError
 from weldmap.io.camera import PinholeCamera, write_cameras_json
 from weldmap.io.capture import Capture, read_capture
 from weldmap.io.markers import MarkerLayout
+from weldmap.io.masks import SEGMENT_REPORT, weld_pixels
 from weldmap.io.stage_record import file_digest, is_done, stage_key, write_record
 from weldmap.io.views import RegisteredImage
 from weldmap.seg.data import read_image
 from weldmap.sfm import colmap
-from weldmap.sfm.dense import (DenseOptions, StereoPair, backproject, choose_partner, depth_map, drop_depth_edges,
-                               pairs_to_match, resample_depth, stereo_points, write_depth_png)
+from weldmap.sfm.dense import (DenseOptions, StereoPair, backproject, choose_partner, context_options, depth_map,
+                               drop_depth_edges, nearer_filled, pairs_to_match, resample_depth, stereo_points,
+                               write_depth_png)
 from weldmap.sfm.fusion import VoxelFusion
 from weldmap.sfm.metric_frame import fit_marker_frame, triangulate_tag_corners
 from weldmap.sfm.tags import TagDetections, detect_tags, detector_for
@@ -69,6 +71,12 @@ class ReconstructOptions:
     mapping's time (docs/experiments.md)."""
     dense: bool = True
     """Depth maps by semi-global matching for every image with a close, parallel partner view."""
+    dense_region: Literal["image", "welds"] = "image"
+    """Where the semi-global matching runs at its full scale: over each whole image, or only round
+    the welds of the run folder's masks (``weldmap segment`` first; ``DenseOptions.weld_band_m``),
+    all that the localization lifts, with the rest of each view at half that scale (what hides
+    what, and the fused cloud); on the ci capture 40 % of the dense step's time. COLMAP's
+    PatchMatch (CUDA) matches whole images."""
     seed: int = 0
     """Seed of COLMAP's RANSAC and mapper."""
     mapping_threads: int = colmap.MAPPING_THREADS
@@ -193,6 +201,14 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
                              "photos without poses")
     inputs = [*capture.images, Path(marker_file),
               *(p for p in (capture.folder / "cameras.json", capture.folder / "poses.json") if p.is_file())]
+    weld_masks = Path(run_dir) / "masks" if options.dense and options.dense_region == "welds" else None
+    if weld_masks is not None:
+        # the segment stage's report carries its own key: new masks redo the depth maps
+        if not (weld_masks / SEGMENT_REPORT).is_file():
+            raise InputFileError(f"dense_region 'welds' matches round the weld masks, and {weld_masks / SEGMENT_REPORT} "
+                                 f"does not exist: run `weldmap segment {capture.folder} --out {run_dir}` first, or "
+                                 "match whole images (dense_region 'image')")
+        inputs.append(weld_masks / SEGMENT_REPORT)
     key = stage_key(options, inputs)
     if is_done(report_path, key) and not options.overwrite:
         return out
@@ -264,7 +280,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     dense_report = {}
     if options.dense:
         started = time.perf_counter()
-        dense_report = _dense(capture, in_marker, xyz, out)
+        dense_report = _dense(capture, in_marker, xyz, out, weld_masks)
         timings["dense_s"] = time.perf_counter() - started
     report = {
         "n_images": len(names), "n_registered": len(registered), "unregistered": missing,
@@ -354,35 +370,53 @@ def stereo_pairs(images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, opt
 
 
 def _stereo_maps(capture: Capture, pair: StereoPair, both: bool, images: dict[str, RegisteredImage],
-                 options: DenseOptions) -> dict[str, np.ndarray] | str:
-    """The depth maps of a pair's view (and of its partner where ``both``), or why there are none."""
+                 options: DenseOptions, welds: dict[str, np.ndarray] | None) -> dict[str, np.ndarray] | str:
+    """The depth maps of a pair's view (and of its partner where ``both``), or why there are none;
+    only round the welds where ``welds`` holds the views' weld pixels."""
     ref, other = images[pair.name], images[pair.partner]
+    pixels = cv2.imread(str(capture.folder / "images" / pair.name)), cv2.imread(str(capture.folder / "images" /
+                                                                                 pair.partner))
+    weld_masks = None if welds is None else (welds[pair.name], welds[pair.partner])
+
+    def maps_of(options: DenseOptions, masks: tuple[np.ndarray, np.ndarray] | None) -> dict[str, np.ndarray]:
+        points = stereo_points(*pixels, ref, other, pair.depth_range_m, options, masks)
+        maps = {pair.name: depth_map(points, ref, options)}
+        if both:
+            maps[pair.partner] = depth_map(points, other, options, source=ref)
+        return maps
+
     try:
-        points = stereo_points(cv2.imread(str(capture.folder / "images" / pair.name)),
-                               cv2.imread(str(capture.folder / "images" / pair.partner)),
-                               ref, other, pair.depth_range_m, options)
+        if weld_masks is None:
+            return maps_of(options, None)
+        # the whole views at a coarser scale, the depth round the welds at the full one over it
+        context = context_options(ref, options)
+        spread_px = int(np.ceil(1.0 / context.scale)) - 1  # between the points of a match coarser than the image
+        maps = {name: nearer_filled(depth, spread_px) for name, depth in maps_of(context, None).items()}
+        if weld_masks[0].any() or weld_masks[1].any():
+            for name, fine in maps_of(options, weld_masks).items():
+                maps[name] = np.where(np.isfinite(fine), fine, maps[name])
+        return maps
     except ValueError as err:
         return str(err)
-    maps = {pair.name: depth_map(points, ref, options)}
-    if both:
-        maps[pair.partner] = depth_map(points, other, options, source=ref)
-    return maps
 
 
-def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, out: Path) -> dict:
+def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, out: Path,
+           weld_masks: Path | None) -> dict:
     """Depth maps in ``depth/`` (uint16, 0.1 mm, undistorted geometry) and their fused cloud
     ``dense.ply``: COLMAP's PatchMatch where pycolmap has CUDA, else semi-global matching, one
-    pair per core at a time (OpenCV's four-path SGBM keeps only part of a second core busy)."""
+    pair per core at a time (OpenCV's four-path SGBM keeps only part of a second core busy),
+    round the welds of the masks in ``weld_masks`` where given."""
     options = DenseOptions()
     (out / "depth").mkdir(exist_ok=True)
     if colmap.has_cuda():
         return _patch_match(capture, images, out, options)
+    welds = None if weld_masks is None else weld_pixels(weld_masks, sorted(images), options.weld_band_probability)
     pairs = stereo_pairs(images, sparse_xyz, options)
     skipped = {name: why for name, why in pairs.items() if isinstance(why, str)}
     jobs = pairs_to_match(pairs)
     fusion, n_maps = VoxelFusion(DENSE_VOXEL_M), 0
     with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
-        results = pool.map(lambda job: _stereo_maps(capture, *job, images, options), jobs)
+        results = pool.map(lambda job: _stereo_maps(capture, *job, images, options, welds), jobs)
         for (pair, both), result in zip(jobs, results):
             if isinstance(result, str):
                 skipped.update({name: result for name in ((pair.name, pair.partner) if both else (pair.name,))})
@@ -390,8 +424,11 @@ def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.
             for name, depth in result.items():
                 _keep_depth_map(depth, images[name], out, options, fusion)
             n_maps += len(result)
+    region = {"region": "image"} if welds is None else {"region": "welds", "weld_band_mm": options.weld_band_m * 1000,
+                                                        "context_scale_ratio": options.context_scale_ratio}
     return {"n_depth_maps": n_maps, "skipped": skipped, "n_points": _write_dense_cloud(fusion, out),
-            "method": f"OpenCV SGBM on rectified pairs ({options.aggregation} aggregation), each pair matched once"}
+            "method": f"OpenCV SGBM on rectified pairs ({options.aggregation} aggregation), each pair matched once",
+            **region}
 
 
 def _unique_cameras(cams: dict[str, PinholeCamera]) -> dict[str, PinholeCamera]:

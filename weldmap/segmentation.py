@@ -20,6 +20,7 @@ import torch
 
 from weldmap.errors import InputFileError
 from weldmap.io.capture import read_capture
+from weldmap.io.masks import SEGMENT_REPORT
 from weldmap.io.stage_record import is_done, options_doc, stage_key, write_record
 from weldmap.seg.data import read_image
 from weldmap.seg.model import load_checkpoint, predict_mean_probability, use_bf16
@@ -60,7 +61,7 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
     progress = progress or (lambda stage, done, total: None)
     capture = read_capture(capture_dir)
     out = Path(run_dir) / "masks"
-    report_path = out / "segment.json"
+    report_path = out / SEGMENT_REPORT
     weights = options.weights or SHIPPED_WEIGHTS
     truth = Path(capture_dir) / "gt" / "masks"
     if options.segmenter == "oracle":

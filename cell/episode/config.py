@@ -16,7 +16,8 @@ from weldmap.plan.options import ScanPlanOptions
 from weldmap.reconstruction import ReconstructOptions
 from weldmap.seg.options import SegmentOptions
 
-STAGES = ("capture", "reconstruct", "segment", "localize", "scan_plan", "scan")
+STAGES = ("capture", "segment", "reconstruct", "localize", "scan_plan", "scan")
+"""In the order they run: the masks come first, since the depth maps are matched round the welds."""
 STRATEGIES = ("orbit", "hemisphere", "seam_aware")
 SCAN_EXECUTIONS = ("robot", "placed")
 
@@ -39,7 +40,9 @@ class EpisodeConfig:
     """Plan and run the scan along seams the localization does not trust as well (``plan-scan
     --force``); without it they are left out, and a seam map with no trusted seam stops the episode
     at scan_plan, naming the seams and why."""
-    reconstruct: ReconstructOptions = field(default_factory=ReconstructOptions)
+    reconstruct: ReconstructOptions = field(default_factory=lambda: ReconstructOptions(dense_region="welds"))
+    """Dense stereo round the welds the segment stage found (``dense_region``): what the episode's
+    localization and scan use, for a quarter to a half of the matching's cost."""
     segment: SegmentOptions = field(default_factory=SegmentOptions)
     localize: LocalizeOptions = field(default_factory=LocalizeOptions)
     """Its capture folder is the episode's own: the value here is not used."""

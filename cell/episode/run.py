@@ -147,8 +147,8 @@ def _run_stages(config: EpisodeConfig, run: Path, timed: Callable, wall: dict) -
 
     capture_dir = run / "capture"
     timed("capture", lambda: _stage_capture(config, run))
-    timed("reconstruct", lambda: reconstruct(capture_dir, run, config.reconstruct))
     timed("segment", lambda: segment(capture_dir, run, config.segment))
+    timed("reconstruct", lambda: reconstruct(capture_dir, run, config.reconstruct))
     timed("localize", lambda: localize(run, replace(config.localize, capture=capture_dir)))
     timed("scan_plan", lambda: _stage_scan_plan(run, config))
     timed("scan", lambda: _stage_scan(config, run))

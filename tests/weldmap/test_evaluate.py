@@ -16,7 +16,8 @@ def _mesh(part: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
 def test_a_box_has_six_faces_to_measure_and_a_lying_pipe_only_its_ends():
     box = trimesh.creation.box((0.3, 0.1, 0.05))
     box.apply_translation((0, 0, 0.025))
-    assert faces_to_measure(*_mesh(box)) == {"xmin", "xmax", "ymin", "ymax", "zmin", "zmax"}
+    assert faces_to_measure(*_mesh(box)) == {"xmin", "xmax", "ymin", "ymax", "zmin", "zmax", "top spans x",
+                                             "top spans y"}
     pipe = trimesh.creation.annulus(r_min=0.045, r_max=0.05, height=0.3, sections=96)
     pipe.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, (0, 1, 0)))
     pipe.apply_translation((0, 0, 0.05))
@@ -39,3 +40,14 @@ def test_the_surface_error_is_the_points_distance_to_the_true_surface():
     # the table around the part (z = 0) is no part of it; the part's own bottom (also z = 0) neither
     assert errors["surface_points"] < len(cloud)
     assert _surface_errors(None, {"dense": cloud}, lo, hi) == {}
+
+
+def test_the_top_of_a_t_joint_is_its_webs_and_does_not_measure_the_flanges_width():
+    flange = trimesh.creation.box((0.3, 0.16, 0.008))
+    flange.apply_translation((0, 0, 0.004))
+    web = trimesh.creation.box((0.3, 0.012, 0.04))
+    web.apply_translation((0, 0, 0.028))
+    tee = trimesh.util.concatenate([flange, web])
+    measurable = faces_to_measure(*_mesh(tee))
+    assert "top spans x" in measurable and "top spans y" not in measurable
+    assert {"ymin", "ymax", "zmax"} <= measurable

@@ -26,7 +26,8 @@ def ci_run(ci_episode, ci_capture, tmp_path_factory) -> Path:
     which finds the stage done and only evaluates it."""
     run = tmp_path_factory.mktemp("rec") / "run"
     shutil.copytree(ci_episode[1] / "reconstruction", run / "reconstruction")
-    assert weldmap_main(["reconstruct", str(ci_capture), "--out", str(run)]) == 0
+    shutil.copytree(ci_episode[1] / "masks", run / "masks")  # its depth maps were matched round their welds
+    assert weldmap_main(["reconstruct", str(ci_capture), "--out", str(run), "--dense-region", "welds"]) == 0
     return run
 
 
@@ -61,8 +62,13 @@ def test_outputs_are_a_colmap_model_in_the_marker_frame(ci_run):
 def test_rerunning_skips_what_is_done(ci_capture, ci_run):
     report = ci_run / "reconstruction" / "reconstruction.json"
     before = report.stat().st_mtime_ns
-    reconstruct(ci_capture, ci_run)
+    reconstruct(ci_capture, ci_run, ReconstructOptions(dense_region="welds"))
     assert report.stat().st_mtime_ns == before
+
+
+def test_depth_round_the_welds_needs_the_masks_first(ci_capture, tmp_path):
+    with pytest.raises(InputFileError, match=r"segment.json does not exist: run `weldmap segment .* first"):
+        reconstruct(ci_capture, tmp_path / "run", ReconstructOptions(dense_region="welds"))
 
 
 @pytest.mark.slow
@@ -263,6 +269,10 @@ def test_part_dimensions_take_each_face_from_the_first_cloud_that_has_it():
     np.testing.assert_allclose(dims[2], 0.0501, atol=1e-6)  # the top face from the sparse points
     np.testing.assert_allclose(dims[0], 0.4, atol=0.002)  # the top face's extent
     assert how == ["top-face extent (dense)", "faces (dense, dense)", "top face (sparse)"]
+    # without points on the side faces, the width is the top face's extent only where the top spans the part
+    measurable = {"xmin", "xmax", "ymin", "ymax", "zmax", "top spans x"}
+    dims, how = part_dimensions_m({"sparse": sparse}, lo, hi, measurable=measurable)
+    assert np.isfinite(dims[0]) and np.isnan(dims[1]) and how[1].startswith("too few points on the faces")
 
 
 @pytest.mark.slow

@@ -1,5 +1,5 @@
-"""The pipeline's files: captures, cameras, marker layouts, registered views, seam maps, ground
-truth, stage records and progress."""
+"""The pipeline's files: captures, cameras, marker layouts, registered views, weld masks, seam
+maps, ground truth, stage records and progress."""
 
 import lazy_loader
 
@@ -9,6 +9,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "camera": ["PinholeCamera", "read_cameras_json", "write_cameras_json"],
     "ground_truth": ["SeamTruth", "read_seam_csv"],
     "markers": ["MarkerLayout", "Tag"],
+    "masks": ["read_weld_probabilities", "weld_pixels"],
     "seam_map": ["SeamConfidence", "SeamMap", "SeamPolyline", "read_seam_json", "write_seam_json", "write_seam_ply"],
     "views": ["RegisteredImage", "read_views"],
     "progress": ["StageProgress"],

@@ -8,12 +8,15 @@ too wide for SGM). The pair is rectified and matched with OpenCV's SGBM (four-pa
 aggregation, left-right checked, speckles removed) and the disparities become a depth map of
 the reference image in its undistorted pinhole geometry (intrinsics K, no distortion). Two
 views that chose each other are matched once: the matched surface seen from the partner is
-the partner's map.
+the partner's map. Given the views' weld masks, the matching at full scale covers only the rows
+and columns round the welds (``weld_band_m``): what the localization lifts and the seam's
+normals come from lies there, and the rest of a view is most of SGBM's cost; the rest is matched
+at half that scale (``context_scale_ratio``), for what hides what.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -47,6 +50,24 @@ class DenseOptions:
     """Points within this ratio of a pixel's nearest one are averaged into its depth."""
     uniqueness_ratio: int = 10
     speckle_window: int = 100
+    weld_band_m: float = 0.015
+    """With weld masks, the matching covers every pixel within this distance of a weld pixel (at
+    the pair's middle depth): the seam's normals are fitted over 8 mm, and the bead's own width and
+    a mask's misses along it come on top."""
+    weld_band_probability: float = 0.4
+    """Pixels above this weld probability count as weld for the band: the localizer follows a
+    bead's faint ends down to its low threshold (``CenterlineOptions.low_threshold``)."""
+    context_scale_ratio: float = 0.5
+    """With weld masks, the rest of each view is matched too, at this ratio of the matching scale
+    (an eighth of the cost): the fusion asks every view's depth where a seam point projects, to
+    tell a view that misses the bead from one the part hides it from (depth round the welds
+    alone cost a lying pipe a tenth of its seam), and the fused cloud keeps the whole part."""
+    strip_rows_px: int = 32
+    """Round the welds SGBM runs on strips of this many rectified rows, each as wide as its band
+    (strips whose windows overlap enough are merged into one, when that matches fewer pixels)."""
+    strip_margin_px: int = 16
+    """Rows and columns matched beyond each strip's own and dropped: SGBM's paths run across the
+    window, so its edges would differ from a match of the whole image."""
     aggregation: str = "hh4"
     """SGBM's cost aggregation: "hh4" (four paths: left, right, up, down), "hh" (eight), or
     OpenCV's faster "3way"/"sgbm", whose paths all come from above or beside. Smoothness along
@@ -96,6 +117,16 @@ def pairs_to_match(pairs: dict[str, StereoPair | str]) -> list[tuple[StereoPair,
     return jobs
 
 
+def matching_scale(image: RegisteredImage, options: DenseOptions) -> float:
+    """The resolution, as a ratio of the image's, at which a pair with this reference is matched."""
+    return options.scale or max(1.0, options.min_match_width_px / image.camera.width_px)
+
+
+def context_options(image: RegisteredImage, options: DenseOptions) -> DenseOptions:
+    """The options of the coarser match of whole views beside the one round the welds."""
+    return replace(options, scale=matching_scale(image, options) * options.context_scale_ratio)
+
+
 def _scaled(image: RegisteredImage, scale: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     """K, distortion and size of the camera at a resolution scale (pixel centres stay at integers)."""
     K = image.camera.K.copy()
@@ -106,10 +137,12 @@ def _scaled(image: RegisteredImage, scale: float) -> tuple[np.ndarray, np.ndarra
 
 
 def stereo_depth(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
-                 depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
+                 depth_range_m: tuple[float, float], options: DenseOptions,
+                 weld_masks: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Depth (H, W) float32 in metres of the reference view's undistorted pinhole image at full
-    resolution; NaN where unknown."""
-    return depth_map(stereo_points(ref_img, other_img, ref, other, depth_range_m, options), ref, options)
+    resolution (round the welds only, where the two views' weld masks are given); NaN where
+    unknown."""
+    return depth_map(stereo_points(ref_img, other_img, ref, other, depth_range_m, options, weld_masks), ref, options)
 
 
 @dataclass(frozen=True)
@@ -127,13 +160,18 @@ class RectifiedPair:
     mirrored: bool
     Q: np.ndarray
     R1: np.ndarray
+    band: np.ndarray | None = None
+    """Where to match (bool, the left image's shape): round the welds of both views, the
+    partner's carried over the disparities searched; None: everywhere."""
 
 
 def rectify_pair(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
-                 depth_range_m: tuple[float, float], options: DenseOptions) -> RectifiedPair:
-    """The two images (BGR, full resolution) rectified for matching over depth_range_m; ValueError
-    where that range's disparities do not fit the rectified width."""
-    s = options.scale or max(1.0, options.min_match_width_px / ref.camera.width_px)
+                 depth_range_m: tuple[float, float], options: DenseOptions,
+                 weld_masks: tuple[np.ndarray, np.ndarray] | None = None) -> RectifiedPair:
+    """The two images (BGR, full resolution) rectified for matching over depth_range_m, with the
+    band round the welds where weld_masks (the two views' masks, nonzero on the weld) are given;
+    ValueError where that range's disparities do not fit the rectified width."""
+    s = matching_scale(ref, options)
     K1, D1, size = _scaled(ref, s)
     K2, D2, _ = _scaled(other, s)
     g1 = cv2.cvtColor(ref_img, cv2.COLOR_BGR2GRAY)
@@ -145,8 +183,10 @@ def rectify_pair(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
     T_other_ref = np.linalg.inv(other.T_world_cam) @ ref.T_world_cam
     R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(K1, D1, K2, D2, size, T_other_ref[:3, :3],
                                                 T_other_ref[:3, 3].reshape(3, 1), alpha=0)
-    r1 = cv2.remap(g1, *cv2.initUndistortRectifyMap(K1, D1, R1, P1, size, cv2.CV_32FC1), cv2.INTER_LINEAR)
-    r2 = cv2.remap(g2, *cv2.initUndistortRectifyMap(K2, D2, R2, P2, size, cv2.CV_32FC1), cv2.INTER_LINEAR)
+    maps1 = cv2.initUndistortRectifyMap(K1, D1, R1, P1, size, cv2.CV_32FC1)
+    maps2 = cv2.initUndistortRectifyMap(K2, D2, R2, P2, size, cv2.CV_32FC1)
+    r1 = cv2.remap(g1, *maps1, cv2.INTER_LINEAR)
+    r2 = cv2.remap(g2, *maps2, cv2.INTER_LINEAR)
     baseline = float(np.linalg.norm(T_other_ref[:3, 3]))
     d_lo = P1[0, 0] * baseline / depth_range_m[1]
     d_hi = P1[0, 0] * baseline / depth_range_m[0]
@@ -154,9 +194,12 @@ def rectify_pair(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
     # left image to a right one, so turn and mirror the pair into that arrangement
     vertical = abs(P2[1, 3]) > abs(P2[0, 3])
     mirrored = (P2[1, 3] if vertical else P2[0, 3]) > 0  # the partner lies on the negative side
-    a, b = (r1.T, r2.T) if vertical else (r1, r2)
-    if mirrored:
-        a, b = a[:, ::-1], b[:, ::-1]
+
+    def arranged(image: np.ndarray) -> np.ndarray:
+        image = image.T if vertical else image
+        return np.ascontiguousarray(image[:, ::-1] if mirrored else image)
+
+    a, b = arranged(r1), arranged(r2)
     min_disp = max(int(np.floor(d_lo)) - 8, 0)
     num_disp = int(np.ceil((d_hi - min_disp + 8) / 16.0)) * 16
     # SGBM needs the whole search window inside the image (a window past its edge makes OpenCV
@@ -164,8 +207,95 @@ def rectify_pair(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
     if num_disp >= a.shape[1] // 2 or min_disp + num_disp >= a.shape[1] - options.block_size:
         raise ValueError(f"disparity range {min_disp}-{min_disp + num_disp} px does not fit a {a.shape[1]} px wide "
                          "rectified pair: the baseline is too wide for this scene depth")
-    return RectifiedPair(np.ascontiguousarray(a), np.ascontiguousarray(b), min_disp, num_disp, bool(vertical),
-                         bool(mirrored), Q, R1)
+    band = None
+    if weld_masks is not None:
+        radius_px = int(np.ceil(options.weld_band_m * P1[0, 0] / (0.5 * sum(depth_range_m))))
+        left, right = (arranged(cv2.remap(_weld_band(m, size, radius_px), *maps, cv2.INTER_NEAREST) > 0)
+                       for m, maps in zip(weld_masks, (maps1, maps2)))
+        band = left | _carried_left(right, min_disp, num_disp)
+    return RectifiedPair(a, b, min_disp, num_disp, bool(vertical), bool(mirrored), Q, R1, band)
+
+
+def _weld_band(mask: np.ndarray, size: tuple[int, int], radius_px: int) -> np.ndarray:
+    """A weld mask at the matching size (width, height), grown by radius_px (uint8)."""
+    grown = cv2.resize((np.asarray(mask) > 0).astype(np.uint8), size, interpolation=cv2.INTER_NEAREST)
+    return cv2.dilate(grown, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1,) * 2))
+
+
+def _carried_left(right: np.ndarray, min_disparity: int, num_disparities: int) -> np.ndarray:
+    """The left image's pixels that may match a pixel of ``right`` (bool): a right pixel at column
+    x is the left one at x + d for the disparities d searched."""
+    out = np.zeros_like(right)
+    width = right.shape[1]
+    # steps of a few pixels: the band is grown by far more than that
+    for d in range(min_disparity, min(min_disparity + num_disparities, width), 4):
+        out[:, d:] |= right[:, :width - d]
+    return out
+
+
+@dataclass(frozen=True)
+class MatchWindow:
+    """One SGBM call of a banded match: the window of the rectified pair it matches (rows, cols)
+    and the part of the left image it gives disparities for (keep_rows, keep_cols)."""
+
+    rows: slice
+    cols: slice
+    keep_rows: slice
+    keep_cols: slice
+
+    @property
+    def area_px(self) -> int:
+        return (self.rows.stop - self.rows.start) * (self.cols.stop - self.cols.start)
+
+
+def match_windows(pair: RectifiedPair, options: DenseOptions) -> list[MatchWindow]:
+    """The windows SGBM runs on: the whole pair without a band; else strips of rows, each as wide
+    as the band in it, plus the columns its disparities reach into (SGBM gives no disparity in a
+    window's first min+num columns) and a margin on every side."""
+    h, w = pair.left.shape
+    if pair.band is None:
+        return [MatchWindow(slice(0, h), slice(0, w), slice(0, h), slice(0, w))]
+    reach = pair.min_disparity + pair.num_disparities
+    margin = options.strip_margin_px
+    strips = []  # (first row, last row + 1, first col, last col + 1) of band, per strip
+    for r0 in range(0, h, options.strip_rows_px):
+        r1 = min(r0 + options.strip_rows_px, h)
+        cols = np.flatnonzero(pair.band[r0:r1].any(axis=0))
+        if len(cols):
+            strips.append([r0, r1, int(cols[0]), int(cols[-1]) + 1])
+
+    def area(r0: int, r1: int, c0: int, c1: int) -> int:
+        return (min(r1 + margin, h) - max(r0 - margin, 0)) * (min(c1 + margin, w) - max(c0 - reach - margin, 0))
+
+    merged: list[list[int]] = []
+    for strip in strips:
+        if merged and merged[-1][1] == strip[0]:
+            last = merged[-1]
+            union = [last[0], strip[1], min(last[2], strip[2]), max(last[3], strip[3])]
+            if area(*union) <= area(*last) + area(*strip):
+                merged[-1] = union
+                continue
+        merged.append(strip)
+    return [MatchWindow(slice(max(r0 - margin, 0), min(r1 + margin, h)),
+                        slice(max(c0 - reach - margin, 0), min(c1 + margin, w)), slice(r0, r1), slice(c0, c1))
+            for r0, r1, c0, c1 in merged]
+
+
+def match_disparity(pair: RectifiedPair, options: DenseOptions) -> np.ndarray:
+    """SGBM's disparities (px, float32) of the rectified left image over its band (all of it
+    without one), ``min_disparity - 1`` where none was found and outside the band."""
+    matcher = sgbm_matcher(pair, options)
+    disparity = np.full(pair.left.shape, pair.min_disparity - 1.0, np.float32)
+    for window in match_windows(pair, options):
+        found = matcher.compute(np.ascontiguousarray(pair.left[window.rows, window.cols]),
+                                np.ascontiguousarray(pair.right[window.rows, window.cols]))
+        rows = slice(window.keep_rows.start - window.rows.start, window.keep_rows.stop - window.rows.start)
+        cols = slice(window.keep_cols.start - window.cols.start, window.keep_cols.stop - window.cols.start)
+        disparity[window.keep_rows, window.keep_cols] = found[rows, cols].astype(np.float32) / 16.0
+    if pair.band is not None:
+        # what the windows matched beyond the band stays out: the maps hold the band, no more
+        disparity[~pair.band] = pair.min_disparity - 1.0
+    return disparity
 
 
 def sgbm_matcher(pair: RectifiedPair, options: DenseOptions) -> cv2.StereoSGBM:
@@ -178,11 +308,13 @@ def sgbm_matcher(pair: RectifiedPair, options: DenseOptions) -> cv2.StereoSGBM:
 
 
 def stereo_points(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImage, other: RegisteredImage,
-                  depth_range_m: tuple[float, float], options: DenseOptions) -> np.ndarray:
+                  depth_range_m: tuple[float, float], options: DenseOptions,
+                  weld_masks: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """The matched surface (N, 3) in the reference camera's frame, metres: one point per pixel of
-    the rectified reference image at matching resolution whose disparity passed the checks."""
-    pair = rectify_pair(ref_img, other_img, ref, other, depth_range_m, options)
-    disparity = sgbm_matcher(pair, options).compute(pair.left, pair.right).astype(np.float32) / 16.0
+    the rectified reference image at matching resolution whose disparity passed the checks (only
+    round the welds where the two views' weld masks are given)."""
+    pair = rectify_pair(ref_img, other_img, ref, other, depth_range_m, options, weld_masks)
+    disparity = match_disparity(pair, options)
     valid = (disparity >= pair.min_disparity) & (disparity > 0)  # zero: a match at infinity, no surface in range
     if pair.mirrored:
         disparity, valid = -disparity[:, ::-1], valid[:, ::-1]
@@ -230,6 +362,18 @@ def splat_depth(points_cam_m: np.ndarray, K: np.ndarray, shape_hw: tuple[int, in
     with np.errstate(invalid="ignore", divide="ignore"):
         depth = np.where(count > 0, total / count, np.nan)
     return depth.reshape(h, w).astype(np.float32)
+
+
+def nearer_filled(depth_m: np.ndarray, radius_px: int) -> np.ndarray:
+    """Unknown pixels take the nearest depth within radius_px (the rest unchanged): a match at a
+    coarser scale than the image leaves pixels between its points that no point falls in."""
+    if radius_px < 1:
+        return depth_m
+    known = np.isfinite(depth_m)
+    # replicated at the border: OpenCV's default border value is the float's largest, a finite "depth"
+    nearest = cv2.erode(np.where(known, depth_m, np.inf).astype(np.float32), np.ones((2 * radius_px + 1,) * 2, np.uint8),
+                        borderType=cv2.BORDER_REPLICATE)
+    return np.where(known | ~np.isfinite(nearest), depth_m, nearest).astype(np.float32)
 
 
 def resample_depth(depth_m: np.ndarray, source: PinholeCamera, target: PinholeCamera) -> np.ndarray:

@@ -194,15 +194,15 @@ def test_a_folder_of_another_episode_is_refused(tmp_path):
 def test_a_failing_stage_is_named_in_metrics_and_keeps_what_was_made(tmp_path):
     run = tmp_path / "run"
     config = EpisodeConfig.from_preset("ci", scene=DEFAULT_SCENE)
-    # a capture that claims to be finished but holds no images: the reconstruction must fail
+    # a capture that claims to be finished but holds no images: the stage after it must fail
     (run / "capture" / "images").mkdir(parents=True)
     (run / "capture" / "capture.json").write_text("{}")
     with pytest.raises(Exception):
         run_episode(config, run)
     metrics = json.loads((run / "metrics.json").read_text())
-    assert metrics["failed_stage"] == "reconstruct" and metrics["error"]
+    assert metrics["failed_stage"] == "segment" and metrics["error"]
     assert (run / "capture" / "capture.json").is_file() and (run / "config.json").is_file()
-    assert "failed in stage `reconstruct`" in (run / "report.md").read_text()
+    assert "failed in stage `segment`" in (run / "report.md").read_text()
 
 
 @pytest.mark.slow

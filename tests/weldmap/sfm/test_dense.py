@@ -145,7 +145,7 @@ def test_with_cuda_the_depth_maps_come_from_patch_match_in_each_image_geometry(t
     plane = np.full((120, 160), 0.45, np.float32)
     monkeypatch.setattr(colmap, "has_cuda", lambda: True)
     monkeypatch.setattr(colmap, "patch_match_depth", lambda *args: {n: (plane, undistorted) for n in list(images)[:2]})
-    report = _dense(Capture(tmp_path, (), {}, {}), images, np.zeros((0, 3)), tmp_path)
+    report = _dense(Capture(tmp_path, (), {}, {}), images, np.zeros((0, 3)), tmp_path, None)
     assert report["method"].startswith("COLMAP PatchMatch") and report["n_depth_maps"] == 2
     assert report["skipped"] == {"view_2.jpg": "PatchMatch gave no depth map"}
     depth = read_depth_png(tmp_path / "depth" / "view_0.png")
@@ -200,3 +200,103 @@ def test_backprojected_points_thin_out_only_where_pixels_are_finer_than_half_the
     u, v = thinned[:, 0] / thinned[:, 2] * 1000.0 + 31.5, thinned[:, 1] / thinned[:, 2] * 1000.0 + 23.5
     near = thinned[:, 2] < 0.5
     assert np.allclose(u, np.round(u)) and np.all(np.round(u[near]) % 2 == 0) and np.all(np.round(v[near]) % 2 == 0)
+
+
+def test_matching_round_the_welds_gives_the_whole_pairs_depth_there_and_nothing_far_from_them():
+    """The strips round a weld come out as the whole pair's match does there (SGBM's paths cut at
+    the strips' margins only), for a fraction of the pixels matched."""
+    import cv2
+
+    from weldmap.sfm.dense import match_windows, rectify_pair
+
+    ref, other, images = _table_pair(seed=5, elevation_deg=50.0)
+    options = DenseOptions(scale=2.0, weld_band_m=0.006)
+    weld = np.zeros((480, 640), np.uint8)
+    cv2.line(weld, (150, 120), (500, 330), 1, 5)  # a bead running across the reference view
+    masks = (weld > 0, np.zeros_like(weld, bool))  # the partner's mask missed it: the band still holds it
+    whole = stereo_depth(*images, ref, other, (0.25, 0.6), options)
+    banded = stereo_depth(*images, ref, other, (0.25, 0.6), options, masks)
+    distance_px = cv2.distanceTransform((weld == 0).astype(np.uint8), cv2.DIST_L2, 5)
+    near = (distance_px < 8) & np.isfinite(whole)  # well inside the band (6 mm: about 12 px here)
+    assert near.sum() > 3000
+    assert np.isfinite(banded[near]).mean() > 0.97
+    same = np.isfinite(banded) & near
+    assert np.mean(np.abs(banded[same] - whole[same]) < 2e-5) > 0.97
+    far = distance_px > 60
+    assert not np.isfinite(banded[far]).any()
+    pair = rectify_pair(*images, ref, other, (0.25, 0.6), options, masks)
+    assert sum(w.area_px for w in match_windows(pair, options)) < 0.6 * pair.left.size
+
+
+def _band_pair(band: np.ndarray | None, min_disparity: int = 40, num_disparities: int = 64):
+    from weldmap.sfm.dense import RectifiedPair
+
+    image = np.zeros((400, 900), np.uint8)
+    return RectifiedPair(image, image, min_disparity, num_disparities, False, False, np.eye(4), np.eye(3), band)
+
+
+def test_the_match_windows_cover_every_band_pixel_once_with_room_for_the_disparities():
+    from weldmap.sfm.dense import match_windows
+
+    options = DenseOptions(strip_rows_px=32, strip_margin_px=16)
+    band = np.zeros((400, 900), bool)
+    band[50:70, 300:800] = True  # a horizontal run: its strips merge
+    band[70:380, 600:630] = True  # and a vertical one down from it
+    pair = _band_pair(band)
+    windows = match_windows(pair, options)
+    kept = np.zeros(band.shape, int)
+    for w in windows:
+        kept[w.keep_rows, w.keep_cols] += 1
+        assert w.rows.start <= w.keep_rows.start and w.keep_rows.stop <= w.rows.stop
+        assert w.rows.start == max(w.keep_rows.start - 16, 0) and w.rows.stop == min(w.keep_rows.stop + 16, 400)
+        # SGBM finds no disparity in a window's first min + num columns: they lie before what is kept
+        assert w.cols.start == max(w.keep_cols.start - (40 + 64) - 16, 0)
+    assert kept[band].min() == 1 and kept.max() == 1
+    assert len(windows) < 12  # of 12 strips with band: the runs' strips merged where that matches fewer pixels
+    assert sum(w.area_px for w in windows) < 0.5 * band.size
+    empty = match_windows(_band_pair(np.zeros((400, 900), bool)), options)
+    assert empty == []
+    (whole,) = match_windows(_band_pair(None), options)
+    assert whole.rows == whole.keep_rows == slice(0, 400) and whole.cols == whole.keep_cols == slice(0, 900)
+
+
+def test_round_the_welds_the_depth_is_the_full_scale_match_and_elsewhere_the_coarser_one(tmp_path):
+    import cv2
+
+    from weldmap.io.capture import Capture
+    from weldmap.reconstruction import _stereo_maps
+    from weldmap.sfm.dense import StereoPair
+
+    ref, other, images = _table_pair(seed=6, elevation_deg=50.0)
+    (tmp_path / "images").mkdir()
+    for view, image in zip((ref, other), images):
+        cv2.imwrite(str(tmp_path / "images" / view.name), image)
+    options = DenseOptions(scale=2.0, weld_band_m=0.006)
+    weld = np.zeros((480, 640), np.uint8)
+    cv2.line(weld, (150, 120), (500, 330), 1, 5)
+    welds = {ref.name: weld > 0, other.name: np.zeros_like(weld, bool)}
+    maps = _stereo_maps(Capture(tmp_path, (), {}, {}), StereoPair(ref.name, other.name, (0.25, 0.6)), True,
+                        {ref.name: ref, other.name: other}, options, welds)
+    assert set(maps) == {ref.name, other.name}
+    depth = maps[ref.name]
+    fine = stereo_depth(*images, ref, other, (0.25, 0.6), options)
+    coarse = stereo_depth(*images, ref, other, (0.25, 0.6), DenseOptions(scale=1.0))  # half the matching scale
+    assert np.isfinite(depth).mean() > 0.7  # the whole view, as the fusion's occlusion test needs it
+    distance_px = cv2.distanceTransform((weld == 0).astype(np.uint8), cv2.DIST_L2, 5)
+    near = (distance_px < 8) & np.isfinite(fine) & np.isfinite(depth)
+    assert near.sum() > 3000 and np.mean(np.abs(depth[near] - fine[near]) < 2e-5) > 0.97
+    far = (distance_px > 60) & np.isfinite(depth)
+    assert far.sum() > 50000 and np.array_equal(depth[far], coarse[far])
+
+
+def test_holes_between_a_coarser_matchs_points_take_the_nearer_neighbour_and_nothing_comes_from_the_border():
+    from weldmap.sfm.dense import nearer_filled
+
+    depth = np.full((6, 8), np.nan, np.float32)
+    depth[::2, ::2] = 0.5
+    depth[2, 2] = 0.4  # a nearer surface wins the holes beside it
+    filled = nearer_filled(depth, 1)
+    assert np.isfinite(filled).all() and filled.max() == np.float32(0.5)
+    assert filled[1, 1] == filled[3, 3] == np.float32(0.4) and filled[5, 7] == np.float32(0.5)
+    np.testing.assert_array_equal(filled[::2, ::2], depth[::2, ::2])  # known depths stay
+    assert np.array_equal(nearer_filled(depth, 0), depth, equal_nan=True)
