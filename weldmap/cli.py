@@ -37,7 +37,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
         refine_intrinsics: refine focal length and distortion in bundle adjustment even where cameras.json
             gives them (they are refined anyway where there is no cameras.json).
         dense_region: where the depth maps are matched: the whole images, or only round the welds of
-            OUT/masks/ (run `weldmap segment` first; a quarter to a half of the matching's time).
+            OUT/masks/ (run `weldmap segment` first), the rest of each view at half that scale: the same
+            seams for half the dense stereo's time.
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_reconstruction

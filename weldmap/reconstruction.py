@@ -75,8 +75,8 @@ class ReconstructOptions:
     """Where the semi-global matching runs at its full scale: over each whole image, or only round
     the welds of the run folder's masks (``weldmap segment`` first; ``DenseOptions.weld_band_m``),
     all that the localization lifts, with the rest of each view at half that scale (what hides
-    what, and the fused cloud); on the ci capture 40 % of the dense step's time. COLMAP's
-    PatchMatch (CUDA) matches whole images."""
+    what, and the fused cloud): the same seams for 60 % of the dense step's time on the ci
+    capture. COLMAP's PatchMatch (CUDA) matches whole images."""
     seed: int = 0
     """Seed of COLMAP's RANSAC and mapper."""
     mapping_threads: int = colmap.MAPPING_THREADS

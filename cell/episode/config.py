@@ -41,8 +41,8 @@ class EpisodeConfig:
     --force``); without it they are left out, and a seam map with no trusted seam stops the episode
     at scan_plan, naming the seams and why."""
     reconstruct: ReconstructOptions = field(default_factory=lambda: ReconstructOptions(dense_region="welds"))
-    """Dense stereo round the welds the segment stage found (``dense_region``): what the episode's
-    localization and scan use, for a quarter to a half of the matching's cost."""
+    """Dense stereo at full scale round the welds the segment stage found, at half scale elsewhere
+    (``dense_region``): the same seams for half the dense stereo's time."""
     segment: SegmentOptions = field(default_factory=SegmentOptions)
     localize: LocalizeOptions = field(default_factory=LocalizeOptions)
     """Its capture folder is the episode's own: the value here is not used."""
