@@ -372,10 +372,11 @@ def stereo_pairs(images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, opt
 def _stereo_maps(capture: Capture, pair: StereoPair, both: bool, images: dict[str, RegisteredImage],
                  options: DenseOptions, welds: dict[str, np.ndarray] | None) -> dict[str, np.ndarray] | str:
     """The depth maps of a pair's view (and of its partner where ``both``), or why there are none;
-    only round the welds where ``welds`` holds the views' weld pixels."""
+    at full scale only round the welds, and the rest at the coarser scale, where ``welds`` holds
+    the views' weld pixels."""
     ref, other = images[pair.name], images[pair.partner]
-    pixels = cv2.imread(str(capture.folder / "images" / pair.name)), cv2.imread(str(capture.folder / "images" /
-                                                                                 pair.partner))
+    folder = capture.folder / "images"
+    pixels = cv2.imread(str(folder / pair.name)), cv2.imread(str(folder / pair.partner))
     weld_masks = None if welds is None else (welds[pair.name], welds[pair.partner])
 
     def maps_of(options: DenseOptions, masks: tuple[np.ndarray, np.ndarray] | None) -> dict[str, np.ndarray]:

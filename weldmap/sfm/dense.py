@@ -51,9 +51,9 @@ class DenseOptions:
     uniqueness_ratio: int = 10
     speckle_window: int = 100
     weld_band_m: float = 0.015
-    """With weld masks, the matching covers every pixel within this distance of a weld pixel (at
-    the pair's middle depth): the seam's normals are fitted over 8 mm, and the bead's own width and
-    a mask's misses along it come on top."""
+    """With weld masks, the match at full scale covers every pixel within this distance of a weld
+    pixel (at the pair's middle depth): the seam's normals are fitted over 8 mm, and the bead's own
+    width and a mask's misses along it come on top."""
     weld_band_probability: float = 0.4
     """Pixels above this weld probability count as weld for the band: the localizer follows a
     bead's faint ends down to its low threshold (``CenterlineOptions.low_threshold``)."""
