@@ -72,8 +72,8 @@ def raw_sgbm_s(run: Path) -> float:
     from weldmap.io.masks import weld_pixels
     from weldmap.io.views import read_views
     from weldmap.reconstruction import stereo_pairs
-    from weldmap.sfm.dense import (DenseOptions, StereoPair, context_options, match_windows, pairs_to_match,
-                                   rectify_pair, sgbm_matcher)
+    from weldmap.sfm.dense import (DenseOptions, StereoPair, match_windows, pair_matches, pairs_to_match, rectify_pair,
+                                   sgbm_matcher)
 
     options, rec, images_dir = DenseOptions(), run / "reconstruction", run / "capture" / "images"
     views = read_views(rec)
@@ -86,10 +86,8 @@ def raw_sgbm_s(run: Path) -> float:
         ref, other = views[pair.name], views[pair.partner]
         images = cv2.imread(str(images_dir / pair.name)), cv2.imread(str(images_dir / pair.partner))
         masks = None if welds is None else (welds[pair.name], welds[pair.partner])
-        matches = [(options, masks)] if masks is None else [(context_options(ref, options), None)] + (
-            [(options, masks)] if masks[0].any() or masks[1].any() else [])
         out = []
-        for opts, band in matches:
+        for opts, band in pair_matches(ref, options, masks):
             try:
                 p = rectify_pair(*images, ref, other, pair.depth_range_m, opts, band)
             except ValueError:

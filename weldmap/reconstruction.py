@@ -31,9 +31,9 @@ from weldmap.io.stage_record import file_digest, is_done, stage_key, write_recor
 from weldmap.io.views import RegisteredImage
 from weldmap.seg.data import read_image
 from weldmap.sfm import colmap
-from weldmap.sfm.dense import (DenseOptions, StereoPair, backproject, choose_partner, context_options, depth_map,
-                               drop_depth_edges, nearer_filled, pairs_to_match, resample_depth, stereo_points,
-                               write_depth_png)
+from weldmap.sfm.dense import (DenseOptions, StereoPair, backproject, choose_partner, depth_map, drop_depth_edges,
+                               matching_scale, nearer_filled, pair_matches, pairs_to_match, resample_depth,
+                               stereo_points, write_depth_png)
 from weldmap.sfm.fusion import VoxelFusion
 from weldmap.sfm.metric_frame import fit_marker_frame, triangulate_tag_corners
 from weldmap.sfm.tags import TagDetections, detect_tags, detector_for
@@ -201,14 +201,14 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
                              "photos without poses")
     inputs = [*capture.images, Path(marker_file),
               *(p for p in (capture.folder / "cameras.json", capture.folder / "poses.json") if p.is_file())]
-    weld_masks = Path(run_dir) / "masks" if options.dense and options.dense_region == "welds" else None
-    if weld_masks is not None:
+    mask_dir = Path(run_dir) / "masks" if options.dense and options.dense_region == "welds" else None
+    if mask_dir is not None:
         # the segment stage's report carries its own key: new masks redo the depth maps
-        if not (weld_masks / SEGMENT_REPORT).is_file():
-            raise InputFileError(f"dense_region 'welds' matches round the weld masks, and {weld_masks / SEGMENT_REPORT} "
+        if not (mask_dir / SEGMENT_REPORT).is_file():
+            raise InputFileError(f"dense_region 'welds' matches round the weld masks, and {mask_dir / SEGMENT_REPORT} "
                                  f"does not exist: run `weldmap segment {capture.folder} --out {run_dir}` first, or "
                                  "match whole images (dense_region 'image')")
-        inputs.append(weld_masks / SEGMENT_REPORT)
+        inputs.append(mask_dir / SEGMENT_REPORT)
     key = stage_key(options, inputs)
     if is_done(report_path, key) and not options.overwrite:
         return out
@@ -280,7 +280,7 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     dense_report = {}
     if options.dense:
         started = time.perf_counter()
-        dense_report = _dense(capture, in_marker, xyz, out, weld_masks)
+        dense_report = _dense(capture, in_marker, xyz, out, mask_dir)
         timings["dense_s"] = time.perf_counter() - started
     report = {
         "n_images": len(names), "n_registered": len(registered), "unregistered": missing,
@@ -387,14 +387,13 @@ def _stereo_maps(capture: Capture, pair: StereoPair, both: bool, images: dict[st
         return maps
 
     try:
-        if weld_masks is None:
-            return maps_of(options, None)
-        # the whole views at a coarser scale, the depth round the welds at the full one over it
-        context = context_options(ref, options)
-        spread_px = int(np.ceil(1.0 / context.scale)) - 1  # between the points of a match coarser than the image
-        maps = {name: nearer_filled(depth, spread_px) for name, depth in maps_of(context, None).items()}
-        if weld_masks[0].any() or weld_masks[1].any():
-            for name, fine in maps_of(options, weld_masks).items():
+        (first, _), *band = pair_matches(ref, options, weld_masks)
+        # the whole views (at the coarser scale beside weld masks, its gaps between points closed),
+        # the band at full scale over them
+        spread_px = 0 if weld_masks is None else int(np.ceil(1.0 / matching_scale(ref, first))) - 1
+        maps = {name: nearer_filled(depth, spread_px) for name, depth in maps_of(first, None).items()}
+        for fine_options, masks in band:
+            for name, fine in maps_of(fine_options, masks).items():
                 maps[name] = np.where(np.isfinite(fine), fine, maps[name])
         return maps
     except ValueError as err:
@@ -402,16 +401,16 @@ def _stereo_maps(capture: Capture, pair: StereoPair, both: bool, images: dict[st
 
 
 def _dense(capture: Capture, images: dict[str, RegisteredImage], sparse_xyz: np.ndarray, out: Path,
-           weld_masks: Path | None) -> dict:
+           mask_dir: Path | None) -> dict:
     """Depth maps in ``depth/`` (uint16, 0.1 mm, undistorted geometry) and their fused cloud
     ``dense.ply``: COLMAP's PatchMatch where pycolmap has CUDA, else semi-global matching, one
     pair per core at a time (OpenCV's four-path SGBM keeps only part of a second core busy),
-    round the welds of the masks in ``weld_masks`` where given."""
+    round the welds of the masks in ``mask_dir`` where given."""
     options = DenseOptions()
     (out / "depth").mkdir(exist_ok=True)
     if colmap.has_cuda():
         return _patch_match(capture, images, out, options)
-    welds = None if weld_masks is None else weld_pixels(weld_masks, sorted(images), options.weld_band_probability)
+    welds = None if mask_dir is None else weld_pixels(mask_dir, sorted(images), options.weld_band_probability)
     pairs = stereo_pairs(images, sparse_xyz, options)
     skipped = {name: why for name, why in pairs.items() if isinstance(why, str)}
     jobs = pairs_to_match(pairs)

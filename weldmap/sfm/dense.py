@@ -127,6 +127,18 @@ def context_options(image: RegisteredImage, options: DenseOptions) -> DenseOptio
     return replace(options, scale=matching_scale(image, options) * options.context_scale_ratio)
 
 
+def pair_matches(ref: RegisteredImage, options: DenseOptions,
+                 weld_masks: tuple[np.ndarray, np.ndarray] | None
+                 ) -> list[tuple[DenseOptions, tuple[np.ndarray, np.ndarray] | None]]:
+    """The matches a pair gets, in order, each as (options, weld masks or None for the whole pair):
+    without masks the whole pair; with them the whole pair at the coarser scale, then the band
+    round the welds at full scale where either view has a weld pixel."""
+    if weld_masks is None:
+        return [(options, None)]
+    band = [(options, weld_masks)] if weld_masks[0].any() or weld_masks[1].any() else []
+    return [(context_options(ref, options), None), *band]
+
+
 def _scaled(image: RegisteredImage, scale: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     """K, distortion and size of the camera at a resolution scale (pixel centres stay at integers)."""
     K = image.camera.K.copy()
