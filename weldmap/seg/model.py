@@ -148,14 +148,50 @@ def edge_refined(rgb: np.ndarray, probability: np.ndarray, long_side_px: int | N
     return np.clip(refined, 0.0, 1.0)
 
 
+def focus_box(probability: np.ndarray, above: float, margin: float) -> tuple[slice, slice] | None:
+    """(rows, columns) of the box round the pixels of probability (H, W) above `above`, grown by
+    margin times the longer side each way and clipped to the image; None where none is above."""
+    weld = probability > above
+    rows, cols = np.flatnonzero(weld.any(axis=1)), np.flatnonzero(weld.any(axis=0))
+    if not len(rows):
+        return None
+    h, w = probability.shape
+    grow = int(np.ceil(margin * max(h, w)))
+    return (slice(max(int(rows[0]) - grow, 0), min(int(rows[-1]) + 1 + grow, h)),
+            slice(max(int(cols[0]) - grow, 0), min(int(cols[-1]) + 1 + grow, w)))
+
+
+def _pass_in_box(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
+                 long_side_px: int | None, mirrored: bool, upside_down: bool, bf16: bool,
+                 box: tuple[slice, slice] | None, stand_in: np.ndarray) -> np.ndarray:
+    """One pass's probability (H, W), the model run on rgb[box] at the scale the pass gives the
+    whole image; stand_in outside the box (all of it when box is None)."""
+    out = stand_in.copy()
+    if box is None:
+        return out
+    crop = rgb[box]
+    side = long_side_px
+    if side is not None:
+        side = int(round(side * max(crop.shape[:2]) / max(rgb.shape[:2])))
+    out[box] = flipped(predict_probability(model, flipped(crop, mirrored, upside_down), device, side, bf16),
+                       mirrored, upside_down)
+    return out
+
+
 def predict_mean_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
                              inference: Inference, bf16: bool = False) -> np.ndarray:
     """Weld probability (H, W) float32 at the image's resolution: the mean over inference's
-    passes, refined at the coarsest pass's resolution where the plan says so."""
-    total = np.zeros(rgb.shape[:2], np.float32)
-    for long_side, mirrored, upside_down in inference.passes:
-        probability = predict_probability(model, flipped(rgb, mirrored, upside_down), device, long_side, bf16)
-        total += flipped(probability, mirrored, upside_down)
+    passes (those after the first within its focus box, see Inference.focus_probability),
+    refined at the coarsest pass's resolution where the plan says so."""
+    (side, mirrored, upside_down), *later = inference.passes
+    first = flipped(predict_probability(model, flipped(rgb, mirrored, upside_down), device, side, bf16),
+                    mirrored, upside_down)
+    h, w = rgb.shape[:2]
+    box = (slice(0, h), slice(0, w)) if inference.focus_probability is None else \
+        focus_box(first, inference.focus_probability, inference.focus_margin)
+    total = first.copy()
+    for side, mirrored, upside_down in later:
+        total += _pass_in_box(model, rgb, device, side, mirrored, upside_down, bf16, box, first)
     mean = total / inference.n_passes
     if inference.guided_radius_px is None:
         return mean

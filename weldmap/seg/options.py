@@ -29,7 +29,9 @@ class Inference:
     flipped pass errs in places of its own, which the mean partly cancels. On 183 images of 32
     parts no training saw (benchmarks/inference_plan_bench.py, refined) the mirror bought 0.008
     IoU over one pass and the two upside-down passes 0.002 more, for twice the time; a pass that
-    buys less than 0.005 is left out (docs/experiments.md)."""
+    buys less than 0.005 is left out (docs/experiments.md). The mirrored pass sees only the box
+    round what the first pass found (focus_probability): a fifth to a half of a capture's view, so
+    it costs a quarter of the first on 2 AVX2 cores, at the same IoU on 26 parts no training saw."""
 
     long_sides_px: tuple[int | None, ...] = (INFERENCE_LONG_SIDE_PX,)
     hflip: bool = True
@@ -40,6 +42,16 @@ class Inference:
     guided_eps: float = 1e-3
     """The guided filter's regularization, in squared colour units (RGB in [0, 1]): the smaller,
     the more closely the probability's edges follow faint colour edges."""
+    focus_probability: float | None = 0.05
+    """Where set, the passes after the first see only the box round the first pass's probability
+    above this, grown by focus_margin (None: every pass sees the whole image). Outside the box
+    the first pass stands in for them: there it found no weld, and the mean of two passes could
+    pass the threshold only where the other were surer than 2 threshold - this (0.95)."""
+    focus_margin: float = 0.2
+    """The box's growth each way, as a share of the image's longer side: the part round the bead
+    the model sees to tell a fillet from the plate edge beside it (SegFormer's attention spans
+    the whole input, so what the box leaves out changes the pass inside it: a margin of 0.1
+    scored 0.003 IoU less than the whole image on the ci capture, 0.2 the same)."""
 
     def __post_init__(self) -> None:
         if not self.long_sides_px:
@@ -54,6 +66,11 @@ class Inference:
                              "(or None: no filter)")
         if not self.guided_eps > 0.0:
             raise ValueError(f"Inference.guided_eps {self.guided_eps} must be positive")
+        if self.focus_probability is not None and not 0.0 < self.focus_probability < self.threshold:
+            raise ValueError(f"Inference.focus_probability {self.focus_probability} must lie between 0 and the "
+                             f"threshold {self.threshold} (or None: every pass sees the whole image)")
+        if self.focus_margin < 0.0:
+            raise ValueError(f"Inference.focus_margin {self.focus_margin} cannot be negative")
 
     @property
     def passes(self) -> tuple[tuple[int | None, bool, bool], ...]:

@@ -13,8 +13,8 @@ import torch
 from weldmap.errors import InputFileError
 from weldmap.eval.mask_scores import MaskScores
 from weldmap.seg.data import list_split, read_image, read_mask
-from weldmap.seg.model import (GRID_PX, Inference, build_model, edge_refined, load_checkpoint, padded_to_grid,
-                               pass_input, predict_mean_probability, predict_probability, resize_image, resize_mask,
+from weldmap.seg.model import (GRID_PX, Inference, build_model, edge_refined, focus_box, load_checkpoint,
+                               padded_to_grid, pass_input, predict_mean_probability, predict_probability, resize_image, resize_mask,
                                save_checkpoint, to_tensor)
 from weldmap.seg.train import TrainConfig, train, weighted_loss
 
@@ -139,6 +139,57 @@ def test_flipped_passes_make_the_probability_map_flip_with_the_image():
                                flip(predict_mean_probability(model, rgb, cpu, plain)), atol=1e-3)
 
 
+class _BlockModel:
+    """Stands in for the ONNX twin: each 4x4 block's weld logit from its own brightness, nothing
+    from around it, so a pass over part of an image gives what the whole image's pass gives there."""
+
+    def __init__(self):
+        self.inputs_hw: list[tuple[int, int]] = []
+
+    def logits(self, pixel_values: np.ndarray) -> np.ndarray:
+        self.inputs_hw.append(pixel_values.shape[2:])
+        grey = pixel_values[0].mean(axis=0)
+        h, w = grey.shape
+        blocks = grey.reshape(h // 4, 4, w // 4, 4).mean(axis=(1, 3))
+        return np.stack([np.zeros_like(blocks), 4.0 * (blocks - 0.5)])[None].astype(np.float32)
+
+
+def test_later_passes_see_only_the_box_round_what_the_first_found():
+    rng = np.random.default_rng(8)
+    rgb = rng.integers(20, 60, (256, 384, 3)).astype(np.uint8)
+    rgb[100:140, 160:200] = 250  # the "bead": the only pixels the stand-in calls weld
+    cpu = torch.device("cpu")
+    # a box on the stand-in's 4 px grid (48 px margin), so that its blocks are the whole image's
+    whole = Inference(long_sides_px=(None,), guided_radius_px=None, focus_probability=None)
+    focused = Inference(long_sides_px=(None,), guided_radius_px=None, focus_probability=0.2, focus_margin=0.125)
+    model = _BlockModel()
+    expected = predict_mean_probability(model, rgb, cpu, whole)
+    assert model.inputs_hw == [(256, 384)] * 2
+    model.inputs_hw.clear()
+    got = predict_mean_probability(model, rgb, cpu, focused)
+    rows, cols = focus_box(predict_probability(_BlockModel(), rgb, cpu, None), 0.2, 0.125)
+    assert (rows, cols) == (slice(52, 188), slice(112, 248))
+    # the mirrored pass ran on the box alone (padded to the grid), and gave the whole pass's values
+    # there, but for the bilinear upsampling's reach into the padding at the box's edges
+    assert model.inputs_hw == [(256, 384), (160, 160)]
+    np.testing.assert_allclose(got[60:180, 120:240], expected[60:180, 120:240], atol=1e-6)
+    assert got[:52].max() < 0.2 and got[:, 248:].max() < 0.2
+    # nothing above the focus probability: the first pass is the result, no other pass runs
+    dark = np.full_like(rgb, 30)
+    model.inputs_hw.clear()
+    np.testing.assert_array_equal(predict_mean_probability(model, dark, cpu, focused),
+                                  predict_probability(_BlockModel(), dark, cpu, None))
+    assert model.inputs_hw == [(256, 384)]
+
+
+def test_a_focus_box_grows_by_its_margin_and_stays_on_the_image():
+    p = np.zeros((100, 200), np.float32)
+    p[10:20, 150:170] = 0.5
+    assert focus_box(p, 0.1, 0.1) == (slice(0, 40), slice(130, 190))
+    assert focus_box(p, 0.6, 0.1) is None
+    assert focus_box(p, 0.1, 0.0) == (slice(10, 20), slice(150, 170))
+
+
 def test_the_guided_filter_moves_a_spread_edge_onto_the_image_edge():
     # a 12 px bright bead on mottled steel, and a probability as the model's upsampled grid gives
     # it: spread over a cell either side and 2 px off, as the coarse stages' features can be
@@ -192,7 +243,9 @@ def test_the_model_sees_every_image_padded_to_its_grid():
 
 @pytest.mark.parametrize("kwargs, message", [({"long_sides_px": ()}, "empty"), ({"long_sides_px": (960, 16)}, "16"),
                                              ({"threshold": 1.0}, "threshold"), ({"guided_radius_px": 0}, "radius"),
-                                             ({"guided_eps": 0.0}, "eps")])
+                                             ({"guided_eps": 0.0}, "eps"),
+                                             ({"focus_probability": 0.5}, "focus_probability"),
+                                             ({"focus_margin": -0.1}, "focus_margin")])
 def test_an_impossible_inference_plan_is_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Inference(**kwargs)
@@ -362,7 +415,9 @@ def test_segment_command_runs_and_records_the_two_scales_plan(tmp_path):
                                               "vflip": False,
                                               "threshold": TWO_SCALES.threshold,
                                               "guided_radius_px": TWO_SCALES.guided_radius_px,
-                                              "guided_eps": TWO_SCALES.guided_eps}
+                                              "guided_eps": TWO_SCALES.guided_eps,
+                                              "focus_probability": TWO_SCALES.focus_probability,
+                                              "focus_margin": TWO_SCALES.focus_margin}
     assert cv2.imread(str(tmp_path / "run" / "masks" / "view_000_prob.png"), cv2.IMREAD_UNCHANGED).shape == (108, 192)
 
 
