@@ -14,8 +14,8 @@ from weldmap.errors import InputFileError
 from weldmap.eval.mask_scores import MaskScores
 from weldmap.seg.data import list_split, read_image, read_mask
 from weldmap.seg.model import (GRID_PX, Inference, build_model, edge_refined, focus_box, load_checkpoint,
-                               padded_to_grid, pass_input, predict_mean_probability, predict_probability, resize_image, resize_mask,
-                               save_checkpoint, to_tensor)
+                               padded_to_grid, pass_input, predict_mean_probability, predict_probability, resize_image,
+                               resize_mask, save_checkpoint, to_tensor)
 from weldmap.seg.train import TrainConfig, train, weighted_loss
 
 
