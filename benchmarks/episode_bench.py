@@ -11,7 +11,8 @@ own capture:
   pose priors, tags, metric frame or dense stereo); and, as the libraries' whole share, that
   plus OpenCV's SGBM matching of the stage's own stereo pairs, rectified as the stage
   rectifies them (the matcher's ``compute`` alone, as many at once as the stage runs);
-- segment vs the bare SegFormer forward pass on every image at the stage's inference size.
+- segment vs the bare SegFormer forwards of the stage's passes on every image (at its inference size;
+  the passes after the first on the focus box the stage gives them).
 The ratio stage / raw is the overhead (or, for reconstruct against the first raw, what the
 extra steps cost).
 
@@ -118,13 +119,15 @@ def raw_sfm_s(run: Path) -> float:
 def raw_segmentation_s(run: Path) -> float:
     import torch
 
-    from weldmap.seg.model import load_checkpoint, pass_input, to_tensor, use_bf16
+    from weldmap.seg.model import (flipped, focus_box, load_checkpoint, pass_input, predict_probability, to_tensor,
+                                   use_bf16)
     from weldmap.segmentation import SHIPPED_WEIGHTS, SegmentOptions
 
     options = SegmentOptions()
     bf16 = use_bf16(options.bf16, torch.device("cpu"))
     # the library the stage runs: the ONNX twin's session where it does, else torch
     backend = json.loads((run / "masks" / "segment.json").read_text()).get("backend", "torch")
+    twin = model = None
     if backend == "onnxruntime":
         from weldmap.seg.onnx_twin import twin_session
 
@@ -138,11 +141,28 @@ def raw_segmentation_s(run: Path) -> float:
         def forward(x):
             with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
                 return model(pixel_values=x)
+    inference = options.inference
     total = 0.0
     for path in sorted((run / "capture" / "images").iterdir()):
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
-        for long_side, mirrored, upside_down in options.inference.passes:  # the forwards of the stage's passes
-            x = to_tensor(pass_input(rgb, long_side, mirrored, upside_down))
+        (side, mirrored, upside_down), *later = inference.passes
+        # the forwards of the stage's passes: the first on the whole image, the others on its focus box
+        x = to_tensor(pass_input(rgb, side, mirrored, upside_down))
+        started = time.perf_counter()
+        forward(x)
+        total += time.perf_counter() - started
+        box = (slice(None), slice(None))
+        if inference.focus_probability is not None:  # where the stage runs them (not timed)
+            first = flipped(predict_probability(twin or model, flipped(rgb, mirrored, upside_down),
+                                                torch.device("cpu"), side), mirrored, upside_down)
+            box = focus_box(first, inference.focus_probability, inference.focus_margin)
+            if box is None:
+                continue
+        crop = rgb[box]
+        for side, mirrored, upside_down in later:
+            if side is not None:
+                side = int(round(side * max(crop.shape[:2]) / max(rgb.shape[:2])))
+            x = to_tensor(pass_input(crop, side, mirrored, upside_down))
             started = time.perf_counter()
             forward(x)
             total += time.perf_counter() - started

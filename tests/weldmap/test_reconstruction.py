@@ -339,6 +339,34 @@ def test_images_are_numbered_in_the_order_of_their_names_whatever_thread_finishe
         db.close()
 
 
+@pytest.mark.slow
+def test_matching_in_parts_gives_the_same_database_every_time(ci_capture, tmp_path):
+    import sqlite3
+
+    from weldmap.sfm.colmap import extract_sift, image_pairs, match
+
+    folder = _photos(ci_capture, tmp_path, 5)
+    names = sorted(p.name for p in (folder / "images").iterdir())
+    features = tmp_path / "features.db"
+    extract_sift(features, folder / "images", names, camera=None)
+    pairs = image_pairs(features)
+    assert len(pairs) == 10 and len({frozenset(p) for p in pairs}) == 10 and {n for p in pairs for n in p} == set(names)
+
+    def tables(parts: int, name: str) -> dict[str, list]:
+        database = tmp_path / name
+        shutil.copyfile(features, database)
+        match(database, parts=parts)
+        with sqlite3.connect(database) as db:
+            return {table: db.execute(f"SELECT pair_id, rows, data FROM {table} ORDER BY pair_id").fetchall()
+                    for table in ("matches", "two_view_geometries")}
+
+    one, two, again = tables(1, "one.db"), tables(2, "two.db"), tables(2, "again.db")
+    assert two == again  # the same verified pairs to the bit, whatever order the threads ran in
+    assert len(one["matches"]) == 10 and two["matches"] == one["matches"]  # matching draws nothing
+    assert len(two["two_view_geometries"]) == 10 and sum(rows for _, rows, _ in two["two_view_geometries"]) > 100
+    assert not list(tmp_path.glob(".two.db.*"))  # the parts' copies and pair lists are gone
+
+
 def test_sift_upsamples_only_images_below_the_resolution_it_needs():
     from weldmap.reconstruction import _first_octave
 

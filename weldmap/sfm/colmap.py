@@ -7,6 +7,9 @@ hand out T_world_cam matrices (camera to world, 4x4) so the rest of weldmap neve
 
 from __future__ import annotations
 
+import shutil
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -79,28 +82,81 @@ def write_position_priors(database: Path, positions_m: dict[str, np.ndarray], si
         db.close()
 
 
-MATCHING_THREADS = 1
-"""COLMAP's threaded matching verifies pairs in an order that varies from run to run, and the
-mapping that follows varies with it (camera centres by 0.1-0.2 mm); on one thread the same
-images give the same matches and model, for 2.2 s more on the ci capture (7.7 s instead of 5.5 s
-on 2 cores)."""
+MATCHING_PARTS = 2
+"""The pairs are matched by this many matchers at once, each on one thread and its own copy of the
+database, the pairs dealt out in turn. COLMAP's threaded matcher verifies pairs in an order that
+varies from run to run (each thread draws the RANSAC samples of the pairs it takes from its own
+generator), and the mapping that follows varies with it (camera centres by 0.1-0.2 mm); a
+matcher on one thread sees its pairs in the order given, so the same images give the same
+matches and model on any machine. A fixed count, not one per core: the pairs a matcher gets
+decide its draws."""
+
+
+def image_pairs(database: Path, spatial_neighbors: int | None = None, max_distance_m: float = 1.0
+                ) -> list[tuple[str, str]]:
+    """The image pairs (by name) COLMAP's pairing gives: all of them, or each image with its nearest
+    spatial_neighbors by pose prior within max_distance_m; each pair once, in the pairing's order."""
+    db = pycolmap.Database.open(database)
+    try:
+        names = {image.image_id: image.name for image in db.read_all_images()}
+        if spatial_neighbors is None:
+            generator = pycolmap.ExhaustivePairGenerator(pycolmap.ExhaustivePairingOptions(), db)
+        else:
+            pairing = pycolmap.SpatialPairingOptions()
+            pairing.max_num_neighbors = spatial_neighbors
+            pairing.max_distance = max_distance_m
+            pairing.ignore_z = False
+            generator = pycolmap.SpatialPairGenerator(pairing, db)
+        pairs = generator.all_pairs()
+    finally:
+        db.close()
+    seen: set[frozenset] = set()
+    unique = []
+    for a, b in pairs:
+        if a != b and frozenset((a, b)) not in seen:
+            seen.add(frozenset((a, b)))
+            unique.append((names[a], names[b]))
+    return unique
+
+
+def _match_listed(database: Path, pairs: list[tuple[str, str]], pairs_file: Path) -> None:
+    pairs_file.write_text("".join(f"{a} {b}\n" for a, b in pairs))
+    matching = pycolmap.FeatureMatchingOptions()
+    matching.use_gpu = False
+    matching.num_threads = 1
+    listed = pycolmap.ImportedPairingOptions()
+    listed.match_list_path = pairs_file
+    pycolmap.match_image_pairs(database, matching_options=matching, pairing_options=listed,
+                               device=pycolmap.Device.cpu)
 
 
 def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: float = 1.0,
-          num_threads: int = MATCHING_THREADS) -> None:
-    """SIFT matching and geometric verification: exhaustive, or among the nearest neighbours of
-    each image by its pose prior when spatial_neighbors is given."""
-    matching = pycolmap.FeatureMatchingOptions()
-    matching.use_gpu = False
-    matching.num_threads = num_threads
-    if spatial_neighbors is None:
-        pycolmap.match_exhaustive(database, matching_options=matching, device=pycolmap.Device.cpu)
-        return
-    pairing = pycolmap.SpatialPairingOptions()
-    pairing.max_num_neighbors = spatial_neighbors
-    pairing.max_distance = max_distance_m
-    pairing.ignore_z = False
-    pycolmap.match_spatial(database, matching_options=matching, pairing_options=pairing, device=pycolmap.Device.cpu)
+          parts: int = MATCHING_PARTS) -> None:
+    """SIFT matching and geometric verification of image_pairs(database, spatial_neighbors,
+    max_distance_m), by `parts` matchers at once (MATCHING_PARTS); their matches and verified
+    geometries are merged into the database."""
+    import sqlite3
+
+    pairs = image_pairs(database, spatial_neighbors, max_distance_m)
+    shares = [share for share in (pairs[k::parts] for k in range(max(parts, 1))) if share]
+    copies = [database.with_name(f".{database.name}.part{k}") for k in range(len(shares))]
+    lists = [database.with_name(f".{database.name}.pairs{k}.txt") for k in range(len(shares))]
+    try:
+        for copy in copies:
+            shutil.copyfile(database, copy)
+        # pycolmap lets the GIL go while it matches: the matchers run at once
+        with ThreadPoolExecutor(len(shares)) as pool:
+            list(pool.map(_match_listed, copies, shares, lists))
+        with closing(sqlite3.connect(database)) as merged:
+            for copy in copies:
+                merged.execute("ATTACH DATABASE ? AS part", (str(copy),))
+                for table in ("matches", "two_view_geometries"):  # COLMAP's tables, keyed by pair
+                    merged.execute(f"INSERT INTO {table} SELECT * FROM part.{table}")
+                merged.commit()
+                merged.execute("DETACH DATABASE part")
+    finally:
+        for path in (*copies, *lists):
+            path.unlink(missing_ok=True)
 
 
 MAPPING_THREADS = 1
