@@ -8,6 +8,7 @@ hand out T_world_cam matrices (camera to world, 4x4) so the rest of weldmap neve
 from __future__ import annotations
 
 import shutil
+import sqlite3
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import closing
 from pathlib import Path
@@ -135,8 +136,6 @@ def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: 
     """SIFT matching and geometric verification of image_pairs(database, spatial_neighbors,
     max_distance_m), by `parts` matchers at once (MATCHING_PARTS); their matches and verified
     geometries are merged into the database."""
-    import sqlite3
-
     pairs = image_pairs(database, spatial_neighbors, max_distance_m)
     shares = [share for share in (pairs[k::parts] for k in range(max(parts, 1))) if share]
     copies = [database.with_name(f".{database.name}.part{k}") for k in range(len(shares))]
