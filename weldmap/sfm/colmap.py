@@ -137,6 +137,9 @@ def match(database: Path, spatial_neighbors: int | None = None, max_distance_m: 
     max_distance_m), by `parts` matchers at once (MATCHING_PARTS); their matches and verified
     geometries are merged into the database."""
     pairs = image_pairs(database, spatial_neighbors, max_distance_m)
+    if not pairs:
+        raise WeldmapError(f"{database} holds no pair of images to match: it needs at least two images"
+                           + ("" if spatial_neighbors is None else f" within {max_distance_m} m of each other"))
     shares = [share for share in (pairs[k::parts] for k in range(max(parts, 1))) if share]
     copies = [database.with_name(f".{database.name}.part{k}") for k in range(len(shares))]
     lists = [database.with_name(f".{database.name}.pairs{k}.txt") for k in range(len(shares))]
