@@ -229,9 +229,12 @@ def rectify_pair(ref_img: np.ndarray, other_img: np.ndarray, ref: RegisteredImag
 
 
 def _weld_band(mask: np.ndarray, size: tuple[int, int], radius_px: int) -> np.ndarray:
-    """A weld mask at the matching size (width, height), grown by radius_px (uint8)."""
-    grown = cv2.resize((np.asarray(mask) > 0).astype(np.uint8), size, interpolation=cv2.INTER_NEAREST)
-    return cv2.dilate(grown, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1,) * 2))
+    """A weld mask at the matching size (width, height), grown by radius_px (uint8): every pixel
+    whose centre lies within radius_px + 1/2 of a weld pixel's. A distance transform costs the
+    same at any radius, where a dilation by a disc of 55 px cost a third of the dense step."""
+    weld = cv2.resize((np.asarray(mask) > 0).astype(np.uint8), size, interpolation=cv2.INTER_NEAREST)
+    distance_px = cv2.distanceTransform(1 - weld, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return (distance_px <= radius_px + 0.5).astype(np.uint8)
 
 
 def _carried_left(right: np.ndarray, min_disparity: int, num_disparities: int) -> np.ndarray:

@@ -228,6 +228,21 @@ def test_matching_round_the_welds_gives_the_whole_pairs_depth_there_and_nothing_
     assert sum(w.area_px for w in match_windows(pair, options)) < 0.6 * pair.left.size
 
 
+def test_the_weld_band_holds_every_pixel_within_its_radius_at_the_matching_size_and_none_beyond():
+    from weldmap.sfm.dense import _weld_band
+
+    mask = np.zeros((90, 160), bool)
+    mask[30, 40:120] = True  # a bead one pixel wide, and a lone pixel
+    mask[70, 20] = True
+    band = _weld_band(mask, (320, 180), radius_px=9) > 0  # matched at twice the mask's resolution
+    assert band.shape == (180, 320)
+    weld_v, weld_u = np.nonzero(np.kron(mask, np.ones((2, 2), bool)))
+    v, u = np.mgrid[0:180, 0:320]
+    distance_px = np.min(np.hypot(v[..., None] - weld_v, u[..., None] - weld_u), axis=-1)
+    assert band[distance_px <= 9].all()
+    assert not band[distance_px > 9.5].any()
+
+
 def _band_pair(band: np.ndarray | None, min_disparity: int = 40, num_disparities: int = 64):
     from weldmap.sfm.dense import RectifiedPair
 
