@@ -13,6 +13,10 @@ own capture:
   rectifies them (the matcher's ``compute`` alone, as many at once as the stage runs);
 - segment vs the bare SegFormer forwards of the stage's passes on every image (at its inference size;
   the passes after the first on the focus box the stage gives them).
+- scan vs MuJoCo's steps along the executed scan's commanded joint trajectory and Embree's bare
+  casts of its profiles (the laser's rays and the camera's back to their hits) at the scanner
+  poses it scanned from; the rest of the stage is the passes' IK and sight checks, the collision
+  checks along the motion, the bead finder of the refined seam and the coverage against the truth.
 The ratio stage / raw is the overhead (or, for reconstruct against the first raw, what the
 extra steps cost).
 
@@ -169,6 +173,40 @@ def raw_segmentation_s(run: Path) -> float:
     return total
 
 
+def raw_scan_s(run: Path, scene: Path) -> float:
+    """Seconds of MuJoCo's steps along the scan's commanded joint trajectory (position and velocity
+    targets alone) and of Embree's bare casts of its profiles at their scanner poses (the Embree
+    scene's build included)."""
+    from profile_bench import bare_cast
+
+    from cell.capture.joint_log import read_joint_states
+    from cell.sensors.ray_scene import RayScene
+    from cell.sensors.scanner import RAY_GROUPS, ScannerSpec
+
+    out = run / "scan_execution"
+    states = read_joint_states(out / "joint_trajectory.csv")
+    with np.load(out / "scan_profiles.npz") as profiles:
+        poses_wp_scanner = profiles["poses_marker_scanner"]
+    cell = load_cell(scene, scanner=ScannerSpec())
+    data = cell.make_data()
+    cell.set_joints(data, states.q_rad[0])
+    mujoco.mj_forward(cell.model, data)
+    T_world_wp = cell.T_world_workpiece(data)
+    started = time.perf_counter()
+    for q, qd in zip(states.q_rad[1:], states.qd_rad_s[1:]):
+        data.ctrl[cell.actuator_ids] = q
+        if len(cell.velocity_actuator_ids):
+            data.ctrl[cell.velocity_actuator_ids] = qd
+        mujoco.mj_step(cell.model, data)
+    steps_s = time.perf_counter() - started
+    parked = cell.make_parked_data()
+    started = time.perf_counter()
+    ray_scene = RayScene(cell.model, parked, RAY_GROUPS)
+    for T in poses_wp_scanner:
+        bare_cast(ray_scene, cell.scanner, T_world_wp @ T)
+    return steps_s + time.perf_counter() - started
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workdir", type=Path, default=Path("recordings/bench"))
@@ -183,13 +221,14 @@ def main() -> None:
         wall = metrics["stage_wall_s"]
         sfm = raw_sfm_s(run)
         raw = {"capture": raw_render_s(run, config.capture.scene), "reconstruct": (sfm, sfm + raw_sgbm_s(run)),
-               "segment": (raw_segmentation_s(run),) * 2}
+               "segment": (raw_segmentation_s(run),) * 2, "scan": (raw_scan_s(run, config.capture.scene),) * 2}
         rows.append((preset, metrics["n_views_captured"], wall, raw, time.perf_counter() - started))
     print(f"{'preset':8s} {'stage':12s} {'stage s':>9s} {'raw s':>9s} {'ratio':>7s} {'all s':>9s} {'ratio':>7s}  "
           "raw = the library alone; all = every library call of the stage's outputs")
     names = {"capture": "mujoco.Renderer RGB; all: + depth and segmentation frames",
              "reconstruct": "pycolmap extract+match+map; all: + OpenCV SGBM of the stage's pairs",
-             "segment": "SegFormer forwards (the stage's backend)"}
+             "segment": "SegFormer forwards (the stage's backend)",
+             "scan": "MuJoCo steps of the commanded trajectory + Embree's bare casts of its profiles"}
     for preset, n_views, wall, raw, _ in rows:
         for stage, seconds in wall.items():
             if stage in raw:

@@ -17,6 +17,21 @@ from pathlib import Path
 import numpy as np
 
 
+def bare_cast(scene, spec, T_world_scanner: np.ndarray) -> None:
+    """One profile's rays cast bare through the Embree scene: the laser's, then the scanner
+    camera's to where they hit (no noise, sight test or profile made of them)."""
+    reach = spec.far_m / np.cos(np.arctan(0.5 * spec.line_length_m / spec.standoff_m))
+    R, origin = T_world_scanner[:3, :3], T_world_scanner[:3, 3]
+    rays = spec.ray_directions() @ R.T
+    _, dist, _ = scene.cast(origin, rays, reach)
+    hit = dist > 0
+    if hit.any():
+        camera = origin + R @ spec.camera_position()
+        to = origin + dist[hit, None] * rays[hit] - camera
+        span = np.linalg.norm(to, axis=1)
+        scene.cast(camera, to / span[:, None], float(span.max()))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path)
@@ -46,19 +61,7 @@ def main() -> None:
     spec = cell_.scanner
     mujoco_s, by_mujoco = timed(lambda T: scan_profile(cell_.model, data, T, spec))
     embree_s, by_embree = timed(lambda T: scan_profile(cell_.model, data, T, spec, scene=scene))
-    reach = spec.far_m / np.cos(np.arctan(0.5 * spec.line_length_m / spec.standoff_m))
-
-    def bare(T):  # the laser's rays, then the camera's to where they hit
-        rays = spec.ray_directions() @ T[:3, :3].T
-        _, dist, _ = scene.cast(T[:3, 3], rays, reach)
-        hit = dist > 0
-        if hit.any():
-            camera = T[:3, 3] + T[:3, :3] @ spec.camera_position()
-            to = T[:3, 3] + dist[hit, None] * rays[hit] - camera
-            span = np.linalg.norm(to, axis=1)
-            scene.cast(camera, to / span[:, None], float(span.max()))
-
-    bare_s, _ = timed(bare)
+    bare_s, _ = timed(lambda T: bare_cast(scene, spec, T))
     differ = sum(int((a.valid != b.valid).sum()) for a, b in zip(by_mujoco, by_embree))
     worst = max((float(np.abs(a.points_world_m[a.valid & b.valid] - b.points_world_m[a.valid & b.valid]).max())
                  for a, b in zip(by_mujoco, by_embree) if (a.valid & b.valid).any()), default=0.0)

@@ -52,9 +52,16 @@ def seam_coverage(points_workpiece_m: np.ndarray, truth: SeamTruth, tolerance_m:
                   ) -> tuple[float, np.ndarray]:
     """Share of the visible true seam with a profile point within tolerance_m, and the per-point flags."""
     visible = truth.points_m[~truth.hidden]
-    if not len(points_workpiece_m):
+    if not len(points_workpiece_m) or not len(visible):
         return 0.0, np.zeros(len(visible), bool)
-    covered = cKDTree(points_workpiece_m).query(visible)[0] <= tolerance_m
+    # only the points inside the seam's box grown by the tolerance can lie that close to it: on the
+    # tube's scan a twentieth of its 3.8 M points, whose tree (unbalanced: built in half the time,
+    # the same answers) is what the query costs
+    lo, hi = visible.min(axis=0) - tolerance_m, visible.max(axis=0) + tolerance_m
+    near = points_workpiece_m[np.all((points_workpiece_m >= lo) & (points_workpiece_m <= hi), axis=1)]
+    if not len(near):
+        return 0.0, np.zeros(len(visible), bool)
+    covered = cKDTree(near, balanced_tree=False).query(visible)[0] <= tolerance_m
     return (float(covered.mean()) if len(covered) else 0.0), covered
 
 

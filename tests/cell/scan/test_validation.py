@@ -60,3 +60,25 @@ def test_a_sideways_shift_loses_the_seam_once_it_leaves_the_line(t_joint, shift_
     share_of_seam0 = (truth.seam_id[~truth.hidden] == 0).mean()
     coverage = _coverage(t_joint, _seam(shift_mm * 1e-3), spec) / share_of_seam0
     assert (coverage > 0.95) if covered else (coverage < 0.05)
+
+
+def test_coverage_counts_the_visible_seam_points_with_a_scanned_point_within_the_tolerance():
+    from cell.scan.validation import seam_coverage
+    from weldmap.io.ground_truth import SeamTruth
+
+    t = np.linspace(0.0, 2 * np.pi, 200, endpoint=False)
+    ring = np.stack([0.05 * np.cos(t), 0.05 * np.sin(t), np.zeros_like(t)], axis=1)  # a loop, 50 mm radius
+    hidden = t > 1.5 * np.pi  # a quarter lies on the table: it counts neither way
+    truth = SeamTruth(np.zeros(len(t), int), ring, hidden)
+    rng = np.random.default_rng(0)
+    a = rng.uniform(0.0, 2 * np.pi, len(t))  # offsets square to the seam: its next points lie 1.6 mm away
+    offsets = np.cos(a)[:, None] * ring / 0.05 + np.sin(a)[:, None] * [0.0, 0.0, 1.0]
+    # a point 0.7 mm from each of the first 75 seam points, 0.9 mm from the next 75, and a far cloud
+    scanned = np.concatenate([ring[:75] + 0.0007 * offsets[:75], ring[75:150] + 0.0009 * offsets[75:150],
+                              rng.uniform(-0.5, 0.5, (20000, 3)) + [0.0, 0.0, 0.3]])
+    share, covered = seam_coverage(scanned, truth, tolerance_m=0.0008)
+    assert covered.shape == (int((~hidden).sum()),)
+    assert covered[:75].all() and not covered[75:].any()
+    assert share == pytest.approx(75 / (~hidden).sum())
+    assert seam_coverage(scanned[75:], truth)[0] == 0.0  # nothing near the seam's first points
+    assert seam_coverage(np.zeros((0, 3)), truth)[0] == 0.0
