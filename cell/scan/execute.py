@@ -17,7 +17,7 @@ encoders report).
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import mujoco
@@ -410,9 +410,11 @@ def _needed_slowdown(spline: BSpline, knots: np.ndarray, ts: np.ndarray, limits:
 
 def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
                  options: ScanExecutionOptions = ScanExecutionOptions(),
-                 rng: np.random.Generator | None = None) -> ExecutedScan:
+                 rng: np.random.Generator | None = None,
+                 on_profile: Callable[[np.ndarray], None] | None = None) -> ExecutedScan:
     """Plan and simulate the scan of the planned segments (their poses T_marker_scanner in the
-    workpiece's marker frame)."""
+    workpiece's marker frame). on_profile: called with each profile's points in the scanner's
+    frame as the simulation takes it (work on the profiles can start before the scan ends)."""
     if cell.scanner is None:
         raise ValueError("the cell carries no scanner: load it with load_cell(..., scanner=ScannerSpec())")
     rng = rng or np.random.default_rng(0)
@@ -513,12 +515,13 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
         scanning = np.concatenate([scanning, np.full(len(piece.t_s) - 1, is_scan)])
     result = ExecutedScan(trajectory, scanning, issues=issues)
     result.within_limits = check_limits(trajectory, limits).within(1e-3)
-    _simulate(cell, checker, trajectory, scanning, options, rng, result)
+    _simulate(cell, checker, trajectory, scanning, options, rng, result, on_profile)
     return result
 
 
 def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning: np.ndarray,
-              options: ScanExecutionOptions, rng: np.random.Generator, result: ExecutedScan) -> None:
+              options: ScanExecutionOptions, rng: np.random.Generator, result: ExecutedScan,
+              on_profile: Callable[[np.ndarray], None] | None) -> None:
     model = cell.model
     data = cell.make_data()
     data.qpos[cell.qpos_indices] = traj.q[0]
@@ -551,4 +554,6 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning
                 profile = scan_profile(model, data, T_world_scanner, cell.scanner, rng, scanner_body, scene)
                 result.profiles.append((profile.points_scanner_m, T_wp_world @ T_world_scanner))
                 result.profile_times_s.append(float(data.time))
+                if on_profile is not None:
+                    on_profile(profile.points_scanner_m)
     result.scan_time_s = scan_steps * model.opt.timestep

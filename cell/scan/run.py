@@ -20,6 +20,7 @@ import numpy as np
 from cell.capture.joint_log import JointStates, write_joint_states
 from cell.errors import CellError
 from cell.scan.execute import ScanExecutionOptions, execute_scan
+from cell.scan.side_beads import SideBeadFinder
 from cell.scan.validation import full_scan_effort, refined_completeness, seam_coverage, write_scan_outputs
 from cell.sensors.scanner import ScannerSpec
 from cell.sim.scene import load_cell
@@ -40,13 +41,15 @@ def run_scan(run: Path, scene_dir: Path, options: ScanExecutionOptions = ScanExe
     if not segments:
         raise CellError(f"{path} holds no scan segment: the seam map had no seam to scan")
     cell = load_cell(scene_dir, scanner=spec)
-    result = execute_scan(cell, segments, options, np.random.default_rng(options.seed))
+    with SideBeadFinder() as side:
+        result = execute_scan(cell, segments, options, np.random.default_rng(options.seed), on_profile=side.add)
+        beads = side.beads()
     clouds = [points[np.isfinite(points[:, 0])] @ T[:3, :3].T + T[:3, 3] for points, T in result.profiles]
     points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
     owner = np.concatenate([np.full(len(c), k) for k, c in enumerate(clouds)]) if clouds else np.zeros(0, int)
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     coverage, _ = seam_coverage(points, truth)
-    refined = refine_seam(result.profiles)
+    refined = refine_seam(result.profiles, beads=beads)
     area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
     out = run / "scan_execution"
     write_scan_outputs(out, points, owner, np.array([T for _, T in result.profiles]).reshape(-1, 4, 4), refined,

@@ -20,6 +20,7 @@ refined seam (docs/experiments.md has what each filter buys).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from math import comb
 
@@ -387,9 +388,15 @@ robot-executed ci scans of 26 unseen parts (93 000 profiles the other limits kep
 92-100 % of each seam still described; with 10 deg 3 % less of the pipes' seams for 0.01-0.02 mm."""
 
 
+def find_beads(profiles_scanner_m: Sequence[np.ndarray]) -> list[BeadInProfile | None]:
+    """:func:`find_bead` of every profile ((P, 3) each, the scanner's frame), in order."""
+    return [find_bead(points) for points in profiles_scanner_m]
+
+
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
                 height_tolerance: float = 0.2, max_incidence_deg: float = MAX_INCIDENCE_DEG,
-                max_lead_deg: float = MAX_LEAD_DEG, max_skew_deg: float = MAX_SKEW_DEG) -> np.ndarray:
+                max_lead_deg: float = MAX_LEAD_DEG, max_skew_deg: float = MAX_SKEW_DEG,
+                beads: Sequence[BeadInProfile | None] | None = None) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
@@ -407,9 +414,13 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     0.4-0.6 mm off, those within 40 deg 0.05-0.1 mm; on three, 45 deg gave refined seams of
     0.06-0.11 mm, 40 deg 0.06-0.10 mm, with 1-12 % less of the seam described; a step's bead:
     MAX_STEP_INCIDENCE_DEG), those that led along the seam more than max_lead_deg, and those whose
-    line turned from square to the seam more than max_skew_deg."""
-    beads = [(find_bead(points_scanner), T) for points_scanner, T in profiles]
-    beads = [(b, T) for b, T in beads if b is not None]
+    line turned from square to the seam more than max_skew_deg. beads: the profiles' beads where
+    already found (:func:`find_beads`, one per profile, in order)."""
+    if beads is None:
+        beads = find_beads([points_scanner for points_scanner, _ in profiles])
+    elif len(beads) != len(profiles):
+        raise ValueError(f"{len(beads)} beads given for {len(profiles)} profiles: give one per profile, in order")
+    beads = [(b, T) for b, (_, T) in zip(beads, profiles) if b is not None]
     if not beads:
         return np.zeros((0, 3))
     # a seam is a step (a lap joint) along most of its length or nowhere: the few step profiles of

@@ -340,3 +340,9 @@ def test_a_parent_surface_fit_recovers_the_surface_through_outliers(degree):
     coef = _robust_fit(x, z, degree)
     assert len(coef) == degree + 1
     assert np.abs(np.polyval(coef, x) - np.polyval(true, x)).max() < 1e-6
+
+
+def test_beads_given_for_other_profiles_than_the_seams_are_refused():
+    profiles = [(_profile(_butt(), seed=k), np.eye(4)) for k in range(3)]
+    with pytest.raises(ValueError, match="2 beads given for 3 profiles"):
+        refine_seam(profiles, beads=[None, None])
