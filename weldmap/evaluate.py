@@ -264,21 +264,28 @@ def _depth_errors(capture_dir: Path, rec_dir: Path) -> dict:
     if not maps:
         return {}
     cameras = read_cameras_json(rec_dir / "cameras.json")
+    distorted: dict = {}  # per camera, the distorted pixel (column, row) of every undistorted one
     errors = []
     for path in maps:
         camera = cameras.get(path.stem) or next(iter(cameras.values()))
+        if camera not in distorted:
+            # the maps of one camera share the lookup: OpenCV's undistortion map is it (the
+            # distorted position of every pixel of the undistorted image with the same K)
+            size = (camera.width_px, camera.height_px)
+            map_u, map_v = cv2.initUndistortRectifyMap(camera.K, np.asarray(camera.distortion), None, camera.K, size,
+                                                       cv2.CV_32FC1)
+            distorted[camera] = np.round(map_u).astype(int), np.round(map_v).astype(int)
         estimate = read_depth_png(path)
         truth_depth = read_depth_png(Path(capture_dir) / "gt" / "depth" / path.name)
         v, u = np.nonzero(np.isfinite(estimate))
-        rays = np.stack([(u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, np.ones(len(u))], 1)
-        pixels, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), camera.K, np.asarray(camera.distortion))
-        p = np.round(pixels.reshape(-1, 2)).astype(int)
-        inside = (p[:, 0] >= 0) & (p[:, 0] < camera.width_px) & (p[:, 1] >= 0) & (p[:, 1] < camera.height_px)
-        truth = truth_depth[p[inside, 1], p[inside, 0]].astype(float)
+        pu, pv = (m[v, u] for m in distorted[camera])
+        inside = (pu >= 0) & (pu < camera.width_px) & (pv >= 0) & (pv < camera.height_px)
+        truth = truth_depth[pv[inside], pu[inside]].astype(float)
         known = np.isfinite(truth)
         errors.append(estimate[v[inside], u[inside]][known] - truth[known])
     e = np.concatenate(errors) * 1000
-    return {"depth_error_median_mm": float(np.median(np.abs(e))), "depth_error_p90_mm": float(np.percentile(np.abs(e), 90)),
+    median, p90 = np.percentile(np.abs(e), [50, 90])
+    return {"depth_error_median_mm": float(median), "depth_error_p90_mm": float(p90),
             "depth_bias_mm": float(np.median(e)), "n_depth_maps": len(maps)}
 
 

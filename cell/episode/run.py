@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -225,17 +226,32 @@ def _finish(config: EpisodeConfig, run: Path, metrics: dict, seam: dict, progres
     budget_from = [run / "capture" / "capture.json", run / "reconstruction" / "reconstruction.json",
                    run / "masks" / "segment.json"]
     budget_key = stage_key(replace(config.localize, capture=None), budget_from)
-    if config.error_budget and not ((run / "budget" / "budget.json").is_file()
-                                    and is_done(run / BUDGET_RECORD, budget_key)):
-        progress("error budget")
-        error_budget(run / "capture", run, replace(config.localize, capture=run / "capture"))
-        write_record(run / BUDGET_RECORD, {"from": [str(p.relative_to(run)) for p in budget_from]}, budget_key)
-    progress("report")
-    write_report(run, seam)
     recording_from = [*budget_from, run / "seam.json", run / "scan_path.json", run / "scan.json"]
     recording_key = stage_key({"scene": str(config.capture.scene)}, recording_from)
-    if not ((run / "episode.rrd").is_file() and is_done(run / RECORDING_RECORD, recording_key)):
-        progress("recording")
-        write_recording(run, config.capture.scene)
-        write_record(run / RECORDING_RECORD, {"from": [str(p.relative_to(run)) for p in recording_from]},
-                     recording_key)
+
+    def budget() -> None:
+        # the localize stage made RUN/localize/ with these options: the budget's estimated variant
+        error_budget(run / "capture", run, replace(config.localize, capture=run / "capture"), localized=True)
+        write_record(run / BUDGET_RECORD, {"from": [str(p.relative_to(run)) for p in budget_from]}, budget_key)
+
+    # the budget's localizations run in worker processes while this one writes the recording,
+    # which does not show the budget (the report does)
+    with ThreadPoolExecutor(1) as beside:
+        budgeting = None
+        if config.error_budget and not ((run / "budget" / "budget.json").is_file()
+                                        and is_done(run / BUDGET_RECORD, budget_key)):
+            progress("error budget")
+            budgeting = beside.submit(budget)
+        try:
+            if not ((run / "episode.rrd").is_file() and is_done(run / RECORDING_RECORD, recording_key)):
+                progress("recording")
+                write_recording(run, config.capture.scene)
+                write_record(run / RECORDING_RECORD, {"from": [str(p.relative_to(run)) for p in recording_from]},
+                             recording_key)
+        finally:
+            try:
+                if budgeting is not None:
+                    budgeting.result()
+            finally:  # whatever failed, the report says what there is
+                progress("report")
+                write_report(run, seam)

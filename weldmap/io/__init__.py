@@ -1,5 +1,5 @@
 """The pipeline's files: captures, cameras, marker layouts, registered views, weld masks, seam
-maps, ground truth, stage records and progress."""
+maps, ground truth, stage records and progress, and worker processes for work beside a stage's."""
 
 import lazy_loader
 
@@ -13,4 +13,5 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "seam_map": ["SeamConfidence", "SeamMap", "SeamPolyline", "read_seam_json", "write_seam_json", "write_seam_ply"],
     "views": ["RegisteredImage", "read_views"],
     "progress": ["StageProgress"],
+    "worker_process": ["WorkerProcess", "WorkerProcessError"],
 })

@@ -79,6 +79,32 @@ def test_the_recording_verifies_and_holds_the_seams_cameras_and_scan_path(ci_epi
     assert any(p.startswith("/robot/joints/position/") for p in entities)
 
 
+def test_the_budget_localized_in_a_worker_process_gives_the_runs_own_seams(ci_episode, tmp_path, monkeypatch):
+    import shutil
+
+    import weldmap.budget
+    from weldmap.budget import error_budget
+    from weldmap.localization import LIFTING_METHODS
+
+    config, done, _ = ci_episode
+    budget = json.loads((done / "budget" / "budget.json").read_text())
+    assert set(budget) == {"estimated", "oracle_poses", "oracle_depth", "oracle_masks", "oracle_all"}
+    # the true poses, depth and masks together leave the hybrid lifting (the default) nearer the truth
+    assert budget["oracle_all"]["hybrid"]["rmse_mm"] < budget["estimated"]["hybrid"]["rmse_mm"]
+    # the estimated variant localized again, in a worker process: the figures of the run's own seams
+    run = tmp_path / "run"
+    run.mkdir()
+    for part in ("capture", "reconstruction", "masks"):
+        (run / part).symlink_to(done / part)
+    shutil.copytree(done / "localize", run / "localize")
+    monkeypatch.setattr(weldmap.budget, "VARIANTS", {"estimated": ("estimated",) * 3})
+    again = error_budget(run / "capture", run, replace(config.localize, capture=run / "capture"))
+    assert not (run / "budget" / "estimated" / "localize").is_symlink()
+    for method in LIFTING_METHODS:
+        assert json.dumps(again["estimated"][method], sort_keys=True) == \
+            json.dumps(budget["estimated"][method], sort_keys=True), method
+
+
 @pytest.mark.slow
 def test_the_report_sets_the_run_against_the_paper_with_its_plots(ci_episode):
     _, run, metrics = ci_episode
@@ -269,7 +295,7 @@ def test_a_changed_seam_map_gets_a_new_recording_and_the_same_budget(ci_episode,
     shutil.copytree(done, run)
     made = []
     monkeypatch.setattr(cell.viz.recording, "write_recording", lambda run, scene: made.append("recording"))
-    monkeypatch.setattr(weldmap.budget, "error_budget", lambda *args: made.append("budget"))
+    monkeypatch.setattr(weldmap.budget, "error_budget", lambda *args, **kwargs: made.append("budget"))
     run_episode(config, run)
     assert made == []  # nothing changed: neither is made again
     # another seam map, the scan's stages left out: only what shows the seam is made again

@@ -1,5 +1,5 @@
-"""The scan's beads found in a side process are the ones found here, in order, and a worker that
-dies leaves them found here, with a warning."""
+"""The scan's beads found in a worker process are the ones found here, in order, and a worker
+that dies leaves them found here, with a warning."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def _same(found, expected) -> bool:
         for a, b in zip(found, expected))
 
 
-def test_the_side_process_gives_every_profiles_bead_in_order():
+def test_the_worker_gives_every_profiles_bead_in_order():
     profiles = _profiles()
     with SideBeadFinder(batch_profiles=3) as side:  # two whole batches and a part of one
         for points in profiles:
@@ -40,12 +40,11 @@ def test_the_side_process_gives_every_profiles_bead_in_order():
 
 def test_a_worker_that_dies_leaves_the_beads_found_here():
     profiles = _profiles()
-    side = SideBeadFinder(batch_profiles=2)
-    side.add(profiles[0])
-    side._worker.kill()
-    side._worker.wait()
-    for points in profiles[1:]:
-        side.add(points)
-    with pytest.warns(UserWarning, match="side process finding the scan's beads failed"):
-        found = side.beads()
+    with SideBeadFinder(batch_profiles=2) as side:
+        side.add(profiles[0])
+        side._worker.kill()
+        for points in profiles[1:]:
+            side.add(points)
+        with pytest.warns(UserWarning, match="finding the scan's beads in a worker process failed"):
+            found = side.beads()
     assert _same(found, find_beads(profiles))
