@@ -16,6 +16,7 @@ rates of a few hundred Hz to 10 kHz and z repeatability of a few micrometres).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -67,14 +68,22 @@ class ScannerSpec:
         return self.standoff_m + 0.5 * self.range_m
 
     def ray_directions(self) -> np.ndarray:
-        """(P, 3) unit laser rays in the scanner frame, evenly spaced along the line at the standoff."""
-        x = np.linspace(-0.5 * self.line_length_m, 0.5 * self.line_length_m, self.points_per_profile)
-        rays = np.column_stack([x, np.zeros_like(x), np.full_like(x, self.standoff_m)])
-        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+        """(P, 3) unit laser rays in the scanner frame, evenly spaced along the line at the standoff
+        (read-only: one array per line geometry, which every profile of a scan casts)."""
+        return _ray_directions(self.line_length_m, self.points_per_profile, self.standoff_m)
 
     def camera_position(self) -> np.ndarray:
         """The profiler camera's centre in the scanner frame."""
         return np.array([0.0, self.standoff_m * np.tan(np.radians(self.triangulation_angle_deg)), 0.0])
+
+
+@functools.lru_cache(maxsize=8)
+def _ray_directions(line_length_m: float, points_per_profile: int, standoff_m: float) -> np.ndarray:
+    x = np.linspace(-0.5 * line_length_m, 0.5 * line_length_m, points_per_profile)
+    rays = np.column_stack([x, np.zeros_like(x), np.full_like(x, standoff_m)])
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    rays.setflags(write=False)
+    return rays
 
 
 @dataclass(frozen=True)
