@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 from dataclasses import replace
 from pathlib import Path
 
@@ -31,6 +32,14 @@ VARIANTS = {  # name: (poses, depth, masks)
 def _link(target: Path, link: Path) -> None:
     if not link.exists():
         os.symlink(os.path.relpath(target, link.parent), link)
+
+
+def _clear(path: Path) -> None:
+    """path gone, whether a link, a file or a folder."""
+    if path.is_symlink() or path.is_file():
+        path.unlink()
+    elif path.is_dir():
+        shutil.rmtree(path)
 
 
 def error_budget(capture_dir: Path, run_dir: Path, options: LocalizeOptions = LocalizeOptions(),
@@ -64,9 +73,10 @@ def error_budget(capture_dir: Path, run_dir: Path, options: LocalizeOptions = Lo
         if own:
             folder = run / "budget" / "estimated"
             folder.mkdir(parents=True, exist_ok=True)
+            _clear(folder / "localize")  # an earlier budget's own localization, of other input
             for part in ("reconstruction", "masks", "localize"):
                 _link(run / part, folder / part)
-            table["estimated"] = _seam_metrics(capture, folder)
+            table["estimated"] = _seam_metrics(capture, run)
         table.update({name: future.result() for name, future in found.items()})
         table = {name: table[name] for name in VARIANTS}
     finally:
@@ -87,6 +97,9 @@ def variant_metrics(capture: Path, run: Path, name: str, options: LocalizeOption
         _link(run / "budget" / "oracle_masks" / "masks", folder / "masks")
     elif masks == "estimated":
         _link(run / "masks", folder / "masks")
+    # a link to the run's own localization (an episode's budget) must not be written through
+    if (folder / "localize").is_symlink():
+        (folder / "localize").unlink()
     localize(folder, replace(options, poses=poses, depth=depth, capture=capture, overwrite=True))
     return _seam_metrics(capture, folder)
 

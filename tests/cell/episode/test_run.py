@@ -98,11 +98,17 @@ def test_the_budget_localized_in_a_worker_process_gives_the_runs_own_seams(ci_ep
         (run / part).symlink_to(done / part)
     shutil.copytree(done / "localize", run / "localize")
     monkeypatch.setattr(weldmap.budget, "VARIANTS", {"estimated": ("estimated",) * 3})
-    again = error_budget(run / "capture", run, replace(config.localize, capture=run / "capture"))
-    assert not (run / "budget" / "estimated" / "localize").is_symlink()
+    options = replace(config.localize, capture=run / "capture")
+    own = error_budget(run / "capture", run, options, localized=True)  # as the episode's: read, not localized
+    assert (run / "budget" / "estimated" / "localize").is_symlink()
+    seams = (run / "localize" / "seam_hybrid.json").read_bytes()
+    again = error_budget(run / "capture", run, options)
+    assert not (run / "budget" / "estimated" / "localize").is_symlink()  # localized into its own folder
+    assert (run / "localize" / "seam_hybrid.json").read_bytes() == seams  # not through the link
     for method in LIFTING_METHODS:
-        assert json.dumps(again["estimated"][method], sort_keys=True) == \
-            json.dumps(budget["estimated"][method], sort_keys=True), method
+        for table in (own, again):
+            assert json.dumps(table["estimated"][method], sort_keys=True) == \
+                json.dumps(budget["estimated"][method], sort_keys=True), method
 
 
 @pytest.mark.slow
