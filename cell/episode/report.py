@@ -41,6 +41,7 @@ def _metrics_table(metrics: dict) -> list[str]:
          str(PAPER["n_views"])),
         ("seam RMSE", _fmt(seam.get("rmse_mm"), " mm", 2), f"{PAPER['seam_rmse_mm']} mm"),
         ("seam max error", _fmt(seam.get("max_error_mm"), " mm", 2), "-"),
+        ("RMSE of the seams localize trusted (the scan's)", _fmt(seam.get("trusted_rmse_mm"), " mm", 2), "-"),
         ("seam completeness / precision (2 mm)", f"{_fmt(seam.get('completeness'))} / {_fmt(seam.get('precision'))}",
          "-"),
         ("images registered", _fmt(rec.get("n_registered")), "-"),

@@ -191,8 +191,9 @@ def _figures(run: Path, failed_stage: str | None = None) -> tuple[dict, dict | N
     def seam_figures() -> None:
         nonlocal seam
         seam = evaluate_seam_files(capture_dir, read_seam_json(run / "seam.json"))
-        figures["seam"] = {k: seam[k] for k in ("rmse_mm", "max_error_mm", "completeness", "precision",
-                                                "n_seams", "untrusted_seams", "wrong_seams", "confident_wrong_seams")}
+        figures["seam"] = {k: seam[k] for k in ("rmse_mm", "max_error_mm", "trusted_rmse_mm", "completeness",
+                                                "precision", "n_seams", "untrusted_seams", "wrong_seams",
+                                                "confident_wrong_seams")}
 
     def scan_figures() -> None:
         scan = json.loads((run / "scan.json").read_text())

@@ -15,6 +15,7 @@ FAMILY = "grid.family"
 COLUMNS = (  # (results column, heading, format)
     ("seam.rmse_mm", "seam RMSE mm", "{:.2f}"),
     ("seam.max_error_mm", "seam max mm", "{:.1f}"),
+    ("seam.trusted_rmse_mm", "trusted seams' RMSE mm", "{:.2f}"),
     ("seam.completeness", "completeness", "{:.3f}"),
     ("seam.precision", "precision", "{:.3f}"),
     ("segmentation.iou", "IoU", "{:.3f}"),
@@ -58,10 +59,15 @@ def target_checks(table, targets: BenchmarkTargets = BenchmarkTargets()) -> list
         return float(fn(values)) if values.size and not np.isnan(values).any() else float("nan")
 
     checks = [("every episode completes", f"{len(done)} of {len(table)}", all_done)]
+    # the seams the scan takes: a wrong seam that localize flagged counts in the worst seam RMSE, not
+    # here (results from before the figure existed have no column for it)
+    trusted = (("worst RMSE of the seams localize trusted", worst("seam.trusted_rmse_mm", np.max),
+                targets.max_worst_rmse_mm, True),) if "seam.trusted_rmse_mm" in table else ()
     for label, value, target, below in (
             ("completeness on each", worst("seam.completeness", np.min), targets.min_completeness, False),
             ("median seam RMSE", worst("seam.rmse_mm", np.median), targets.max_median_rmse_mm, True),
             ("worst seam RMSE", worst("seam.rmse_mm", np.max), targets.max_worst_rmse_mm, True),
+            *trusted,
             ("median segmentation IoU", worst("segmentation.iou", np.median), targets.min_median_iou, False),
             ("scan coverage on each", worst("scan.coverage", np.min), targets.min_coverage, False),
             ("refined RMSE on each", worst("scan.refined_rmse_mm", np.max), targets.max_refined_rmse_mm, True),

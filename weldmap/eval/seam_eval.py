@@ -88,14 +88,19 @@ def evaluate_seam(seam_map: SeamMap, truth: SeamTruth, tolerance_m: float = 0.00
     visible_length, hidden_length = step * float((~hidden).sum()), step * float(hidden.sum())
     estimate = seam_map.points_m
     if not len(estimate):
-        return {"rmse_mm": None, "max_error_mm": None, "completeness": 0.0, "precision": None, "n_points": 0,
+        return {"rmse_mm": None, "max_error_mm": None, "trusted_rmse_mm": None, "completeness": 0.0, "precision": None,
+                "n_points": 0,
                 "visible_length_m": visible_length, "hidden_length_m": hidden_length, "error_along_seam": [],
                 **seam_verdicts(seam_map, np.zeros(0))}
     error, nearest = cKDTree(true_pts).query(estimate)
     dense_estimate = np.concatenate([densify(s.points_m, s.closed, 2.5e-4) for s in seam_map.seams])
     gap = cKDTree(dense_estimate).query(true_pts[~hidden])[0]
+    # the seams localize trusted, which the scan plan takes (it leaves the others out)
+    trusted = np.concatenate([np.full(len(s.points_m), s.confidence is None or s.confidence.trusted)
+                              for s in seam_map.seams])
     return {"rmse_mm": float(np.sqrt(np.mean(error**2)) * 1000), "max_error_mm": float(error.max() * 1000),
             "median_error_mm": float(np.median(error) * 1000),
+            "trusted_rmse_mm": float(np.sqrt(np.mean(error[trusted] ** 2)) * 1000) if trusted.any() else None,
             "completeness": float(np.mean(gap <= tolerance_m)), "precision": float(np.mean(error <= tolerance_m)),
             "tolerance_mm": tolerance_m * 1000, "n_points": int(len(estimate)),
             "visible_length_m": visible_length, "hidden_length_m": hidden_length,

@@ -107,6 +107,11 @@ def test_targets_are_met_by_good_figures_and_missed_by_one_bad_part():
     assert not checks["worst seam RMSE <= 1.5"] and checks["median seam RMSE <= 0.6"]
     failed = _table(status=["done", "failed"], **{"seam.rmse_mm": [0.3, np.nan], "seam.n_seams": [1, np.nan]})
     assert not any(met for _, _, met in target_checks(failed))  # a failure before localize fails every target
+    # a part whose only wrong seam was flagged: its seam RMSE misses, its trusted seams' meets
+    flagged = {label: (value, met) for label, value, met in target_checks(
+        _table(**{"seam.rmse_mm": [0.3, 3.2], "seam.trusted_rmse_mm": [0.3, 0.4]}))}
+    assert not flagged["worst seam RMSE <= 1.5"][1]
+    assert flagged["worst RMSE of the seams localize trusted <= 1.5"] == ("0.400", True)
     strict = BenchmarkTargets(max_median_rmse_mm=0.2)
     assert not dict((label, met) for label, _, met in target_checks(_table(**{"seam.rmse_mm": [0.3]}),
                                                                      strict))["median seam RMSE <= 0.2"]

@@ -121,6 +121,13 @@ def test_the_evaluation_counts_wrong_seams_and_the_confident_ones():
     metrics = evaluate_seam(_map("hybrid", (TRUE, True), (far, True), (far + [0, 0, 0.01], False)), truth)
     assert (metrics["n_seams"], metrics["wrong_seams"], metrics["untrusted_seams"]) == (3, 2, 1)
     assert metrics["confident_wrong_seams"] == 1
+    # the trusted seams' RMSE leaves out the flagged one, not the trusted wrong one
+    from weldmap.eval.seam_eval import rmse_to_truth_mm
+
+    assert metrics["trusted_rmse_mm"] == pytest.approx(rmse_to_truth_mm(np.vstack([TRUE, far]), truth), rel=1e-3)
+    assert metrics["rmse_mm"] > metrics["trusted_rmse_mm"] > 10.0
+    flagged = evaluate_seam(_map("hybrid", (far, False)), truth)
+    assert flagged["trusted_rmse_mm"] is None and flagged["rmse_mm"] > 10.0
 
 
 def test_a_weld_the_drawing_does_not_ask_for_is_not_trusted(tmp_path):
