@@ -18,10 +18,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from weldmap.eval.mask_scores import MaskScores
+from weldmap.evaluate import evaluate_segmentation
 from weldmap.seg.options import Inference, SegmentOptions
 from weldmap.segmentation import segment
 
@@ -29,14 +28,6 @@ PLANS = {"focused": Inference(), "whole": replace(Inference(), focus_probability
          "one": replace(Inference(), hflip=False)}
 """The stage's default (the mirrored pass in the focus box), the mirrored pass on the whole
 image, and the first pass alone."""
-
-
-def scores(capture: Path, masks: Path) -> MaskScores:
-    pooled = MaskScores()
-    for truth in sorted((capture / "gt" / "masks").glob("*.png")):
-        pooled.add(cv2.imread(str(masks / truth.name), cv2.IMREAD_GRAYSCALE) > 127,
-                   cv2.imread(str(truth), cv2.IMREAD_GRAYSCALE) > 127)
-    return pooled
 
 
 def main() -> None:
@@ -50,11 +41,12 @@ def main() -> None:
         capture = run / "capture"
         for plan in args.plans:
             started = time.perf_counter()
-            out = segment(capture, args.out / run.name / plan, SegmentOptions(inference=PLANS[plan], overwrite=True))
+            folder = args.out / run.name / plan
+            segment(capture, folder, SegmentOptions(inference=PLANS[plan], overwrite=True))
             seconds = time.perf_counter() - started
-            s = scores(capture, out)
-            table[plan].append((s.iou, s.f1, seconds))
-            print(f"{run.name:32s} {plan:8s} IoU {s.iou:.4f} F1 {s.f1:.4f} {seconds:7.1f} s", flush=True)
+            s = evaluate_segmentation(capture, folder)
+            table[plan].append((s["iou"], s["f1"], seconds))
+            print(f"{run.name:32s} {plan:8s} IoU {s['iou']:.4f} F1 {s['f1']:.4f} {seconds:7.1f} s", flush=True)
     for plan, rows in table.items():
         iou = np.array([r[0] for r in rows])
         print(f"{plan:8s} over {len(rows)} captures: IoU median {np.median(iou):.4f} mean {iou.mean():.4f} "

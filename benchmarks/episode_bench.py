@@ -123,8 +123,8 @@ def raw_sfm_s(run: Path) -> float:
 def raw_segmentation_s(run: Path) -> float:
     import torch
 
-    from weldmap.seg.model import (flipped, focus_box, load_checkpoint, pass_input, predict_probability, to_tensor,
-                                   use_bf16)
+    from weldmap.seg.model import (flipped, focus_box, load_checkpoint, pass_input, predict_probability, side_in_box,
+                                   to_tensor, use_bf16)
     from weldmap.segmentation import SHIPPED_WEIGHTS, SegmentOptions
 
     options = SegmentOptions()
@@ -164,9 +164,7 @@ def raw_segmentation_s(run: Path) -> float:
                 continue
         crop = rgb[box]
         for side, mirrored, upside_down in later:
-            if side is not None:
-                side = int(round(side * max(crop.shape[:2]) / max(rgb.shape[:2])))
-            x = to_tensor(pass_input(crop, side, mirrored, upside_down))
+            x = to_tensor(pass_input(crop, side_in_box(side, crop.shape, rgb.shape), mirrored, upside_down))
             started = time.perf_counter()
             forward(x)
             total += time.perf_counter() - started

@@ -62,7 +62,7 @@ def seam_coverage(points_workpiece_m: np.ndarray, truth: SeamTruth, tolerance_m:
     if not len(near):
         return 0.0, np.zeros(len(visible), bool)
     covered = cKDTree(near, balanced_tree=False).query(visible)[0] <= tolerance_m
-    return (float(covered.mean()) if len(covered) else 0.0), covered
+    return float(covered.mean()), covered
 
 
 REFINED_TOLERANCE_M = 0.001

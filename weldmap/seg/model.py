@@ -161,6 +161,14 @@ def focus_box(probability: np.ndarray, above: float, margin: float) -> tuple[sli
             slice(max(int(cols[0]) - grow, 0), min(int(cols[-1]) + 1 + grow, w)))
 
 
+def side_in_box(long_side_px: int | None, crop_shape: tuple[int, ...], image_shape: tuple[int, ...]) -> int | None:
+    """The longer side (px) to resize a crop of an image to, for a pass that resizes the whole
+    image's longer side to long_side_px: the crop keeps the whole image's scale (None: as it is)."""
+    if long_side_px is None:
+        return None
+    return int(round(long_side_px * max(crop_shape[:2]) / max(image_shape[:2])))
+
+
 def _pass_in_box(model: SegformerForSemanticSegmentation, rgb: np.ndarray, device: torch.device,
                  long_side_px: int | None, mirrored: bool, upside_down: bool, bf16: bool,
                  box: tuple[slice, slice] | None, stand_in: np.ndarray) -> np.ndarray:
@@ -170,9 +178,7 @@ def _pass_in_box(model: SegformerForSemanticSegmentation, rgb: np.ndarray, devic
     if box is None:
         return out
     crop = rgb[box]
-    side = long_side_px
-    if side is not None:
-        side = int(round(side * max(crop.shape[:2]) / max(rgb.shape[:2])))
+    side = side_in_box(long_side_px, crop.shape, rgb.shape)
     out[box] = flipped(predict_probability(model, flipped(crop, mirrored, upside_down), device, side, bf16),
                        mirrored, upside_down)
     return out
