@@ -24,6 +24,7 @@ from weldmap.io.seam_map import SeamMap, untrusted_warnings, write_seam_json, wr
 from weldmap.io.seam_prior import SEAM_PRIOR_FILE, SeamPrior
 from weldmap.io.stage_record import is_done, options_doc, stage_key, write_record
 from weldmap.io.views import RegisteredImage, read_oracle_views, read_views
+from weldmap.seam.behind_surfaces import drop_hidden_seams
 from weldmap.seam.centerline import Centerline, CenterlineOptions, extract_centerlines, weld_mask
 from weldmap.seam.confidence import Evidence, TrustOptions, assess
 from weldmap.seam.fuse import FusionOptions, fuse
@@ -193,6 +194,10 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     timings["hybrid"] = time.perf_counter() - t
     lifted["hybrid"] = lifted["triangulation"]
     fusion_info["hybrid"] = fusion_info["triangulation"]
+    hidden = {}
+    for method in LIFTING_METHODS:
+        seam_maps[method], hidden[method] = drop_hidden_seams(seam_maps[method], views, depths,
+                                                              options.fusion.occlusion_tolerance_m)
     t = time.perf_counter()
     evidence = Evidence(views, probabilities, masks,
                         {n: np.concatenate([line.points_px for line in pieces]) for n, pieces in lines.items() if pieces},
@@ -227,6 +232,7 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
         "n_depth_maps": len(depths), "poses": options.poses, "depth": options.depth,
         "lifted": {m: {"n_points": len(lifted[m]), **{k: v for k, v in fusion_info[m].items() if k != "warnings"},
                        "warnings": fusion_info[m].get("warnings", []),
+                       "hidden_seams": [h.to_json() for h in hidden[m]],
                        "seams": [{"n_points": len(s.points_m), "closed": s.closed, "length_m": s.length_m,
                                   **({"confidence": s.confidence.to_json()} if s.confidence else {})}
                                  for s in seam_maps[m].seams]} for m in LIFTING_METHODS},

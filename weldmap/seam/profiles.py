@@ -43,6 +43,11 @@ class BeadInProfile:
     bulge_m: float = np.nan
     """on a step: how far the samples between the toes stand out of the toes' chord towards the
     scanner (median; a bead's convex face stands out, a bare step's corner lies behind it)"""
+    as_corner: BeadInProfile | None = None
+    """on a step: the same bead read as a corner's, above the lower parent and the upper one's edge
+    face. A fillet next to a convex edge looks like a step: a pipe standing on a plate that reaches
+    little beyond it, whose fillet covers most of the plate's top, shows the pipe's wall and the
+    plate's edge face on either side, parallel and apart as a lap joint's plates (see refine_seam)."""
 
 
 MIN_CURVE_SPAN_M = 0.008
@@ -171,6 +176,12 @@ EDGE_STRIP_M = 0.0001
 on the bare edge above a lap joint's bead, not on the bead (ten times the scanner's noise)."""
 
 
+EDGE_FACE_FIT_M = 0.001
+"""A step's bead is read as a corner's too (BeadInProfile.as_corner) with the upper plate's edge face
+fitted over the samples within this of its corner (on pipe_on_plate 1009012, whose plate's top shows
+1.5 mm beyond the fillet: 0.7 and 1.5 mm gave the same refined seam within 0.003 mm)."""
+
+
 def _bead_on_a_step(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: float, toe_height_m: float,
                     min_height_m: float, max_gap_ratio: float) -> BeadInProfile | None:
     """The bead of a profile across a step, where the bead lies between the lower parent and the
@@ -203,7 +214,8 @@ def _bead_on_a_step(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: 
     # The upper plate's edge runs square to it from its corner (the toe found on the upper side);
     # where the laser sees the bare edge between the corner and the bead, those samples lie on
     # that line: the bead's toe is the last of them.
-    corner = p[lo - 1 if lower_on_right else hi + 1][[0, 2]]
+    corner_index = lo - 1 if lower_on_right else hi + 1
+    corner = p[corner_index][[0, 2]]
     up_slope = float(np.polyval(np.polyder(upper), corner[0]))
     down = np.array([-up_slope, 1.0]) / np.hypot(up_slope, 1.0)  # into the part, square to the upper plate
     inward = range(lo, hi + 1) if lower_on_right else range(hi, lo - 1, -1)
@@ -230,8 +242,17 @@ def _bead_on_a_step(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: 
     out_of_chord = np.array([chord[1], -chord[0]]) / length
     out_of_chord *= -np.sign(out_of_chord[1]) or 1.0  # towards the scanner: depth decreasing
     bulge = float(np.median((p[lo:hi + 1] - toe_a)[:, [0, 2]] @ out_of_chord))
+    # the edge face as the bare samples next to the corner show it: square to the upper plate on a
+    # lap joint, not on a plate's top cut by a laser line that crosses its straight edge obliquely
+    inward_from_corner = np.arange(corner_index, len(p)) if lower_on_right else np.arange(corner_index, -1, -1)
+    near = np.linalg.norm(p[inward_from_corner][:, [0, 2]] - corner, axis=1) <= EDGE_FACE_FIT_M
+    bare = inward_from_corner[:np.argmin(near) if not near.all() else len(near)]
+    edge = _robust_fit(p[bare, 0], p[bare, 2], 1)
+    as_corner = None if edge is None else _bead_above(p, *((edge, lower) if lower_on_right else (lower, edge)),
+                                                       side_m, toe_height_m, min_height_m, max_gap_ratio)
     return BeadInProfile(crown, float(off[k]), np.array([toe_a[0], toe_b[0]]),
-                         np.array([chord[0], 0.0, chord[1]]) / length, on_step=True, bulge_m=bulge)
+                         np.array([chord[0], 0.0, chord[1]]) / length, on_step=True, bulge_m=bulge,
+                         as_corner=as_corner)
 
 
 def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m: float = 0.0002,
@@ -251,6 +272,14 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
         return None
     if _forms_step(left, right, side_m):
         return _bead_on_a_step(p, left, right, side_m, toe_height_m, min_height_m, max_gap_ratio)
+    return _bead_above(p, left, right, side_m, toe_height_m, min_height_m, max_gap_ratio)
+
+
+def _bead_above(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: float, toe_height_m: float,
+                min_height_m: float, max_gap_ratio: float) -> BeadInProfile | None:
+    """The bead of a profile (p (P, 3), finite) standing above both parent surfaces (polynomials
+    z(x)): see :func:`find_bead`."""
+    x, z = p[:, 0], p[:, 2]
     height = np.minimum(_height_above(left, x, z), _height_above(right, x, z))
     middle = np.abs(x) < side_m
     if not middle.any() or height[middle].max() < min_height_m:
@@ -426,7 +455,13 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     # a seam is a step (a lap joint) along most of its length or nowhere: the few step profiles of
     # another joint are its ends, where the line runs off a plate onto the table
     on_step = np.mean([b.on_step for b, _ in beads]) > 0.5
-    beads = [(b, T) for b, T in beads if b.on_step == on_step]
+    if on_step:
+        beads = [(b, T) for b, T in beads if b.on_step]
+    else:  # a step's bead in a corner's seam is read as the corner's (BeadInProfile.as_corner)
+        beads = [(b.as_corner if b.on_step else b, T) for b, T in beads]
+        beads = [(b, T) for b, T in beads if b is not None]
+        if not beads:
+            return np.zeros((0, 3))
     crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
     incidence = laser_incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
                                     np.array([T[:3, 2] for _, T in beads]))

@@ -150,6 +150,38 @@ def test_a_lap_joints_seam_is_on_the_corners_bisector_where_the_laser_sees_the_b
     assert 0.1 - bead.crown_scanner_m[2] == pytest.approx(expected[1], abs=1e-4)
 
 
+def _pipe_on_a_plate(plate_reach_m: float) -> np.ndarray:
+    """A pipe's wall standing on a plate that reaches plate_reach_m beyond it (9.4 mm thick, on the
+    table), a fillet with 8 mm legs bulging 0.8 mm along the corner's bisector, seen along that
+    bisector (the line's x = (r - h) / sqrt 2, z = (r + h) / sqrt 2 towards the scanner, with r
+    out from the wall and h up from the plate's top)."""
+    wall_toe, plate_toe = np.array([0.0, 0.008]), np.array([0.008, 0.0])
+    chord_middle = 0.5 * (wall_toe + plate_toe)
+    control = 2 * (chord_middle + 0.0008 * np.array([1.0, 1.0]) / np.sqrt(2)) - chord_middle
+    f = np.linspace(0, 1, 400)[:, None]
+    face = (1 - f) ** 2 * wall_toe + 2 * f * (1 - f) * control + f**2 * plate_toe
+    outline = np.vstack([[0.0, 0.04], face, [plate_reach_m, 0.0], [plate_reach_m, -0.0094], [0.06, -0.0094]])
+    seen = np.column_stack([outline[:, 0] - outline[:, 1], outline[:, 0] + outline[:, 1]]) / np.sqrt(2)
+    return _profile(lambda x: np.interp(x, seen[:, 0], seen[:, 1]))
+
+
+def test_a_fillet_next_to_a_plates_edge_reads_as_a_step_and_as_the_corner_it_is():
+    """The plate reaching 10 mm beyond the pipe shows 2 mm of its top beyond the fillet: the surface
+    fitted on that side is the plate's edge face, parallel to the wall and 14 mm from it in depth,
+    as a lap joint's plates are. Read as the corner's, the bead's middle is the face's crown on the
+    bisector; in a scan whose other profiles see a wide plate, those profiles are kept."""
+    crown_z = 0.008 / np.sqrt(2) + 0.0008
+    small = find_bead(_pipe_on_a_plate(0.010))
+    assert small is not None and small.on_step and small.as_corner is not None
+    assert small.as_corner.crown_scanner_m[0] == pytest.approx(0.0, abs=1e-4)
+    assert 0.1 - small.as_corner.crown_scanner_m[2] == pytest.approx(crown_z, abs=1e-4)
+    wide = find_bead(_pipe_on_a_plate(0.05))
+    assert wide is not None and not wide.on_step
+    T = np.eye(4)
+    seam = refine_seam([(_pipe_on_a_plate(0.010), T)] * 4 + [(_pipe_on_a_plate(0.05), T)] * 6)
+    assert len(seam) == 10 and np.allclose(seam[:4], small.as_corner.crown_scanner_m)
+
+
 def test_a_few_step_profiles_in_a_scan_of_another_joint_are_left_out():
     T = np.eye(4)
     butt = [(_profile(_butt(), seed=k), T) for k in range(8)]
