@@ -4,12 +4,12 @@ A profile is a line of points across the seam in the scanner frame (x along the 
 depth). Either side of the bead the parent surface is fitted (robustly, beyond ``side_m`` from
 the line's middle, where the plan put the seam; a line, or a parabola where it spans enough to
 curve) on the one surface that meets the bead there, not past a plate's edge; each point's
-height is its distance above the lower of the two (towards the scanner). The seam point is the bead's
-middle: the height-weighted centre, along the parent surfaces' mean direction, of the part of
-the bead standing above a third of its peak height (on a rippled bead the highest point
-wanders by a millimetre between ripples, the centre of the cross-section does not). For a butt
-weld that is the crown line; for a fillet, where the two lines are the two plates, the middle
-of the bead's face.
+height is its distance above the part's surface those two make (in an inside corner the nearer of
+the two to the scanner, on a convex edge the farther). The seam point is the bead's middle: the
+height-weighted centre, along the parent surfaces' mean direction, of the part of the bead standing
+above a third of its peak height (on a rippled bead the highest point wanders by a millimetre
+between ripples, the centre of the cross-section does not). For a butt weld that is the crown
+line; for a fillet, where the two lines are the two plates, the middle of the bead's face.
 
 A bead seen only in part gives a middle that leans towards the part seen: profiles whose bead
 has a hole (a flank in the laser's shadow or hidden from the scanner's camera, on views tilted
@@ -275,12 +275,68 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     return _bead_above(p, left, right, side_m, toe_height_m, min_height_m, max_gap_ratio)
 
 
+MIN_CONVEX_TURN_DEG = 20.0
+"""Parents turned this far from each other at the line's middle meet in an edge, convex or not; a butt
+weld's plates, a pipe's wall either side of its bead, run within a few degrees."""
+
+
+def _meet_convex(left: np.ndarray, right: np.ndarray, side_m: float) -> bool:
+    """Whether the parents (polynomials z(x), z the depth) meet in a convex edge, an outside corner:
+    turned MIN_CONVEX_TURN_DEG or more from each other, and each one carried past the middle passes
+    nearer the scanner than the other's surface."""
+    slopes = np.polyval(np.polyder(left), -side_m), np.polyval(np.polyder(right), side_m)
+    if abs(np.degrees(np.arctan(slopes[0]) - np.arctan(slopes[1]))) < MIN_CONVEX_TURN_DEG:
+        return False
+    return bool(np.polyval(right, -side_m) < np.polyval(left, -side_m)
+                and np.polyval(left, side_m) < np.polyval(right, side_m))
+
+
+def _run_around_peak(height: np.ndarray, middle: np.ndarray) -> tuple[int, int, int]:
+    """(peak, first, last): the highest sample in the middle and the contiguous run of samples around
+    it standing above a third of its height."""
+    k = int(np.flatnonzero(middle)[np.argmax(height[middle])])
+    above = height > height[k] / 3.0
+    lo, hi = k, k
+    while lo > 0 and above[lo - 1]:
+        lo -= 1
+    while hi < len(height) - 1 and above[hi + 1]:
+        hi += 1
+    return k, lo, hi
+
+
+def _has_hole(s: np.ndarray, lo: int, hi: int, max_gap_ratio: float) -> bool:
+    """Whether samples of the run lo..hi (and the first beyond either end) lie more than max_gap_ratio
+    times the profile's median spacing apart."""
+    spacing = np.diff(s)
+    span = spacing[max(lo - 1, 0):min(hi + 1, len(spacing))]
+    return bool(len(span) and span.max() > max_gap_ratio * float(np.median(spacing)))
+
+
+def _middle_of(s: np.ndarray, height: np.ndarray, lo: int, hi: int) -> float | None:
+    """The height-weighted centre of the run lo..hi along s. Each sample weighs its height times the
+    stretch of surface it stands for: the laser's rays are evenly spaced along the line, so on a tilted
+    view the flank facing the scanner holds more samples than the far one, and a plain mean over
+    samples leans towards it."""
+    run = s[lo:hi + 1]
+    w = height[lo:hi + 1] * (np.gradient(run) if len(run) > 1 else np.ones(1))
+    return float((run * w).sum() / w.sum()) if w.sum() > 0 else None
+
+
 def _bead_above(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: float, toe_height_m: float,
                 min_height_m: float, max_gap_ratio: float) -> BeadInProfile | None:
-    """The bead of a profile (p (P, 3), finite) standing above both parent surfaces (polynomials
-    z(x)): see :func:`find_bead`."""
+    """The bead of a profile (p (P, 3), finite) standing above its parent surfaces (polynomials z(x)):
+    see :func:`find_bead`. A point's height is its height above the part's surface: above the nearer of
+    the parents (towards the scanner) in an inside corner or on plates in line, above the farther one
+    on a convex edge, where each parent carried past the edge stands in the air over the other. Read
+    above both (the wedge over the edge), the bead of an outside corner is narrow and its middle
+    anchored to the edge while the bead's meander moves its crown off it: the refined seams of two
+    outside corners' ci scans were 0.091 and 0.107 mm that way, 0.063 and 0.065 mm this way (over
+    97.5 and 97.8 % of the seam)."""
     x, z = p[:, 0], p[:, 2]
-    height = np.minimum(_height_above(left, x, z), _height_above(right, x, z))
+    above_left, above_right = _height_above(left, x, z), _height_above(right, x, z)
+    wedge = np.minimum(above_left, above_right)  # above both parents
+    convex = _meet_convex(left, right, side_m)
+    height = np.maximum(above_left, above_right) if convex else wedge
     middle = np.abs(x) < side_m
     if not middle.any() or height[middle].max() < min_height_m:
         return None
@@ -294,31 +350,24 @@ def _bead_above(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: floa
     along /= np.linalg.norm(along)
     s = x * along[0] + z * along[1]
     order = np.argsort(s)
-    x, s, height, p = x[order], s[order], height[order], p[order]
+    x, s, height, wedge, p = x[order], s[order], height[order], wedge[order], p[order]
     middle = np.abs(x) < side_m
-    k = np.flatnonzero(middle)[np.argmax(height[middle])]
-    # the contiguous run of samples around the peak standing above a third of its height
-    above = height > height[k] / 3.0
-    lo, hi = k, k
-    while lo > 0 and above[lo - 1]:
-        lo -= 1
-    while hi < len(x) - 1 and above[hi + 1]:
-        hi += 1
+    k, lo, hi = _run_around_peak(height, middle)
     # a hole in the bead (a flank in the laser's shadow or hidden from the scanner's camera, on
     # a view tilted about the seam) leaves only the lit side, whose middle leans towards it
-    spacing = np.diff(s)
-    typical = float(np.median(spacing)) if len(spacing) else 0.0
-    span = spacing[max(lo - 1, 0):min(hi + 1, len(spacing))]
-    if len(span) and span.max() > max_gap_ratio * typical:
+    centred_on = height
+    if _has_hole(s, lo, hi, max_gap_ratio):
+        if not convex or wedge[middle].max() < min_height_m:
+            return None
+        # on a convex edge the wedge's narrow run may still be whole (its middle anchored to the edge,
+        # a tenth of a millimetre off, rather than the profile lost)
+        _, wedge_lo, wedge_hi = _run_around_peak(wedge, middle)
+        if _has_hole(s, wedge_lo, wedge_hi, max_gap_ratio):
+            return None
+        centred_on, lo, hi = wedge, wedge_lo, wedge_hi
+    s_peak = _middle_of(s, centred_on, lo, hi)
+    if s_peak is None:
         return None
-    # each sample weighs its height times the stretch of surface it stands for: the laser's rays
-    # are evenly spaced along the line, so on a tilted view the flank facing the scanner holds
-    # more samples than the far one, and a plain mean over samples leans towards it
-    run = s[lo:hi + 1]
-    w = height[lo:hi + 1] * (np.gradient(run) if len(run) > 1 else np.ones(1))
-    if w.sum() <= 0:
-        return None
-    s_peak = float((run * w).sum() / w.sum())
     crown = np.array([np.interp(s_peak, s, p[:, i]) for i in range(3)])
     # the toes: the first samples out from the peak that are back down on the parent surface
     below = np.flatnonzero(height < toe_height_m)

@@ -23,7 +23,8 @@ def _views_and_depths_of_the_floor():
         eye = np.array([0.2 * np.cos(az), 0.2 * np.sin(az), 0.25])
         view = looking_at(CAMERA, eye, np.zeros(3), name=f"v{k}.png")
         u, v = np.meshgrid(np.arange(CAMERA.width_px), np.arange(CAMERA.height_px))
-        rays_cam = np.stack([(u - CAMERA.cx_px) / CAMERA.fx_px, (v - CAMERA.cy_px) / CAMERA.fy_px, np.ones(u.shape)], -1)
+        rays_cam = np.stack([(u - CAMERA.cx_px) / CAMERA.fx_px, (v - CAMERA.cy_px) / CAMERA.fy_px,
+                             np.ones(u.shape)], -1)
         R, t = view.T_world_cam[:3, :3], view.T_world_cam[:3, 3]
         depths[view.name] = DepthMap(-t[2] / (rays_cam @ R[2]), distorted=False)  # where each ray meets z = 0
         views[view.name] = view

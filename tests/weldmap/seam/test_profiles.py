@@ -111,6 +111,40 @@ def test_a_corner_seen_from_one_side_is_no_step_and_a_plate_edge_beyond_it_does_
     assert bead.crown_scanner_m[2] == pytest.approx(0.1 - z(np.array([bead.crown_scanner_m[0]]))[0], abs=5e-5)
 
 
+def _outside_corner(meander_m: float):
+    """Plates meeting in a right-angled convex edge at x = 0, seen along its bisector (z towards the
+    scanner, the faces z = -|x|), and a bead over it as the scenes build one: its toes 4 mm down the
+    faces, each moved by the meander (one out, the other in), the face a quadratic through the toes
+    and a crown 1.8 mm above the edge. Returns z(x) and the crown's x."""
+    down_left, down_right = np.array([-1.0, -1.0]) / np.sqrt(2), np.array([1.0, -1.0]) / np.sqrt(2)
+    toe_left, toe_right = (0.004 + meander_m) * down_left, (0.004 - meander_m) * down_right
+    chord_middle = 0.5 * (toe_left + toe_right)
+    crown = np.array([chord_middle[0], 0.0018])
+    f = np.linspace(0, 1, 400)[:, None]
+    face = (1 - f) ** 2 * toe_left + 2 * f * (1 - f) * (2 * crown - chord_middle) + f**2 * toe_right
+    outline = np.vstack([0.04 * down_left, face, 0.04 * down_right])
+    return (lambda x: np.interp(x, outline[:, 0], outline[:, 1])), crown[0]
+
+
+@pytest.mark.parametrize("meander_m", [0.0, 0.0003])
+def test_a_bead_on_an_outside_corner_is_centred_where_its_meander_moves_it(meander_m):
+    """Heights above the part's surface, not above both faces carried past the edge: that wedge is
+    anchored to the edge, its middle follows the meander by a third (0.15 mm off at 0.3 mm); the
+    whole cap's lopsided by the toes' heights, 0.07 mm. With a hole in one flank the wedge's reading
+    is the fallback."""
+    z, crown_x = _outside_corner(meander_m)
+    profile = _profile(z)
+    bead = find_bead(profile)
+    assert bead is not None and not bead.on_step
+    assert bead.crown_scanner_m[0] == pytest.approx(crown_x, abs=1e-4)
+    assert bead.toes_x_m[1] - bead.toes_x_m[0] > 0.005  # toe to toe down both faces
+    holed = profile.copy()
+    holed[(profile[:, 0] > -0.0026) & (profile[:, 0] < -0.0018)] = np.nan  # 0.8 mm of the left flank
+    fallback = find_bead(holed)
+    assert fallback is not None and abs(fallback.crown_scanner_m[0]) < 1e-4  # anchored to the edge
+    assert fallback.crown_scanner_m[0] == pytest.approx(crown_x, abs=2e-4)
+
+
 def _lap(x):
     """A lap joint seen from above: the lower plate (z = 0), the upper plate's 6 mm edge at x = 2 mm,
     a fillet with 5 mm legs in the corner, its face bulging 0.5 mm over the chord of its toes."""
