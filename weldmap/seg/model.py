@@ -174,13 +174,16 @@ def _pass_in_box(model: SegformerForSemanticSegmentation, rgb: np.ndarray, devic
                  box: tuple[slice, slice] | None, stand_in: np.ndarray) -> np.ndarray:
     """One pass's probability (H, W), the model run on rgb[box] at the scale the pass gives the
     whole image; stand_in outside the box (all of it when box is None)."""
-    out = stand_in.copy()
     if box is None:
-        return out
+        return stand_in.copy()
     crop = rgb[box]
     side = side_in_box(long_side_px, crop.shape, rgb.shape)
-    out[box] = flipped(predict_probability(model, flipped(crop, mirrored, upside_down), device, side, bf16),
-                       mirrored, upside_down)
+    probability = flipped(predict_probability(model, flipped(crop, mirrored, upside_down), device, side, bf16),
+                          mirrored, upside_down)
+    if probability.shape == stand_in.shape:  # the box is the whole image
+        return probability
+    out = stand_in.copy()
+    out[box] = probability
     return out
 
 
