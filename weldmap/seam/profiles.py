@@ -96,7 +96,7 @@ def _unscaled(coef: np.ndarray, centre: float, scale: float) -> np.ndarray:
 
 
 SIDE_SEED_M = 0.004
-"""A side's surface is first fitted over this much of the line beyond side_m..."""
+"""A side's surface is first fitted over this much of the line beyond side_m (or less, SEED_FLAT_M)..."""
 SIDE_GROW_M = 0.002
 """...then grown outwards by this much at a time..."""
 SIDE_BREAK_M = 0.0005
@@ -108,8 +108,38 @@ pipe standing on a plate). A parent curving at 30 mm radius leaves a line fitted
 of it by 0.33 mm over the next stretch, below this."""
 
 
+SIDE_OFF_RUN = 10
+"""...and the fit stops before the first SIDE_OFF_RUN samples in a row beyond SIDE_BREAK_M of it: a stretch
+whose first half lies on the surface passes the median test with a millimetre of the next face in it
+(synthetic fillets beside a plate's edge 4-10 mm beyond the bead: the middle 0.04-0.76 mm off where the
+edge fell in a stretch's second half, within 0.01 mm this way). Saved scans: pipe_on_plate 1009012
+0.061 mm over 97.5 % -> 0.054 mm over 100 %, 1009002 0.041 -> 0.039 mm, the ci tube's 0.0283 mm over
+92.3 % -> 0.0282 mm over 92.1 %, 20 others within 0.0001 mm and 0.2 %."""
+
+
 def _degree(x: np.ndarray) -> int:
     return 2 if len(x) and np.ptp(x) >= MIN_CURVE_SPAN_M else 1
+
+
+SEED_FLAT_M = 0.0001
+"""A seed is SIDE_SEED_M long where a line fits 90 % of its samples within this, else a half or a
+quarter of it if that one's does: a seed holding a corner (a plate's top turning down into its edge
+face 1-4 mm beyond side_m) fits neither surface. On pipe_on_plate 1009012 (a plate reaching 10 mm
+beyond the pipe) the refined seam then described 97.5 % of the seam instead of 88.2 % (0.057 ->
+0.061 mm); 0.05 mm gave the same within 0.001 mm. A line over 4 mm of a 20 mm radius leaves 0.05 mm."""
+
+
+def _seed_length(x: np.ndarray, z: np.ndarray, out: np.ndarray, side_m: float) -> float:
+    """The first fit's span beyond side_m (SEED_FLAT_M); x, z, out: the side's samples in outward order."""
+    for seed in (SIDE_SEED_M, SIDE_SEED_M / 2, SIDE_SEED_M / 4):
+        n = int(np.searchsorted(out, side_m + seed, side="right"))
+        if n < 8:
+            break
+        dx, dz = x[:n] - x[:n].mean(), z[:n] - z[:n].mean()
+        residual = dz - dx * ((dx @ dz) / max(float(dx @ dx), 1e-18))  # off the least-squares line
+        if np.count_nonzero(np.abs(residual) > SEED_FLAT_M) <= 0.1 * n:
+            return seed
+    return SIDE_SEED_M
 
 
 def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.ndarray | None:
@@ -125,11 +155,12 @@ def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.
     # over everything before it; all fits come at once from prefix sums of the normal equations
     # (u scales x to a few units to keep those sums well conditioned). The median residual of a
     # stretch is within SIDE_BREAK_M where half its samples are.
+    seed = _seed_length(x, z, out, side_m)
     u = (x - x[0]) / SIDE_SEED_M
     powers = u[:, None] ** np.arange(5)
     moments, moments_z = np.cumsum(powers, axis=0), np.cumsum(powers[:, :3] * z[:, None], axis=0)
-    starts = side_m + SIDE_SEED_M + SIDE_GROW_M * np.arange(max(int(np.ceil((out[-1] - side_m - SIDE_SEED_M)
-                                                                           / SIDE_GROW_M)), 0) + 1)
+    starts = side_m + seed + SIDE_GROW_M * np.arange(max(int(np.ceil((out[-1] - side_m - seed)
+                                                                    / SIDE_GROW_M)), 0) + 1)
     ends = np.maximum(np.searchsorted(out, starts, side="right"), 8)  # fit j spans the first ends[j] samples
     index = np.add.outer(np.arange(3), np.arange(3))
     normal, rhs = moments[ends - 1][:, index], moments_z[ends - 1]
@@ -143,6 +174,12 @@ def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.
     count = np.bincount(stretch, minlength=len(ends))
     broken = np.flatnonzero((count > 0) & (2 * np.bincount(stretch, within, minlength=len(ends)) < count))
     n = int(ends[broken[0]]) if len(broken) else len(x)
+    # a stretch half on the surface still ends where its samples leave the fit for good (SIDE_OFF_RUN)
+    off = (~within).astype(np.int32)
+    if len(off) >= SIDE_OFF_RUN:
+        runs = np.flatnonzero(np.convolve(off, np.ones(SIDE_OFF_RUN, np.int32), "valid") == SIDE_OFF_RUN)
+        if len(runs):
+            n = min(n, int(ends[0] + runs[0]))
     return _robust_fit(x[:n], z[:n], _degree(x[:n]))
 
 

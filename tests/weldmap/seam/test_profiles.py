@@ -216,6 +216,19 @@ def test_a_fillet_next_to_a_plates_edge_reads_as_a_step_and_as_the_corner_it_is(
     assert len(seam) == 10 and np.allclose(seam[:4], small.as_corner.crown_scanner_m)
 
 
+def test_a_fillet_is_centred_wherever_the_plates_edge_lies_beyond_it():
+    """Plates reaching 10-20 mm beyond the pipe put the plate's edge 0-8 mm beyond side_m along the
+    line: the side's fit must stay on the plate's top (or, with none of it beyond side_m, read the
+    step's bead as the corner's) and not bend into the edge face."""
+    crown_z = 0.008 / np.sqrt(2) + 0.0008
+    for reach_m in np.arange(0.010, 0.0201, 0.001):
+        bead = find_bead(_pipe_on_a_plate(reach_m))
+        bead = bead.as_corner if bead is not None and bead.on_step else bead
+        assert bead is not None, reach_m
+        assert bead.crown_scanner_m[0] == pytest.approx(0.0, abs=5e-5), reach_m
+        assert 0.1 - bead.crown_scanner_m[2] == pytest.approx(crown_z, abs=5e-5), reach_m
+
+
 def test_a_few_step_profiles_in_a_scan_of_another_joint_are_left_out():
     T = np.eye(4)
     butt = [(_profile(_butt(), seed=k), T) for k in range(8)]
