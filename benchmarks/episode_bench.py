@@ -123,8 +123,8 @@ def raw_sfm_s(run: Path) -> float:
 def raw_segmentation_s(run: Path) -> float:
     import torch
 
-    from weldmap.seg.model import (flipped, focus_box, load_checkpoint, pass_input, predict_probability, side_in_box,
-                                   to_tensor, use_bf16)
+    from weldmap.seg.model import (flipped, focus_box, load_checkpoint, model_input, pass_input, probability_of,
+                                   side_in_box, to_tensor, use_bf16)
     from weldmap.segmentation import SHIPPED_WEIGHTS, SegmentOptions
 
     options = SegmentOptions()
@@ -151,14 +151,16 @@ def raw_segmentation_s(run: Path) -> float:
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
         (side, mirrored, upside_down), *later = inference.passes
         # the forwards of the stage's passes: the first on the whole image, the others on its focus box
-        x = to_tensor(pass_input(rgb, side, mirrored, upside_down))
+        seen = pass_input(rgb, side, mirrored, upside_down)
+        x = to_tensor(seen)
         started = time.perf_counter()
-        forward(x)
+        out = forward(x)
         total += time.perf_counter() - started
         box = (slice(None), slice(None))
         if inference.focus_probability is not None:  # where the stage runs them (not timed)
-            first = flipped(predict_probability(twin or model, flipped(rgb, mirrored, upside_down),
-                                                torch.device("cpu"), side), mirrored, upside_down)
+            logits = torch.from_numpy(out) if twin is not None else out.logits
+            first = flipped(probability_of(logits, seen.shape[:2], model_input(rgb, side).shape[:2], rgb.shape[:2]),
+                            mirrored, upside_down)
             box = focus_box(first, inference.focus_probability, inference.focus_margin)
             if box is None:
                 continue

@@ -114,7 +114,6 @@ def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray
     """Weld probability (H, W) float32 at the image's resolution; the model (or its ONNX twin, an
     OnnxSegmenter) sees the image with its longer side resized to long_side_px (None: as it is),
     padded to its grid (padded_to_grid), in bfloat16 autocast if asked (torch only)."""
-    h, w = rgb.shape[:2]
     img = model_input(rgb, long_side_px)
     seen = padded_to_grid(img)
     if isinstance(model, SegformerForSemanticSegmentation):
@@ -122,11 +121,19 @@ def predict_probability(model: SegformerForSemanticSegmentation, rgb: np.ndarray
             logits = model(pixel_values=to_tensor(seen).to(device)).logits
     else:  # its ONNX twin (weldmap.seg_onnx.OnnxSegmenter)
         logits = torch.from_numpy(model.logits(to_tensor(seen).numpy()))
-    # to the padded input's pixels (four exactly), cropped to the image, then to its resolution
-    up = F.interpolate(logits.float(), size=seen.shape[:2], mode="bilinear", align_corners=False)
-    up = up[:, :, :img.shape[0], :img.shape[1]]
-    if img.shape[:2] != (h, w):
-        up = F.interpolate(up, size=(h, w), mode="bilinear", align_corners=False)
+    return probability_of(logits, seen.shape[:2], img.shape[:2], rgb.shape[:2])
+
+
+@torch.no_grad()
+def probability_of(logits: torch.Tensor, padded_hw: tuple[int, int], input_hw: tuple[int, int],
+                   image_hw: tuple[int, int]) -> np.ndarray:
+    """The weld probability (H, W) of the model's logits (1, 2, h, w) on an input of input_hw padded to
+    padded_hw, at the image's resolution: upsampled to the padded input's pixels (four exactly), cropped
+    to the input, then resized to the image."""
+    up = F.interpolate(logits.float(), size=padded_hw, mode="bilinear", align_corners=False)
+    up = up[:, :, :input_hw[0], :input_hw[1]]
+    if tuple(input_hw) != tuple(image_hw):
+        up = F.interpolate(up, size=image_hw, mode="bilinear", align_corners=False)
     return torch.softmax(up, dim=1)[0, 1].cpu().numpy()
 
 
