@@ -19,10 +19,14 @@ class ScanPlanOptions:
     uncertainty_sigmas: float = 3.0
     """The line is widened by this many times each point's localization spread."""
     min_uncertainty_m: float = 0.0005
-    run_out_m: float = 0.008
+    run_out_m: float = 0.016
     """An open seam's pass starts and ends this far beyond its ends, on along its direction and
     its bend: where localization stopped short (a seam fading into a corner or towards the
-    table), the scan still reaches the end. Never below ``min_target_height_m`` above the table."""
+    table), the scan still reaches the end. Never below ``min_target_height_m`` above the table.
+    On 40 unseen parts localization stopped up to 9 mm short (a pipe's ring low on its side,
+    where only grazing views see it); their scans planned again from their seam maps and
+    executed: 8 mm left two pipes at 97.7 and 99.1 % coverage, 12 mm one at 98.9 %, 16 mm every
+    part at 99.7 % or more, for 0-14 % longer scans (docs/experiments.md)."""
     min_target_height_m: float = 0.002
     scanner_height_m: float = 0.06
     """The scanner's origin stays this high above the table (the marker frame's z = 0): where
