@@ -28,7 +28,7 @@ from weldmap.seam.behind_surfaces import drop_hidden_seams
 from weldmap.seam.centerline import Centerline, CenterlineOptions, extract_centerlines, weld_mask
 from weldmap.seam.confidence import Evidence, TrustOptions, assess
 from weldmap.seam.fuse import FusionOptions, fuse
-from weldmap.seam.hybrid import raise_to_surface
+from weldmap.seam.hybrid import raise_to_surface, with_normals
 from weldmap.seam.lift import DepthMap, TriangulationOptions, lift_by_triangulation, lift_with_depth
 from weldmap.sfm.dense import read_depth_png
 
@@ -191,6 +191,8 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     t = time.perf_counter()
     seam_maps["hybrid"] = raise_to_surface(seam_maps["triangulation"], lifted["depth"], views, depths,
                                           options.fusion.window_m)
+    for method in ("depth", "triangulation"):
+        seam_maps[method] = with_normals(seam_maps[method], lifted["depth"], options.fusion.window_m)
     timings["hybrid"] = time.perf_counter() - t
     lifted["hybrid"] = lifted["triangulation"]
     fusion_info["hybrid"] = fusion_info["triangulation"]

@@ -7,7 +7,10 @@ every view whose depth map covers it and on it in none; a seam on the part's sur
 views that see it and behind it only in those the part hides it from. On two T-joints' ci captures
 the three pieces lifted 8-17 mm off (hybrid lifting, left at their triangulated height since no
 depth map saw their surface) lay behind the surface in 24-26 of 28 depth maps and on it in none;
-their four true seams lay on it in 12-14.
+their four true seams lay on it in 12-14. Below the table (the marker frame's z = 0, where the
+markers lie) no surface is seen at all: a point lower than the tolerance counts as behind one too
+(on a web leaning over its fillet a 35 mm piece was lifted 81 mm under the table, where the depth
+maps, made only round the welds, held no pixel of it in most views).
 """
 
 from __future__ import annotations
@@ -34,15 +37,18 @@ class HiddenSeam:
     seam: SeamPolyline
     views_behind: float
     views_on: float
+    below_table: bool = False
+    """most of its points lie under the table"""
 
     def warning(self, method: str) -> str:
-        return (f"a {self.seam.length_m * 1000:.0f} mm seam ({method} lifting) lies behind the surface the depth "
-                f"maps see there ({self.views_behind:.0f} views) and on it in none: no camera saw it, so its views' "
-                "centrelines were paired wrong; it is left out of the seam map")
+        where = ("under the table" if self.below_table else
+                 f"behind the surface the depth maps see there ({self.views_behind:.0f} views) and on it in none")
+        return (f"a {self.seam.length_m * 1000:.0f} mm seam ({method} lifting) lies {where}: no camera could have "
+                "seen it there, so it was lifted wrong; it is left out of the seam map")
 
     def to_json(self) -> dict:
         return {"n_points": len(self.seam.points_m), "length_m": self.seam.length_m,
-                "views_behind": self.views_behind, "views_on": self.views_on,
+                "views_behind": self.views_behind, "views_on": self.views_on, "below_table": self.below_table,
                 "points_m": np.round(self.seam.points_m, 7).tolist()}
 
 
@@ -69,16 +75,17 @@ def views_behind_and_on(points_m: np.ndarray, views: dict[str, RegisteredImage],
 
 def drop_hidden_seams(seam_map: SeamMap, views: dict[str, RegisteredImage], depths: dict[str, DepthMap],
                       tolerance_m: float) -> tuple[SeamMap, list[HiddenSeam]]:
-    """The seam map without the seams behind the seen surfaces (see the module), each dropped one named
-    in its warnings, and those seams. Without depth maps nothing can be told and nothing is dropped."""
-    if not depths or not seam_map.seams:
+    """The seam map without the seams behind the seen surfaces or under the table (see the module), each
+    dropped one named in its warnings, and those seams."""
+    if not seam_map.seams:
         return seam_map, []
     kept, hidden = [], []
     for seam in seam_map.seams:
         behind, on = views_behind_and_on(seam.points_m, views, depths, tolerance_m)
-        contradicted = (behind >= MIN_VIEWS_BEHIND) & (on == 0)
+        contradicted = ((behind >= MIN_VIEWS_BEHIND) & (on == 0)) | (seam.points_m[:, 2] < -tolerance_m)
         if np.mean(contradicted) > MAX_CONTRADICTED_SHARE:
-            hidden.append(HiddenSeam(seam, float(np.median(behind)), float(np.median(on))))
+            hidden.append(HiddenSeam(seam, float(np.median(behind)), float(np.median(on)),
+                                     bool(np.mean(seam.points_m[:, 2] < -tolerance_m) > MAX_CONTRADICTED_SHARE)))
         else:
             kept.append(seam)
     if not hidden:

@@ -18,6 +18,7 @@ itself is seen by the views of both sides.
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 from scipy.ndimage import median_filter
@@ -119,6 +120,32 @@ def surface_heights(points_m: np.ndarray, normals: np.ndarray, views: dict[str, 
     with warnings.catch_warnings():  # a line no view sees across is NaN, as documented
         warnings.simplefilter("ignore", RuntimeWarning)
         return np.nanmedian(np.stack([np.nanmedian(crossing, axis=1) for crossing in per_view]), axis=0)
+
+
+def with_normals(seam_map: SeamMap, lifted: LiftedPoints, window_m: float) -> SeamMap:
+    """The seam map with normals on each seam that has none, as the hybrid's: the depth-lifted points'
+    around it (lifted), filled along the seam where a stretch has none (a seam without any known stays
+    without). A depth or triangulated seam the episode chooses then has the normals the scan's poses
+    look along: without them the scanner looks down the marker frame's z, which on a web leaning 30 deg
+    over its fillet left that fillet under the web, unseen by the laser."""
+    if lifted.normals is None or not len(lifted):
+        return seam_map
+    good = np.all(np.isfinite(lifted.normals), axis=1)
+    if not good.any():
+        return seam_map
+    lifted_m, lifted_normals = lifted.points_m[good], lifted.normals[good]
+    tree = cKDTree(lifted_m)
+    seams = []
+    for seam in seam_map.seams:
+        if seam.normals is not None or len(seam.points_m) < 2:
+            seams.append(seam)
+            continue
+        tangent = np.gradient(seam.points_m, axis=0)
+        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        normal = _surface_normals(seam.points_m, tangent, lifted_m, lifted_normals, tree, window_m)
+        known = np.isfinite(normal).all(axis=1)
+        seams.append(replace(seam, normals=_fill(normal, known)) if known.any() else seam)
+    return replace(seam_map, seams=tuple(seams))
 
 
 def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, RegisteredImage],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -349,6 +350,27 @@ def test_hybrid_raises_the_seam_to_the_crown_of_a_bead_on_a_convex_edge():
     # no depth map: the triangulated seam, said so
     unchanged = raise_to_surface(SeamMap((seam,), "triangulation"), lifted, views, {}, window_m=0.003)
     assert np.array_equal(unchanged.seams[0].points_m, toe_chord) and unchanged.warnings
+
+
+def test_a_seam_without_normals_takes_the_depth_lifted_points_normals_across_it():
+    """A depth or triangulated seam gets the normals the hybrid's have, so that the scan looks along
+    them: here the fillet's face leans 60 deg from the table (a web leaning over it), the lifted
+    points' normals lean along the seam too, which a seam's normal leaves out; where no lifted point
+    lies near (the seam's last 5 mm) the nearest known normal is carried on."""
+    from weldmap.seam.hybrid import with_normals
+
+    x = np.arange(-0.02, 0.0201, 0.0005)
+    seam = SeamPolyline(np.column_stack([x, np.zeros_like(x), np.zeros_like(x)]), False, np.full(len(x), 4),
+                        np.ones(len(x)), np.zeros(len(x)))
+    near = x < 0.015
+    face = np.array([0.0, -np.sin(np.radians(60)), np.cos(np.radians(60))])
+    lifted_normals = np.tile(face + [0.3, 0.0, 0.0], (near.sum(), 1))
+    lifted_normals /= np.linalg.norm(lifted_normals, axis=1, keepdims=True)
+    lifted = LiftedPoints(seam.points_m[near] + [0.0, 0.0005, 0.0], np.zeros(near.sum(), int), np.ones(near.sum()),
+                          np.ones(near.sum(), int), ("v0.png",), "depth", lifted_normals)
+    out = with_normals(SeamMap((seam,), "depth"), lifted, window_m=0.003)
+    assert np.allclose(out.seams[0].normals, face, atol=1e-9)
+    assert with_normals(SeamMap((seam,), "depth"), replace(lifted, normals=None), 0.003).seams[0].normals is None
 
 
 def test_a_height_far_beyond_the_seams_own_is_not_taken():
