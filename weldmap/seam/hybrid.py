@@ -70,11 +70,13 @@ def _fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
     return values[pick]
 
 
-def _surface_normals(points_m: np.ndarray, tangents: np.ndarray, lifted_m: np.ndarray, lifted_normals: np.ndarray,
-                     tree: cKDTree, window_m: float) -> np.ndarray:
-    """Unit normals (N, 3) across the seam at its points: the mean of the depth-lifted points'
-    (lifted_m, with lifted_normals; tree over lifted_m) normals in the window around each (their
-    parent surface's, facing the cameras); NaN where fewer than 3."""
+def _surface_normals(points_m: np.ndarray, lifted_m: np.ndarray, lifted_normals: np.ndarray, tree: cKDTree,
+                     window_m: float) -> np.ndarray:
+    """Unit normals (N, 3) across the seam (points_m, in order) at its points: the mean of the
+    depth-lifted points' (lifted_m, with lifted_normals; tree over lifted_m) normals in the window
+    around each (their parent surface's, facing the cameras); NaN where fewer than 3."""
+    tangents = np.gradient(points_m, axis=0)
+    tangents /= np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-12)
     normals = np.full((len(points_m), 3), np.nan)
     for k, near in enumerate(tree.query_ball_point(points_m, SEARCH_RADIUS_M)):
         if not near:
@@ -140,9 +142,7 @@ def with_normals(seam_map: SeamMap, lifted: LiftedPoints, window_m: float) -> Se
         if seam.normals is not None or len(seam.points_m) < 2:
             seams.append(seam)
             continue
-        tangent = np.gradient(seam.points_m, axis=0)
-        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
-        normal = _surface_normals(seam.points_m, tangent, lifted_m, lifted_normals, tree, window_m)
+        normal = _surface_normals(seam.points_m, lifted_m, lifted_normals, tree, window_m)
         known = np.isfinite(normal).all(axis=1)
         seams.append(replace(seam, normals=_fill(normal, known)) if known.any() else seam)
     return replace(seam_map, seams=tuple(seams))
@@ -160,9 +160,7 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, R
     seams, notes = [], list(seam_map.warnings)
     for seam in seam_map.seams:
         P = seam.points_m
-        tangent = np.gradient(P, axis=0)
-        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
-        normal = _surface_normals(P, tangent, lifted_m, lifted_normals, tree, window_m)
+        normal = _surface_normals(P, lifted_m, lifted_normals, tree, window_m)
         height = np.full(len(P), np.nan)
         with_normal = np.isfinite(normal).all(axis=1)
         if with_normal.any():
