@@ -49,7 +49,7 @@ def run_scan(run: Path, scene_dir: Path, options: ScanExecutionOptions = ScanExe
     owner = np.concatenate([np.full(len(c), k) for k, c in enumerate(clouds)]) if clouds else np.zeros(0, int)
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     coverage, _ = seam_coverage(points, truth)
-    refined = refine_seam(result.profiles, beads=beads)
+    refined = refine_seam(result.profiles, beads=beads, standoff_m=spec.standoff_m)
     area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
     out = run / "scan_execution"
     write_scan_outputs(out, points, owner, np.array([T for _, T in result.profiles]).reshape(-1, 4, 4), refined,

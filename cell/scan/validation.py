@@ -123,7 +123,7 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
     points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     coverage, covered = seam_coverage(points, truth, tolerance_m)
-    refined = refine_seam(profiles)
+    refined = refine_seam(profiles, standoff_m=spec.standoff_m)
     return ScanValidation(coverage, covered, len(poses_all), empty, points, refined, rmse_to_truth_mm(refined, truth),
                           refined_completeness(refined, truth), np.concatenate(owners) if owners else np.zeros(0, int),
                           poses_all)

@@ -494,6 +494,13 @@ limit, 0.055 mm over 97 % with this one (the tubes': 78-89 % -> 93-97 %, 0.02-0.
 
 
 MAX_SKEW_DEG = 15.0
+MAX_STANDOFF_OFF_M = 0.004
+"""The plan puts the seam at the middle of the scanner's measuring range, so a bead the line found
+farther than this from it along the laser is something else the line met. Over 42 robot-executed ci
+scans of unseen parts and the known tube, the beads so found lay 2.8-98 mm from the true seam (median
+per scan); on a web leaning over its fillets, 22 such points at the web's end, taken while the
+scanner stood past it looking back at its end face, made the refined seam 0.63 mm instead of 0.035
+mm. Leaving them out changed no other scan's refined seam but one pipe's (95.7 -> 95.0 % described)."""
 """...and where its line turned from square to the seam (LaserIncidence.skew_deg), which a planned
 pass keeps within a few degrees and the scanner's turn in place at a pass's end does not. Over the
 robot-executed ci scans of 26 unseen parts (93 000 profiles the other limits kept) those within
@@ -511,7 +518,7 @@ def find_beads(profiles_scanner_m: Sequence[np.ndarray]) -> list[BeadInProfile |
 def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: float = 0.5,
                 height_tolerance: float = 0.2, max_incidence_deg: float = MAX_INCIDENCE_DEG,
                 max_lead_deg: float = MAX_LEAD_DEG, max_skew_deg: float = MAX_SKEW_DEG,
-                beads: Sequence[BeadInProfile | None] | None = None) -> np.ndarray:
+                beads: Sequence[BeadInProfile | None] | None = None, standoff_m: float | None = None) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
@@ -530,7 +537,9 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     0.06-0.11 mm, 40 deg 0.06-0.10 mm, with 1-12 % less of the seam described; a step's bead:
     MAX_STEP_INCIDENCE_DEG), those that led along the seam more than max_lead_deg, and those whose
     line turned from square to the seam more than max_skew_deg. beads: the profiles' beads where
-    already found (:func:`find_beads`, one per profile, in order)."""
+    already found (:func:`find_beads`, one per profile, in order). standoff_m: where the plan put the
+    seam along the laser (the middle of the scanner's measuring range); given, beads farther from it
+    than MAX_STANDOFF_OFF_M are left out first."""
     if beads is None:
         beads = find_beads([points_scanner for points_scanner, _ in profiles])
     elif len(beads) != len(profiles):
@@ -546,6 +555,10 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     else:  # a step's bead in a corner's seam is read as the corner's (BeadInProfile.as_corner)
         beads = [(b.as_corner if b.on_step else b, T) for b, T in beads]
         beads = [(b, T) for b, T in beads if b is not None]
+        if not beads:
+            return np.zeros((0, 3))
+    if standoff_m is not None:
+        beads = [(b, T) for b, T in beads if abs(b.crown_scanner_m[2] - standoff_m) <= MAX_STANDOFF_OFF_M]
         if not beads:
             return np.zeros((0, 3))
     crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])

@@ -229,6 +229,15 @@ def test_a_fillet_is_centred_wherever_the_plates_edge_lies_beyond_it():
         assert 0.1 - bead.crown_scanner_m[2] == pytest.approx(crown_z, abs=5e-5), reach_m
 
 
+def test_a_bead_far_from_where_the_plan_put_the_seam_along_the_laser_is_left_out():
+    """The plan puts the seam at the standoff (0.1 m here): a bead 6 mm nearer is something else."""
+    T = np.eye(4)
+    at_seam = [(_profile(_butt(), seed=k), T) for k in range(8)]
+    nearer = [(_profile(_butt(), seed=k, standoff=0.094), T) for k in range(3)]
+    assert len(refine_seam(at_seam + nearer, standoff_m=0.1)) == 8
+    assert len(refine_seam(at_seam + nearer)) == 11  # no standoff given: nothing to tell them by
+
+
 def test_a_few_step_profiles_in_a_scan_of_another_joint_are_left_out():
     T = np.eye(4)
     butt = [(_profile(_butt(), seed=k), T) for k in range(8)]
