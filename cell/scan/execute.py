@@ -94,6 +94,8 @@ class ExecutedScan:
     profiles: list = field(default_factory=list)
     profile_times_s: list = field(default_factory=list)
     """Simulated time of every profile, from the trajectory's start."""
+    profile_segments: list = field(default_factory=list)
+    """The segment (its index in the segments executed) every profile was taken on."""
     issues: list = field(default_factory=list)
     min_clearance_m: float = np.inf
     clearance_pair: str = ""
@@ -425,7 +427,7 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
     T_world_wp = cell.T_world_workpiece(data)
     q_home = data.qpos[cell.qpos_indices].copy()
     issues: list[str] = []
-    pieces: list[tuple[JointTrajectory, bool]] = []
+    pieces: list[tuple[JointTrajectory, int]] = []  # with the segment a pass scans, -1 for a move
     q_now = q_home
     for s, seg in enumerate(segments):
         targets = np.einsum("ij,kjl->kil", T_world_wp, seg.poses)
@@ -499,29 +501,31 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
                               "to keep the joints within their limits")
             if between < options.clearance_m:
                 issues.append(f"segment {s}, poses {first}-{last}: the pass comes {between * 1000:.1f} mm from the cell")
-            pieces.extend((m, False) for m in moves)
-            pieces.append((timed, True))
+            pieces.extend((m, -1) for m in moves)
+            pieces.append((timed, s))
             if exit_move is not None:
-                pieces.append((exit_move, False))
+                pieces.append((exit_move, -1))
             q_now = q_leave
     home = _transition(checker, q_now, q_home, limits, options, issues, "back home")
     if home is not None:
-        pieces.append((home, False))
+        pieces.append((home, -1))
     if not pieces:
         raise CellError("no pass of the scan path could be executed: " + "; ".join(issues[-3:]))
-    trajectory, scanning = pieces[0][0], np.full(len(pieces[0][0].t_s), pieces[0][1])
-    for piece, is_scan in pieces[1:]:
+    trajectory, segment_of_sample = pieces[0][0], np.full(len(pieces[0][0].t_s), pieces[0][1])
+    for piece, segment in pieces[1:]:
         trajectory = trajectory.then(piece)
-        scanning = np.concatenate([scanning, np.full(len(piece.t_s) - 1, is_scan)])
-    result = ExecutedScan(trajectory, scanning, issues=issues)
+        segment_of_sample = np.concatenate([segment_of_sample, np.full(len(piece.t_s) - 1, segment)])
+    result = ExecutedScan(trajectory, segment_of_sample >= 0, issues=issues)
     result.within_limits = check_limits(trajectory, limits).within(1e-3)
-    _simulate(cell, checker, trajectory, scanning, options, rng, result, on_profile)
+    _simulate(cell, checker, trajectory, segment_of_sample, options, rng, result, on_profile)
     return result
 
 
-def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning: np.ndarray,
+def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, segment_of_sample: np.ndarray,
               options: ScanExecutionOptions, rng: np.random.Generator, result: ExecutedScan,
               on_profile: Callable[[np.ndarray], None] | None) -> None:
+    """The trajectory stepped by MuJoCo's servos, profiles taken where segment_of_sample (T,) names the
+    segment a pass scans (-1 on the moves between)."""
     model = cell.model
     data = cell.make_data()
     data.qpos[cell.qpos_indices] = traj.q[0]
@@ -541,7 +545,7 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning
             distance, pair = checker.clearance(q.copy())
             if distance < result.min_clearance_m:
                 result.min_clearance_m, result.clearance_pair = distance, pair
-        if scanning[k + 1]:
+        if segment_of_sample[k + 1] >= 0:
             scan_steps += 1
             if scan_steps % options.profile_every_steps == 0:
                 T_world_scanner = np.eye(4)
@@ -554,6 +558,7 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, scanning
                 profile = scan_profile(model, data, T_world_scanner, cell.scanner, rng, scanner_body, scene)
                 result.profiles.append((profile.points_scanner_m, T_wp_world @ T_world_scanner))
                 result.profile_times_s.append(float(data.time))
+                result.profile_segments.append(int(segment_of_sample[k + 1]))
                 if on_profile is not None:
                     on_profile(profile.points_scanner_m)
     result.scan_time_s = scan_steps * model.opt.timestep

@@ -6,7 +6,7 @@ velocities of the commanded trajectory, the robot description's joint order),
 during the simulated motion and its pair, limits, tracking, durations, and the scan's figures:
 coverage of the scene's visible seam, refined seam RMSE, effort against a full raster),
 ``refined_seam.csv`` and ``scan_profiles.npz`` (every profile point in the workpiece frame,
-the profile it belongs to, each profile's scanner pose and time).
+the profile it belongs to, each profile's scanner pose, time and seam).
 The Cartesian scanner poses are the run's ``scan_path.csv``.
 """
 
@@ -27,7 +27,7 @@ from cell.sim.scene import load_cell
 from weldmap.eval.seam_eval import rmse_to_truth_mm
 from weldmap.io.ground_truth import read_seam_csv
 from weldmap.scanplan import read_scan_path_doc, scan_segments
-from weldmap.seam.profiles import refine_seam
+from weldmap.seam.profiles import refine_seams
 
 
 def run_scan(run: Path, scene_dir: Path, options: ScanExecutionOptions = ScanExecutionOptions(),
@@ -49,11 +49,14 @@ def run_scan(run: Path, scene_dir: Path, options: ScanExecutionOptions = ScanExe
     owner = np.concatenate([np.full(len(c), k) for k, c in enumerate(clouds)]) if clouds else np.zeros(0, int)
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     coverage, _ = seam_coverage(points, truth)
-    refined = refine_seam(result.profiles, beads=beads, standoff_m=spec.standoff_m)
+    # a seam's passes may be segments of their own (the profiler's camera changing side): each seam's
+    # profiles are refined together
+    seam_of_profile = [segments[k].seam_id for k in result.profile_segments]
+    refined = refine_seams(result.profiles, seam_of_profile, beads=beads, standoff_m=spec.standoff_m)
     area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
     out = run / "scan_execution"
     write_scan_outputs(out, points, owner, np.array([T for _, T in result.profiles]).reshape(-1, 4, 4), refined,
-                       np.asarray(result.profile_times_s))
+                       np.asarray(result.profile_times_s), np.asarray(seam_of_profile))
     traj = result.trajectory
     write_joint_states(JointStates(tuple(cell.robot.joints), traj.t_s, traj.q, traj.qd), out / "joint_trajectory.csv")
     report = {"executed_by": "the simulated robot (MuJoCo servos along the planned joint trajectory)",

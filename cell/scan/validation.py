@@ -25,7 +25,7 @@ from cell.sim.scene import Cell
 from weldmap.eval.seam_eval import rmse_to_truth_mm
 from weldmap.io.ground_truth import SeamTruth, read_seam_csv
 from weldmap.scanplan import read_scan_path, read_scan_path_doc
-from weldmap.seam.profiles import refine_seam
+from weldmap.seam.profiles import refine_seams
 
 
 @dataclass(frozen=True)
@@ -76,15 +76,17 @@ def refined_completeness(refined_m: np.ndarray, truth: SeamTruth) -> float:
 
 def write_scan_outputs(out: Path, points_workpiece_m: np.ndarray, profile_of_point: np.ndarray,
                        poses_marker_scanner: np.ndarray, refined_seam_m: np.ndarray,
-                       profile_times_s: np.ndarray | None = None) -> None:
+                       profile_times_s: np.ndarray | None = None, seam_of_profile: np.ndarray | None = None) -> None:
     """``out/scan_profiles.npz`` (every profile point in the workpiece frame, the profile it
-    belongs to, each profile's scanner pose and, for a timed scan, its time) and
-    ``out/refined_seam.csv``: what a recording replays, whoever held the scanner."""
+    belongs to, each profile's scanner pose and, for a timed scan, its time and the seam it was
+    taken on) and ``out/refined_seam.csv``: what a recording replays, whoever held the scanner."""
     out.mkdir(parents=True, exist_ok=True)
     arrays = {"points_workpiece_m": points_workpiece_m.astype(np.float32),
               "profile_of_point": profile_of_point.astype(np.int32), "poses_marker_scanner": poses_marker_scanner}
     if profile_times_s is not None:
         arrays["profile_times_s"] = np.asarray(profile_times_s)
+    if seam_of_profile is not None:
+        arrays["seam_of_profile"] = np.asarray(seam_of_profile, np.int32)
     _write_npz(out / "scan_profiles.npz", arrays, stored=("points_workpiece_m",))
     np.savetxt(out / "refined_seam.csv", refined_seam_m, delimiter=",", header="x_m,y_m,z_m", comments="")
 
@@ -109,8 +111,10 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
     T_world_wp = cell.T_world_workpiece(data)
     T_wp_world = np.linalg.inv(T_world_wp)
     scene = RayScene(cell.model, data, RAY_GROUPS)
-    clouds, owners, profiles, empty = [], [], [], 0
+    clouds, owners, profiles, seam_of_profile, empty = [], [], [], [], 0
     poses_all = np.concatenate(segments) if segments else np.zeros((0, 4, 4))
+    segment_of_pose = np.concatenate([np.full(len(poses), k) for k, poses in enumerate(segments)]) if segments \
+        else np.zeros(0, int)
     for n, T_marker_scanner in enumerate(poses_all):
         profile = scan_profile(cell.model, data, T_world_wp @ T_marker_scanner, spec, rng, scene=scene)
         if not profile.valid.any():
@@ -120,10 +124,11 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
         clouds.append(p @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
         owners.append(np.full(len(p), n))
         profiles.append((profile.points_scanner_m, T_marker_scanner))
+        seam_of_profile.append(segment_of_pose[n])
     points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     coverage, covered = seam_coverage(points, truth, tolerance_m)
-    refined = refine_seam(profiles, standoff_m=spec.standoff_m)
+    refined = refine_seams(profiles, seam_of_profile, standoff_m=spec.standoff_m)
     return ScanValidation(coverage, covered, len(poses_all), empty, points, refined, rmse_to_truth_mm(refined, truth),
                           refined_completeness(refined, truth), np.concatenate(owners) if owners else np.zeros(0, int),
                           poses_all)

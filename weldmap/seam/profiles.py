@@ -584,6 +584,25 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     return drop_off_curve(crowns[keep])
 
 
+def refine_seams(profiles: list[tuple[np.ndarray, np.ndarray]], seam_of_profile: Sequence[int],
+                 beads: Sequence[BeadInProfile | None] | None = None, standoff_m: float | None = None) -> np.ndarray:
+    """:func:`refine_seam` of each seam's profiles on their own (seam_of_profile: a label per profile),
+    their points one seam after the other: the typical bead that the width and height limits compare
+    with is each seam's own. A part's welds differ: on a web leaning 30 deg over its plate the fillets
+    in its 60 and 120 deg corners measured 6.3 and 9.9 mm toe to toe (median), and compared with the
+    scan's median the wider one lost 655 of its 716 profiles over the second half of its length."""
+    labels = np.asarray(seam_of_profile)
+    if len(labels) != len(profiles):
+        raise ValueError(f"{len(labels)} seam labels given for {len(profiles)} profiles: give one per profile")
+    if beads is None:
+        beads = find_beads([points_scanner for points_scanner, _ in profiles])
+    parts = []
+    for label in dict.fromkeys(labels.tolist()):  # in the order the seams were scanned
+        idx = np.flatnonzero(labels == label)
+        parts.append(refine_seam([profiles[i] for i in idx], beads=[beads[i] for i in idx], standoff_m=standoff_m))
+    return np.concatenate(parts) if parts else np.zeros((0, 3))
+
+
 def drop_off_curve(points_m: np.ndarray, half_window: int = 5, max_offset_m: float = 0.0003,
                    max_gap_m: float = 0.005) -> np.ndarray:
     """The points (in scanning order) that lie within max_offset_m of a quadratic through their

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from weldmap.seam.profiles import find_bead, refine_seam
+from weldmap.seam.profiles import find_bead, refine_seam, refine_seams
 
 
 def _profile(z_of_x, noise_m=1e-5, seed=0, standoff=0.1) -> np.ndarray:
@@ -236,6 +236,19 @@ def test_a_bead_far_from_where_the_plan_put_the_seam_along_the_laser_is_left_out
     nearer = [(_profile(_butt(), seed=k, standoff=0.094), T) for k in range(3)]
     assert len(refine_seam(at_seam + nearer, standoff_m=0.1)) == 8
     assert len(refine_seam(at_seam + nearer)) == 11  # no standoff given: nothing to tell them by
+
+
+def test_each_seam_is_refined_against_its_own_typical_bead():
+    """Two welds of one part: butt beads 6 mm wide, and 11 mm wide (wider than the scan's median
+    by more than half of it). Together the wide ones are read as the line crossing something else;
+    refined seam by seam, every profile stands."""
+    T = np.eye(4)
+    narrow = [(_profile(_butt(half_width_m=0.003), seed=k), T) for k in range(8)]
+    wide = [(_profile(_butt(half_width_m=0.0055), seed=k), T) for k in range(4)]
+    assert len(refine_seam(narrow + wide)) == 8
+    assert len(refine_seams(narrow + wide, [0] * 8 + [1] * 4)) == 12
+    with pytest.raises(ValueError, match="one per profile"):
+        refine_seams(narrow, [0] * 7)
 
 
 def test_a_few_step_profiles_in_a_scan_of_another_joint_are_left_out():
