@@ -24,7 +24,7 @@ from cell.sensors.scanner import RAY_GROUPS, ScannerSpec, scan_profile
 from cell.sim.scene import Cell
 from weldmap.eval.seam_eval import rmse_to_truth_mm
 from weldmap.io.ground_truth import SeamTruth, read_seam_csv
-from weldmap.scanplan import read_scan_path, read_scan_path_doc
+from weldmap.scanplan import read_scan_path_doc, scan_segments
 from weldmap.seam.profiles import refine_seams
 
 
@@ -105,16 +105,20 @@ def _write_npz(path: Path, arrays: dict[str, np.ndarray], stored: tuple[str, ...
 
 
 def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec: ScannerSpec,
-                  tolerance_m: float = 0.0008, rng: np.random.Generator | None = None) -> ScanValidation:
-    """Profiles at every pose T_marker_scanner of every segment (K, 4, 4), against the scene's seam."""
+                  tolerance_m: float = 0.0008, rng: np.random.Generator | None = None,
+                  seam_ids: list[int] | None = None) -> ScanValidation:
+    """Profiles at every pose T_marker_scanner of every segment (K, 4, 4), against the scene's seam.
+    seam_ids: the seam each segment scans (the refined seam is refined seam by seam); default: a
+    seam of its own each."""
     data = cell.make_parked_data()
     T_world_wp = cell.T_world_workpiece(data)
     T_wp_world = np.linalg.inv(T_world_wp)
     scene = RayScene(cell.model, data, RAY_GROUPS)
     clouds, owners, profiles, seam_of_profile, empty = [], [], [], [], 0
     poses_all = np.concatenate(segments) if segments else np.zeros((0, 4, 4))
-    segment_of_pose = np.concatenate([np.full(len(poses), k) for k, poses in enumerate(segments)]) if segments \
-        else np.zeros(0, int)
+    seam_ids = list(range(len(segments))) if seam_ids is None else seam_ids
+    seam_of_pose = np.concatenate([np.full(len(poses), seam_ids[k]) for k, poses in enumerate(segments)]) \
+        if segments else np.zeros(0, int)
     for n, T_marker_scanner in enumerate(poses_all):
         profile = scan_profile(cell.model, data, T_world_wp @ T_marker_scanner, spec, rng, scene=scene)
         if not profile.valid.any():
@@ -124,7 +128,7 @@ def validate_scan(cell: Cell, scene_dir: Path, segments: list[np.ndarray], spec:
         clouds.append(p @ T_wp_world[:3, :3].T + T_wp_world[:3, 3])
         owners.append(np.full(len(p), n))
         profiles.append((profile.points_scanner_m, T_marker_scanner))
-        seam_of_profile.append(segment_of_pose[n])
+        seam_of_profile.append(seam_of_pose[n])
     points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
     truth = read_seam_csv(Path(scene_dir) / "seam.csv")
     coverage, covered = seam_coverage(points, truth, tolerance_m)
@@ -139,7 +143,9 @@ def scan_report(cell: Cell, scene_dir: Path, scan_path: Path, spec: ScannerSpec,
     """A scan_path.json validated in the scene, with metrics.json's ``scan`` figures: coverage,
     refined RMSE, the plan's duration and its effort against a full raster of the part."""
     doc = read_scan_path_doc(scan_path)
-    result = validate_scan(cell, scene_dir, read_scan_path(scan_path), spec, rng=rng)
+    segments = scan_segments(doc)
+    result = validate_scan(cell, scene_dir, [s.poses for s in segments], spec, rng=rng,
+                           seam_ids=[s.seam_id for s in segments])
     duration = float(doc["duration_s"])
     area, full_s = full_scan_effort(cell, spec, float(doc["options"]["speed_m_s"]))
     return result, {"coverage": result.coverage, "refined_rmse_mm": result.refined_rmse_mm,
