@@ -111,8 +111,8 @@ of it by 0.33 mm over the next stretch, below this."""
 SIDE_OFF_RUN = 10
 """...and the fit stops before the first SIDE_OFF_RUN samples in a row beyond SIDE_BREAK_M of it: a stretch
 whose first half lies on the surface passes the median test with a millimetre of the next face in it
-(synthetic fillets beside a plate's edge 4-10 mm beyond the bead: the middle 0.04-0.76 mm off where the
-edge fell in a stretch's second half, within 0.01 mm this way). Saved scans: pipe_on_plate 1009012
+(synthetic fillets with the plate's edge 2-12 mm beyond the bead's toe: the middle 0.04-0.76 mm off where
+the edge fell in a stretch's second half, within 0.01 mm this way). Saved scans: pipe_on_plate 1009012
 0.061 mm over 97.5 % -> 0.054 mm over 100 %, 1009002 0.041 -> 0.039 mm, the ci tube's 0.0283 mm over
 92.3 % -> 0.0282 mm over 92.1 %, 20 others within 0.0001 mm and 0.2 %."""
 
