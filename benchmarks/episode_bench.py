@@ -123,8 +123,8 @@ def raw_sfm_s(run: Path) -> float:
 def raw_segmentation_s(run: Path) -> float:
     import torch
 
-    from weldmap.seg.model import (flipped, focus_box, load_checkpoint, model_input, pass_input, probability_of,
-                                   side_in_box, to_tensor, use_bf16)
+    from weldmap.seg.model import (flipped, focus_box, load_checkpoint, model_input, padded_to_grid, pass_input,
+                                   probability_of, side_in_box, to_tensor, use_bf16)
     from weldmap.segmentation import SHIPPED_WEIGHTS, SegmentOptions
 
     options = SegmentOptions()
@@ -151,7 +151,8 @@ def raw_segmentation_s(run: Path) -> float:
         rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
         (side, mirrored, upside_down), *later = inference.passes
         # the forwards of the stage's passes: the first on the whole image, the others on its focus box
-        seen = pass_input(rgb, side, mirrored, upside_down)
+        resized = model_input(flipped(rgb, mirrored, upside_down), side)
+        seen = padded_to_grid(resized)  # pass_input, with the resized image's size kept for the focus box
         x = to_tensor(seen)
         started = time.perf_counter()
         out = forward(x)
@@ -159,8 +160,8 @@ def raw_segmentation_s(run: Path) -> float:
         box = (slice(None), slice(None))
         if inference.focus_probability is not None:  # where the stage runs them (not timed)
             logits = torch.from_numpy(out) if twin is not None else out.logits
-            first = flipped(probability_of(logits, seen.shape[:2], model_input(rgb, side).shape[:2], rgb.shape[:2]),
-                            mirrored, upside_down)
+            first = flipped(probability_of(logits, seen.shape[:2], resized.shape[:2], rgb.shape[:2]), mirrored,
+                            upside_down)
             box = focus_box(first, inference.focus_probability, inference.focus_margin)
             if box is None:
                 continue

@@ -20,8 +20,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from weldmap.io.seam_map import SeamMap, SeamPolyline
-from weldmap.io.views import RegisteredImage, undistort_px
-from weldmap.seam.lift import DepthMap, sample_depth
+from weldmap.io.views import RegisteredImage
+from weldmap.seam.fuse import projected_depths
+from weldmap.seam.lift import DepthMap
 
 MIN_VIEWS_BEHIND = 2
 """A point is contradicted where at least this many depth maps see a surface in front of it and none
@@ -59,13 +60,8 @@ def views_behind_and_on(points_m: np.ndarray, views: dict[str, RegisteredImage],
     behind, on = np.zeros(len(points_m), int), np.zeros(len(points_m), int)
     for name, depth in depths.items():
         image = views[name]
-        px, z = image.project_px(points_m)
-        inside = (z > 0) & (px[:, 0] >= 0) & (px[:, 0] < image.camera.width_px) & (px[:, 1] >= 0) \
-            & (px[:, 1] < image.camera.height_px)
-        if not inside.any():
-            continue
-        surface_z = np.full(len(points_m), np.nan)
-        surface_z[inside] = sample_depth(depth, image, px[inside], undistort_px(image.camera, px[inside]), window_px=3)
+        _, z, _, surface_z = projected_depths(points_m, image, depth, (image.camera.height_px, image.camera.width_px),
+                                              window_px=3)
         known = np.isfinite(surface_z)
         gap = np.where(known, z - surface_z, 0.0)
         behind += known & (gap > tolerance_m)
@@ -82,10 +78,11 @@ def drop_hidden_seams(seam_map: SeamMap, views: dict[str, RegisteredImage], dept
     kept, hidden = [], []
     for seam in seam_map.seams:
         behind, on = views_behind_and_on(seam.points_m, views, depths, tolerance_m)
-        contradicted = ((behind >= MIN_VIEWS_BEHIND) & (on == 0)) | (seam.points_m[:, 2] < -tolerance_m)
+        under_table = seam.points_m[:, 2] < -tolerance_m
+        contradicted = ((behind >= MIN_VIEWS_BEHIND) & (on == 0)) | under_table
         if np.mean(contradicted) > MAX_CONTRADICTED_SHARE:
             hidden.append(HiddenSeam(seam, float(np.median(behind)), float(np.median(on)),
-                                     bool(np.mean(seam.points_m[:, 2] < -tolerance_m) > MAX_CONTRADICTED_SHARE)))
+                                     bool(np.mean(under_table) > MAX_CONTRADICTED_SHARE)))
         else:
             kept.append(seam)
     if not hidden:

@@ -62,18 +62,29 @@ class FusionOptions:
     """A seam whose ends come this close is closed (if four times as long)."""
 
 
+def projected_depths(points_m: np.ndarray, image: RegisteredImage, depth: DepthMap | None,
+                     shape_hw: tuple[int, int], window_px: int = 1
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(px (N, 2), z (N,), inside (N,), surface_z (N,)): where the points project in the view, their
+    depth along the camera's axis, whether they land in the image (shape_hw) in front of the camera,
+    and the depth map's depth there (sample_depth over window_px; NaN outside, without a map or
+    where it has none)."""
+    px, z = image.project_px(points_m)
+    h, w = shape_hw
+    u, v = np.round(px[:, 0]), np.round(px[:, 1])
+    inside = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    surface_z = np.full(len(points_m), np.nan)
+    if depth is not None and inside.any():
+        surface_z[inside] = sample_depth(depth, image, px[inside], undistort_px(image.camera, px[inside]), window_px)
+    return px, z, inside, surface_z
+
+
 def visible_projections(points_m: np.ndarray, image: RegisteredImage, depth: DepthMap | None,
                         shape_hw: tuple[int, int], occlusion_tolerance_m: float) -> tuple[np.ndarray, np.ndarray]:
     """(px (N, 2), sees (N,)): where the points project in the view, and whether they land in the
     image in front of the camera and (with a depth map) are not hidden behind a nearer surface."""
-    px, z = image.project_px(points_m)
-    h, w = shape_hw
-    u, v = np.round(px[:, 0]), np.round(px[:, 1])
-    sees = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    if depth is not None:
-        px_seen = np.where(sees[:, None], px, 0.0)
-        d = sample_depth(depth, image, px_seen, undistort_px(image.camera, px_seen))
-        sees &= ~(np.isfinite(d) & (z > d + occlusion_tolerance_m))
+    px, z, sees, surface_z = projected_depths(points_m, image, depth, shape_hw)
+    sees &= ~(np.isfinite(surface_z) & (z > surface_z + occlusion_tolerance_m))
     return px, sees
 
 

@@ -70,6 +70,12 @@ def _fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
     return values[pick]
 
 
+def _with_normals_known(lifted: LiftedPoints) -> tuple[np.ndarray, np.ndarray, cKDTree]:
+    """The depth-lifted points whose normals are known, their normals, and a tree over them."""
+    good = np.all(np.isfinite(lifted.normals), axis=1)
+    return lifted.points_m[good], lifted.normals[good], cKDTree(lifted.points_m[good])
+
+
 def _surface_normals(points_m: np.ndarray, lifted_m: np.ndarray, lifted_normals: np.ndarray, tree: cKDTree,
                      window_m: float) -> np.ndarray:
     """Unit normals (N, 3) across the seam (points_m, in order) at its points: the mean of the
@@ -132,11 +138,9 @@ def with_normals(seam_map: SeamMap, lifted: LiftedPoints, window_m: float) -> Se
     over its fillet left that fillet under the web, unseen by the laser."""
     if lifted.normals is None or not len(lifted):
         return seam_map
-    good = np.all(np.isfinite(lifted.normals), axis=1)
-    if not good.any():
+    lifted_m, lifted_normals, tree = _with_normals_known(lifted)
+    if not len(lifted_m):
         return seam_map
-    lifted_m, lifted_normals = lifted.points_m[good], lifted.normals[good]
-    tree = cKDTree(lifted_m)
     seams = []
     for seam in seam_map.seams:
         if seam.normals is not None or len(seam.points_m) < 2:
@@ -154,9 +158,7 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, R
     if lifted.normals is None or not len(lifted) or not depths:
         return SeamMap(seam_map.seams, "hybrid", seam_map.warnings + ("no depth-lifted points: the hybrid seam is "
                                                                        "the triangulated one",))
-    good = np.all(np.isfinite(lifted.normals), axis=1)
-    lifted_m, lifted_normals = lifted.points_m[good], lifted.normals[good]
-    tree = cKDTree(lifted_m)
+    lifted_m, lifted_normals, tree = _with_normals_known(lifted)
     seams, notes = [], list(seam_map.warnings)
     for seam in seam_map.seams:
         P = seam.points_m
