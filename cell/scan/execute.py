@@ -73,8 +73,8 @@ class ScanExecutionOptions:
     seam and 20 along it: 39.7 deg) covers the seam, but the refined seam drops most of its
     profiles (weldmap/seam/profiles.py keeps those within MAX_INCIDENCE_DEG of the surface normal; this
     sits a margin under that limit, so it follows when the limit changes). A pass takes
-    one only where no variant within this reaches min_refining_poses: a split costs less than a
-    pass whose profiles the refinement leaves out."""
+    one only where no variant within this reaches min_refining_poses, nor STEEP_HANDOVER_POSES (see
+    choose_run): a split costs less than a pass whose profiles the refinement leaves out."""
     min_refining_poses: int = 20
     """Consecutive poses (1 mm apart in the plan) worth a split of the pass for a variant within
     refining_tilt_deg, rather than going on with a steeper one."""
@@ -90,7 +90,6 @@ class ExecutedScan:
     """What the simulated scan did. profiles: (points_scanner (P, 3), T_marker_scanner) in time order."""
 
     trajectory: JointTrajectory
-    scanning: np.ndarray  # (T,) bool: samples that belong to a pass
     profiles: list = field(default_factory=list)
     profile_times_s: list = field(default_factory=list)
     """Simulated time of every profile, from the trajectory's start."""
@@ -171,18 +170,39 @@ def _continue(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: i
     return np.array(qs)
 
 
+STEEP_HANDOVER_POSES = 5
+"""A run leaning within ScanExecutionOptions.refining_tilt_deg this long (or to the end of the pass)
+is taken before a longer one leaning past it, whose profiles the refined seam would mostly leave
+out. Round the 8 mm corners of rectangular tubes lying on the table the plan's poses were out of
+reach and only a variant tilted 35 deg about the seam and 20 along it went on for 20 poses; the
+refined seams of four such tubes described 87-96 % of their seams, with shorter gentle runs
+96-98 % (the executed scans of 40 parts no training saw replayed: one pipe's 94.3 -> 95.1 %, the
+other 35 the same)."""
+
+
 def choose_run(candidates: list[tuple[np.ndarray, Variant]], remaining: int, options: ScanExecutionOptions
                ) -> tuple[np.ndarray, Variant] | None:
     """Of the (q (n, dof), variant) runs that start at the same pose, with remaining poses left in
     the pass: the gentlest of those that cover options.min_refining_poses or the rest of the
-    pass (the first of equals: the plan before its variants), else the longest. A tilt costs the
-    profiles incidence; a run too short to be worth its split costs a stop and a turn."""
+    pass (the first of equals: the plan before its variants) where it leans within
+    options.refining_tilt_deg; else the longest of the runs within it that cover
+    STEEP_HANDOVER_POSES; else the gentlest long one; else the longest. A tilt costs the
+    profiles incidence, a run too short to be worth its split a stop and a turn, and a run
+    leaning past refining_tilt_deg the refined seam along all of it."""
     if not candidates:
         return None
-    long_enough = [c for c in candidates if len(c[0]) >= min(options.min_refining_poses, remaining)]
-    if long_enough:
-        return min(long_enough, key=lambda c: c[1].tilt_deg)
-    return max(candidates, key=lambda c: len(c[0]))
+
+    def covering(runs: list[tuple[np.ndarray, Variant]], poses: int) -> list[tuple[np.ndarray, Variant]]:
+        return [c for c in runs if len(c[0]) >= min(poses, remaining)]
+
+    long_enough = covering(candidates, options.min_refining_poses)
+    gentlest = min(long_enough, key=lambda c: c[1].tilt_deg, default=None)
+    if gentlest is not None and gentlest[1].tilt_deg <= options.refining_tilt_deg:
+        return gentlest
+    refining = covering([c for c in candidates if c[1].tilt_deg <= options.refining_tilt_deg], STEEP_HANDOVER_POSES)
+    if refining:
+        return max(refining, key=lambda c: len(c[0]))
+    return gentlest if gentlest is not None else max(candidates, key=lambda c: len(c[0]))
 
 
 @dataclass(frozen=True)
@@ -262,16 +282,17 @@ def _gentler_from(checker: ReachChecker, sight: LineSight, targets: np.ndarray, 
     """Where a run of a tilted variant (poses k .. k + len(qs) - 1) should end, and the run that
     takes over there: the first probed pose from which a gentler variant within
     options.refining_tilt_deg (the plan itself first) goes on for options.min_refining_poses
-    poses (or to the end of the pass); None where none does. A tilt is a way round an obstacle,
-    not a better pose: without this a variant needed for a pass's first poses would keep its
-    tilt all along, the laser further from the surface normal than planned (near the table,
-    past what the refined seam keeps) or a fillet's bead seen from one side. The run found is
-    handed over as it is, since IK restarts are random and a new search from that pose might
-    not find it again."""
+    poses (STEEP_HANDOVER_POSES where the run leans past refining_tilt_deg), or to the end of the
+    pass; None where none does. A tilt is a way round an obstacle, not a better pose: without
+    this a variant needed for a pass's first poses would keep its tilt all along, the laser
+    further from the surface normal than planned (near the table, past what the refined seam
+    keeps) or a fillet's bead seen from one side. The run found is handed over as it is, since IK
+    restarts are random and a new search from that pose might not find it again."""
     gentle = [v for v in _variants(options)
               if round(variant.tilt_deg - v.tilt_deg, 6) >= GENTLER_BY_DEG and v.tilt_deg <= options.refining_tilt_deg]
+    worth = options.min_refining_poses if variant.tilt_deg <= options.refining_tilt_deg else STEEP_HANDOVER_POSES
     for j in range(k + GENTLE_PROBE_POSES, k + len(qs), GENTLE_PROBE_POSES):
-        needed = min(options.min_refining_poses, len(targets) - j)
+        needed = min(worth, len(targets) - j)
         for gentler in gentle:
             T = varied(targets[j], standoff_m, gentler)
             for r in _usable_solutions(checker, sight, T, qs[j - k], gentler, options, rng)[:2]:
@@ -515,7 +536,7 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
     for piece, segment in pieces[1:]:
         trajectory = trajectory.then(piece)
         segment_of_sample = np.concatenate([segment_of_sample, np.full(len(piece.t_s) - 1, segment)])
-    result = ExecutedScan(trajectory, segment_of_sample >= 0, issues=issues)
+    result = ExecutedScan(trajectory, issues=issues)
     result.within_limits = check_limits(trajectory, limits).within(1e-3)
     _simulate(cell, checker, trajectory, segment_of_sample, options, rng, result, on_profile)
     return result

@@ -11,7 +11,7 @@ import pytest
 
 from cell.motion.planning import MotionPlanningOptions, NoClearPath, plan_clear_path
 from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, check_limits, plan_motion
-from cell.scan.execute import ScanExecutionOptions, Variant, _timed_pass, choose_run, varied
+from cell.scan.execute import STEEP_HANDOVER_POSES, ScanExecutionOptions, Variant, _timed_pass, choose_run, varied
 from cell.scan.run import run_scan
 from cell.sim.robot import RobotDescription
 from weldmap.io.ground_truth import read_seam_csv
@@ -111,8 +111,14 @@ def test_a_tilted_variant_that_goes_further_gives_way_to_a_gentler_one_that_goes
     assert steep.tilt_deg > options.refining_tilt_deg >= gentle.tilt_deg
     # the gentle one covers enough of the pass to be worth a split
     assert choose_run([(_joints(47), gentle), (_joints(146), steep)], 146, options)[1] == gentle
-    # too short a stretch: the steep one goes on
-    assert choose_run([(_joints(5), gentle), (_joints(146), steep)], 146, options)[1] == steep
+    # a shorter stretch within the refining tilt still comes before one leaning past it: the
+    # steep one's profiles the refined seam would leave out
+    assert choose_run([(_joints(STEEP_HANDOVER_POSES), gentle), (_joints(146), steep)], 146, options)[1] == gentle
+    # a stretch too short to be worth its split: the steep one goes on
+    assert choose_run([(_joints(STEEP_HANDOVER_POSES - 1), gentle), (_joints(146), steep)], 146, options)[1] == steep
+    # and among runs within the refining tilt the gentlest long one, before a shorter gentler one
+    mild = Variant(False, 10.0, 0.0)
+    assert choose_run([(_joints(STEEP_HANDOVER_POSES), Variant()), (_joints(30), mild)], 146, options)[1] == mild
     # ... unless that stretch is the rest of the pass
     assert choose_run([(_joints(5), gentle), (_joints(5), steep)], 5, options)[1] == gentle
     # among runs long enough, the gentlest: the plan over a variant that goes further
