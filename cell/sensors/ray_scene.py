@@ -56,13 +56,16 @@ SPHERE_TEST_STRIDE = 32
 by how far the rays left out stray from the nearest tested one (see _fan_meets_spheres)."""
 
 
-def _fan_meets_spheres(origin: np.ndarray, ends: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> bool:
+def _fan_meets_spheres(origin: np.ndarray, ends: np.ndarray, centres: np.ndarray, radii: np.ndarray,
+                       reach_m: float | None = None) -> bool:
     """Whether any segment from origin to one of ends (N, 3, in order along the fan) may pass
     within its radius of one of centres: conservative, never a miss. Two segments from one origin
     lie within |end_a - end_b| of each other everywhere, so testing every SPHERE_TEST_STRIDE-th
     segment against spheres grown by the largest distance of an end to its tested one misses
-    no sphere that a left-out segment meets."""
-    near = np.linalg.norm(centres - origin, axis=1) <= np.linalg.norm(ends - origin, axis=1).max() + radii
+    no sphere that a left-out segment meets. reach_m: the longest segment, where known."""
+    if reach_m is None:
+        reach_m = float(np.linalg.norm(ends - origin, axis=1).max())
+    near = np.linalg.norm(centres - origin, axis=1) <= reach_m + radii
     if not near.any():
         return False
     centres, radii = centres[near], radii[near]
@@ -102,19 +105,32 @@ class RayScene:
         self._sphere_geoms = np.array(spheres, int)
         self._sphere_bodies = model.geom_bodyid[self._sphere_geoms]
 
+    def _rays(self, origins: np.ndarray, directions: np.ndarray):
+        rays = np.empty((len(directions), 6), np.float32)
+        rays[:, :3], rays[:, 3:] = origins, directions
+        return self._o3d.core.Tensor(rays)
+
     def cast(self, origins: np.ndarray, directions: np.ndarray, max_m: float | np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(geom ids (-1: none), distances (-1: none), unit normals) of rays from origins (3,) or
         (N, 3) along unit directions (N, 3), as ``mj_multiRay`` gives them, up to max_m."""
-        origins = np.broadcast_to(origins, directions.shape)
-        rays = np.hstack([origins, directions]).astype(np.float32)
-        hits = self._scene.cast_rays(self._o3d.core.Tensor(rays))
+        hits = self._scene.cast_rays(self._rays(origins, directions))
         t = hits["t_hit"].numpy().astype(float)
         found = np.isfinite(t) & (t <= max_m)
         index = np.where(found, hits["geometry_ids"].numpy().astype(np.int64), len(self._geom_of_mesh))
+        # Embree's triangle normals are unit already (to float32's precision)
         normals = hits["primitive_normals"].numpy().astype(float)
-        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
         return self._geom_of_mesh_array[index], np.where(found, t, -1.0), np.where(found[:, None], normals, 0.0)
+
+    def occluded(self, origin: np.ndarray, ends: np.ndarray, short_m: float) -> np.ndarray:
+        """(N,) bool: whether a surface of the scene lies between origin (3,) and each of ends
+        (N, 3) more than short_m before it. Embree stops at any such hit instead of finding the
+        nearest: a third of a cast's cost for the profiler camera's sight of the lit points."""
+        to = ends - origin
+        span = np.linalg.norm(to, axis=1)
+        # each ray's direction as long as the stretch tested: Embree's far limit is one for all
+        return self._scene.test_occlusions(self._rays(origin, to * ((span - short_m) / span)[:, None]),
+                                           0.0, 1.0).numpy().astype(bool)
 
     def may_meet_others(self, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
                         exclude_body: int = -1) -> bool:
@@ -124,4 +140,4 @@ class RayScene:
         if not len(geoms) or not len(directions):
             return False
         return _fan_meets_spheres(origin, origin + max_m * directions, data.geom_xpos[geoms],
-                                  self.model.geom_rbound[geoms])
+                                  self.model.geom_rbound[geoms], reach_m=max_m)

@@ -112,6 +112,24 @@ def _cast(model: mujoco.MjModel, data: mujoco.MjData, origin: np.ndarray, direct
     return geom, dist, normal
 
 
+LIT_SPOT_MARGIN_M = 1e-4
+"""A surface hit closer than this to a lit point is the point's own."""
+
+
+def _hidden(model: mujoco.MjModel, data: mujoco.MjData, camera: np.ndarray, points: np.ndarray, exclude_body: int,
+            scene: RayScene | None) -> np.ndarray:
+    """(N,) bool: whether something lies between the camera (3,) and each of points (N, 3), as
+    mj_multiRay's casts tell: through the Embree scene's occlusion test where no moving part
+    can be in the way, else through MuJoCo."""
+    to_points = points - camera
+    span = np.linalg.norm(to_points, axis=1)
+    directions, reach = to_points / span[:, None], float(span.max()) + 1e-3
+    if scene is not None and not scene.may_meet_others(data, camera, directions, reach, exclude_body):
+        return scene.occluded(camera, points, LIT_SPOT_MARGIN_M)
+    geom, dist, _ = _cast(model, data, camera, directions, reach, exclude_body, None)
+    return (geom >= 0) & (dist < span - LIT_SPOT_MARGIN_M)
+
+
 def scan_profile(model: mujoco.MjModel, data: mujoco.MjData, T_world_scanner: np.ndarray, spec: ScannerSpec,
                  rng: np.random.Generator | None = None, exclude_body: int = -1,
                  scene: RayScene | None = None) -> Profile:
@@ -122,29 +140,23 @@ def scan_profile(model: mujoco.MjModel, data: mujoco.MjData, T_world_scanner: np
     (``RayScene(model, data, RAY_GROUPS)``), the same profile at a fraction of the cost.
     """
     R, origin = T_world_scanner[:3, :3], T_world_scanner[:3, 3]
-    rays_world = spec.ray_directions() @ R.T
-    n = len(rays_world)
+    rays_scanner = spec.ray_directions()
+    rays_world = rays_scanner @ R.T
+    along = rays_scanner[:, 2]  # a ray's depth (along the laser's axis) per metre along it
     reach = spec.far_m / np.cos(np.arctan(0.5 * spec.line_length_m / spec.standoff_m))
     geom, dist, normal = _cast(model, data, origin, rays_world, reach, exclude_body, scene)
-    hit = (geom >= 0) & (dist > 0)
-    points_world = origin + dist[:, None] * rays_world
-    depth = (points_world - origin) @ R[:, 2]
-    valid = hit & (depth >= spec.near_m) & (depth <= spec.far_m)
-    cos_incidence = -np.einsum("ij,ij->i", normal, rays_world)
-    valid &= cos_incidence >= np.cos(np.radians(spec.max_incidence_deg))
+    depth = dist * along
+    valid = (geom >= 0) & (dist > 0) & (depth >= spec.near_m) & (depth <= spec.far_m)
+    valid &= -np.einsum("ij,ij->i", normal, rays_world) >= np.cos(np.radians(spec.max_incidence_deg))
     # the camera must see the lit spot: nothing between it and the point
-    camera = origin + R @ spec.camera_position()
     if valid.any():
-        to_points = points_world[valid] - camera
-        span = np.linalg.norm(to_points, axis=1)
-        cam_geom, cam_dist, _ = _cast(model, data, camera, to_points / span[:, None], float(span.max()) + 1e-3,
-                                      exclude_body, scene)
-        blocked = (cam_geom >= 0) & (cam_dist < span - 1e-4)
         idx = np.flatnonzero(valid)
-        valid[idx[blocked]] = False
+        camera = origin + R @ spec.camera_position()
+        lit = origin + dist[idx, None] * rays_world[idx]
+        valid[idx[_hidden(model, data, camera, lit, exclude_body, scene)]] = False
     if rng is not None:
-        dist = dist + rng.normal(0.0, spec.noise_m, n) / np.maximum(rays_world @ R[:, 2], 1e-9)
-        points_world = origin + dist[:, None] * rays_world
-    points_world = np.where(valid[:, None], points_world, np.nan)
-    points_scanner = (points_world - origin) @ R
+        dist = dist + rng.normal(0.0, spec.noise_m, len(dist)) / np.maximum(along, 1e-9)
+    dist = np.where(valid, dist, np.nan)
+    points_scanner = dist[:, None] * rays_scanner
+    points_world = origin + dist[:, None] * rays_world
     return Profile(points_scanner, points_world, valid, np.where(valid, geom, -1))
