@@ -554,7 +554,8 @@ def _simulate(cell: Cell, checker: ReachChecker, traj: JointTrajectory, segment_
     T_wp_world = np.linalg.inv(cell.T_world_workpiece(data))
     site = model.site(SCANNER_SITE).id
     scanner_body = model.body(SCANNER_BODY).id
-    scene = RayScene(model, data, RAY_GROUPS)
+    # one thread: the other core finds the beads of the profiles (cell.scan.side_beads)
+    scene = RayScene(model, data, RAY_GROUPS, threads=1)
     scan_steps = 0
     last_middle = None  # where the last profile's line crossed the seam (world frame)
     for k in range(len(traj.t_s) - 1):

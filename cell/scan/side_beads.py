@@ -22,6 +22,12 @@ BATCH_PROFILES = 256
 which the refined seam waits for, is short, and the batches (30 kB a profile) are few."""
 
 
+MAX_BATCHES_HELD = 2
+"""Batches the worker holds at most: where it falls behind (on the ci scan the bead finder takes
+about as long a profile as the simulation does), the profiles wait here, and what is left when
+the scan ends is shared between the worker and this process, which is free then."""
+
+
 class SideBeadFinder:
     """Finds :func:`~weldmap.seam.profiles.find_bead` of every profile :meth:`add`-ed, in a worker
     process; :meth:`beads` gives them in the order they came. Should the worker fail, the beads
@@ -39,18 +45,21 @@ class SideBeadFinder:
     def add(self, points_scanner_m: np.ndarray) -> None:
         """One profile's points ((P, 3) in the scanner's frame, NaN rows where it saw nothing)."""
         self._profiles.append(np.asarray(points_scanner_m))
-        if len(self._profiles) - self._n_sent >= self.batch_profiles:
+        if len(self._profiles) - self._n_sent >= self.batch_profiles and \
+                sum(not found.done() for found in self._found) < MAX_BATCHES_HELD:
             self._send()
 
     def beads(self) -> list[BeadInProfile | None]:
-        """Every added profile's bead (None where it has none), in order; waits for the worker."""
-        self._send()
+        """Every added profile's bead (None where it has none), in order: those not sent yet found
+        here while the worker finishes what it holds."""
+        rest = find_beads(self._profiles[self._n_sent:])
         try:
-            return [bead for found in self._found for bead in found.result()]
+            sent = [bead for found in self._found for bead in found.result()]
         except WorkerProcessError as err:
             warnings.warn(f"finding the scan's beads in a worker process failed ({err}); finding them here",
                           stacklevel=2)
-            return find_beads(self._profiles)
+            sent = find_beads(self._profiles[:self._n_sent])
+        return sent + rest
 
     def close(self) -> None:
         self._worker.close()

@@ -80,13 +80,15 @@ def _fan_meets_spheres(origin: np.ndarray, ends: np.ndarray, centres: np.ndarray
 
 class RayScene:
     """The cell's fixed surfaces in Embree, from the model in the pose data holds (only bodies
-    welded to the world are taken, so any pose of the arm gives the same scene)."""
+    welded to the world are taken, so any pose of the arm gives the same scene). threads: Embree's
+    threads a cast takes (0: its own choice, every core)."""
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, groups: np.ndarray):
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, groups: np.ndarray, threads: int = 0):
         import open3d as o3d  # here, not at the top: loading open3d costs a second
 
         self._o3d = o3d
         self.model = model
+        self.threads = threads
         self._scene = o3d.t.geometry.RaycastingScene()
         self._geom_of_mesh: list[int] = []
         spheres: list[int] = []  # geoms checked per profile by their bounding spheres
@@ -114,7 +116,7 @@ class RayScene:
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(geom ids (-1: none), distances (-1: none), unit normals) of rays from origins (3,) or
         (N, 3) along unit directions (N, 3), as ``mj_multiRay`` gives them, up to max_m."""
-        hits = self._scene.cast_rays(self._rays(origins, directions))
+        hits = self._scene.cast_rays(self._rays(origins, directions), nthreads=self.threads)
         t = hits["t_hit"].numpy().astype(float)
         found = np.isfinite(t) & (t <= max_m)
         index = np.where(found, hits["geometry_ids"].numpy().astype(np.int64), len(self._geom_of_mesh))
@@ -130,7 +132,7 @@ class RayScene:
         span = np.linalg.norm(to, axis=1)
         # each ray's direction as long as the stretch tested: Embree's far limit is one for all
         return self._scene.test_occlusions(self._rays(origin, to * ((span - short_m) / span)[:, None]),
-                                           0.0, 1.0).numpy().astype(bool)
+                                           0.0, 1.0, nthreads=self.threads).numpy().astype(bool)
 
     def may_meet_others(self, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
                         exclude_body: int = -1) -> bool:

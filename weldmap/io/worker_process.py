@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import queue
 import subprocess
 import sys
 import threading
@@ -38,6 +39,13 @@ class WorkerProcess:
         self._waiting: deque[Future] = deque()
         self._lock = threading.Lock()
         self._ended: str | None = None
+        self._closing = False
+        # the requests are written by a thread of their own: a pipe holds 64 kB, so a large request
+        # (a batch of the scan's profiles, 8 MB) would hold the caller until the worker, busy with
+        # the one before, read it all (a tenth of the ci scan's time, spent waiting)
+        self._outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._writer = threading.Thread(target=self._write, daemon=True)
+        self._writer.start()
         # the answers are read as they come: a pipe full both ways would stall the two processes
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -45,28 +53,28 @@ class WorkerProcess:
     def submit(self, fn: Callable, *args) -> Future:
         """fn(*args) in the worker, after everything submitted before it."""
         future: Future = Future()
+        try:
+            request = pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError) as err:
+            future.set_exception(WorkerProcessError(f"could not send {getattr(fn, '__name__', fn)} to the worker "
+                                                    f"process: {type(err).__name__}: {err}"))
+            return future
         with self._lock:
-            if self._ended is not None:
-                future.set_exception(WorkerProcessError(f"the worker process has ended ({self._ended})"))
+            if self._ended is not None or self._closing:
+                why = f"has ended ({self._ended})" if self._ended is not None else "was closed"
+                future.set_exception(WorkerProcessError(f"the worker process {why}: submit before close()"))
                 return future
             self._waiting.append(future)
-            try:
-                pickle.dump((fn, args), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-                self._process.stdin.flush()
-            except (OSError, pickle.PicklingError, TypeError, AttributeError) as err:
-                self._waiting.remove(future)
-                future.set_exception(WorkerProcessError(f"could not send {getattr(fn, '__name__', fn)} to the worker "
-                                                        f"process: {type(err).__name__}: {err}"))
+            self._outbox.put(request)
         return future
 
     def close(self) -> None:
         """Ends the worker once it has answered what it was sent."""
         with self._lock:
-            if not self._process.stdin.closed:
-                try:
-                    self._process.stdin.close()
-                except OSError:
-                    pass
+            if not self._closing:
+                self._closing = True
+                self._outbox.put(None)
+        self._writer.join()
         self._reader.join()
         self._process.wait()
 
@@ -80,6 +88,21 @@ class WorkerProcess:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    def _write(self) -> None:
+        broken = False
+        while (request := self._outbox.get()) is not None:
+            if broken:
+                continue
+            try:
+                self._process.stdin.write(request)
+                self._process.stdin.flush()
+            except OSError:
+                broken = True  # the worker has ended: the reader fails what waits for an answer
+        try:
+            self._process.stdin.close()
+        except OSError:
+            pass
 
     def _read(self) -> None:
         why = "it closed its output"

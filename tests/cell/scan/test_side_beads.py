@@ -1,12 +1,15 @@
-"""The scan's beads found in a worker process are the ones found here, in order, and a worker
-that dies leaves them found here, with a warning."""
+"""The scan's beads found in a worker process are the ones found here, in order; a worker that
+falls behind holds MAX_BATCHES_HELD batches and the rest are found here; a worker that dies
+leaves them found here, with a warning."""
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import pytest
 
-from cell.scan.side_beads import SideBeadFinder
+from cell.scan.side_beads import MAX_BATCHES_HELD, SideBeadFinder
 from weldmap.seam.profiles import find_beads
 
 from ...weldmap.seam.test_profiles import _butt, _profile
@@ -36,6 +39,17 @@ def test_the_worker_gives_every_profiles_bead_in_order():
     expected = find_beads(profiles)
     assert sum(b is None for b in expected) == 2
     assert _same(found, expected)
+
+
+def test_a_busy_worker_holds_a_few_batches_and_the_rest_are_found_here():
+    profiles = _profiles()
+    with SideBeadFinder(batch_profiles=1) as side:
+        side._worker.submit(time.sleep, 0.5)  # busy until every profile has come
+        for points in profiles:
+            side.add(points)
+        assert side._n_sent == MAX_BATCHES_HELD < len(profiles)
+        found = side.beads()
+    assert _same(found, find_beads(profiles))
 
 
 def test_a_worker_that_dies_leaves_the_beads_found_here():
