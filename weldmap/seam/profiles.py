@@ -545,22 +545,18 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     elif len(beads) != len(profiles):
         raise ValueError(f"{len(beads)} beads given for {len(profiles)} profiles: give one per profile, in order")
     beads = [(b, T) for b, (_, T) in zip(beads, profiles) if b is not None]
-    if not beads:
-        return np.zeros((0, 3))
     # a seam is a step (a lap joint) along most of its length or nowhere: the few step profiles of
     # another joint are its ends, where the line runs off a plate onto the table
-    on_step = np.mean([b.on_step for b, _ in beads]) > 0.5
+    on_step = bool(beads) and np.mean([b.on_step for b, _ in beads]) > 0.5
     if on_step:
         beads = [(b, T) for b, T in beads if b.on_step]
     else:  # a step's bead in a corner's seam is read as the corner's (BeadInProfile.as_corner)
         beads = [(b.as_corner if b.on_step else b, T) for b, T in beads]
         beads = [(b, T) for b, T in beads if b is not None]
-        if not beads:
-            return np.zeros((0, 3))
     if standoff_m is not None:
         beads = [(b, T) for b, T in beads if abs(b.crown_scanner_m[2] - standoff_m) <= MAX_STANDOFF_OFF_M]
-        if not beads:
-            return np.zeros((0, 3))
+    if not beads:
+        return np.zeros((0, 3))
     crowns = np.array([T[:3, :3] @ b.crown_scanner_m + T[:3, 3] for b, T in beads])
     incidence = laser_incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
                                     np.array([T[:3, 2] for _, T in beads]))
