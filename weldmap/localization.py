@@ -37,8 +37,10 @@ SECOND_OPINION = {"depth": ("hybrid",), "triangulation": ("depth",), "hybrid": (
 """The lifting each method's seams are compared with: another route to the seam (the hybrid is the
 triangulation raised to the depth surface, so it is compared with the depth maps' seam alone)."""
 UNCOVERED_SHARE = 0.2
-"""auto keeps the preferred lifting unless more than this share of another's seam points lie
-farther than COVER_M from every point of it: the other found seam where it found none."""
+"""auto keeps the preferred lifting unless more than this share of the points of one of another's
+seams lie farther than COVER_M from every point of it: the other found seam where it found none.
+Each seam on its own: a web leaning 30 deg over its plate, the acute fillet's hybrid seam reached
+79 of its 140 mm, and over both seams the depth lifting's points left uncovered came to 0.195."""
 COVER_M = 0.005
 
 
@@ -54,18 +56,19 @@ def _uncovered(points_m: np.ndarray, by_m: np.ndarray) -> float:
 def choose_lifting(seam_maps: dict[str, SeamMap], has_depth: bool) -> str:
     """The method ``auto`` takes: in the order of preference (hybrid, depth, triangulation; the
     triangulation first without depth maps), the first whose trusted seams leave no more than
-    UNCOVERED_SHARE of any other method's trusted seam points uncovered; failing that, the one
+    UNCOVERED_SHARE of any of another method's trusted seams uncovered; failing that, the one
     leaving the least; with no trusted seam anywhere, the same over all seams, so a non-empty seam
     map is never passed over for an empty one. (Lengths would not do: a seam that winds within
     the bead, as depth-lifted seams can, is longer without reaching farther.)"""
     order = ("hybrid", "depth", "triangulation") if has_depth else ("triangulation", "hybrid", "depth")
     for trusted_only in (True, False):
-        points = {m: np.concatenate([s.points_m for s in seam_maps[m].seams
-                                     if not trusted_only or s.confidence is None or s.confidence.trusted]
-                                    or [np.zeros((0, 3))]) for m in order}
+        seams = {m: [s.points_m for s in seam_maps[m].seams
+                     if not trusted_only or s.confidence is None or s.confidence.trusted] for m in order}
+        points = {m: np.concatenate(seams[m] or [np.zeros((0, 3))]) for m in order}
         if not any(len(p) for p in points.values()):
             continue
-        leaves = {m: max(_uncovered(points[o], points[m]) for o in order if o != m) for m in order}
+        leaves = {m: max((_uncovered(seam, points[m]) for o in order if o != m for seam in seams[o]), default=0.0)
+                  for m in order}
         fits = [m for m in order if len(points[m]) and leaves[m] <= UNCOVERED_SHARE]
         return fits[0] if fits else min(order, key=lambda m: (leaves[m], order.index(m)))
     return order[0]

@@ -236,6 +236,23 @@ def _window_means(points_m: np.ndarray, weight: np.ndarray, s: np.ndarray, first
     return np.asarray(samples).reshape(-1, 3), (hi - lo)[filled]
 
 
+def _without_loose_ends(samples: np.ndarray, counts: np.ndarray, options: FusionOptions
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """An open seam's samples (K, 3) and their point counts without the few at either end that lie
+    beyond a step longer than options.window_m. Samples options.spacing_m apart average windows of
+    options.window_m that share most of their points, so no two neighbours lie that far apart
+    unless their points differ: at an end, points off the seam that reach past the seam's own
+    points have their places piled at the course's end (a web's end face above a fillet's end,
+    the last two samples 5.5 mm up the web where the bead ended)."""
+    steps = np.linalg.norm(np.diff(samples, axis=0), axis=1)
+    reach = min(int(round(options.window_m / options.spacing_m)), len(steps) // 2)
+    head = np.flatnonzero(steps[:reach] > options.window_m)
+    tail = np.flatnonzero(steps[len(steps) - reach:] > options.window_m) + len(steps) - reach
+    first = int(head[-1]) + 1 if len(head) else 0
+    last = int(tail[0]) + 1 if len(tail) else len(samples)
+    return samples[first:last], counts[first:last]
+
+
 def _order_and_smooth(points_m: np.ndarray, weight: np.ndarray, pairs: np.ndarray, options: FusionOptions
                       ) -> tuple[np.ndarray, bool, np.ndarray] | None:
     """(curve, closed, on_course): the seam's smoothed curve, whether it is closed, and which of
@@ -265,6 +282,8 @@ def _order_and_smooth(points_m: np.ndarray, weight: np.ndarray, pairs: np.ndarra
     else:
         first, last = float(s.min()), float(s.max())
     samples, sample_w = _window_means(points_m, weight, s, first, last, options.spacing_m, options.window_m)
+    if not closed:
+        samples, sample_w = _without_loose_ends(samples, sample_w, options)
     if len(samples) < 4:
         return None
     # the spline's smoothing: sum of squared weighted residuals <= m * tolerance^2

@@ -87,6 +87,11 @@ def test_auto_lifting_prefers_the_hybrid_but_never_an_empty_map():
     # one that goes on where the hybrid stops does
     assert choose_lifting({"hybrid": _map("hybrid", (TRUE[:len(TRUE) // 2], True)), "depth": _map("depth", seam),
                            "triangulation": _map("triangulation")}, has_depth=True) == "depth"
+    # and so it does beside a second seam both found whole: each seam is judged on its own
+    second = TRUE + [0.3, 0.0, 0.0]
+    assert choose_lifting({"hybrid": _map("hybrid", (TRUE[:len(TRUE) * 2 // 3], True), (second, True)),
+                           "depth": _map("depth", seam, (second, True)),
+                           "triangulation": _map("triangulation")}, has_depth=True) == "depth"
 
 
 def test_the_scan_plan_leaves_out_untrusted_seams_and_refuses_a_map_of_them_unless_forced():

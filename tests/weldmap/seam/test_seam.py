@@ -182,6 +182,22 @@ def test_strands_side_by_side_fuse_into_one_open_seam_between_them():
     assert np.abs(np.sort(seam.points_m[[0, -1], 1]) - [-0.05, 0.05]).max() < 0.002
 
 
+def test_points_off_the_seam_past_its_end_do_not_bend_its_end():
+    """A few points 4 mm up from where the bead ends (a web's end face above a fillet's end):
+    linked to the seam's end, their places pile up at its course's end, beyond its own points."""
+    line = np.array([[0.0, 0.05, 0.05], [0.0, -0.05, 0.05]])
+    off = np.array([[0.0, -0.051, 0.054], [0.0, -0.053, 0.054]])
+    views = _views()
+    seam_points = densify(line, closed=False, step_m=0.0005)
+    lifted = _lifted_from([np.vstack([seam_points, densify(off, False, 0.0005)])] * len(views), views,
+                          np.random.default_rng(3))
+    line_masks, off_masks = _masks(views, line), _masks(views, off)
+    seam_map, _ = fuse(lifted, views, {n: line_masks[n] | off_masks[n] for n in views}, {})
+    assert len(seam_map.seams) == 1
+    points = seam_map.seams[0].points_m
+    assert np.abs(points[:, 2] - 0.05).max() < 0.0008 and points[:, 1].min() > -0.0515
+
+
 def test_a_branch_of_the_seam_is_fused_as_a_seam_of_its_own():
     """A T: a weld running down from the middle of another. One longest path would drop an arm."""
     main, branch = np.array([[0.0, 0.05, 0.05], [0.0, -0.05, 0.05]]), np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.0]])
