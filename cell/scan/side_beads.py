@@ -4,7 +4,9 @@ The simulated scan keeps one core busy (MuJoCo's steps, the profiles' ray casts,
 checks), and the refined seam's bead finder takes each profile on its own, so the profiles go to
 a worker process (:class:`~weldmap.io.worker_process.WorkerProcess`) in batches as the
 simulation makes them: the refined seam then waits only for the last batch, not for all of them
-one after the other (2.7 s of the ci scan's 9.4 s).
+one after the other (2.7 s of the ci scan's 9.4 s). The bead finder takes about as long a profile
+as the simulation takes to make one, so where the worker falls behind the profiles wait, and
+those left when the scan ends are found in the scan's process while the worker finishes.
 """
 
 from __future__ import annotations
