@@ -124,15 +124,13 @@ class RayScene:
         normals = hits["primitive_normals"].numpy().astype(float)
         return self._geom_of_mesh_array[index], np.where(found, t, -1.0), np.where(found[:, None], normals, 0.0)
 
-    def occluded(self, origin: np.ndarray, ends: np.ndarray, short_m: float) -> np.ndarray:
-        """(N,) bool: whether a surface of the scene lies between origin (3,) and each of ends
-        (N, 3) more than short_m before it. Embree stops at any such hit instead of finding the
-        nearest: a third of a cast's cost for the profiler camera's sight of the lit points."""
-        to = ends - origin
-        span = np.linalg.norm(to, axis=1)
-        # each ray's direction as long as the stretch tested: Embree's far limit is one for all
-        return self._scene.test_occlusions(self._rays(origin, to * ((span - short_m) / span)[:, None]),
-                                           0.0, 1.0, nthreads=self.threads).numpy().astype(bool)
+    def occluded(self, origin: np.ndarray, segments: np.ndarray) -> np.ndarray:
+        """(N,) bool: whether a surface of the scene lies on the segment from origin (3,) to origin +
+        each of segments (N, 3). Embree stops at any such hit instead of finding the nearest: a
+        third of a cast's cost for the profiler camera's sight of the lit points."""
+        # each ray's direction as long as its segment: Embree's far limit is one for all
+        return self._scene.test_occlusions(self._rays(origin, segments), 0.0, 1.0,
+                                           nthreads=self.threads).numpy().astype(bool)
 
     def may_meet_others(self, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
                         exclude_body: int = -1) -> bool:

@@ -125,7 +125,7 @@ def _hidden(model: mujoco.MjModel, data: mujoco.MjData, camera: np.ndarray, poin
     span = np.linalg.norm(to_points, axis=1)
     directions, reach = to_points / span[:, None], float(span.max()) + 1e-3
     if scene is not None and not scene.may_meet_others(data, camera, directions, reach, exclude_body):
-        return scene.occluded(camera, points, LIT_SPOT_MARGIN_M)
+        return scene.occluded(camera, to_points * ((span - LIT_SPOT_MARGIN_M) / span)[:, None])
     geom, dist, _ = _cast(model, data, camera, directions, reach, exclude_body, None)
     return (geom >= 0) & (dist < span - LIT_SPOT_MARGIN_M)
 

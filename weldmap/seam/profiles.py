@@ -494,13 +494,6 @@ limit, 0.055 mm over 97 % with this one (the tubes': 78-89 % -> 93-97 %, 0.02-0.
 
 
 MAX_SKEW_DEG = 15.0
-MAX_STANDOFF_OFF_M = 0.004
-"""The plan puts the seam at the middle of the scanner's measuring range, so a bead the line found
-farther than this from it along the laser is something else the line met. Over 42 robot-executed ci
-scans of unseen parts and the known tube, the beads so found lay 2.8-98 mm from the true seam (median
-per scan); on a web leaning over its fillets, 22 such points at the web's end, taken while the
-scanner stood past it looking back at its end face, made the refined seam 0.63 mm instead of 0.035
-mm. Leaving them out changed no other scan's refined seam but one pipe's (95.7 -> 95.0 % described)."""
 """...and where its line turned from square to the seam (LaserIncidence.skew_deg), which a planned
 pass keeps within a few degrees and the scanner's turn in place at a pass's end does not. Over the
 robot-executed ci scans of 26 unseen parts (93 000 profiles the other limits kept) those within
@@ -508,6 +501,13 @@ robot-executed ci scans of 26 unseen parts (93 000 profiles the other limits kep
 1.2 mm (most at a bead's end). Replayed with this limit: t_joint 1001000's refined seam 0.119 ->
 0.043 mm (124 profiles of its scanner's turn at a crater), pipe_butt 1000010's 0.075 -> 0.043 mm,
 92-100 % of each seam still described; with 10 deg 3 % less of the pipes' seams for 0.01-0.02 mm."""
+MAX_STANDOFF_OFF_M = 0.004
+"""The plan puts the seam at the middle of the scanner's measuring range, so a bead the line found
+farther than this from it along the laser is something else the line met. Over 42 robot-executed ci
+scans of unseen parts and the known tube, the beads so found lay 2.8-98 mm from the true seam (median
+per scan); on a web leaning over its fillets, 22 such points at the web's end, taken while the
+scanner stood past it looking back at its end face, made the refined seam 0.63 mm instead of 0.035
+mm. Leaving them out changed no other scan's refined seam but one pipe's (95.7 -> 95.0 % described)."""
 
 
 def find_beads(profiles_scanner_m: Sequence[np.ndarray]) -> list[BeadInProfile | None]:
