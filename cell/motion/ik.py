@@ -91,8 +91,8 @@ def closed_form_branches(kin: ArmKinematics, T_world_target: np.ndarray, q_refer
     if kin.closed_form is None:
         return []
     rolls = np.linspace(0.0, 2 * np.pi, options.roll_samples, endpoint=False) if options.free_roll else [0.0]
-    T_frame_flange = np.linalg.inv(kin.T_flange_frame[options.frame])
-    T_base_target = np.linalg.inv(kin.T_world_base) @ T_world_target
+    T_frame_flange = kin.T_frame_flange[options.frame]
+    T_base_target = kin.T_base_world @ T_world_target
     branches = []
     for roll in rolls:
         turn = np.eye(4)
@@ -133,7 +133,7 @@ def follow(kin: ArmKinematics, T_world_target: np.ndarray, q_near: np.ndarray, l
     branches = closed_form_branches(kin, T_world_target, q_near, lower, upper, options)
     if not branches:
         return solve_from(kin, T_world_target, q_near, lower, upper, _unreached(kin, options))
-    start = min(branches, key=lambda q: float(np.abs(q - q_near).max()))
+    start = branches[int(np.argmin(np.abs(np.array(branches) - q_near).max(axis=1)))]
     return solve_from(kin, T_world_target, start, lower, upper, options)
 
 

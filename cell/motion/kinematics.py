@@ -49,6 +49,12 @@ class ArmKinematics:
     """ur_analytic_ik's model of this arm (checked against the MJCF's kinematics), or None."""
     T_flange_frame: dict[str, np.ndarray] = field(default_factory=dict)
     """Every frame's fixed pose on the flange (the tools are rigid)."""
+    T_frame_flange: dict[str, np.ndarray] = field(default_factory=dict)
+    """Their inverses: the closed form takes the flange's pose, thousands of times a scan."""
+
+    @functools.cached_property
+    def T_base_world(self) -> np.ndarray:
+        return np.linalg.inv(self.T_world_base)
 
     @classmethod
     def from_cell(cls, cell: Cell) -> ArmKinematics:
@@ -74,6 +80,7 @@ class ArmKinematics:
         q_zero = np.zeros(len(q_indices))
         T_world_flange = kin.forward(q_zero, "flange")
         kin.T_flange_frame = {key: np.linalg.inv(T_world_flange) @ kin.forward(q_zero, key) for key in frame_ids}
+        kin.T_frame_flange = {key: np.linalg.inv(T) for key, T in kin.T_flange_frame.items()}
         if cell.robot.closed_form_ik is not None:
             kin.closed_form = _checked_closed_form(kin, cell.robot.closed_form_ik, cell.robot.folder / "robot.json")
         return kin
@@ -137,7 +144,7 @@ def _checked_closed_form(kin: ArmKinematics, name: str, where: Path) -> ModuleTy
         raise SceneError(f"{where}: closed_form_ik {name!r} is not a model of ur_analytic_ik ({', '.join(known)}); "
                          "name one of those, or drop the key to solve IK numerically")
     rng = np.random.default_rng(0)
-    T_base_world = np.linalg.inv(kin.T_world_base)
+    T_base_world = kin.T_base_world
     for q in rng.uniform(-np.pi, np.pi, (20, len(kin.q_indices))):
         off = T_base_world @ kin.forward(q, "flange") - np.asarray(model.forward_kinematics(*q))
         if np.abs(off).max() > CLOSED_FORM_TOLERANCE_M:

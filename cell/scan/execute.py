@@ -16,6 +16,7 @@ encoders report).
 
 from __future__ import annotations
 
+import functools
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -126,10 +127,14 @@ class Variant:
         return ", ".join(parts) or "as planned"
 
 
+@functools.cache
 def _turn(variant: Variant) -> np.ndarray:
-    """The variant's rotation about the scanner's own axes."""
-    return Rotation.from_euler("ZYX", [180.0 if variant.flip else 0.0, variant.side_deg, variant.lead_deg],
-                               degrees=True).as_matrix()
+    """The variant's rotation about the scanner's own axes (read-only: one array per variant, which
+    every pose solved with it turns by, thousands in a scan)."""
+    R = Rotation.from_euler("ZYX", [180.0 if variant.flip else 0.0, variant.side_deg, variant.lead_deg],
+                            degrees=True).as_matrix()
+    R.setflags(write=False)
+    return R
 
 
 def varied(T_world_scanner: np.ndarray, standoff_m: float, variant: Variant) -> np.ndarray:

@@ -133,7 +133,7 @@ def program_for_scan_path(scan_path: Path, scene: Path) -> tuple[str, int, int]:
     data = cell.make_data()
     q = data.qpos[cell.qpos_indices].copy()
     T_flange_scanner = np.linalg.inv(kin.forward(q, "flange")) @ kin.forward(q, "scanner")
-    T_base_marker = np.linalg.inv(kin.T_world_base) @ cell.T_world_workpiece(data)
+    T_base_marker = kin.T_base_world @ cell.T_world_workpiece(data)
     passes = [(np.asarray(seg["approach"]), np.asarray(seg["poses"]).reshape(-1, 4, 4), np.asarray(seg["retract"]))
               for seg in doc["segments"]]
     text = scan_program(passes, T_base_marker, T_flange_scanner, float(doc["options"]["speed_m_s"]))
