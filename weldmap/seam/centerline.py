@@ -33,8 +33,12 @@ class CenterlineOptions:
     On the segmenter's edge-refined maps (weldmap.seg.model.edge_refined) 0.4 rather than 0.3:
     the ci episode's hybrid seam 0.46 mm rather than 0.51 (max 1.75 rather than 2.26 mm,
     precision 1.000 rather than 0.995), the reconstruction and masks reused; 0.35 gave 0.51."""
-    min_elongation: float = 3.0
-    """Components shorter than this many widths are blobs, not beads."""
+    min_elongation: float = 2.0
+    """Components shorter than this many widths are blobs, not beads: a blob of spatter or a
+    reflection is about as long as it is wide, a short seam seen along itself two to three
+    times (the 33 mm fillets of a gusset, each cut off from the long seam's region by the
+    gusset: 2.4-3.1 in the ci views, 3.0 kept a quarter of them). On 64 other saved ci
+    episodes 2.0 changed four seams, by 0.02 mm or less."""
     method: Literal["skeleton", "pieces"] = "skeleton"
     """skeleton: the region's medial axis traced into paths, any shape (weldmap.seam.skeleton);
     pieces: the region cut into straight pieces sliced along their axes (beads that are straight

@@ -124,6 +124,20 @@ def test_curved_band_with_a_spurious_blob_gives_the_arc_alone():
     assert np.median(d) < 0.5 and np.percentile(d, 95) < 1.5  # straight pieces along a curve
 
 
+def test_a_short_bead_is_followed_but_an_oval_blob_is_not():
+    """A short seam seen along itself (a gusset's fillet) is two to three times as long as it is
+    wide; spatter or a reflection is about as long as it is wide."""
+    start = np.array([100.0, 100.0])
+    bead = _band(np.array([start, start + [35.0, 0.0]]), 13)  # 2.8 times as long as wide, caps included
+    lines = extract_centerlines(bead)
+    assert len(lines) == 1
+    assert np.abs(lines[0].points_px[:, 1] - 100.0).max() < 1.0 and np.ptp(lines[0].points_px[:, 0]) > 35.0
+    assert not extract_centerlines(bead, CenterlineOptions(min_elongation=3.0))
+    blob = np.zeros((300, 400), np.uint8)
+    cv2.ellipse(blob, (200, 150), (20, 12), 30, 0, 360, 1, -1)  # 1.5 times as long as wide
+    assert not extract_centerlines(blob.astype(bool))
+
+
 def test_specks_are_dropped_and_probabilities_weight_the_centre():
     truth = np.array([[40.0, 150.0], [360.0, 150.0]])
     mask = _band(truth, 9)
