@@ -1,0 +1,101 @@
+"""Parts of kinds no part family makes, to try the whole chain on what it never saw: each part's
+mesh and weld drawing (mm), ready for `cell scene new --part part.stl --seam seam.csv`.
+
+    python benchmarks/unseen_parts.py OUT          # OUT/tilted_pipe/, OUT/gusset/
+    cell scene new --part OUT/gusset/part.stl --seam OUT/gusset/seam.csv --out scenes_new/gusset
+    cell episode --preset ci --scene scenes_new/gusset --out runs/gusset
+
+- tilted_pipe: a pipe of 60 mm (5 mm wall) leaning 30 deg from the vertical on a plate, filleted
+  round its foot: one closed elliptical seam whose corner opens from 60 deg (under the overhang)
+  to 120 deg.
+- gusset: a web on a plate filleted both sides, stiffened by a snipped triangular gusset filleted
+  to both on both faces: six open seams, the gusset's four short ones at right angles to the
+  web's two, which pass under the snip.
+
+docs/experiments.md ("Parts no family makes") has what the ci episode made of them.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+
+def _box(size_mm: tuple[float, float, float], centre_mm: tuple[float, float, float]) -> trimesh.Trimesh:
+    box = trimesh.creation.box(size_mm)
+    box.apply_translation(centre_mm)
+    return box
+
+
+def _above_table(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    return trimesh.boolean.intersection([mesh, _box((1000.0, 1000.0, 500.0), (0.0, 0.0, 250.0))], engine="manifold")
+
+
+def tilted_pipe(tilt_deg: float = 30.0, outer_mm: float = 30.0, inner_mm: float = 25.0, length_mm: float = 100.0,
+                plate_mm: float = 8.0) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    tilt = np.radians(tilt_deg)
+    tube = trimesh.creation.annulus(r_min=inner_mm, r_max=outer_mm, height=length_mm + 40.0, sections=128)
+    tube.apply_translation([0.0, 0.0, (length_mm + 40.0) / 2 - 30.0])  # its foot sunk into the plate
+    tube.apply_transform(trimesh.transformations.rotation_matrix(tilt, [0.0, 1.0, 0.0]))
+    tube.apply_translation([0.0, 0.0, plate_mm])
+    part = _above_table(trimesh.boolean.union([_box((180.0, 140.0, plate_mm), (0.0, 0.0, plate_mm / 2)), tube],
+                                              engine="manifold"))
+    # the joint line: where the pipe's outer wall meets the plate's top, an ellipse
+    axis, across = np.array([np.sin(tilt), 0.0, np.cos(tilt)]), np.array([np.cos(tilt), 0.0, -np.sin(tilt)])
+    phi = np.linspace(0.0, 2 * np.pi, 181)[:, None]
+    seam = (np.array([0.0, 0.0, plate_mm]) + outer_mm * np.tan(tilt) * np.cos(phi) * axis
+            + outer_mm * (np.cos(phi) * across + np.sin(phi) * np.array([0.0, 1.0, 0.0])))
+    seam[-1] = seam[0]  # closed: the last point is the first
+    return part, [seam]
+
+
+def gusset(plate_mm: float = 8.0, web_mm: float = 8.0, snip_mm: float = 12.0, leg_mm: float = 50.0
+           ) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    half = web_mm / 2
+    web = _box((180.0, web_mm, 80.0), (0.0, 0.0, plate_mm + 40.0))
+    # the gusset in the y-z plane against the web's +y face, its corner snipped: convex, so a hull;
+    # set 0.01 mm into the web and the plate so that the union is one body
+    yz = np.array([(half + snip_mm, plate_mm), (half + leg_mm, plate_mm), (half, plate_mm + leg_mm),
+                   (half, plate_mm + snip_mm)]) - 0.01
+    stiffener = trimesh.convex.convex_hull(np.vstack([np.column_stack([np.full(4, x), yz]) for x in (-half, half)]))
+    part = trimesh.boolean.union([_box((200.0, 150.0, plate_mm), (0.0, 0.0, plate_mm / 2)), web, stiffener],
+                                 engine="manifold")
+    x = np.arange(-88.0, 88.1, 2.0)
+    seams = [np.column_stack([x, np.full_like(x, half), np.full_like(x, plate_mm)]),
+             np.column_stack([x[::-1], np.full_like(x, -half), np.full_like(x, plate_mm)])]
+    along = np.arange(snip_mm + 1.0, leg_mm - 3.9, 1.0)  # stopping short of the gusset's sloping edge
+    for side in (half, -half):
+        seams.append(np.column_stack([np.full_like(along, side), half + along, np.full_like(along, plate_mm)]))
+        seams.append(np.column_stack([np.full_like(along, side), np.full_like(along, half), plate_mm + along]))
+    return part, seams
+
+
+PARTS = {"tilted_pipe": tilted_pipe, "gusset": gusset}
+
+
+def write_part(name: str, out: Path) -> Path:
+    part, seams = PARTS[name]()
+    if not part.is_watertight:
+        raise RuntimeError(f"{name}: the mesh is not watertight")
+    folder = out / name
+    folder.mkdir(parents=True, exist_ok=True)
+    part.export(folder / "part.stl")
+    rows = [f"{k},{p[0]:.3f},{p[1]:.3f},{p[2]:.3f}" for k, seam in enumerate(seams) for p in seam]
+    (folder / "seam.csv").write_text("seam_id,x,y,z\n" + "\n".join(rows) + "\n")
+    return folder
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("out", type=Path, help="a folder for one sub-folder per part")
+    parser.add_argument("--parts", nargs="+", choices=sorted(PARTS), default=sorted(PARTS))
+    args = parser.parse_args()
+    for name in args.parts:
+        print(f"wrote {write_part(name, args.out)}")
+
+
+if __name__ == "__main__":
+    main()
