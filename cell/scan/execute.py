@@ -464,8 +464,14 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
         while runs:
             run = runs.popleft()
             if run.q is None:
-                issues.append(f"segment {s}, pose {run.first}: no collision-free IK solution that sees the seam, "
-                              "skipped")
+                # one line for a stretch: the poses out of reach near the table come by the dozen
+                last = run.last
+                while runs and runs[0].q is None and runs[0].first == last + 1:
+                    last = runs.popleft().last
+                where = f"pose {run.first}" if last == run.first else f"poses {run.first}-{last}"
+                length_mm = 1000.0 * float(seg.arc_m[last] - seg.arc_m[run.first])
+                issues.append(f"segment {s}, {where}: no collision-free IK solution that sees the seam, skipped"
+                              + (f" ({length_mm:.1f} mm of the pass)" if last > run.first else ""))
                 continue
             reported = len(issues)
             joined = [run, *_joinable(runs, run, options, apart)]

@@ -310,7 +310,8 @@ def test_poses_out_of_reach_are_listed_and_the_rest_is_scanned(tmp_path):
                     tmp_path / "scan_path.csv")
     report = run_scan(tmp_path, DEFAULT_SCENE, max_segments=1)
     skipped = [issue for issue in report["issues"] if "no collision-free IK solution" in issue]
-    assert [int(issue.split("pose ")[1].split(":")[0]) for issue in skipped] == [10, 11, 12]
+    assert len(skipped) == 1 and skipped[0].startswith("segment 0, poses 10-12: ")  # a stretch, in one line
+    assert skipped[0].endswith(f"({1000 * (short.arc_m[12] - short.arc_m[10]):.1f} mm of the pass)")
     assert any("split before pose 13" in issue for issue in report["issues"])
     assert not report["collision"] and report["within_joint_limits"] and report["n_profiles"] > 50
 
