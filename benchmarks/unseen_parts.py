@@ -1,7 +1,7 @@
 """Parts of kinds no part family makes, to try the whole chain on what it never saw: each part's
 mesh and weld drawing (mm), ready for `cell scene new --part part.stl --seam seam.csv`.
 
-    python benchmarks/unseen_parts.py OUT          # OUT/tilted_pipe/, OUT/gusset/
+    python benchmarks/unseen_parts.py OUT          # OUT/tilted_pipe/, OUT/gusset/, OUT/reducer_column/
     cell scene new --part OUT/gusset/part.stl --seam OUT/gusset/seam.csv --out scenes_new/gusset
     cell episode --preset ci --scene scenes_new/gusset --out runs/gusset
 
@@ -11,6 +11,9 @@ mesh and weld drawing (mm), ready for `cell scene new --part part.stl --seam sea
 - gusset: a web on a plate filleted both sides, stiffened by a snipped triangular gusset filleted
   to both on both faces: six open seams, the gusset's four short ones at right angles to the
   web's two, which pass under the snip.
+- reducer_column: a pipe of 76 mm standing on a plate, filleted round its foot, a cone reducing
+  it to 50 mm and a pipe of 50 mm on top, butt-welded: three horizontal rings, two of them butt
+  welds between parents 18 deg apart.
 
 docs/experiments.md ("Parts no family makes") has what the ci episode made of them.
 """
@@ -73,7 +76,24 @@ def gusset(plate_mm: float = 8.0, web_mm: float = 8.0, snip_mm: float = 12.0, le
     return part, seams
 
 
-PARTS = {"tilted_pipe": tilted_pipe, "gusset": gusset}
+def reducer_column(plate_mm: float = 8.0, wall_mm: float = 4.0) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    # (radius, height) of the outer wall: a pipe of 76 mm, a cone down to 50 mm, a pipe of 50 mm
+    outer = np.array([(38.0, plate_mm - 5.0), (38.0, 68.0), (25.0, 108.0), (25.0, 148.0)])
+    inner = outer[::-1] - [wall_mm, 0.0]
+    # up the outer wall and down the inner, closed: counterclockwise in (radius, height), so the
+    # revolved faces face outwards
+    column = trimesh.creation.revolve(np.vstack([outer, inner, outer[:1]]), sections=128)
+    part = trimesh.boolean.union([_box((160.0, 160.0, plate_mm), (0.0, 0.0, plate_mm / 2)), column],
+                                 engine="manifold")
+    phi = np.linspace(0.0, 2 * np.pi, 181)[:, None]
+    rings = [(38.0, plate_mm), (38.0, 68.0), (25.0, 108.0)]  # the foot's fillet, then two girth butt welds
+    seams = [np.hstack([r * np.cos(phi), r * np.sin(phi), np.full_like(phi, z)]) for r, z in rings]
+    for seam in seams:
+        seam[-1] = seam[0]
+    return part, seams
+
+
+PARTS = {"tilted_pipe": tilted_pipe, "gusset": gusset, "reducer_column": reducer_column}
 
 
 def write_part(name: str, out: Path) -> Path:

@@ -45,10 +45,15 @@ class TrustOptions:
     min_agreement: float = 0.5
     """Of the views that see the point, the share that agree."""
     min_mask_probability: float = 0.5
-    max_reprojection_px: float = 4.0
+    max_reprojection_px: float = 5.0
     """In pixels of an image REFERENCE_WIDTH_PX wide (distances in other images are scaled by their
     width: the raised hybrid seam lies a bead height's projection off the silhouette's middle,
-    about 2 px at 960 px and twice that at 1920 px)."""
+    about 2 px at 960 px and twice that at 1920 px). A bead on a convex edge (an outside corner)
+    stands further off its mask's middle: the hybrid seams of nine such parts (five 20-part ci
+    blocks) projected 1.8-4.1 px from the centrelines and lay 0.57-0.98 mm from the truth; at 4 px
+    the one at 4.1 px was flagged and `auto` took its depth-lifted seam, 1.79 mm off. Of every
+    lifting's seams in those blocks and in five more ci episodes (314), the ones off the weld
+    projected 24-29 px away or failed other gates too: 5 px changes no other seam's trust."""
     lifting_tolerance_m: float = 0.003
     min_lifting_agreement: float = 0.5
     """Share of the seam's points within lifting_tolerance_m of another lifting's seam; waived when
