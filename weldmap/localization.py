@@ -55,19 +55,27 @@ def _uncovered(points_m: np.ndarray, by_m: np.ndarray) -> float:
 
 def choose_lifting(seam_maps: dict[str, SeamMap], has_depth: bool) -> str:
     """The method ``auto`` takes: in the order of preference (hybrid, depth, triangulation; the
-    triangulation first without depth maps), the first whose trusted seams leave no more than
-    UNCOVERED_SHARE of any of another method's trusted seams uncovered; failing that, the one
-    leaving the least; with no trusted seam anywhere, the same over all seams, so a non-empty seam
-    map is never passed over for an empty one. (Lengths would not do: a seam that winds within
-    the bead, as depth-lifted seams can, is longer without reaching farther.)"""
+    triangulation first without depth maps), the first with a trusted seam whose seams leave no
+    more than UNCOVERED_SHARE of any of another method's trusted seams uncovered; failing that,
+    the one leaving the least; with no trusted seam anywhere, the same over all seams, so a
+    non-empty seam map is never passed over for an empty one. (Lengths would not do: a seam that
+    winds within the bead, as depth-lifted seams can, is longer without reaching farther.)
+
+    A method's flagged seams count where they reach: there it found the weld too, and another
+    method trusted on that stretch is no better for it. On a butt-welded column the hybrid's two
+    pieces of one ring were flagged (the segmenter's probability 0.47 and 0.49 along them) and the
+    triangulation, its four seams trusted but 3-4 mm off, was taken: completeness 0.41 against the
+    hybrid's 0.96 (trusted RMSE 1.95 against 0.77 mm). Over 91 other saved ci episodes the choice
+    was the same either way."""
     order = ("hybrid", "depth", "triangulation") if has_depth else ("triangulation", "hybrid", "depth")
+    reach = {m: np.concatenate([s.points_m for s in seam_maps[m].seams] or [np.zeros((0, 3))]) for m in order}
     for trusted_only in (True, False):
         seams = {m: [s.points_m for s in seam_maps[m].seams
                      if not trusted_only or s.confidence is None or s.confidence.trusted] for m in order}
         points = {m: np.concatenate(seams[m] or [np.zeros((0, 3))]) for m in order}
         if not any(len(p) for p in points.values()):
             continue
-        leaves = {m: max((_uncovered(seam, points[m]) for o in order if o != m for seam in seams[o]), default=0.0)
+        leaves = {m: max((_uncovered(seam, reach[m]) for o in order if o != m for seam in seams[o]), default=0.0)
                   for m in order}
         fits = [m for m in order if len(points[m]) and leaves[m] <= UNCOVERED_SHARE]
         return fits[0] if fits else min(order, key=lambda m: (leaves[m], order.index(m)))

@@ -87,6 +87,10 @@ def test_auto_lifting_prefers_the_hybrid_but_never_an_empty_map():
     # one that goes on where the hybrid stops does
     assert choose_lifting({"hybrid": _map("hybrid", (TRUE[:len(TRUE) // 2], True)), "depth": _map("depth", seam),
                            "triangulation": _map("triangulation")}, has_depth=True) == "depth"
+    # but not where the hybrid's own seam goes on, flagged: it found the weld there too
+    assert choose_lifting({"hybrid": _map("hybrid", (TRUE[:len(TRUE) // 2], True), (TRUE[len(TRUE) // 2:], False)),
+                           "depth": _map("depth", seam), "triangulation": _map("triangulation")},
+                          has_depth=True) == "hybrid"
     # and so it does beside a second seam both found whole: each seam is judged on its own
     second = TRUE + [0.3, 0.0, 0.0]
     assert choose_lifting({"hybrid": _map("hybrid", (TRUE[:len(TRUE) * 2 // 3], True), (second, True)),
