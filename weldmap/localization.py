@@ -55,11 +55,12 @@ def _uncovered(points_m: np.ndarray, by_m: np.ndarray) -> float:
 
 def choose_lifting(seam_maps: dict[str, SeamMap], has_depth: bool) -> str:
     """The method ``auto`` takes: in the order of preference (hybrid, depth, triangulation; the
-    triangulation first without depth maps), the first with a trusted seam whose seams leave no
-    more than UNCOVERED_SHARE of any of another method's trusted seams uncovered; failing that,
-    the one leaving the least; with no trusted seam anywhere, the same over all seams, so a
-    non-empty seam map is never passed over for an empty one. (Lengths would not do: a seam that
-    winds within the bead, as depth-lifted seams can, is longer without reaching farther.)
+    triangulation first without depth maps), the first that has a trusted seam and whose seams
+    (flagged ones too) leave no more than UNCOVERED_SHARE of any of another method's trusted seams
+    uncovered; failing that, the one leaving the least; with no trusted seam anywhere, the same
+    over all seams, so a non-empty seam map is never passed over for an empty one. (Lengths would
+    not do: a seam that winds within the bead, as depth-lifted seams can, is longer without
+    reaching farther.)
 
     A method's flagged seams count where they reach: there it found the weld too, and another
     method trusted on that stretch is no better for it. On a butt-welded column the hybrid's two

@@ -54,6 +54,7 @@ class ArmKinematics:
 
     @functools.cached_property
     def T_base_world(self) -> np.ndarray:
+        """The world in the robot's base frame (the base is welded: computed once)."""
         return np.linalg.inv(self.T_world_base)
 
     @classmethod

@@ -52,7 +52,7 @@ class TrustOptions:
     stands further off its mask's middle: the hybrid seams of nine such parts (five 20-part ci
     blocks) projected 1.8-4.1 px from the centrelines and lay 0.57-0.98 mm from the truth; at 4 px
     the one at 4.1 px was flagged and `auto` took its depth-lifted seam, 1.79 mm off. Of every
-    lifting's seams in those blocks and in five more ci episodes (314), the ones off the weld
+    lifting's seams in those blocks (314) and in five more ci episodes, the ones off the weld
     projected 24-29 px away or failed other gates too: 5 px changes no other seam's trust."""
     lifting_tolerance_m: float = 0.003
     min_lifting_agreement: float = 0.5
