@@ -6,9 +6,11 @@ and the meshes' trees one ray at a time, Embree casts them all at once. The fixe
 (meshes, boxes and planes on bodies welded to the world: the part, the table, the marker
 sheets) are triangles in an Embree scene built once. Every other surface the rays could meet
 (the arm, the tools, a fixed primitive that is not a box or a plane) is held as its bounding
-sphere: a cast (the laser's rays, or the camera's to the lit points) that passes through one of
-those spheres goes to MuJoCo instead, so the result is MuJoCo's wherever the two could differ. The geoms taken are
-those ``mj_multiRay`` takes: the ray groups, not transparent, not the excluded body.
+sphere. A cast (the laser's rays, or the camera's to the lit points) that passes through the
+sphere of a moving part is split: the fixed surfaces through Embree, the moving parts alone
+through MuJoCo (``mj_multiRay`` leaving out the geoms welded to the world), the nearer hit
+kept; one that may meet a fixed primitive goes to MuJoCo whole. The geoms taken are those
+``mj_multiRay`` takes: the ray groups, not transparent, not the excluded body.
 """
 
 from __future__ import annotations
@@ -106,6 +108,9 @@ class RayScene:
         self._geom_of_mesh_array = np.array([*self._geom_of_mesh, -1], np.int32)  # Embree's "no hit" maps to -1
         self._sphere_geoms = np.array(spheres, int)
         self._sphere_bodies = model.geom_bodyid[self._sphere_geoms]
+        # a fixed primitive Embree does not take (a cylinder, a capsule) is in neither half of a
+        # split cast (cell.sensors.scanner): where a fan may meet one, MuJoCo casts all of it
+        self._sphere_fixed = model.body_weldid[self._sphere_bodies] == 0
 
     def _rays(self, origins: np.ndarray, directions: np.ndarray):
         rays = np.empty((len(directions), 6), np.float32)
@@ -133,10 +138,14 @@ class RayScene:
                                            nthreads=self.threads).numpy().astype(bool)
 
     def may_meet_others(self, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
-                        exclude_body: int = -1) -> bool:
+                        exclude_body: int = -1, fixed_only: bool = False) -> bool:
         """Whether a ray from origin along directions (N, 3, unit, in order along the fan), up to
-        max_m, could meet a surface the Embree scene leaves out (in data's pose)."""
-        geoms = self._sphere_geoms[self._sphere_bodies != exclude_body]
+        max_m, could meet a surface the Embree scene leaves out (in data's pose); fixed_only: one
+        on a body welded to the world (a primitive Embree does not take)."""
+        keep = self._sphere_bodies != exclude_body
+        if fixed_only:
+            keep &= self._sphere_fixed
+        geoms = self._sphere_geoms[keep]
         if not len(geoms) or not len(directions):
             return False
         return _fan_meets_spheres(origin, origin + max_m * directions, data.geom_xpos[geoms],

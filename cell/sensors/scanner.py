@@ -97,19 +97,44 @@ class Profile:
     geom: np.ndarray
 
 
-def _cast(model: mujoco.MjModel, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
-          exclude_body: int, scene: RayScene | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(geom ids, distances, normals) of rays from one origin, as mj_multiRay gives them: through
-    the Embree scene where no moving part can be in the way, else through MuJoCo."""
-    if scene is not None and not scene.may_meet_others(data, origin, directions, max_m, exclude_body):
-        return scene.cast(origin, directions, max_m)
+def _mujoco_cast(model: mujoco.MjModel, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray,
+                 max_m: float, exclude_body: int, with_fixed: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(geom ids, distances, normals) of mj_multiRay's casts; with_fixed False: the moving parts alone."""
     n = len(directions)
     geom = np.full(n, -1, np.int32)
     dist = np.full(n, -1.0)
     normal = np.zeros((n, 3))
-    mujoco.mj_multiRay(model, data, origin, np.ascontiguousarray(directions).ravel(), RAY_GROUPS, 1, exclude_body,
-                       geom, dist, normal.ravel(), n, max_m)
+    mujoco.mj_multiRay(model, data, origin, np.ascontiguousarray(directions).ravel(), RAY_GROUPS, int(with_fixed),
+                       exclude_body, geom, dist, normal.ravel(), n, max_m)
     return geom, dist, normal
+
+
+def _split(scene: RayScene, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
+           exclude_body: int) -> bool:
+    """Whether a cast goes through Embree and MuJoCo's moving parts apart: a moving part may be in
+    the way, no fixed surface that only MuJoCo holds."""
+    return not scene.may_meet_others(data, origin, directions, max_m, exclude_body, fixed_only=True)
+
+
+def _cast(model: mujoco.MjModel, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
+          exclude_body: int, scene: RayScene | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(geom ids, distances, normals) of rays from one origin, as mj_multiRay gives them: through
+    the Embree scene where no moving part can be in the way; where one can, the fixed surfaces
+    through Embree and the moving parts through MuJoCo, the nearer hit of each ray (the arm beside
+    the fan of a scan round a tall part sent every ray of most profiles through MuJoCo, 4 ms a
+    profile); else through MuJoCo."""
+    if scene is None:
+        return _mujoco_cast(model, data, origin, directions, max_m, exclude_body)
+    if not scene.may_meet_others(data, origin, directions, max_m, exclude_body):
+        return scene.cast(origin, directions, max_m)
+    if not _split(scene, data, origin, directions, max_m, exclude_body):
+        return _mujoco_cast(model, data, origin, directions, max_m, exclude_body)
+    geom, dist, normal = scene.cast(origin, directions, max_m)
+    moving, moving_dist, moving_normal = _mujoco_cast(model, data, origin, directions, max_m, exclude_body,
+                                                      with_fixed=False)
+    nearer = (moving >= 0) & ((geom < 0) | (moving_dist < dist))
+    return (np.where(nearer, moving, geom), np.where(nearer, moving_dist, dist),
+            np.where(nearer[:, None], moving_normal, normal))
 
 
 LIT_SPOT_MARGIN_M = 1e-4
@@ -120,14 +145,18 @@ def _hidden(model: mujoco.MjModel, data: mujoco.MjData, camera: np.ndarray, poin
             scene: RayScene | None) -> np.ndarray:
     """(N,) bool: whether something lies between the camera (3,) and each of points (N, 3), as
     mj_multiRay's casts tell: through the Embree scene's occlusion test where no moving part
-    can be in the way, else through MuJoCo."""
+    can be in the way; where one can, that test and MuJoCo's casts against the moving parts; else
+    through MuJoCo."""
     to_points = points - camera
     span = np.linalg.norm(to_points, axis=1)
     directions, reach = to_points / span[:, None], float(span.max()) + 1e-3
+    short_of_points = to_points * ((span - LIT_SPOT_MARGIN_M) / span)[:, None]
     if scene is not None and not scene.may_meet_others(data, camera, directions, reach, exclude_body):
-        return scene.occluded(camera, to_points * ((span - LIT_SPOT_MARGIN_M) / span)[:, None])
-    geom, dist, _ = _cast(model, data, camera, directions, reach, exclude_body, None)
-    return (geom >= 0) & (dist < span - LIT_SPOT_MARGIN_M)
+        return scene.occluded(camera, short_of_points)
+    with_fixed = scene is None or not _split(scene, data, camera, directions, reach, exclude_body)
+    geom, dist, _ = _mujoco_cast(model, data, camera, directions, reach, exclude_body, with_fixed)
+    blocked = (geom >= 0) & (dist < span - LIT_SPOT_MARGIN_M)
+    return blocked if with_fixed else blocked | scene.occluded(camera, short_of_points)
 
 
 def scan_profile(model: mujoco.MjModel, data: mujoco.MjData, T_world_scanner: np.ndarray, spec: ScannerSpec,

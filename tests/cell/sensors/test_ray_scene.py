@@ -15,9 +15,10 @@ from .test_scanner import _looking_down
 SPEC = ScannerSpec()
 
 
-def _cell(arm_at: tuple[float, float, float]):
+def _cell(arm_at: tuple[float, float, float], rod: bool = False):
     """A plane, a fixed ridge mesh, a fixed box, a transparent box over everything, and a
-    moving box on a slide joint (the arm) at arm_at."""
+    moving box on a slide joint (the arm) at arm_at; rod: a fixed cylinder across the fan too
+    (a primitive the Embree scene does not take)."""
     spec = mujoco.MjSpec()
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.1])
     ridge = spec.add_mesh(name="ridge")  # a prism along y: a bead-like ridge 4 mm high
@@ -26,6 +27,9 @@ def _cell(arm_at: tuple[float, float, float]):
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.004, 0.05, 0.003], pos=[0.015, 0.0, 0.003])
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.001], pos=[0, 0, 0.05],
                             rgba=[1, 1, 1, 0])
+    if rod:
+        spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.002, 0.05, 0], pos=[-0.012, 0.0, 0.002],
+                                quat=[0.7071068, 0.7071068, 0, 0])
     arm = spec.worldbody.add_body(pos=list(arm_at))
     arm.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
     arm.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.005, 0.005, 0.005])
@@ -44,9 +48,12 @@ def _poses():
         yield T
 
 
-@pytest.mark.parametrize("arm_at", [(0.3, 0.3, 0.2), (0.0, 0.0, 0.06)], ids=["arm away", "arm in the fan"])
-def test_profiles_through_embree_equal_mujocos(arm_at):
-    model, data = _cell(arm_at)
+@pytest.mark.parametrize("arm_at, rod", [((0.3, 0.3, 0.2), False), ((0.0, 0.0, 0.06), False), ((0.0, 0.0, 0.06), True)],
+                         ids=["arm away", "arm in the fan", "arm and a fixed rod in the fan"])
+def test_profiles_through_embree_equal_mujocos(arm_at, rod):
+    """Where the arm may be in the way, Embree casts the fixed surfaces and MuJoCo the arm alone;
+    where a fixed primitive Embree lacks may be, MuJoCo casts everything."""
+    model, data = _cell(arm_at, rod)
     scene = RayScene(model, data, RAY_GROUPS)
     for T in _poses():
         a = scan_profile(model, data, T, SPEC)
@@ -56,7 +63,8 @@ def test_profiles_through_embree_equal_mujocos(arm_at):
         assert (a.geom == b.geom).all()
         rays = SPEC.ray_directions() @ T[:3, :3].T
         reach = SPEC.far_m / np.cos(np.arctan(0.5 * SPEC.line_length_m / SPEC.standoff_m))
-        assert scene.may_meet_others(data, T[:3, 3], rays, reach) == (arm_at[2] < 0.1)
+        assert scene.may_meet_others(data, T[:3, 3], rays, reach) == (arm_at[2] < 0.1 or rod)
+        assert scene.may_meet_others(data, T[:3, 3], rays, reach, fixed_only=True) == rod
     if arm_at[2] < 0.1:  # the arm hides the middle of the line: MuJoCo cast it, with the same hole
         assert not scan_profile(model, data, next(_poses()), SPEC, scene=scene).valid[len(rays) // 2]
 
