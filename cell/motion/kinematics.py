@@ -49,8 +49,12 @@ class ArmKinematics:
     """ur_analytic_ik's model of this arm (checked against the MJCF's kinematics), or None."""
     T_flange_frame: dict[str, np.ndarray] = field(default_factory=dict)
     """Every frame's fixed pose on the flange (the tools are rigid)."""
-    T_frame_flange: dict[str, np.ndarray] = field(default_factory=dict)
-    """Their inverses: the closed form takes the flange's pose, thousands of times a scan."""
+
+    @functools.cached_property
+    def T_frame_flange(self) -> dict[str, np.ndarray]:
+        """The inverses of T_flange_frame: the closed form takes the flange's pose, thousands of
+        times a scan (computed once)."""
+        return {key: np.linalg.inv(T) for key, T in self.T_flange_frame.items()}
 
     @functools.cached_property
     def T_base_world(self) -> np.ndarray:
@@ -81,7 +85,6 @@ class ArmKinematics:
         q_zero = np.zeros(len(q_indices))
         T_world_flange = kin.forward(q_zero, "flange")
         kin.T_flange_frame = {key: np.linalg.inv(T_world_flange) @ kin.forward(q_zero, key) for key in frame_ids}
-        kin.T_frame_flange = {key: np.linalg.inv(T) for key, T in kin.T_flange_frame.items()}
         if cell.robot.closed_form_ik is not None:
             kin.closed_form = _checked_closed_form(kin, cell.robot.closed_form_ik, cell.robot.folder / "robot.json")
         return kin
