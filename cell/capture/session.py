@@ -234,6 +234,8 @@ class CaptureSession:
     @staticmethod
     def _combine(shots: list[Shot]) -> Shot:
         """Sub-frames averaged in linear light (motion blur); the middle one stands for the pose."""
+        if len(shots) == 1:  # a still exposure: nothing to average (np.mean would copy the frame twice)
+            return shots[0]
         return replace(shots[len(shots) // 2], linear_rgb=np.mean([s.linear_rgb for s in shots], axis=0))
 
     def run(self) -> dict:
