@@ -184,11 +184,14 @@ def skeleton_paths(region: np.ndarray, probability: np.ndarray, width_px: float,
     out = []
     for path, closed, start_j, end_j in _trace(_graph(pixels)):
         points = np.asarray(path, int)
-        # a bead width at a junction belongs to both branches: their cross-sections run into each other
+        # a bead width at a junction belongs to both branches: their cross-sections run into each
+        # other, so it is not centred (below, the branch is run on to the junction instead)
         trim = int(round(width_px))
-        if start_j and not closed:
+        node_start = points[0, ::-1].astype(float) if start_j and not closed else None
+        node_end = points[-1, ::-1].astype(float) if end_j and not closed else None
+        if node_start is not None:
             points = points[trim:]
-        if end_j and not closed:
+        if node_end is not None:
             points = points[:len(points) - trim]
         if len(points) < 2:
             continue
@@ -202,5 +205,27 @@ def skeleton_paths(region: np.ndarray, probability: np.ndarray, width_px: float,
         xy, weight = _centred(points, probability, half, closed)
         xy = _smoothed(xy, max(int(round(0.25 * width_px)), 1), closed)
         xy, weight = _resampled(xy, weight, closed, step_px)
+        xy, weight = _run_on_to(node_start, xy, weight, probability, step_px, at_start=True)
+        xy, weight = _run_on_to(node_end, xy, weight, probability, step_px, at_start=False)
         out.append(SkeletonPath(xy, weight, closed))
     return out
+
+
+def _run_on_to(node_xy: np.ndarray | None, xy: np.ndarray, weight: np.ndarray, probability: np.ndarray,
+               step_px: float, at_start: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The centred path continued in a straight line from its end to the junction it was trimmed
+    back from (node_xy; None: the end is free), weighted by the probability there. Seams meeting
+    at a node (the corner of a box: two floor fillets and the one up the walls' corner) end at the
+    node; a path stopping a bead width short of it in every view left each seam 14-20 mm short."""
+    if node_xy is None:
+        return xy, weight
+    end = xy[0] if at_start else xy[-1]
+    span = float(np.linalg.norm(node_xy - end))
+    if span < step_px:
+        return xy, weight
+    t = np.arange(1, int(span / step_px) + 1)[:, None] * (step_px / span)
+    run = end + t * (node_xy - end)
+    run_weight = map_coordinates(probability, [run[:, 1], run[:, 0]], order=1, mode="constant", cval=0.0)
+    if at_start:
+        return np.vstack([run[::-1], xy]), np.r_[run_weight[::-1], weight]
+    return np.vstack([xy, run]), np.r_[weight, run_weight]

@@ -73,10 +73,13 @@ def test_curved_closed_and_branching_beads_are_followed_whole(shape):
     middle = found if closed else found[cKDTree(ends).query(found)[0] > 8.0]  # the drawn ends are round caps
     error = cKDTree(truth_pts).query(middle)[0]
     assert np.median(error) < 0.3 and np.percentile(error, 99) < 1.5
-    # along the whole bead; a branch leaves out a bead width of each arm at the junction, where the
-    # arms' cross-sections run into each other
+    # along the whole bead, a branch's arms up to the junction where they meet
     covered = np.mean(cKDTree(found).query(truth_pts)[0] < 2.0)
-    assert covered > (0.88 if shape == "branch" else 0.97)
+    assert covered > 0.97
+    if shape == "branch":
+        assert len(lines) == 3
+        junction = np.array([200.0, 200.0])
+        assert all(min(np.linalg.norm(line.points_px[[0, -1]] - junction, axis=1)) < 1.5 for line in lines)
     if closed:
         assert len(lines) == 1 and np.allclose(lines[0].points_px[0], lines[0].points_px[-1])
         # cutting into straight pieces is no way to follow a ring
