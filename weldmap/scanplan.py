@@ -234,15 +234,47 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / max(float(np.linalg.norm(v)), 1e-12)
 
 
-def _camera_sides(y_axes: np.ndarray, steep: float = 0.3) -> np.ndarray:
+MIN_SIDE_RUN_M = 0.010
+"""A stretch of seam shorter than this keeps its neighbours' camera side: the bead dipping into
+its end crater (2.3 mm over its last 5 mm on a web's fillet) reads as steep, and the pass that
+started there scanned one pose of seam and the run-out. Over 110 saved ci episodes, 25 seam ends
+were scanned as such passes of their own (1-20 poses), none of a seam running down a wall."""
+
+
+def _camera_sides(y_axes: np.ndarray, on_seam: np.ndarray, spacing_m: float, closed: bool, steep: float = 0.3
+                  ) -> np.ndarray:
     """+1 where the scanner keeps its camera side, -1 where it turns half round to keep the
-    camera above the line; changes only where the seam clearly rises or falls (hysteresis)."""
+    camera above the line; changes only where the seam clearly rises or falls (hysteresis) over
+    MIN_SIDE_RUN_M or more (on a closed seam, round its end). The poses off the seam (on_seam
+    False: the run-outs) keep the side of the seam's end they continue."""
+    seam = np.flatnonzero(on_seam)
     side = np.ones(len(y_axes), int)
-    current = 1
-    for k, rise in enumerate(y_axes @ UP):
+    if not len(seam):
+        return side
+    current, along = 1, np.ones(len(seam), int)
+    for k, rise in enumerate(y_axes[seam] @ UP):
         if abs(rise) > steep:
             current = 1 if rise > 0 else -1
-        side[k] = current
+        along[k] = current
+    # the shortest stretch of one side that is too short takes its longer neighbour's, until none
+    # is; a closed seam is looked at from a change of side on, so its first and last stretch are one
+    changes = np.flatnonzero(np.diff(along) != 0) + 1
+    shift = int(changes[0]) if closed and len(changes) and along[0] == along[-1] else 0
+    along = np.roll(along, -shift)
+    min_run = max(int(round(MIN_SIDE_RUN_M / spacing_m)), 1)
+    while True:
+        cuts = np.flatnonzero(np.diff(along) != 0) + 1
+        starts, ends = np.r_[0, cuts], np.r_[cuts, len(along)]
+        lengths = ends - starts
+        k = int(np.argmin(lengths))
+        if len(lengths) == 1 or lengths[k] >= min_run:
+            break
+        neighbours = [j for j in (k - 1, k + 1) if 0 <= j < len(lengths)]
+        j = max(neighbours, key=lambda j: lengths[j])
+        along[starts[k]:ends[k]] = along[starts[j]]
+    along = np.roll(along, shift)
+    side[seam] = along
+    side[:seam[0]], side[seam[-1] + 1:] = along[0], along[-1]
     return side
 
 
@@ -309,7 +341,11 @@ def plan_scan(seam_map: SeamMap, options: ScanPlanOptions = ScanPlanOptions(), f
         # the profiler's camera sits along +-y, i.e. ahead of or behind the line; keep it on the
         # upper side (where a seam runs down a wall, a camera below would look through the
         # table) by turning the scanner half round, and start a new pass where that flips
-        side = _camera_sides(R[:, :, 1])
+        # a run-out bends on as its seam's end does and may swing from rising to falling: it
+        # keeps the side of the end it continues
+        on_seam = np.ones(len(points), bool) if seam.closed else \
+            (idx >= n_head) & (idx < n_head + len(seam.points_m) - 1)
+        side = _camera_sides(R[:, :, 1], on_seam, options.spacing_m, seam.closed)
         R[side < 0] *= np.array([-1.0, -1.0, 1.0])  # half round about z: x and y reversed
         poses = np.tile(np.eye(4), (len(points), 1, 1))
         poses[:, :3, :3] = R

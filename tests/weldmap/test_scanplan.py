@@ -260,3 +260,19 @@ def test_a_girth_seam_low_on_a_lying_pipe_is_scanned_from_above_where_no_tilt_is
         assert origins[:, 2].min() > 0.02
         targets = origins + options.standoff_m * laser
         assert np.abs(np.linalg.norm(targets[:, 1:] - [0.0, axis_z], axis=1) - radius).max() < 1e-6
+
+
+def test_a_bead_dipping_into_its_end_crater_is_scanned_in_one_pass_with_its_run_outs():
+    # level along x, then down 2.3 mm over the last 5 mm: steep enough for the camera-side rule,
+    # too short a stretch to turn the scanner for (and its run-out bends on down with it)
+    x = np.arange(0.0, 0.150, 0.001)
+    z = 0.010 - 0.0023 * np.clip((x - 0.145) / 0.005, 0.0, 1.0)
+    points = np.column_stack([x, np.zeros_like(x), z])
+    n = len(points)
+    seam = SeamMap((SeamPolyline(points, False, np.full(n, 3), np.ones(n), np.full(n, 2e-4),
+                                 np.tile([0.0, 0.0, 1.0], (n, 1))),), "hybrid")
+    options = ScanPlanOptions()
+    plan = plan_scan(seam, options)
+    assert len(plan.segments) == 1 and not any("passes" in w for w in plan.warnings)
+    (segment,) = plan.segments
+    assert segment.arc_m[-1] - segment.arc_m[0] > x[-1] + 1.5 * options.run_out_m
