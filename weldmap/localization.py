@@ -36,6 +36,13 @@ LIFTING_METHODS = ("depth", "triangulation", "hybrid")
 SECOND_OPINION = {"depth": ("hybrid",), "triangulation": ("depth",), "hybrid": ("depth",)}
 """The lifting each method's seams are compared with: another route to the seam (the hybrid is the
 triangulation raised to the depth surface, so it is compared with the depth maps' seam alone)."""
+SILENT_SECOND_OPINION = {"depth"}
+"""The methods whose second opinion is silent where it has no seam (``assess(absent_is_silent=)``):
+the hybrid, the triangulation raised, matches centrelines between views and misses a bead where
+the match is ambiguous (parallel beads); the depth maps cover every view's weld pixels, so where
+the depth lifting has no seam near a hybrid or triangulated one, that counts against it (of the
+seams 7-16 mm off the weld in five 20-part blocks, two hybrid ones failed no other gate but the
+drawing's)."""
 UNCOVERED_SHARE = 0.2
 """auto keeps the preferred lifting unless more than this share of the points of one of another's
 seams lie farther than COVER_M from every point of it: the other found seam where it found none.
@@ -218,7 +225,8 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
                         depths, options.fusion.occlusion_tolerance_m)
     drawing = SeamPrior.from_json(drawing_file) if drawing_file is not None else None
     seam_maps = {method: assess(seam_map, [seam_maps[m] for m in SECOND_OPINION[method]], evidence, options.trust,
-                                drawing) for method, seam_map in seam_maps.items()}
+                                drawing, absent_is_silent=method in SILENT_SECOND_OPINION)
+                 for method, seam_map in seam_maps.items()}
     timings["confidence"] = time.perf_counter() - t
     chosen = options.lifting
     if chosen == "auto":

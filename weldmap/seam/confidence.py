@@ -58,6 +58,14 @@ class TrustOptions:
     min_lifting_agreement: float = 0.5
     """Share of the seam's points within lifting_tolerance_m of another lifting's seam; waived when
     no other lifting has a seam to compare with (one method alone gives no second opinion)."""
+    silent_beyond_m: float = 0.008
+    """Where a second opinion that can miss a bead (``assess(absent_is_silent=True)``) has no point
+    within this distance of a seam's point, it says nothing about that point: the point is left
+    out of the lifting agreement rather than counted against it. On a panel of three ribs 50 mm
+    apart, the triangulation (and so the hybrid) matched 27 of one fillet's 155 mm, the depth
+    lifting found all of it (0.63 mm off the truth), and its agreement of 0.16 left it out of the
+    scan; its points with a hybrid point within 8 mm agreed at 0.71 (the nearest other fillet lay
+    11-13 mm away)."""
     mask_slack_px: int = 3
     """The probability is read as the largest within this many pixels (pose error)."""
 
@@ -127,13 +135,19 @@ def _median(values: np.ndarray) -> float:
     return float(np.median(finite)) if len(finite) else float("nan")
 
 
+def _share_within(offsets_m: np.ndarray, tolerance_m: float) -> float:
+    """Of the points compared (a finite offset), the share within tolerance_m; NaN where none was."""
+    compared = offsets_m[np.isfinite(offsets_m)]
+    return float(np.mean(compared <= tolerance_m)) if len(compared) else float("nan")
+
+
 def judge(seam: SeamPolyline, options: TrustOptions, compared: bool, drawing: SeamPrior | None = None
           ) -> SeamConfidence:
     """The seam's medians and the gates it fails; with the drawing's weld lines, whether it lies on them."""
     figures = {"support_views": _median(seam.support_views.astype(float)), "agreement": _median(seam.agreement),
                "mask_probability": _median(seam.mask_probability), "reprojection_px": _median(seam.reprojection_px),
-               "lifting_agreement": (float(np.mean(seam.lifting_offset_m <= options.lifting_tolerance_m))
-                                     if compared else float("nan")),
+               "lifting_agreement": _share_within(seam.lifting_offset_m, options.lifting_tolerance_m)
+                                    if compared else float("nan"),
                "drawing_offset_m": (float(np.median(drawing.distance_m(seam.points_m))) if drawing is not None
                                     else float("nan"))}
     reasons = []
@@ -147,7 +161,7 @@ def judge(seam: SeamPolyline, options: TrustOptions, compared: bool, drawing: Se
     if not figures["reprojection_px"] <= options.max_reprojection_px:
         reasons.append(f"it projects {figures['reprojection_px']:.1f} px from the views' centrelines (at most "
                        f"{options.max_reprojection_px})")
-    if compared and not figures["lifting_agreement"] >= options.min_lifting_agreement:
+    if np.isfinite(figures["lifting_agreement"]) and not figures["lifting_agreement"] >= options.min_lifting_agreement:
         reasons.append(f"{figures['lifting_agreement']:.2f} of it lies within "
                        f"{options.lifting_tolerance_m * 1000:.0f} mm of another lifting's seam (at least "
                        f"{options.min_lifting_agreement})")
@@ -159,9 +173,12 @@ def judge(seam: SeamPolyline, options: TrustOptions, compared: bool, drawing: Se
 
 
 def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options: TrustOptions = TrustOptions(),
-           drawing: SeamPrior | None = None) -> SeamMap:
+           drawing: SeamPrior | None = None, absent_is_silent: bool = False) -> SeamMap:
     """The seam map with every seam's per-point evidence and its verdict; ``others`` are the seam
-    maps of the other lifting methods, the second opinions; ``drawing`` the weld lines asked for."""
+    maps of the other lifting methods, the second opinions; ``drawing`` the weld lines asked for.
+    absent_is_silent: the second opinions can miss a bead, so a point with none of their points
+    within ``options.silent_beyond_m`` is not compared (its lifting offset NaN); else every
+    point is, and a stretch they have no seam along counts against the seam."""
     reference = [m.points_m for m in others if len(m.points_m)]
     tree = cKDTree(np.concatenate(reference)) if reference else None
     seams = []
@@ -170,6 +187,8 @@ def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options
     for seam in pieces:
         probability, reprojection = _per_point(seam.points_m, evidence, options)
         offset = tree.query(seam.points_m)[0] if tree is not None else np.full(len(seam.points_m), np.nan)
+        if absent_is_silent:
+            offset[offset > options.silent_beyond_m] = np.nan
         seam = replace(seam, mask_probability=probability, reprojection_px=reprojection, lifting_offset_m=offset)
         seams.append(replace(seam, confidence=judge(seam, options, compared=tree is not None, drawing=drawing)))
     if drawing is not None:

@@ -53,6 +53,20 @@ def test_without_a_second_lifting_the_comparison_is_waived():
     assert alone.confidence.trusted and np.isnan(alone.confidence.lifting_agreement)
 
 
+def test_a_second_opinion_that_can_miss_a_bead_is_silent_where_it_has_no_seam():
+    depth = SeamMap((_seam(TRUE),), "depth")
+    fifth = SeamMap((_seam(TRUE[:len(TRUE) // 5] + [0.0005, 0.0, 0.0]),), "hybrid")  # matched a fifth of the bead
+    strict = assess(depth, [fifth], EVIDENCE).seams[0]
+    assert not strict.confidence.trusted and "another lifting" in " ".join(strict.confidence.reasons)
+    silent = assess(depth, [fifth], EVIDENCE, absent_is_silent=True).seams[0]
+    assert silent.confidence.trusted and silent.confidence.lifting_agreement > 0.8
+    assert np.isnan(silent.lifting_offset_m).mean() > 0.7
+    # where it has a seam near, a disagreement counts as before
+    aside = SeamMap((_seam(TRUE + [0.005, 0.0, 0.0]),), "hybrid")  # 5 mm beside it
+    disagreed = assess(depth, [aside], EVIDENCE, absent_is_silent=True).seams[0]
+    assert not disagreed.confidence.trusted and disagreed.confidence.lifting_agreement == 0.0
+
+
 def test_a_stricter_gate_turns_the_verdict():
     strict = TrustOptions(min_support_views=7)  # more views than there are
     seam = assess(SeamMap((_seam(TRUE),), "triangulation"), [], EVIDENCE, strict).seams[0]
