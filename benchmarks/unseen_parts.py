@@ -1,7 +1,7 @@
 """Parts of kinds no part family makes, to try the whole chain on what it never saw: each part's
 mesh and weld drawing (mm), ready for `cell scene new --part part.stl --seam seam.csv`.
 
-    python benchmarks/unseen_parts.py OUT          # OUT/tilted_pipe/, OUT/gusset/, OUT/reducer_column/
+    python benchmarks/unseen_parts.py OUT          # OUT/tilted_pipe/, OUT/gusset/, ... one folder a part
     cell scene new --part OUT/gusset/part.stl --seam OUT/gusset/seam.csv --out scenes_new/gusset
     cell episode --preset ci --scene scenes_new/gusset --out runs/gusset
 
@@ -14,6 +14,14 @@ mesh and weld drawing (mm), ready for `cell scene new --part part.stl --seam sea
 - reducer_column: a pipe of 76 mm standing on a plate, filleted round its foot, a cone reducing
   it to 50 mm and a pipe of 50 mm on top, butt-welded: three horizontal rings, two of them butt
   welds between parents 18 deg apart.
+- square_column: a rectangular hollow section of 80 x 60 mm (8 mm corners, 5 mm wall) standing
+  on a plate, filleted round its foot: one closed seam, four straight sides and four tight bends.
+- box_corner: two walls standing on a plate, meeting at a right angle: two floor fillets and the
+  one up the walls' inside corner, three open seams meeting at one node.
+- crossed_webs: two webs crossing on a plate, a fillet round each of the four inside corners:
+  four L-shaped seams, each bending at right angles between two walls 50 mm tall.
+- ribbed_panel: three ribs 50 mm apart standing on a plate, filleted both sides: six parallel
+  seams, each rib hiding its neighbour's near fillet from the low views.
 
 docs/experiments.md ("Parts no family makes") has what the ci episode made of them.
 """
@@ -93,7 +101,95 @@ def reducer_column(plate_mm: float = 8.0, wall_mm: float = 4.0) -> tuple[trimesh
     return part, seams
 
 
-PARTS = {"tilted_pipe": tilted_pipe, "gusset": gusset, "reducer_column": reducer_column}
+def _rounded_prism(x_mm: float, y_mm: float, radius_mm: float, z0_mm: float, z1_mm: float) -> trimesh.Trimesh:
+    """A prism of rounded-rectangle section (x_mm by y_mm, corners of radius_mm) from z0_mm to z1_mm."""
+    height, middle = z1_mm - z0_mm, (z0_mm + z1_mm) / 2
+    pieces = [_box((x_mm - 2 * radius_mm, y_mm, height), (0.0, 0.0, middle)),
+              _box((x_mm, y_mm - 2 * radius_mm, height), (0.0, 0.0, middle))]
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            corner = trimesh.creation.cylinder(radius=radius_mm, height=height, sections=64)
+            corner.apply_translation([sx * (x_mm / 2 - radius_mm), sy * (y_mm / 2 - radius_mm), middle])
+            pieces.append(corner)
+    return trimesh.boolean.union(pieces, engine="manifold")
+
+
+def square_column(plate_mm: float = 8.0, x_mm: float = 80.0, y_mm: float = 60.0, radius_mm: float = 8.0,
+                  wall_mm: float = 5.0, height_mm: float = 100.0) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    outer = _rounded_prism(x_mm, y_mm, radius_mm, plate_mm - 5.0, plate_mm + height_mm)
+    inner = _rounded_prism(x_mm - 2 * wall_mm, y_mm - 2 * wall_mm, radius_mm - wall_mm, plate_mm - 10.0,
+                           plate_mm + height_mm + 5.0)
+    section = trimesh.boolean.difference([outer, inner], engine="manifold")
+    part = trimesh.boolean.union([_box((170.0, 150.0, plate_mm), (0.0, 0.0, plate_mm / 2)), section],
+                                 engine="manifold")
+    # the joint line: the section's outline at the plate's top, about 2 mm a sample, straight
+    # sides joined by quarter circles
+    hx, hy, r = x_mm / 2 - radius_mm, y_mm / 2 - radius_mm, radius_mm
+    loop = []
+    for k, (cx, cy) in enumerate([(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)]):
+        start = k * np.pi / 2
+        arc = start + np.linspace(0.0, np.pi / 2, 7)[:, None]
+        loop.append(np.hstack([cx + r * np.cos(arc), cy + r * np.sin(arc)]))
+        nxt = [(-hx, hy), (-hx, -hy), (hx, -hy), (hx, hy)][k]
+        end, to = loop[-1][-1], np.array(nxt) + r * np.array([np.cos(start + np.pi / 2), np.sin(start + np.pi / 2)])
+        steps = max(int(np.ceil(np.linalg.norm(to - end) / 2.0)), 1)
+        loop.append(end + (to - end) * (np.arange(1, steps) / steps)[:, None])
+    xy = np.vstack(loop + [loop[0][:1]])
+    seam = np.column_stack([xy, np.full(len(xy), plate_mm)])
+    return part, [seam]
+
+
+def box_corner(plate_mm: float = 8.0, wall_mm: float = 8.0, height_mm: float = 80.0, length_mm: float = 150.0
+               ) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    corner = -60.0  # the walls' inner faces: y = corner (wall a, along x) and x = corner (wall b, along y)
+    far = corner + length_mm
+    wall_a = _box((length_mm + wall_mm, wall_mm, height_mm),
+                  ((corner - wall_mm + far) / 2, corner - wall_mm / 2, plate_mm + height_mm / 2 - 0.01))
+    wall_b = _box((wall_mm, length_mm + wall_mm, height_mm),
+                  (corner - wall_mm / 2, (corner - wall_mm + far) / 2, plate_mm + height_mm / 2 - 0.01))
+    part = trimesh.boolean.union([_box((190.0, 190.0, plate_mm), (15.0, 15.0, plate_mm / 2)), wall_a, wall_b],
+                                 engine="manifold")
+    along = np.arange(0.0, length_mm - 1.9, 2.0)
+    up = np.arange(0.0, height_mm - 1.9, 2.0)
+    seams = [np.column_stack([corner + along, np.full_like(along, corner), np.full_like(along, plate_mm)]),
+             np.column_stack([np.full_like(along, corner), corner + along, np.full_like(along, plate_mm)]),
+             np.column_stack([np.full_like(up, corner), np.full_like(up, corner), plate_mm + up])]
+    return part, seams
+
+
+def crossed_webs(plate_mm: float = 8.0, web_mm: float = 8.0, height_mm: float = 50.0, arm_mm: float = 80.0
+                 ) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    half = web_mm / 2
+    webs = [_box((2 * arm_mm, web_mm, height_mm), (0.0, 0.0, plate_mm + height_mm / 2 - 0.01)),
+            _box((web_mm, 2 * arm_mm, height_mm), (0.0, 0.0, plate_mm + height_mm / 2 - 0.01))]
+    part = trimesh.boolean.union([_box((2 * arm_mm + 20.0, 2 * arm_mm + 20.0, plate_mm), (0.0, 0.0, plate_mm / 2)),
+                                  *webs], engine="manifold")
+    # one fillet in each quadrant's inside corner, round it: along one web's face to the corner,
+    # then along the other's
+    along = np.arange(arm_mm - 2.0, half - 0.01, -2.0)
+    seams = []
+    for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+        first = np.column_stack([sx * along, np.full_like(along, sy * half)])
+        second = np.column_stack([np.full_like(along, sx * half), sy * along])[::-1][1:]
+        xy = np.vstack([first, second])
+        seams.append(np.column_stack([xy, np.full(len(xy), plate_mm)]))
+    return part, seams
+
+
+def ribbed_panel(plate_mm: float = 6.0, rib_mm: float = 6.0, height_mm: float = 40.0, pitch_mm: float = 50.0,
+                 length_mm: float = 160.0) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    ribs = [_box((length_mm, rib_mm, height_mm), (0.0, y, plate_mm + height_mm / 2 - 0.01))
+            for y in (-pitch_mm, 0.0, pitch_mm)]
+    part = trimesh.boolean.union([_box((length_mm + 20.0, 2 * pitch_mm + 50.0, plate_mm), (0.0, 0.0, plate_mm / 2)),
+                                  *ribs], engine="manifold")
+    x = np.arange(-length_mm / 2 + 2.0, length_mm / 2 - 1.9, 2.0)
+    seams = [np.column_stack([x, np.full_like(x, y + side * rib_mm / 2), np.full_like(x, plate_mm)])
+             for y in (-pitch_mm, 0.0, pitch_mm) for side in (-1, 1)]
+    return part, seams
+
+
+PARTS = {"tilted_pipe": tilted_pipe, "gusset": gusset, "reducer_column": reducer_column, "square_column": square_column,
+         "box_corner": box_corner, "crossed_webs": crossed_webs, "ribbed_panel": ribbed_panel}
 
 
 def write_part(name: str, out: Path) -> Path:
