@@ -155,21 +155,16 @@ def _variants(options: ScanExecutionOptions) -> list[Variant]:
     return sorted(all_, key=lambda v: (round(v.tilt_deg, 6), v.flip))
 
 
-def _sees(sight: LineSight, q: np.ndarray, T_world_scanner: np.ndarray, variant: Variant) -> bool:
-    """A varied pose must still see the seam; the planned one is the plan's own choice."""
-    return variant == Variant() or sight.sees(q, T_world_scanner)
-
-
 def _continue(checker: ReachChecker, sight: LineSight, targets: np.ndarray, k: int, q0: np.ndarray,
               variant: Variant, options: ScanExecutionOptions, standoff_m: float) -> np.ndarray:
     """Joint positions (n, dof) for poses k, k+1, ... as long as each follows from the previous
-    one on the same branch, keeps the clearance and (varied) sees the seam."""
+    one on the same branch, keeps the clearance and sees the seam (LineSight)."""
     qs = [q0]
     for j in range(k + 1, len(targets)):
         T = varied(targets[j], standoff_m, variant)
         r = follow(checker.kin, T, qs[-1], checker.lower, checker.upper, SCANNER_IK)
         if not r.success or np.abs(r.q - qs[-1]).max() > options.max_joint_step_rad or \
-                checker.clearance(r.q)[0] <= options.clearance_m or not _sees(sight, r.q, T, variant):
+                checker.clearance(r.q)[0] <= options.clearance_m or not sight.sees(r.q, T):
             break
         qs.append(r.q)
     return np.array(qs)
@@ -310,9 +305,11 @@ def _gentler_from(checker: ReachChecker, sight: LineSight, targets: np.ndarray, 
 def _usable_solutions(checker: ReachChecker, sight: LineSight, T: np.ndarray, q_near: np.ndarray, variant: Variant,
                       options: ScanExecutionOptions, rng: np.random.Generator) -> list[IKResult]:
     """The IK solutions for the scanner pose T, nearest q_near first, that keep the clearance and
-    (varied) still see the seam."""
+    see the seam: the planned pose too, for the plan knows the seam, not the part round it
+    (between ribs 40 mm tall and 50 mm apart, the fillet's normal put the laser where the next
+    rib shadowed the bead, and a pass scanned a quarter of its seam)."""
     return [r for r in solve_ik_all(checker.kin, T, q_near, checker.lower, checker.upper, rng, SCANNER_IK)
-            if r.success and checker.clearance(r.q)[0] > options.clearance_m and _sees(sight, r.q, T, variant)]
+            if r.success and checker.clearance(r.q)[0] > options.clearance_m and sight.sees(r.q, T)]
 
 
 BACK_OFF_M = 0.03

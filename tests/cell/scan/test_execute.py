@@ -445,3 +445,27 @@ def test_clearance_is_the_smallest_distance_over_every_pair(default_cell):
             distances.append(got)
     distances = np.array(distances)
     assert (distances < 0).sum() >= 5 and ((distances > 0) & (distances < 0.01)).sum() >= 5
+
+
+def test_a_planned_pose_whose_line_is_shadowed_is_passed_over_as_a_varied_one_is(monkeypatch):
+    """The plan knows the seam, not the part round it: where the next rib shadows the bead from
+    the planned pose, its IK solutions are not usable, and the variants are tried."""
+    from types import SimpleNamespace
+
+    from cell.scan import execute as scan_execution
+
+    monkeypatch.setattr(scan_execution, "solve_ik_all", lambda *args: [SimpleNamespace(q=np.zeros(6), success=True)])
+    checker = SimpleNamespace(kin=None, lower=None, upper=None, clearance=lambda q: (1.0, ""))
+
+    class Sight:
+        def __init__(self, clear: bool):
+            self.clear = clear
+
+        def sees(self, q: np.ndarray, T_world_scanner: np.ndarray) -> bool:
+            return self.clear
+
+    for variant in (Variant(), Variant(True, 10.0, 0.0)):
+        for clear in (False, True):
+            usable = scan_execution._usable_solutions(checker, Sight(clear), np.eye(4), np.zeros(6), variant,
+                                                      ScanExecutionOptions(), None)
+            assert len(usable) == int(clear)
