@@ -237,8 +237,9 @@ def _unit(v: np.ndarray) -> np.ndarray:
 MIN_SIDE_RUN_M = 0.010
 """A stretch of seam shorter than this keeps its neighbours' camera side: the bead dipping into
 its end crater (2.3 mm over its last 5 mm on a web's fillet) reads as steep, and the pass that
-started there scanned one pose of seam and the run-out. Over 110 saved ci episodes, 25 seam ends
-were scanned as such passes of their own (1-20 poses), none of a seam running down a wall."""
+started there scanned one pose of seam and the run-out. Of 110 saved ci episodes' plans, 30 lost
+50 such passes of their own (1-20 poses each) this way; the plans of seams running down a wall
+(the tube and pipe butts) stayed as they were."""
 
 
 def _camera_sides(y_axes: np.ndarray, on_seam: np.ndarray, spacing_m: float, closed: bool, steep: float = 0.3
