@@ -141,13 +141,13 @@ def _share_within(offsets_m: np.ndarray, tolerance_m: float) -> float:
     return float(np.mean(compared <= tolerance_m)) if len(compared) else float("nan")
 
 
-def judge(seam: SeamPolyline, options: TrustOptions, compared: bool, drawing: SeamPrior | None = None
-          ) -> SeamConfidence:
-    """The seam's medians and the gates it fails; with the drawing's weld lines, whether it lies on them."""
+def judge(seam: SeamPolyline, options: TrustOptions, drawing: SeamPrior | None = None) -> SeamConfidence:
+    """The seam's medians and the gates it fails; with the drawing's weld lines, whether it lies on
+    them. The lifting agreement is over the points with a lifting offset (NaN: not compared)."""
     figures = {"support_views": _median(seam.support_views.astype(float)), "agreement": _median(seam.agreement),
                "mask_probability": _median(seam.mask_probability), "reprojection_px": _median(seam.reprojection_px),
                "lifting_agreement": _share_within(seam.lifting_offset_m, options.lifting_tolerance_m)
-                                    if compared else float("nan"),
+                                    if seam.lifting_offset_m is not None else float("nan"),
                "drawing_offset_m": (float(np.median(drawing.distance_m(seam.points_m))) if drawing is not None
                                     else float("nan"))}
     reasons = []
@@ -190,7 +190,7 @@ def assess(seam_map: SeamMap, others: list[SeamMap], evidence: Evidence, options
         if absent_is_silent:
             offset[offset > options.silent_beyond_m] = np.nan
         seam = replace(seam, mask_probability=probability, reprojection_px=reprojection, lifting_offset_m=offset)
-        seams.append(replace(seam, confidence=judge(seam, options, compared=tree is not None, drawing=drawing)))
+        seams.append(replace(seam, confidence=judge(seam, options, drawing=drawing)))
     if drawing is not None:
         seams = _beside_the_asked(seams, drawing)
     return replace(seam_map, seams=tuple(seams))
