@@ -79,6 +79,11 @@ class ReconstructOptions:
     capture. COLMAP's PatchMatch (CUDA) matches whole images."""
     seed: int = 0
     """Seed of COLMAP's RANSAC and mapper."""
+    pose_left_out: bool = True
+    """Images the mapper leaves out (or drops as weakly posed) join the model at their poses from
+    poses.json, carried into its frame by the other images' (``colmap.add_known_poses``): the
+    low views of lying pipes and tubes, which see the ring's flanks best, share too few features
+    with any one neighbour to be registered."""
     mapping_threads: int = colmap.MAPPING_THREADS
     """Threads of the incremental mapping: on one the same images give the same model to the bit;
     on more (-1: all cores) the bundle adjustments sum in varying order, so runs differ in the
@@ -247,6 +252,16 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     if weak:
         warnings.warn(f"left out {len(weak)} image(s) whose pose rests on fewer than {colmap.MIN_POSE_POINTS} "
                       f"points of the model: {weak}", stacklevel=2)
+    photo_posed = colmap.registered_images(model)
+    known_posed, known_residual_m = [], float("nan")
+    if options.pose_left_out and mapper != "known_poses" and capture.poses_world_cam:
+        model, known_posed, known_residual_m = colmap.add_known_poses(
+            model, database, capture.folder / "images", out / "models" / "known_poses", capture.poses_world_cam,
+            options.mapping_threads)
+        if known_residual_m > colmap.MAX_KNOWN_POSE_RESIDUAL_M:
+            warnings.warn(f"poses.json disagrees with the photos' poses by {known_residual_m * 1000:.1f} mm (RMS over "
+                          "the camera centres): the images the mapper left out stay out; check that poses.json "
+                          "belongs to these images", stacklevel=2)
     registered = colmap.registered_images(model)
     if len(models) > 1:
         others = [sorted(colmap.registered_images(m)) for m in models[1:]]
@@ -262,7 +277,8 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
     if not any(d.corners_px for d in detections):
         raise WeldmapError(f"no AprilTag ({layout.family}) is visible in any of the {len(names)} images; the metric "
                            "frame needs the marker sheets in view")
-    corners = triangulate_tag_corners(detections, registered)
+    # the frame rests on the photos' own poses alone
+    corners = triangulate_tag_corners(detections, photo_posed)
     fit = fit_marker_frame(corners, layout)
     timings["marker_frame_s"] = time.perf_counter() - started
 
@@ -284,6 +300,8 @@ def reconstruct(capture_dir: Path, run_dir: Path, options: ReconstructOptions = 
         timings["dense_s"] = time.perf_counter() - started
     report = {
         "n_images": len(names), "n_registered": len(registered), "unregistered": missing,
+        "posed_from_poses_json": known_posed,
+        "poses_json_residual_mm": None if not np.isfinite(known_residual_m) else known_residual_m * 1000,
         "n_models": len(models), "mean_reprojection_error_px": colmap.mean_reprojection_error_px(model),
         "n_points": int(len(xyz)), "matching": "spatial (pose priors)" if use_priors else "exhaustive",
         "mapper": mapper, "intrinsics": "refined" if refine else "from cameras.json",

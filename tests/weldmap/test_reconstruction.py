@@ -199,6 +199,46 @@ def test_known_poses_triangulated_and_adjusted_land_every_view_within_a_millimet
     assert report["mean_reprojection_error_px"] < 0.5
 
 
+@pytest.mark.slow
+def test_views_the_mapper_left_out_join_at_their_robot_poses_and_the_rest_stay(ci_capture, ci_run, tmp_path):
+    """Two views taken out of the ci model come back from poses.json (1 mm and 0.1 deg of hand-eye
+    error) carried into the model's frame, within that of the truth, with points of their own; the
+    other views do not move. Poses of another session (20 mm off) carry nobody in."""
+    from weldmap.io.capture import read_capture
+    from weldmap.io.views import read_oracle_views
+    from weldmap.sfm import colmap
+
+    folder = ci_run / "reconstruction"
+    capture = read_capture(ci_capture)
+    truth = read_oracle_views(ci_capture)
+    model = colmap.read_model(folder / "sparse")
+    before = colmap.registered_images(model)
+    left_out = sorted(before)[3:5]
+    for image in model.images.values():
+        if image.name in left_out:
+            model.deregister_frame(image.frame_id)
+    database = tmp_path / "database.db"
+    shutil.copy(folder / "database.db", database)
+    joined, added, residual_m = colmap.add_known_poses(model, database, ci_capture / "images", tmp_path / "tri",
+                                                       capture.poses_world_cam)
+    assert added == left_out and residual_m < 0.003
+    after = colmap.registered_images(joined)
+    for name in left_out:
+        assert np.linalg.norm(after[name].center_m - truth[name].center_m) < 0.002
+        assert next(i for i in joined.images.values() if i.name == name).num_points3D >= colmap.MIN_POSE_POINTS
+    for name in set(before) - set(left_out):
+        assert np.allclose(after[name].T_world_cam, before[name].T_world_cam, atol=1e-9)
+
+    elsewhere = {name: T.copy() for name, T in capture.poses_world_cam.items()}
+    for k, name in enumerate(sorted(elsewhere)):
+        elsewhere[name][:3, 3] += 0.02 * np.array([np.cos(k), np.sin(k), 0.0])
+    for image in joined.images.values():
+        if image.name in left_out:
+            joined.deregister_frame(image.frame_id)
+    _, added, residual_m = colmap.add_known_poses(joined, database, ci_capture / "images", tmp_path / "tri2", elsewhere)
+    assert added == [] and residual_m > colmap.MAX_KNOWN_POSE_RESIDUAL_M
+
+
 def test_known_poses_without_poses_are_refused_before_any_work(tmp_path):
     import cv2
 

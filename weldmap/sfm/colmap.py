@@ -256,6 +256,71 @@ def map_known_poses(database: Path, image_dir: Path, out_dir: Path, T_world_cam:
     return [model]
 
 
+MAX_KNOWN_POSE_RESIDUAL_M = 0.005
+"""The known poses carry left-out images into a model only where the similarity from the known
+camera centres to the model's fits them within this (RMS, in the known poses' frame): a robot's
+hand-eye error is about a millimetre; centimetres mean the poses describe another session."""
+
+
+def add_known_poses(model: pycolmap.Reconstruction, database: Path, image_dir: Path, out_dir: Path,
+                    T_world_cam: dict[str, np.ndarray], num_threads: int = MAPPING_THREADS
+                    ) -> tuple[pycolmap.Reconstruction, list[str], float]:
+    """The model with the images a mapper left out whose poses are known (camera to world,
+    OpenCV axes: a robot's), carried into the model's frame by the similarity that maps the
+    registered images' known centres onto the model's; then triangulate the matches with every pose
+    held (COLMAP's point triangulator, which adjusts points only), registered too. Held, not adjusted: a bundle
+    adjustment let a pair of low views of a lying pipe, tied to the rest by 15-20 matches a
+    neighbour, drift from 0.7 to 3.7 mm off; the carried poses are as good as the known poses
+    agree with the model. Returns the model, the names added and the similarity's RMS residual (m, in
+    the known poses' frame; NaN where fewer than 3 registered images have a known pose); nothing is
+    added where that exceeds MAX_KNOWN_POSE_RESIDUAL_M."""
+    registered = {image.name: image for image in model.images.values() if image.has_pose}
+    shared = [name for name in registered if name in T_world_cam]
+    if len(shared) < 3:
+        return model, [], float("nan")
+    known_m = np.array([T_world_cam[name][:3, 3] for name in shared])
+    model_m = np.array([registered[name].projection_center() for name in shared])
+    T_model_world = fit_similarity(known_m, model_m)
+    scale = float(np.cbrt(np.linalg.det(T_model_world[:3, :3])))
+    residual_m = float(np.sqrt(np.mean(np.sum((known_m @ T_model_world[:3, :3].T + T_model_world[:3, 3] - model_m)
+                                              ** 2, axis=1))) / scale)
+    if residual_m > MAX_KNOWN_POSE_RESIDUAL_M:
+        return model, [], residual_m
+    db = pycolmap.Database.open(database)
+    try:
+        images, frames = db.read_all_images(), db.read_all_frames()
+    finally:
+        db.close()
+    by_id = {image.image_id: image for image in images}
+    R_model_world = T_model_world[:3, :3] / scale
+    added = []
+    for frame in frames:
+        ids = [data.id for data in frame.image_ids]
+        name = by_id[ids[0]].name if len(ids) == 1 else None
+        if name is None or name in registered or name not in T_world_cam:
+            continue
+        R_model_cam = R_model_world @ T_world_cam[name][:3, :3]
+        centre_model = T_model_world[:3, :3] @ T_world_cam[name][:3, 3] + T_model_world[:3, 3]
+        # COLMAP keeps world-to-camera: the rig's (a trivial rig: the camera's) pose is the inverse
+        rig_from_world = pycolmap.Rigid3d(np.ascontiguousarray(np.column_stack([R_model_cam.T,
+                                                                                -R_model_cam.T @ centre_model])))
+        if model.exists_frame(frame.frame_id):  # deregistered as weakly posed
+            model.frame(frame.frame_id).rig_from_world = rig_from_world
+        else:
+            frame.rig_from_world = rig_from_world
+            model.add_frame(frame)
+            model.add_image(by_id[ids[0]])
+        model.register_frame(frame.frame_id)
+        added.append(name)
+    if added:
+        options = pycolmap.IncrementalPipelineOptions()
+        options.num_threads = num_threads
+        out_dir.mkdir(parents=True, exist_ok=True)
+        model = pycolmap.triangulate_points(model, database, image_dir, out_dir, clear_points=False,
+                                            options=options, refine_intrinsics=False)
+    return model, sorted(added), residual_m
+
+
 MIN_POSE_POINTS = pycolmap.IncrementalPipelineOptions().mapper.abs_pose_min_num_inliers
 """A registered image whose pose rests on fewer 3D points than this (30) is left out of the model:
 the incremental mapper's own least (``abs_pose_min_num_inliers``), below which it registers none,
