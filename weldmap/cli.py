@@ -24,7 +24,7 @@ def _merge_metrics(run: Path, block: str, values: dict) -> None:
 def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | None = None, no_pose_priors: bool = False,
                 mapper: Literal["auto", "known_poses", "incremental", "global"] | None = None,
                 refine_intrinsics: bool = False, dense_region: Literal["image", "welds"] = "image",
-                overwrite: bool = False) -> None:
+                no_pose_left_out: bool = False, overwrite: bool = False) -> None:
     """Reconstruct a capture folder in the metric AprilTag frame; writes OUT/reconstruction/.
 
     Args:
@@ -39,6 +39,8 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
         dense_region: where the depth maps are matched: the whole images, or only round the welds of
             OUT/masks/ (run `weldmap segment` first), the rest of each view at half that scale: the same
             seams for half the dense stereo's time.
+        no_pose_left_out: leave out the images the mapper cannot register, even where poses.json gives
+            their poses (by default they join the model at those poses, carried into its frame).
         overwrite: recompute what already exists.
     """
     from weldmap.evaluate import evaluate_reconstruction
@@ -47,7 +49,7 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
 
     options = ReconstructOptions(markers=markers, use_pose_priors=not no_pose_priors,
                                  refine_intrinsics=True if refine_intrinsics else None, dense_region=dense_region,
-                                 overwrite=overwrite)
+                                 pose_left_out=not no_pose_left_out, overwrite=overwrite)
     if mapper is not None:
         options = replace(options, mapper=mapper)
     folder = run_stage(capture, out, options)
@@ -55,6 +57,9 @@ def reconstruct(capture: tyro.conf.Positional[Path], out: Path, markers: Path | 
     print(f"registered {report['n_registered']} of {report['n_images']} images, reprojection error "
           f"{report['mean_reprojection_error_px']:.2f} px, marker fit residual "
           f"{report['marker_frame']['residual_mm']:.2f} mm ({len(report['marker_frame']['tags_used'])} tags)")
+    if report.get("posed_from_poses_json"):
+        print(f"{len(report['posed_from_poses_json'])} of them at their poses.json poses (the mapper left them out): "
+              f"{', '.join(report['posed_from_poses_json'])}")
     if (Path(capture) / "gt").is_dir():
         m = evaluate_reconstruction(capture, out)
         _merge_metrics(out, "reconstruction", m)

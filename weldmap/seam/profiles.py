@@ -297,7 +297,7 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     """The bead of one profile ((P, 3), NaN rows for missing points), or None when there is no
     surface on both sides, nothing stands out of it, or the bead has a hole: samples along it
     (and to the first sample beyond either end) more than max_gap_ratio times the profile's
-    median spacing apart. Each side's parent surface is a line or, where the profile holds enough
+    median spacing apart, or, between its toes, a hole that hides a foot (MAX_FOOT_HOLE_SHARE). Each side's parent surface is a line or, where the profile holds enough
     of it, a parabola: on a saddle (a branch pipe on a header) lines put the bead's middle 0.4 mm
     off the seam (median over the profiles of one scan), parabolas 0.15 mm, as on flat plates."""
     p = points_scanner_m[np.all(np.isfinite(points_scanner_m), axis=1)]
@@ -347,6 +347,25 @@ def _has_hole(s: np.ndarray, lo: int, hi: int, max_gap_ratio: float) -> bool:
     spacing = np.diff(s)
     span = spacing[max(lo - 1, 0):min(hi + 1, len(spacing))]
     return bool(len(span) and span.max() > max_gap_ratio * float(np.median(spacing)))
+
+
+MAX_FOOT_HOLE_SHARE = 0.2
+"""A hole between a bead's toes longer than this share of its toe-to-toe width hides a foot (the
+table beside a lying tube's wall), and the middle of what is left leans away from it by up to
+millimetres; the laser's own shadow of a foot is shorter and leaves the middle within a tenth of a
+millimetre (docs/experiments.md, "The bead in the laser profiles")."""
+
+
+def _hides_a_foot(p: np.ndarray, first: int, last: int, width_m: float, max_gap_ratio: float) -> bool:
+    """Whether the samples first..last (p (P, 3) in the bead's order, finite; the toes) and the
+    next beyond either leave a hole longer than MAX_FOOT_HOLE_SHARE of width_m along the profile
+    in the line's plane, and max_gap_ratio of its median spacing: a cliff in depth where a foot
+    drops out of sight is one, though the samples follow each other closely across the line."""
+    steps = np.hypot(np.diff(p[:, 0]), np.diff(p[:, 2]))
+    span = steps[max(first - 1, 0):min(last + 1, len(steps))]
+    if not len(span) or not np.isfinite(width_m):
+        return False
+    return bool(span.max() > max(MAX_FOOT_HOLE_SHARE * width_m, max_gap_ratio * float(np.median(steps))))
 
 
 def _middle_of(s: np.ndarray, height: np.ndarray, lo: int, hi: int) -> float | None:
@@ -410,6 +429,9 @@ def _bead_above(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: floa
     below = np.flatnonzero(height < toe_height_m)
     left, right = below[below < k], below[below > k]
     toes = np.array([x[left[-1]] if len(left) else np.nan, x[right[0]] if len(right) else np.nan])
+    if not convex and _hides_a_foot(p, left[-1] if len(left) else lo, right[0] if len(right) else hi,
+                                    toes[1] - toes[0], max_gap_ratio):
+        return None
     return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes, np.array([along[0], 0.0, along[1]]))
 
 

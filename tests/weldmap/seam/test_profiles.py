@@ -288,6 +288,17 @@ def test_a_bead_with_a_flank_in_shadow_is_not_read():
     assert find_bead(profile) is None
 
 
+@pytest.mark.parametrize("cliff_x_m", [0.0022, 0.0046])
+def test_a_bead_whose_foot_drops_out_of_sight_is_not_read(cliff_x_m):
+    """Beyond the cliff the line sees a surface 1.5 mm deeper (the table by a lying tube): the far
+    flank's foot is hidden though the samples follow each other closely across the profile, and
+    what is left of the bead (its middle leaning away from the cliff) is no seam point."""
+    bead = _butt()
+    profile = _profile(lambda x: np.where(x < cliff_x_m, bead(x), 0.001 * x - 0.0015))
+    assert find_bead(_profile(bead)) is not None
+    assert find_bead(profile) is None
+
+
 def test_a_profile_whose_bead_is_far_lower_than_the_others_is_left_out():
     T = np.eye(4)
     normal = [(_profile(_butt(crown_m=0.002 + 0.0001 * (k - 2)), seed=k), T) for k in range(5)]  # +-10 %
