@@ -297,9 +297,10 @@ def find_bead(points_scanner_m: np.ndarray, side_m: float = 0.007, toe_height_m:
     """The bead of one profile ((P, 3), NaN rows for missing points), or None when there is no
     surface on both sides, nothing stands out of it, or the bead has a hole: samples along it
     (and to the first sample beyond either end) more than max_gap_ratio times the profile's
-    median spacing apart, or, between its toes, a hole that hides a foot (MAX_FOOT_HOLE_SHARE). Each side's parent surface is a line or, where the profile holds enough
-    of it, a parabola: on a saddle (a branch pipe on a header) lines put the bead's middle 0.4 mm
-    off the seam (median over the profiles of one scan), parabolas 0.15 mm, as on flat plates."""
+    median spacing apart, or, between its toes, a hole that hides a foot (MAX_FOOT_HOLE_SHARE).
+    Each side's parent surface is a line or, where the profile holds enough of it, a parabola: on
+    a saddle (a branch pipe on a header) lines put the bead's middle 0.4 mm off the seam (median
+    over the profiles of one scan), parabolas 0.15 mm, as on flat plates."""
     p = points_scanner_m[np.all(np.isfinite(points_scanner_m), axis=1)]
     if len(p) < 20:
         return None

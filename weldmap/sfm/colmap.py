@@ -265,15 +265,15 @@ hand-eye error is about a millimetre; centimetres mean the poses describe anothe
 def add_known_poses(model: pycolmap.Reconstruction, database: Path, image_dir: Path, out_dir: Path,
                     T_world_cam: dict[str, np.ndarray], num_threads: int = MAPPING_THREADS
                     ) -> tuple[pycolmap.Reconstruction, list[str], float]:
-    """The model with the images a mapper left out whose poses are known (camera to world,
-    OpenCV axes: a robot's), carried into the model's frame by the similarity that maps the
-    registered images' known centres onto the model's; then triangulate the matches with every pose
-    held (COLMAP's point triangulator, which adjusts points only), registered too. Held, not adjusted: a bundle
-    adjustment let a pair of low views of a lying pipe, tied to the rest by 15-20 matches a
-    neighbour, drift from 0.7 to 3.7 mm off; the carried poses are as good as the known poses
-    agree with the model. Returns the model, the names added and the similarity's RMS residual (m, in
-    the known poses' frame; NaN where fewer than 3 registered images have a known pose); nothing is
-    added where that exceeds MAX_KNOWN_POSE_RESIDUAL_M."""
+    """The model with the images a mapper left out whose poses are known (camera to world, OpenCV
+    axes: a robot's) registered too: their poses carried into the model's frame by the similarity
+    that maps the registered images' known centres onto the model's, then the matches triangulated
+    with every pose held (COLMAP's point triangulator, which adjusts points only). Held, not
+    adjusted: a view tied to the rest by a few matches a neighbour drifts in a bundle adjustment,
+    while a carried pose is as good as the known poses agree with the model. Returns the model,
+    the names added and the similarity's RMS residual (m, in the known poses' frame; NaN where
+    fewer than 3 registered images have a known pose); nothing is added where that exceeds
+    MAX_KNOWN_POSE_RESIDUAL_M."""
     registered = {image.name: image for image in model.images.values() if image.has_pose}
     shared = [name for name in registered if name in T_world_cam]
     if len(shared) < 3:
