@@ -250,7 +250,7 @@ def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_
             if k == 0 and variant in exclude_first:
                 continue
             T = varied(targets[k], standoff_m, variant)
-            solutions = _usable_solutions(checker, sight, T, q_start, variant, options, rng)
+            solutions = _usable_solutions(checker, sight, T, q_start, options, rng)
             candidates += [(_continue(checker, sight, targets, k, solution.q, variant, options, standoff_m), variant)
                            for solution in solutions[:2]]
         best = choose_run(candidates, len(targets) - k, options)
@@ -295,14 +295,14 @@ def _gentler_from(checker: ReachChecker, sight: LineSight, targets: np.ndarray, 
         needed = min(worth, len(targets) - j)
         for gentler in gentle:
             T = varied(targets[j], standoff_m, gentler)
-            for r in _usable_solutions(checker, sight, T, qs[j - k], gentler, options, rng)[:2]:
+            for r in _usable_solutions(checker, sight, T, qs[j - k], options, rng)[:2]:
                 run = _continue(checker, sight, targets, j, r.q, gentler, options, standoff_m)
                 if len(run) >= needed:
                     return j, (run, gentler)
     return None
 
 
-def _usable_solutions(checker: ReachChecker, sight: LineSight, T: np.ndarray, q_near: np.ndarray, variant: Variant,
+def _usable_solutions(checker: ReachChecker, sight: LineSight, T: np.ndarray, q_near: np.ndarray,
                       options: ScanExecutionOptions, rng: np.random.Generator) -> list[IKResult]:
     """The IK solutions for the scanner pose T, nearest q_near first, that keep the clearance and
     see the seam: the planned pose too, for the plan knows the seam, not the part round it

@@ -130,6 +130,13 @@ def test_a_tilted_variant_that_goes_further_gives_way_to_a_gentler_one_that_goes
     assert choose_run([], 10, options) is None
 
 
+def _carrying(T: np.ndarray, variant_index: int) -> np.ndarray:
+    """A stub's varied pose: T with the variant's index in its y (the stubs read it back)."""
+    out = T.copy()
+    out[1, 3] = variant_index
+    return out
+
+
 @pytest.mark.parametrize("gentle_from_pose", [12, None])
 def test_a_pass_only_a_steep_variant_starts_hands_over_to_a_gentle_one_where_one_goes_on(monkeypatch,
                                                                                         gentle_from_pose):
@@ -146,9 +153,11 @@ def test_a_pass_only_a_steep_variant_starts_hands_over_to_a_gentle_one_where_one
     def gentle_here(variant, k):
         return variant.tilt_deg > options.refining_tilt_deg or (gentle_from_pose is not None and k >= gentle_from_pose)
 
-    def usable(checker, sight, T, q_near, variant, options, rng):
-        k = int(round(T[0, 3]))  # the test's poses carry their index in x
-        return [SimpleNamespace(q=np.full(6, k, float), success=True)] if gentle_here(variant, k) else []
+    variants = scan_execution._variants(options)
+
+    def usable(checker, sight, T, q_near, options, rng):
+        k = int(round(T[0, 3]))  # the test's poses carry their index in x, their variant's in y
+        return [SimpleNamespace(q=np.full(6, k, float), success=True)] if gentle_here(variants[int(T[1, 3])], k) else []
 
     def goes_on(checker, sight, targets, k, q0, variant, options, standoff_m):
         length = len(targets) - k if gentle_here(variant, k) else 1
@@ -156,7 +165,7 @@ def test_a_pass_only_a_steep_variant_starts_hands_over_to_a_gentle_one_where_one
 
     monkeypatch.setattr(scan_execution, "_usable_solutions", usable)
     monkeypatch.setattr(scan_execution, "_continue", goes_on)
-    monkeypatch.setattr(scan_execution, "varied", lambda T, standoff_m, variant: T)
+    monkeypatch.setattr(scan_execution, "varied", lambda T, standoff_m, variant: _carrying(T, variants.index(variant)))
     targets = np.tile(np.eye(4), (n, 1, 1))
     targets[:, 0, 3] = np.arange(n)
     runs = scan_execution._solve_pass(None, None, targets, np.zeros(6), options, 0.1, np.random.default_rng(0))
@@ -205,18 +214,20 @@ def test_a_run_tilted_to_start_a_pass_hands_over_to_the_plan_where_the_plan_goes
     def reaches(variant, k):
         return variant == tilted or (variant == Variant() and k >= 7)
 
-    def usable(checker, sight, T, q_near, variant, options, rng):
+    variants = [Variant(), tilted]
+
+    def usable(checker, sight, T, q_near, options, rng):
         k = int(round(T[0, 3]))
         searched_at.append(k)
-        return [SimpleNamespace(q=np.full(6, k, float), success=True)] if reaches(variant, k) else []
+        return [SimpleNamespace(q=np.full(6, k, float), success=True)] if reaches(variants[int(T[1, 3])], k) else []
 
     def goes_on(checker, sight, targets, k, q0, variant, options, standoff_m):
         return np.tile(q0, (len(targets) - k if reaches(variant, k) else 1, 1))
 
     monkeypatch.setattr(scan_execution, "_usable_solutions", usable)
     monkeypatch.setattr(scan_execution, "_continue", goes_on)
-    monkeypatch.setattr(scan_execution, "varied", lambda T, standoff_m, variant: T)
-    monkeypatch.setattr(scan_execution, "_variants", lambda options: [Variant(), tilted])
+    monkeypatch.setattr(scan_execution, "varied", lambda T, standoff_m, variant: _carrying(T, variants.index(variant)))
+    monkeypatch.setattr(scan_execution, "_variants", lambda options: variants)
     targets = np.tile(np.eye(4), (n, 1, 1))
     targets[:, 0, 3] = np.arange(n)
     runs = scan_execution._solve_pass(None, None, targets, np.zeros(6), options, 0.1, np.random.default_rng(0))
@@ -466,6 +477,6 @@ def test_a_planned_pose_whose_line_is_shadowed_is_passed_over_as_a_varied_one_is
 
     for variant in (Variant(), Variant(True, 10.0, 0.0)):
         for clear in (False, True):
-            usable = scan_execution._usable_solutions(checker, Sight(clear), np.eye(4), np.zeros(6), variant,
-                                                      ScanExecutionOptions(), None)
+            usable = scan_execution._usable_solutions(checker, Sight(clear), varied(np.eye(4), 0.1, variant),
+                                                      np.zeros(6), ScanExecutionOptions(), None)
             assert len(usable) == int(clear)
