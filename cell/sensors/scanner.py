@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import mujoco
 import numpy as np
@@ -109,27 +109,31 @@ def _mujoco_cast(model: mujoco.MjModel, data: mujoco.MjData, origin: np.ndarray,
     return geom, dist, normal
 
 
-def _split(scene: RayScene, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
-           exclude_body: int) -> bool:
-    """Whether a cast goes through Embree and MuJoCo's moving parts apart: a moving part may be in
-    the way, no fixed surface that only MuJoCo holds."""
-    return not scene.may_meet_others(data, origin, directions, max_m, exclude_body, fixed_only=True)
+def _route(scene: RayScene | None, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
+           exclude_body: int) -> Literal["embree", "split", "mujoco"]:
+    """How rays from one origin are cast: through the Embree scene where no moving part can be in
+    the way; "split" where one can but no fixed surface that only MuJoCo holds (the fixed surfaces
+    through Embree, the moving parts through MuJoCo); else, or without a scene, through MuJoCo."""
+    if scene is None:
+        return "mujoco"
+    if not scene.may_meet_others(data, origin, directions, max_m, exclude_body):
+        return "embree"
+    if not scene.may_meet_others(data, origin, directions, max_m, exclude_body, fixed_only=True):
+        return "split"
+    return "mujoco"
 
 
 def _cast(model: mujoco.MjModel, data: mujoco.MjData, origin: np.ndarray, directions: np.ndarray, max_m: float,
           exclude_body: int, scene: RayScene | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(geom ids, distances, normals) of rays from one origin, as mj_multiRay gives them: through
-    the Embree scene where no moving part can be in the way; where one can, the fixed surfaces
-    through Embree and the moving parts through MuJoCo, the nearer hit of each ray (the arm beside
-    the fan of a scan round a tall part sent every ray of most profiles through MuJoCo, 4 ms a
-    profile); else through MuJoCo."""
-    if scene is None:
-        return _mujoco_cast(model, data, origin, directions, max_m, exclude_body)
-    if not scene.may_meet_others(data, origin, directions, max_m, exclude_body):
-        return scene.cast(origin, directions, max_m)
-    if not _split(scene, data, origin, directions, max_m, exclude_body):
+    """(geom ids, distances, normals) of rays from one origin, as mj_multiRay gives them, by their
+    route (_route); split, the nearer hit of each ray (the arm beside the fan of a scan round a
+    tall part sent every ray of most profiles through MuJoCo, 4 ms a profile)."""
+    route = _route(scene, data, origin, directions, max_m, exclude_body)
+    if route == "mujoco":
         return _mujoco_cast(model, data, origin, directions, max_m, exclude_body)
     geom, dist, normal = scene.cast(origin, directions, max_m)
+    if route == "embree":
+        return geom, dist, normal
     moving, moving_dist, moving_normal = _mujoco_cast(model, data, origin, directions, max_m, exclude_body,
                                                       with_fixed=False)
     nearer = (moving >= 0) & ((geom < 0) | (moving_dist < dist))
@@ -144,19 +148,18 @@ LIT_SPOT_MARGIN_M = 1e-4
 def _hidden(model: mujoco.MjModel, data: mujoco.MjData, camera: np.ndarray, points: np.ndarray, exclude_body: int,
             scene: RayScene | None) -> np.ndarray:
     """(N,) bool: whether something lies between the camera (3,) and each of points (N, 3), as
-    mj_multiRay's casts tell: through the Embree scene's occlusion test where no moving part
-    can be in the way; where one can, that test and MuJoCo's casts against the moving parts; else
-    through MuJoCo."""
+    mj_multiRay's casts tell, by the rays' route (_route): Embree's occlusion test, MuJoCo's
+    casts, or split, that test and MuJoCo's casts against the moving parts."""
     to_points = points - camera
     span = np.linalg.norm(to_points, axis=1)
     directions, reach = to_points / span[:, None], float(span.max()) + 1e-3
     short_of_points = to_points * ((span - LIT_SPOT_MARGIN_M) / span)[:, None]
-    if scene is not None and not scene.may_meet_others(data, camera, directions, reach, exclude_body):
+    route = _route(scene, data, camera, directions, reach, exclude_body)
+    if route == "embree":
         return scene.occluded(camera, short_of_points)
-    with_fixed = scene is None or not _split(scene, data, camera, directions, reach, exclude_body)
-    geom, dist, _ = _mujoco_cast(model, data, camera, directions, reach, exclude_body, with_fixed)
+    geom, dist, _ = _mujoco_cast(model, data, camera, directions, reach, exclude_body, with_fixed=route == "mujoco")
     blocked = (geom >= 0) & (dist < span - LIT_SPOT_MARGIN_M)
-    return blocked if with_fixed else blocked | scene.occluded(camera, short_of_points)
+    return blocked if route == "mujoco" else blocked | scene.occluded(camera, short_of_points)
 
 
 def scan_profile(model: mujoco.MjModel, data: mujoco.MjData, T_world_scanner: np.ndarray, spec: ScannerSpec,
