@@ -29,10 +29,10 @@ import trimesh
 
 from cell.capture.config import CaptureConfig
 from cell.capture.joint_log import JOINT_LOG_PERIOD_S, JointStates, write_joint_states
-from cell.capture.viewpoints import View, aim_point_wp
+from cell.capture.viewpoints import View, aim_point_wp, stand_ins
 from cell.errors import CellError
 from cell.motion.ik import IKOptions
-from cell.motion.reachability import ReachChecker
+from cell.motion.reachability import Reach, ReachChecker
 from cell.motion.tour import order_views
 from cell.motion.trajectory import JointLimits, JointTrajectory, check_limits, plan_motion
 from cell.sensors.camera_model import (CAMERA_PRESETS, LensWarp, apply_camera, encode, lens_warp, linear_light,
@@ -140,10 +140,21 @@ class CaptureSession:
         q_ref = q_home
         reached: dict[int, np.ndarray] = {}
         n_planned = len(views)
+
+        def check(T_world_cam: np.ndarray) -> Reach:
+            return checker.check(T_world_cam, q_ref, self.rng, q_safe=q_home,
+                                 path_margin_m=self.config.motion_clearance_m,
+                                 max_arm_in_view=self.config.max_arm_in_view)
+
         for i in range(n_planned):
-            result = checker.check(views[i].T_world_cam, q_ref, self.rng, q_safe=q_home,
-                                   path_margin_m=self.config.motion_clearance_m,
-                                   max_arm_in_view=self.config.max_arm_in_view)
+            result = check(views[i].T_world_cam)
+            for stand_in in [] if result.reachable else stand_ins(views[i]):
+                tried = check(stand_in.T_world_cam)
+                if tried.reachable:
+                    records[i].name = stand_in.name
+                    records[i].reason = f"stands in for {views[i].name}: {result.reason}"
+                    views[i], result = stand_in, tried
+                    break
             if result.reachable:
                 reached[i] = result.q
                 q_ref = result.q

@@ -22,15 +22,54 @@ workpiece origin, the height of a plate's weld."""
 
 @dataclass(frozen=True)
 class View:
-    """A camera pose to photograph from: T_world_cam (OpenCV camera to world) and a label."""
+    """A camera pose to photograph from: T_world_cam (OpenCV camera to world), a label, and the
+    point it looks at and the world's up (m, world frame; None for a pose not aimed at a point)."""
 
     name: str
     T_world_cam: np.ndarray
+    target_world_m: np.ndarray | None = None
+    up_world: np.ndarray | None = None
 
 
 def _view_at(T_world_wp: np.ndarray, name: str, eye_wp: np.ndarray, target_wp: np.ndarray) -> View:
     eye, target = apply(T_world_wp, np.array([eye_wp, target_wp]))
-    return View(name, look_at(eye, target, up_hint=T_world_wp[:3, 2]))
+    return View(name, look_at(eye, target, up_hint=T_world_wp[:3, 2]), target, T_world_wp[:3, 2].copy())
+
+
+STAND_IN_STEPS_DEG = ((0.0, -15.0), (0.0, 15.0), (15.0, 0.0), (-15.0, 0.0))
+"""(azimuth, elevation) steps, deg, of the stand-ins for a view the robot cannot take, in the
+order tried: as a photographer who cannot stand somewhere crouches, rises or steps aside. Lower
+first: from an arm hanging over the cell, the high views are the ones whose image the arm hides."""
+MIN_STAND_IN_ELEVATION_DEG = 5.0  # a stand-in never looks from below this over the target's horizon
+
+
+def stand_ins(view: View) -> list[View]:
+    """Views that stand in for one the robot cannot take: the same target, distance and up, the eye
+    moved by STAND_IN_STEPS_DEG about the target (azimuth about the up through it, elevation over
+    its horizon, kept between MIN_STAND_IN_ELEVATION_DEG and the zenith); none for a view not aimed
+    at a point."""
+    if view.target_world_m is None or view.up_world is None:
+        return []
+    up = view.up_world / np.linalg.norm(view.up_world)
+    offset = view.T_world_cam[:3, 3] - view.target_world_m
+    distance = float(np.linalg.norm(offset))
+    level = offset - (offset @ up) * up
+    if np.linalg.norm(level) < 1e-9:  # seen from straight above: no azimuth to step
+        return []
+    east = level / np.linalg.norm(level)
+    north = np.cross(up, east)
+    elevation = np.arcsin(np.clip(offset @ up / distance, -1.0, 1.0))
+    out = []
+    for d_azimuth, d_elevation in STAND_IN_STEPS_DEG:
+        el = elevation + np.radians(d_elevation)
+        if not np.radians(MIN_STAND_IN_ELEVATION_DEG) <= el < np.pi / 2:
+            continue
+        az = np.radians(d_azimuth)
+        direction = np.cos(el) * (np.cos(az) * east + np.sin(az) * north) + np.sin(el) * up
+        eye = view.target_world_m + distance * direction
+        out.append(View(f"{view.name}_stand_in_a{d_azimuth:+.0f}_e{d_elevation:+.0f}",
+                        look_at(eye, view.target_world_m, up_hint=up), view.target_world_m, view.up_world))
+    return out
 
 
 def _direction(azimuth_rad: float, elevation_rad: float) -> np.ndarray:

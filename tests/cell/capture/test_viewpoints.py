@@ -152,3 +152,55 @@ def test_a_branch_whose_forearm_hides_the_view_is_passed_over_for_one_that_does_
         from cell.capture.config import CaptureConfig
 
         CaptureConfig(max_arm_in_view=1.5)
+
+
+def test_stand_ins_keep_target_distance_and_up_and_step_as_documented():
+    from cell.capture.viewpoints import MIN_STAND_IN_ELEVATION_DEG, STAND_IN_STEPS_DEG, View, stand_ins
+
+    (view,) = Orbit(radii_m=(0.4,), elevations_deg=(60.0,), views_per_ring=1, azimuth_offset_deg=30.0).views(T_WORLD_WP)
+    target = T_WORLD_WP[:3, 3] + np.array(Orbit().target_wp_m)
+    assert np.allclose(view.target_world_m, target)
+    others = stand_ins(view)
+    assert len(others) == len(STAND_IN_STEPS_DEG)
+    for other, (d_azimuth, d_elevation) in zip(others, STAND_IN_STEPS_DEG):
+        offset = other.T_world_cam[:3, 3] - target
+        assert np.linalg.norm(offset) == pytest.approx(0.4) and _distance_to_ray(other.T_world_cam, target) < 1e-9
+        assert np.degrees(np.arcsin(offset[2] / 0.4)) == pytest.approx(60.0 + d_elevation)
+        assert np.degrees(np.arctan2(offset[1], offset[0])) == pytest.approx(30.0 + d_azimuth)
+        assert other.T_world_cam[:3, 1] @ [0, 0, 1] < 0  # the image's +y points down the world, as the view's
+    low_ring = Orbit(radii_m=(0.4,), elevations_deg=(MIN_STAND_IN_ELEVATION_DEG + 5.0,), views_per_ring=1)
+    (low,) = low_ring.views(T_WORLD_WP)
+    assert len(stand_ins(low)) == len(STAND_IN_STEPS_DEG) - 1  # none below the floor
+    assert stand_ins(View("given", view.T_world_cam)) == []  # a pose not aimed at a point has none
+
+
+@pytest.mark.slow
+def test_a_view_the_robot_cannot_take_is_taken_by_a_stand_in(tmp_path, monkeypatch):
+    """The first view of a four-view orbit refused by the checker: a stand-in is reached in its
+    place, its record says for which view and why, and the other views are as planned."""
+    from dataclasses import replace
+
+    from cell.capture.config import CAPTURE_PRESETS, StrategyConfig
+    from cell.capture.session import CaptureSession, ViewRecord
+    from cell.motion.reachability import Reach, ReachChecker
+
+    config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=4, elevations_deg=(50.0,)),
+                     scene=DEFAULT_SCENE)
+    session = CaptureSession(config, tmp_path / "out")
+    views = session.plan_views()
+    planned = [v.T_world_cam.copy() for v in views]
+    refused = planned[0]
+    check = ReachChecker.check
+
+    def refusing(self, T_world_cam, *args, **kwargs):
+        if np.allclose(T_world_cam, refused):
+            return Reach(False, None, "out of reach (test)")
+        return check(self, T_world_cam, *args, **kwargs)
+
+    monkeypatch.setattr(ReachChecker, "check", refusing)
+    records = [ViewRecord(v.name) for v in views]
+    reached = session.reach(views, records)
+    assert 0 in reached and records[0].name.startswith(views[0].name.split("_stand_in")[0] + "_stand_in")
+    assert "stands in for" in records[0].reason and "out of reach (test)" in records[0].reason
+    assert not np.allclose(views[0].T_world_cam, refused)
+    assert all(np.allclose(views[i].T_world_cam, planned[i]) for i in range(1, 4))
