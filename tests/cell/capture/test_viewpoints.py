@@ -204,3 +204,39 @@ def test_a_view_the_robot_cannot_take_is_taken_by_a_stand_in(tmp_path, monkeypat
     assert "stands in for" in records[0].reason and "out of reach (test)" in records[0].reason
     assert not np.allclose(views[0].T_world_cam, refused)
     assert all(np.allclose(views[i].T_world_cam, planned[i]) for i in range(1, 4))
+
+
+@pytest.mark.slow
+def test_a_stereo_partner_the_robot_cannot_take_on_the_right_is_taken_on_the_left(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from cell.capture.config import CAPTURE_PRESETS, StrategyConfig
+    from cell.capture.session import CaptureSession, ViewRecord
+    from cell.motion.reachability import Reach, ReachChecker
+
+    config = replace(CAPTURE_PRESETS["ci"], strategy=StrategyConfig(n_views=3, elevations_deg=(50.0,),
+                                                                    stereo_baseline_m=0.04), scene=DEFAULT_SCENE)
+    session = CaptureSession(config, tmp_path / "out")
+    views = session.plan_views()
+    check = ReachChecker.check
+    partner_tries = []
+
+    def refusing_the_right(self, T_world_cam, *args, **kwargs):
+        if "ik" not in kwargs:  # a planned view
+            partner_tries.clear()
+            return check(self, T_world_cam, *args, **kwargs)
+        partner_tries.append(T_world_cam)
+        if len(partner_tries) == 1:
+            return Reach(False, None, "out of reach (test)")
+        return check(self, T_world_cam, *args, **kwargs)
+
+    monkeypatch.setattr(ReachChecker, "check", refusing_the_right)
+    records = [ViewRecord(v.name) for v in views]
+    reached = session.reach(views, records)
+    partners = list(range(3, len(views)))
+    assert len(partners) == 3 and all(records[k].name.endswith("_pair_left") for k in partners)
+    for k in partners:
+        if k in reached:
+            T_view = session._checker.kin.forward(reached[k - 3])
+            assert np.allclose(views[k].T_world_cam[:3, 3], T_view[:3, 3] - 0.04 * T_view[:3, 0], atol=1e-9)
+    assert any(k in reached for k in partners)
