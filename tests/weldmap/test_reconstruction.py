@@ -161,7 +161,7 @@ def test_no_tag_in_view_is_reported(ci_capture, ci_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_global_mapper_lands_as_well_and_leaves_out_what_it_could_not_pose(ci_capture, ci_run, tmp_path):
+def test_global_mapper_lands_as_well_and_what_it_could_not_pose_joins_at_its_robot_pose(ci_capture, ci_run, tmp_path):
     run = tmp_path / "run"
     (run / "reconstruction").mkdir(parents=True)
     for name in ("database.db", "database.json"):  # the features and matches, and what they were made from
@@ -173,12 +173,11 @@ def test_global_mapper_lands_as_well_and_leaves_out_what_it_could_not_pose(ci_ca
     metrics = evaluate_reconstruction(ci_capture, run)
     n_images = len(list((ci_capture / "images").iterdir()))
     left_out = [str(w.message) for w in caught if "whose pose rests on fewer than" in str(w.message)]
-    assert bool(left_out) == (metrics["n_registered"] < n_images)
-    # a view and its stereo partner rest on much the same points: at most that one pair is left out
-    unregistered = json.loads((run / "reconstruction" / "reconstruction.json").read_text())["unregistered"]
-    view_of = {v["image"]: v["name"].removesuffix("_pair")
-               for v in json.loads((ci_capture / "capture.json").read_text())["views"] if v.get("image")}
-    assert len({view_of[name] for name in unregistered}) <= 1 and len(unregistered) <= 2
+    report = json.loads((run / "reconstruction" / "reconstruction.json").read_text())
+    # what it left out joined at its robot pose: every view is in the model, none 425 mm off
+    assert bool(left_out) == bool(report["posed_from_poses_json"])
+    assert all(any(name in message for message in left_out) for name in report["posed_from_poses_json"])
+    assert metrics["n_registered"] == n_images and report["unregistered"] == []
     assert metrics["camera_center_error_mm"] <= 1.0 and metrics["camera_center_error_max_mm"] <= 2.0
 
 
