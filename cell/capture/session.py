@@ -162,16 +162,16 @@ class CaptureSession:
                     # the partner: the same camera moved sideways along its image x axis, to the
                     # right or, where the robot cannot take that one, to the left (stereo takes either)
                     T_view = checker.kin.forward(result.q)
-                    tried = []
+                    attempts = []
                     for side, suffix in ((1.0, "_pair"), (-1.0, "_pair_left")):
                         T_partner = T_view.copy()
                         T_partner[:3, 3] += side * baseline * T_view[:3, 0]
-                        tried.append((suffix, T_partner, checker.check(
+                        attempts.append((suffix, T_partner, checker.check(
                             T_partner, result.q, self.rng, q_safe=q_home, path_margin_m=self.config.motion_clearance_m,
                             ik=partner_ik, max_arm_in_view=self.config.max_arm_in_view)))
-                        if tried[-1][2].reachable:
+                        if attempts[-1][2].reachable:
                             break
-                    suffix, T_partner, partner = tried[-1] if tried[-1][2].reachable else tried[0]
+                    suffix, T_partner, partner = attempts[-1] if attempts[-1][2].reachable else attempts[0]
                     views.append(View(views[i].name + suffix, T_partner))
                     records.append(ViewRecord(views[-1].name))
                     if partner.reachable:

@@ -56,8 +56,8 @@ def stand_ins(view: View) -> list[View]:
     level = offset - (offset @ up) * up
     if np.linalg.norm(level) < 1e-9:  # seen from straight above: no azimuth to step
         return []
-    east = level / np.linalg.norm(level)
-    north = np.cross(up, east)
+    away = level / np.linalg.norm(level)  # level, from the target towards the eye
+    aside = np.cross(up, away)
     elevation = np.arcsin(np.clip(offset @ up / distance, -1.0, 1.0))
     out = []
     for d_azimuth, d_elevation in STAND_IN_STEPS_DEG:
@@ -65,7 +65,7 @@ def stand_ins(view: View) -> list[View]:
         if not np.radians(MIN_STAND_IN_ELEVATION_DEG) <= el < np.pi / 2:
             continue
         az = np.radians(d_azimuth)
-        direction = np.cos(el) * (np.cos(az) * east + np.sin(az) * north) + np.sin(el) * up
+        direction = np.cos(el) * (np.cos(az) * away + np.sin(az) * aside) + np.sin(el) * up
         eye = view.target_world_m + distance * direction
         out.append(View(f"{view.name}_stand_in_a{d_azimuth:+.0f}_e{d_elevation:+.0f}",
                         look_at(eye, view.target_world_m, up_hint=up), view.target_world_m, view.up_world))
