@@ -141,9 +141,9 @@ class CaptureSession:
         reached: dict[int, np.ndarray] = {}
         n_planned = len(views)
 
-        def check(T_world_cam: np.ndarray) -> Reach:
+        def check(T_world_cam: np.ndarray, ik: IKOptions | None = None) -> Reach:
             return checker.check(T_world_cam, q_ref, self.rng, q_safe=q_home,
-                                 path_margin_m=self.config.motion_clearance_m,
+                                 path_margin_m=self.config.motion_clearance_m, ik=ik,
                                  max_arm_in_view=self.config.max_arm_in_view)
 
         for i in range(n_planned):
@@ -162,16 +162,15 @@ class CaptureSession:
                     # the partner: the same camera moved sideways along its image x axis, to the
                     # right or, where the robot cannot take that one, to the left (stereo takes either)
                     T_view = checker.kin.forward(result.q)
-                    attempts = []
-                    for side, suffix in ((1.0, "_pair"), (-1.0, "_pair_left")):
-                        T_partner = T_view.copy()
-                        T_partner[:3, 3] += side * baseline * T_view[:3, 0]
-                        attempts.append((suffix, T_partner, checker.check(
-                            T_partner, result.q, self.rng, q_safe=q_home, path_margin_m=self.config.motion_clearance_m,
-                            ik=partner_ik, max_arm_in_view=self.config.max_arm_in_view)))
-                        if attempts[-1][2].reachable:
-                            break
-                    suffix, T_partner, partner = attempts[-1] if attempts[-1][2].reachable else attempts[0]
+                    T_partner = T_view.copy()
+                    T_partner[:3, 3] += baseline * T_view[:3, 0]
+                    suffix, partner = "_pair", check(T_partner, partner_ik)
+                    if not partner.reachable:
+                        T_left = T_view.copy()
+                        T_left[:3, 3] -= baseline * T_view[:3, 0]
+                        left = check(T_left, partner_ik)
+                        if left.reachable:
+                            suffix, T_partner, partner = "_pair_left", T_left, left
                     views.append(View(views[i].name + suffix, T_partner))
                     records.append(ViewRecord(views[-1].name))
                     if partner.reachable:

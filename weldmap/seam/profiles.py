@@ -342,12 +342,18 @@ def _run_around_peak(height: np.ndarray, middle: np.ndarray) -> tuple[int, int, 
     return k, lo, hi
 
 
+def _largest_step(steps: np.ndarray, lo: int, hi: int) -> float:
+    """The largest of steps (between consecutive samples) within the run of samples lo..hi and to the
+    first sample beyond either end; 0 for none."""
+    span = steps[max(lo - 1, 0):min(hi + 1, len(steps))]
+    return float(span.max()) if len(span) else 0.0
+
+
 def _has_hole(s: np.ndarray, lo: int, hi: int, max_gap_ratio: float) -> bool:
     """Whether samples of the run lo..hi (and the first beyond either end) lie more than max_gap_ratio
     times the profile's median spacing apart."""
     spacing = np.diff(s)
-    span = spacing[max(lo - 1, 0):min(hi + 1, len(spacing))]
-    return bool(len(span) and span.max() > max_gap_ratio * float(np.median(spacing)))
+    return _largest_step(spacing, lo, hi) > max_gap_ratio * float(np.median(spacing))
 
 
 MAX_FOOT_HOLE_SHARE = 0.2
@@ -362,11 +368,11 @@ def _hides_a_foot(p: np.ndarray, first: int, last: int, width_m: float, max_gap_
     next beyond either leave a hole longer than MAX_FOOT_HOLE_SHARE of width_m along the profile
     in the line's plane, and max_gap_ratio of its median spacing: a cliff in depth where a foot
     drops out of sight is one, though the samples follow each other closely across the line."""
-    steps = np.hypot(np.diff(p[:, 0]), np.diff(p[:, 2]))
-    span = steps[max(first - 1, 0):min(last + 1, len(steps))]
-    if not len(span) or not np.isfinite(width_m):
+    if not np.isfinite(width_m):
         return False
-    return bool(span.max() > max(MAX_FOOT_HOLE_SHARE * width_m, max_gap_ratio * float(np.median(steps))))
+    steps = np.hypot(np.diff(p[:, 0]), np.diff(p[:, 2]))
+    return _largest_step(steps, first, last) > max(MAX_FOOT_HOLE_SHARE * width_m,
+                                                   max_gap_ratio * float(np.median(steps)))
 
 
 def _middle_of(s: np.ndarray, height: np.ndarray, lo: int, hi: int) -> float | None:

@@ -222,7 +222,7 @@ def test_a_stereo_partner_the_robot_cannot_take_on_the_right_is_taken_on_the_lef
     partner_tries = []
 
     def refusing_the_right(self, T_world_cam, *args, **kwargs):
-        if "ik" not in kwargs:  # a planned view
+        if kwargs.get("ik") is None:  # a planned view (a partner's keeps its orientation)
             partner_tries.clear()
             return check(self, T_world_cam, *args, **kwargs)
         partner_tries.append(T_world_cam)
