@@ -3,16 +3,18 @@
 1. Multi-view support: every point is projected into every view; a view that sees it (in the
    image, in front, not hidden behind a known depth) agrees when its weld mask covers the
    projection (within a few pixels of slack for pose error). A false weld that one view
-   believes finds no support in the others and is dropped.
+   believes finds no support in the others and is dropped, and so is a stretch of points no
+   other view's own lifted points come near, unless it extends one seam the others agree on.
 2. Statistical outliers are removed (Open3D).
 3. Points closer than ``link_m`` form one seam. Its course is found on nodes ``course_spacing_m``
    apart that cover its points, each the mean of the points round it: the longest path of the
    nodes' minimum spanning tree, closed when the points at its two ends come within
-   ``closed_gap_m``. Nodes, not the points themselves, because the views' points lie in strands
-   side by side (each view's centreline lands a little to its own side of a convex bead: 4 mm
-   apart on an outside corner), and a path through the points walks up one strand and back
-   down the next. Side arms of the tree that reach farther than ``branch_length_m`` from the
-   path are branches of the seam, fused as seams of their own.
+   ``closed_gap_m`` head-on (the gap continuing the course at both ends). Nodes, not the points
+   themselves, because the views' points lie in strands side by side (each view's centreline
+   lands a little to its own side of a convex bead: 4 mm apart on an outside corner), and a
+   path through the points walks up one strand and back down the next. Side arms of the tree
+   that reach farther than ``branch_length_m`` from the path are branches of the seam, fused as
+   seams of their own.
 4. The points are averaged in windows along the course, once over windows as wide as the
    nodes' spacing (a finer course where the seam bends) and then over ``window_m`` along that
    (which merges the duplicates of overlapping views), and smoothed by a spline whose residual
@@ -42,6 +44,16 @@ class FusionOptions:
     """Views (the point's own included) whose masks must agree with a point."""
     min_agreement: float = 0.3
     """Fraction of the views that see a point which must agree with it."""
+    min_source_views: int = 2
+    """Views (the point's own included) whose lifted points lie within ``corroboration_m`` of a
+    point for it to count as corroborated; a stretch of points that are not is kept only where it
+    extends one seam of corroborated points. A mask is coarse evidence for a point hidden a few
+    millimetres inside the part (its projection lands beside the bead from most sides); the
+    other views' own lifted points are not: a centreline that one view alone runs round a web's
+    end, from one fillet to the next, lifts to a line through the solid that joined the two
+    fillets into one seam, and no other view's lifting comes near it. A seam's end that only one
+    view lifts (a ring's flank by the table) still extends its seam."""
+    corroboration_m: float = 0.003
     occlusion_tolerance_m: float = 0.004
     outlier_neighbors: int = 16
     outlier_std: float = 2.5
@@ -59,7 +71,10 @@ class FusionOptions:
     """A side arm of the seam's course reaching farther than this from it is a branch (fused on
     its own); shorter ones are the strands of one bead."""
     closed_gap_m: float = 0.01
-    """A seam whose ends come this close is closed (if four times as long)."""
+    """A seam whose ends come this close, meeting head-on, is closed (if four times as long)."""
+    closing_bend_deg: float = 60.0
+    """Most a loop's course may bend where it closes across the gap between its ends: ends side by
+    side (two parallel seams joined at their other end) are not a loop."""
 
 
 def projected_depths(points_m: np.ndarray, image: RegisteredImage, depth: DepthMap | None,
@@ -104,6 +119,41 @@ def multiview_support(points_m: np.ndarray, views: dict[str, RegisteredImage], m
         seeing[idx] += 1
         support[idx[mask[v[idx].astype(int), u[idx].astype(int)]]] += 1
     return support, seeing
+
+
+def corroborating_views(points_m: np.ndarray, view: np.ndarray, radius_m: float) -> np.ndarray:
+    """Per point, the distinct views whose points (view: (N,) source view index) lie within
+    radius_m of it, its own included."""
+    counts = np.ones(len(points_m), int)
+    if not len(points_m):
+        return counts
+    tree = cKDTree(points_m)
+    for i, near in enumerate(tree.query_ball_point(points_m, radius_m)):
+        counts[i] = len(np.unique(view[near]))
+    return counts
+
+
+def corroborated_or_extending(points_m: np.ndarray, corroborated: np.ndarray, link_m: float) -> np.ndarray:
+    """Which points (N, 3) to keep: the corroborated ones (N,), and each stretch of the others
+    (points linked to each other within link_m) that links to the corroborated points of exactly
+    one seam: a seam's end that one view alone lifts extends it, but such a stretch neither
+    stands alone nor joins two seams."""
+    n = len(points_m)
+    pairs = cKDTree(points_m).query_pairs(link_m, output_type="ndarray")
+    ends_corroborated = corroborated[pairs]
+    both, neither = ends_corroborated.all(axis=1), ~ends_corroborated.any(axis=1)
+
+    def components(links: np.ndarray) -> np.ndarray:
+        return connected_components(coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(n, n)),
+                                    directed=False)[1]
+
+    seam, stretch = components(pairs[both]), components(pairs[neither])
+    across = pairs[~both & ~neither]
+    first_fixed = corroborated[across[:, 0]]
+    loose, fixed = np.where(first_fixed, across[:, 1], across[:, 0]), np.where(first_fixed, across[:, 0], across[:, 1])
+    links = np.unique(np.column_stack([stretch[loose], seam[fixed]]), axis=0)
+    seams_linked = np.bincount(links[:, 0], minlength=n)
+    return corroborated | (seams_linked[stretch] == 1)
 
 
 def _remove_statistical_outliers(points_m: np.ndarray, options: FusionOptions) -> np.ndarray:
@@ -195,8 +245,23 @@ def _course(points_m: np.ndarray, pairs: np.ndarray, options: FusionOptions
     if len(path) > 4 and length > 4 * options.closed_gap_m:
         # closed where the points of the path's first two nodes come near those of its last two
         head, tail = points_m[np.isin(owner, path[:2])], points_m[np.isin(owner, path[-2:])]
-        closed = bool(cKDTree(tail).query(head)[0].min() < options.closed_gap_m)
+        closed = bool(cKDTree(tail).query(head)[0].min() < options.closed_gap_m) and _meets_head_on(course, options)
     return (np.vstack([course, course[:1]]) if closed else course), closed, on_course
+
+
+def _meets_head_on(course_m: np.ndarray, options: FusionOptions) -> bool:
+    """Whether the gap from the course's last node to its first continues the course at both
+    ends, bending by less than closing_bend_deg from the end segments' directions."""
+    gap = course_m[0] - course_m[-1]
+    if np.linalg.norm(gap) < 1e-9:
+        return True
+    limit = np.cos(np.radians(options.closing_bend_deg))
+
+    def bend_cos(a: np.ndarray, b: np.ndarray) -> float:
+        return float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+
+    return bool(bend_cos(course_m[-1] - course_m[-2], gap) > limit
+                and bend_cos(gap, course_m[1] - course_m[0]) > limit)
 
 
 def _along(course_m: np.ndarray, points_m: np.ndarray, closed: bool, run_on_m: float) -> np.ndarray:
@@ -331,10 +396,17 @@ def fuse(lifted: LiftedPoints, views: dict[str, RegisteredImage], masks: dict[st
     agreement = support / np.maximum(seeing, 1)
     keep = (support >= options.min_support_views) & (agreement >= options.min_agreement)
     info["n_supported"] = int(keep.sum())
+    corroborated = corroborating_views(lifted.points_m[keep], lifted.view[keep],
+                                       options.corroboration_m) >= options.min_source_views
+    keep[keep] = corroborated_or_extending(lifted.points_m[keep], corroborated, options.link_m)
+    info["n_corroborated"] = int(keep.sum())
     if not keep.any():
         sources = sorted({lifted.views[i] for i in lifted.view})
-        warnings.append(f"every lifted point is seen as weld by fewer than {options.min_support_views} views "
-                        f"(weld found in {', '.join(sources)}): a seam needs at least two views")
+        others = "any other view" if options.min_source_views <= 2 else f"{options.min_source_views - 1} other views"
+        why = (f"is seen as weld by fewer than {options.min_support_views} views" if not info["n_supported"] else
+               f"lies farther than {options.corroboration_m * 1000:.0f} mm from the lifted points of {others}")
+        warnings.append(f"every lifted point {why} (weld found in {', '.join(sources)}): a seam needs at least "
+                        "two views")
         return SeamMap((), lifted.method, tuple(warnings)), {**info, "warnings": warnings}
     idx = np.flatnonzero(keep)
     idx = idx[_remove_statistical_outliers(lifted.points_m[idx], options)]

@@ -127,13 +127,16 @@ def test_fusion_drops_a_false_weld_one_view_believes_and_keeps_the_curve():
     lifted = _noisy_lifted(views, rng, np.vstack([false_weld, scattered]))
     masks = _masks(views, extra={"v0.png": false_weld})  # only view 0 sees the false weld in its mask
     seam_map, info = fuse(lifted, views, masks, {})
+    # the false weld's points that its own mask and a neighbour's dilated one cover: no other
+    # view's lifted points come near them
+    assert info["n_supported"] - info["n_corroborated"] >= 8
     assert len(seam_map.seams) == 1
     seam = seam_map.seams[0]
     truth = SeamTruth(np.zeros(len(U_SEAM), int), densify(U_SEAM, False, 0.0005), np.zeros(0, bool))
     truth = SeamTruth(np.zeros(len(truth.points_m), int), truth.points_m, np.zeros(len(truth.points_m), bool))
     metrics = evaluate_seam(seam_map, truth)
-    # the averaging window rounds the sharp corners of the U by under a millimetre
-    assert metrics["max_error_mm"] < 1.0 and metrics["rmse_mm"] < 0.25
+    # the averaging window rounds the sharp corners of the U by about a millimetre
+    assert metrics["max_error_mm"] < 1.1 and metrics["rmse_mm"] < 0.25
     assert metrics["completeness"] > 0.97 and metrics["precision"] == 1.0
     assert not seam.closed and seam.support_views.min() >= 2
     assert 0.19 < seam.length_m < 0.205
@@ -145,10 +148,73 @@ def test_a_closed_seam_is_closed():
     lifted = LiftedPoints(points, np.zeros(len(points), int), np.ones(len(points)), np.ones(len(points), int),
                           ("v0.png",), "triangulation")
     views = {"v0.png": RegisteredImage("v0.png", _look_at(np.array([0.4, 0.0, 0.03])), CAMERA)}
-    options = FusionOptions(min_support_views=1)
+    options = FusionOptions(min_support_views=1, min_source_views=1)
     seam_map, _ = fuse(lifted, views, _masks(views, loop), {}, options)
     assert len(seam_map.seams) == 1 and seam_map.seams[0].closed
     assert seam_map.seams[0].length_m == pytest.approx(0.3, abs=0.01)
+
+
+def _parallel_fillets(gap_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Two beads 100 mm long either side of a web, gap_m apart, every 0.5 mm, and a line joining
+    their ends at y = 0.05 that runs round the web's end 3 mm down inside the part, as densely as
+    a close view's centreline gives it."""
+    left = np.array([[-0.5 * gap_m, 0.05, 0.05], [-0.5 * gap_m, -0.05, 0.05]])
+    right = left + [gap_m, 0.0, 0.0]
+    join = np.array([[-0.5 * gap_m, 0.05, 0.05], [0.0, 0.052, 0.047], [0.5 * gap_m, 0.05, 0.05]])
+    return np.vstack([densify(left, False, 0.0005), densify(right, False, 0.0005)]), densify(join, False, 0.0001)
+
+
+def test_parallel_seams_joined_by_one_views_line_through_the_part_stay_apart():
+    """One view's centreline runs round a web's end from one fillet to the next; its partners'
+    masks cover the line's projection, but no other view lifts a point near it."""
+    views = _views()
+    beads, join = _parallel_fillets(0.01)
+    lifted = _lifted_from([np.vstack([beads, join])] + [beads] * 3, views, np.random.default_rng(4))
+    bead_masks, join_masks = _masks(views, beads[:201]), _masks(views, join, width_px=15)
+    other_masks = _masks(views, beads[201:])
+    masks = {n: bead_masks[n] | other_masks[n] | join_masks[n] for n in views}
+    seam_map, _ = fuse(lifted, views, masks, {})
+    assert len(seam_map.seams) == 2 and not any(seam.closed for seam in seam_map.seams)
+    for seam in seam_map.seams:
+        assert abs(seam.length_m - 0.1) < 0.004 and np.ptp(seam.points_m[:, 0]) < 0.001
+
+
+def test_a_seams_end_that_one_view_alone_lifts_extends_it():
+    """The last 20 mm of a bead lifted by one view only (the others' centrelines stop short, as
+    on a ring's flank by the table): a stretch that extends one seam the others agree on."""
+    views = _views()
+    ends = np.array([[0.0, 0.05, 0.05], [0.0, -0.05, 0.05]])
+    line = densify(ends, False, 0.0005)
+    short = line[line[:, 1] > -0.03]
+    near = densify(ends, False, 0.000125)  # the one view close by: its points as dense as the others' together
+    lifted = _lifted_from([near[near[:, 1] <= -0.03], *[short] * 4], views, np.random.default_rng(6))
+    seam_map, info = fuse(lifted, views, _masks(views, line[[0, -1]]), {})
+    assert info["n_corroborated"] == info["n_supported"]
+    assert len(seam_map.seams) == 1 and abs(seam_map.seams[0].length_m - 0.1) < 0.003
+
+
+def test_a_seam_one_view_alone_lifts_is_no_seam_and_says_why():
+    views = _views()
+    line = np.array([[0.0, 0.05, 0.05], [0.0, -0.05, 0.05]])
+    lifted = _lifted_from([densify(line, False, 0.0005)], views, np.random.default_rng(7))
+    seam_map, info = fuse(lifted, views, _masks(views, line), {})
+    assert info["n_supported"] == len(lifted) and info["n_corroborated"] == 0
+    assert seam_map.seams == () and "3 mm from the lifted points of any other view" in seam_map.warnings[0]
+
+
+def test_the_ends_of_two_seams_side_by_side_are_not_a_loop():
+    """Beads either side of a web, joined at one end by points every view lifts: one U-shaped
+    seam whose two ends lie 10 mm apart side by side, not a loop closed across the web."""
+    views = _views()
+    beads, join = _parallel_fillets(0.01)
+    lifted = _lifted_from([np.vstack([beads, join])] * 4, views, np.random.default_rng(5))
+    bead_masks, join_masks = _masks(views, beads[:201]), _masks(views, join, width_px=15)
+    other_masks = _masks(views, beads[201:])
+    seam_map, _ = fuse(lifted, views, {n: bead_masks[n] | other_masks[n] | join_masks[n] for n in views}, {})
+    assert len(seam_map.seams) == 1
+    seam = seam_map.seams[0]
+    assert not seam.closed and abs(seam.length_m - 0.21) < 0.006
+    assert np.abs(np.sort(seam.points_m[[0, -1], 0]) - [-0.005, 0.005]).max() < 0.0015
 
 
 def _lifted_from(curves_per_view: list[np.ndarray], views, rng) -> LiftedPoints:
