@@ -13,6 +13,14 @@ a flat parent. A bead standing on a convex edge (an outside corner) shows each v
 flank, so the silhouettes' middles lie down the flanks and their median height was a crown
 height and more below the crown (1.5-2 mm on an outside corner with 2.3 mm crowns); the crown
 itself is seen by the views of both sides.
+
+On such an edge the triangulated seam also lies beside the crown (0.35-0.75 mm, the median
+across the seam, on six outside corners of two blocks: the views of either side see different
+flanks, and the middles of what they see do not meet over the crown), so there each point moves
+across the seam to the crown as well: the top of a parabola fitted to the depth maps' surface
+heights on lines across the seam. Elsewhere a bead's cross-section is too flat, or lies in a
+corner, for its top to say more than the triangulation does: the same search put the seams of one
+part of each other family 0.06-0.67 mm worse.
 """
 
 from __future__ import annotations
@@ -39,6 +47,19 @@ distances (0.2-0.4 mm)."""
 CROSSING_BAND_M = 5e-4
 """A depth map's surface point within this of the normal line is where the line meets the surface.
 Across a bead 8 mm wide with a 2.3 mm crown the surface falls 0.04 mm this far from the crown."""
+
+
+CONVEX_PROBE_M = 0.006
+"""How far either side of the seam the surface is probed for a convex edge."""
+CONVEX_DROP_M = 0.004
+"""A seam whose surface lies this much lower CONVEX_PROBE_M to either side than on it (the median
+along the seam) stands on a convex edge: a bead on a flat or curved parent falls by about its
+crown height there (1.0-2.2 mm on every family's parts), one on an outside corner by 5.8-7.2 mm."""
+CROWN_REACH_M = 0.0025
+CROWN_STEP_M = 0.0005
+"""The crown is looked for this far either side of the seam, on lines this far apart."""
+CROWN_LINE_REACH_M = 0.004
+"""Lines across the seam look for the surface this far either way of the seam's raised height."""
 
 
 HEIGHT_OUTLIER_MADS = 4.0
@@ -98,11 +119,12 @@ def _surface_normals(points_m: np.ndarray, lifted_m: np.ndarray, lifted_normals:
 
 
 def surface_heights(points_m: np.ndarray, normals: np.ndarray, views: dict[str, RegisteredImage],
-                    depths: dict[str, DepthMap]) -> np.ndarray:
-    """Signed distance (N,) along each normal from each point to where its normal line meets the
-    depth maps' surface: per view, the median over the line's samples whose surface point lies within
-    CROSSING_BAND_M of the line; over views, the median. NaN where no view sees the crossing."""
-    heights_m = np.arange(-LINE_REACH_M, LINE_REACH_M + LINE_STEP_M / 2, LINE_STEP_M)
+                    depths: dict[str, DepthMap], reach_m: float = LINE_REACH_M) -> np.ndarray:
+    """Signed distance (N,) along each normal from each point to where its normal line (reach_m
+    either way) meets the depth maps' surface: per view, the median over the line's samples whose
+    surface point lies within CROSSING_BAND_M of the line; over views, the median. NaN where no
+    view sees the crossing."""
+    heights_m = np.arange(-reach_m, reach_m + LINE_STEP_M / 2, LINE_STEP_M)
     samples = points_m[:, None, :] + heights_m[None, :, None] * normals[:, None, :]  # (N, S, 3)
     flat = samples.reshape(-1, 3)
     per_view = []
@@ -128,6 +150,58 @@ def surface_heights(points_m: np.ndarray, normals: np.ndarray, views: dict[str, 
     with warnings.catch_warnings():  # a line no view sees across is NaN, as documented
         warnings.simplefilter("ignore", RuntimeWarning)
         return np.nanmedian(np.stack([np.nanmedian(crossing, axis=1) for crossing in per_view]), axis=0)
+
+
+def _across(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Unit vectors (N, 3) across the seam (points_m in order) in the surface: tangent x normal."""
+    tangents = np.gradient(points_m, axis=0)
+    across = np.cross(tangents, normals)
+    return across / np.maximum(np.linalg.norm(across, axis=1, keepdims=True), 1e-12)
+
+
+def on_convex_edge(surface_m: np.ndarray, normals: np.ndarray, views: dict[str, RegisteredImage],
+                   depths: dict[str, DepthMap]) -> bool:
+    """Whether a seam raised to the surface (surface_m, in order, with its normals) stands on a
+    convex edge: the surface CONVEX_PROBE_M to either side lies more than CONVEX_DROP_M below it,
+    the median over every fifth point."""
+    every = slice(None, None, 5)
+    points, normal = surface_m[every], normals[every]
+    across = _across(surface_m, normals)[every]
+    with warnings.catch_warnings():  # no crossing anywhere is NaN, which is no edge
+        warnings.simplefilter("ignore", RuntimeWarning)
+        drops = [np.nanmedian(-surface_heights(points + side * CONVEX_PROBE_M * across, normal, views, depths))
+                 for side in (1.0, -1.0)]
+    return bool(all(drop > CONVEX_DROP_M for drop in drops))
+
+
+def crown_offsets(surface_m: np.ndarray, normals: np.ndarray, views: dict[str, RegisteredImage],
+                  depths: dict[str, DepthMap], smooth_samples: int, closed: bool) -> np.ndarray:
+    """How far across the seam (along tangent x normal from each point of surface_m, in order) the
+    crown of its bead lies: the top of a parabola through the surface's heights on lines
+    CROWN_STEP_M apart, each line's heights median-filtered over smooth_samples along the seam
+    (closed or not) first. NaN where the heights have no top within CROWN_REACH_M."""
+    across = _across(surface_m, normals)
+    offsets = np.arange(-CROWN_REACH_M, CROWN_REACH_M + CROWN_STEP_M / 2, CROWN_STEP_M)
+    heights = np.full((len(surface_m), len(offsets)), np.nan)
+    for j, offset in enumerate(offsets):
+        h = surface_heights(surface_m + offset * across, normals, views, depths, CROWN_LINE_REACH_M)
+        known = np.isfinite(h)
+        if known.any():
+            smoothed = median_filter(_fill(h, known), size=smooth_samples, mode="wrap" if closed else "nearest")
+            heights[:, j] = np.where(known, smoothed, np.nan)
+    # per point, least squares of h = c + b s + a s^2 over its known heights
+    known = np.isfinite(heights)
+    A = np.where(known[..., None], offsets[None, :, None] ** np.arange(3), 0.0)  # (N, S, 3): 1, s, s^2
+    fit = known.sum(axis=1) >= 5
+    vertex = np.full(len(surface_m), np.nan)
+    if fit.any():
+        lhs = np.einsum("nsi,nsj->nij", A[fit], A[fit])
+        rhs = np.einsum("nsi,ns->ni", A[fit], np.where(known[fit], heights[fit], 0.0))
+        _, b, a = np.linalg.solve(lhs, rhs[..., None])[..., 0].T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            top = np.where(a < 0, -b / (2 * a), np.nan)
+        vertex[fit] = np.where(np.abs(top) <= CROWN_REACH_M, top, np.nan)
+    return vertex
 
 
 def with_normals(seam_map: SeamMap, lifted: LiftedPoints, window_m: float) -> SeamMap:
@@ -174,7 +248,20 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, R
             seams.append(seam)
             continue
         height, normal = _fill(height, known), _fill(normal, known)
-        height = median_filter(height, size=smooth_samples, mode="wrap" if seam.closed else "nearest")
-        seams.append(SeamPolyline(P + height[:, None] * normal, seam.closed, seam.support_views, seam.agreement,
-                                  seam.spread_m, normal))
+        mode = "wrap" if seam.closed else "nearest"
+        height = median_filter(height, size=smooth_samples, mode=mode)
+        surface = P + height[:, None] * normal
+        if len(P) >= smooth_samples and on_convex_edge(surface, normal, views, depths):
+            offset = crown_offsets(surface, normal, views, depths, smooth_samples, seam.closed)
+            found = np.isfinite(offset)
+            if found.any():
+                # across to the crown, then onto the surface there
+                crown = surface + median_filter(_fill(offset, found), size=smooth_samples, mode=mode)[:, None] \
+                    * _across(surface, normal)
+                rise = surface_heights(crown, normal, views, depths, CROWN_LINE_REACH_M)
+                landed = np.isfinite(rise)
+                if landed.any():
+                    rise = median_filter(_fill(rise, landed), size=smooth_samples, mode=mode)
+                    surface = crown + rise[:, None] * normal
+        seams.append(SeamPolyline(surface, seam.closed, seam.support_views, seam.agreement, seam.spread_m, normal))
     return SeamMap(tuple(seams), "hybrid", tuple(notes))

@@ -374,8 +374,14 @@ def _ridge_height_m(x_m: np.ndarray) -> np.ndarray:
     return np.maximum(-np.abs(x_m), 0.0015 - 500.0 * x_m**2)
 
 
-def _ridge_depth(view: RegisteredImage) -> DepthMap:
-    """The view's depth map of the ridge, ray cast: marched in 1 mm steps, then bisected."""
+def _butt_height_m(x_m: np.ndarray) -> np.ndarray:
+    """A bead on a flat plate along y: the same dome's top 1.5 mm high, toes 1.7 mm to either side."""
+    return np.maximum(0.0, 0.0015 - 500.0 * x_m**2)
+
+
+def _bead_depth(view: RegisteredImage, height_m=_ridge_height_m) -> DepthMap:
+    """The view's depth map of the surface z = height_m(x), ray cast: marched in 1 mm steps, then
+    bisected."""
     cam = view.camera
     u, v = np.meshgrid(np.arange(cam.width_px), np.arange(cam.height_px))
     rays = np.column_stack([(u.ravel() - cam.cx_px) / cam.fx_px, (v.ravel() - cam.cy_px) / cam.fy_px,
@@ -383,7 +389,7 @@ def _ridge_depth(view: RegisteredImage) -> DepthMap:
 
     def inside(s: np.ndarray, k: np.ndarray) -> np.ndarray:
         p = view.center_m + s[:, None] * rays[k]
-        return p[:, 2] <= _ridge_height_m(p[:, 0])
+        return p[:, 2] <= height_m(p[:, 0])
 
     everyone = np.arange(len(rays))
     hit = np.full(len(rays), np.nan)
@@ -401,37 +407,65 @@ def _ridge_depth(view: RegisteredImage) -> DepthMap:
     return DepthMap(depth.reshape(u.shape), distorted=False)
 
 
-def test_hybrid_raises_the_seam_to_the_crown_of_a_bead_on_a_convex_edge():
-    from weldmap.seam.hybrid import raise_to_surface
-
+def _bead_views() -> dict[str, RegisteredImage]:
+    """Two views from each flank's side of a bead along y, 45 and 60 deg up."""
     camera = PinholeCamera(320, 240, 900.0, 900.0, 159.5, 119.5)
-    # two views from each flank's side, 45 and 60 deg up: each sees its near flank and the crown
     views = {}
     for k, (side, elevation) in enumerate([(1, 45), (-1, 45), (1, 60), (-1, 60)]):
         el = np.radians(elevation)
         eye = 0.2 * np.array([side * np.cos(el), 0.02 * k, np.sin(el)])
         views[f"v{k}.png"] = RegisteredImage(f"v{k}.png", T_world_cam_looking_at(eye, np.zeros(3)), camera)
-    depths = {name: _ridge_depth(view) for name, view in views.items()}
+    return views
+
+
+def _hybrid_of(chord_x_m: float, height_m, views, depths) -> tuple[SeamMap, np.ndarray, LiftedPoints]:
+    """The hybrid seam of a triangulated seam along y at x = chord_x_m, 3 mm down, and the
+    depth-lifted centreline points beside it: the middles of each side's view of the bead, 2 mm
+    to either side, their normals leaning to their side as a convex edge's flanks do."""
+    from weldmap.seam.hybrid import raise_to_surface
+
     y = np.arange(-0.01, 0.0101, 0.0005)
-    toe_chord = np.column_stack([np.zeros_like(y), y, np.full_like(y, -0.003)])  # where triangulation puts it
-    seam = SeamPolyline(toe_chord, False, np.full(len(y), 4), np.ones(len(y)), np.zeros(len(y)))
-    # the depth-lifted centreline points: the middles of each side's view of the bead, 2 mm down either
-    # flank (0.5 mm below the ridge, 2 mm below the crown), their normals the parent's, leaning to their side
+    chord = np.column_stack([np.full_like(y, chord_x_m), y, np.full_like(y, -0.003)])
+    seam = SeamPolyline(chord, False, np.full(len(y), 4), np.ones(len(y)), np.zeros(len(y)))
     ys = np.repeat(y, 2)
     xs = np.tile([0.002, -0.002], len(y))
-    flank = np.column_stack([xs, ys, _ridge_height_m(xs)])
     leaning = np.column_stack([np.sign(xs) * 0.5, np.zeros_like(xs), np.ones_like(xs)])
-    lifted = LiftedPoints(flank, np.zeros(len(ys), int), np.ones(len(ys)), np.ones(len(ys), int), tuple(views),
-                          "depth", leaning / np.linalg.norm(leaning, axis=1, keepdims=True))
-    hybrid = raise_to_surface(SeamMap((seam,), "triangulation"), lifted, views, depths, window_m=0.003)
+    lifted = LiftedPoints(np.column_stack([xs, ys, height_m(xs)]), np.zeros(len(ys), int), np.ones(len(ys)),
+                          np.ones(len(ys), int), tuple(views), "depth",
+                          leaning / np.linalg.norm(leaning, axis=1, keepdims=True))
+    return raise_to_surface(SeamMap((seam,), "triangulation"), lifted, views, depths, window_m=0.003), chord, lifted
+
+
+def test_hybrid_raises_the_seam_to_the_crown_of_a_bead_on_a_convex_edge():
+    from weldmap.seam.hybrid import raise_to_surface
+
+    views = _bead_views()
+    depths = {name: _bead_depth(view) for name, view in views.items()}
+    # the depth-lifted points lie 2 mm down either flank (0.5 mm below the ridge, 2 mm below the crown)
+    hybrid, toe_chord, lifted = _hybrid_of(0.0, _ridge_height_m, views, depths)
     raised = hybrid.seams[0].points_m
     assert hybrid.method == "hybrid"
     assert np.allclose(raised[:, 2], 0.0015, atol=5e-5)  # the crown, not the flanks' -0.5 mm
-    assert np.allclose(raised[:, :2], toe_chord[:, :2], atol=1e-9)  # across and along: unchanged
+    assert np.allclose(raised[:, 1], toe_chord[:, 1], atol=1e-9) and np.abs(raised[:, 0]).max() < 5e-5
     assert np.allclose(hybrid.seams[0].normals, [0.0, 0.0, 1.0], atol=1e-9)
     # no depth map: the triangulated seam, said so
-    unchanged = raise_to_surface(SeamMap((seam,), "triangulation"), lifted, views, {}, window_m=0.003)
-    assert np.array_equal(unchanged.seams[0].points_m, toe_chord) and unchanged.warnings
+    unchanged = raise_to_surface(SeamMap((hybrid.seams[0],), "triangulation"), lifted, views, {}, window_m=0.003)
+    assert np.array_equal(unchanged.seams[0].points_m, raised) and unchanged.warnings
+
+
+def test_a_seam_beside_the_crown_of_a_convex_edge_moves_onto_it_and_one_on_a_plate_does_not():
+    """The triangulated seam 0.6 mm beside the crown (each side's views see their own flank): on
+    the convex edge it moves across onto the crown; on a flat plate it keeps its place across the
+    seam (a flat bead's top says no more than the triangulation)."""
+    views = _bead_views()
+    edge = {name: _bead_depth(view) for name, view in views.items()}
+    on_edge = _hybrid_of(0.0006, _ridge_height_m, views, edge)[0].seams[0].points_m
+    # the crossings on lines across a dome this sharp (1 mm radius) read it up to 0.05 mm low
+    assert np.abs(on_edge[:, 0]).max() < 1e-4 and np.allclose(on_edge[:, 2], 0.0015, atol=1e-4)
+    plate = {name: _bead_depth(view, _butt_height_m) for name, view in views.items()}
+    on_plate = _hybrid_of(0.0006, _butt_height_m, views, plate)[0].seams[0].points_m
+    assert np.allclose(on_plate[:, 0], 0.0006, atol=1e-9)
+    assert np.allclose(on_plate[:, 2], _butt_height_m(np.array([0.0006])), atol=1e-4)
 
 
 def test_a_seam_without_normals_takes_the_depth_lifted_points_normals_across_it():
