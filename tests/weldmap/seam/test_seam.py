@@ -418,47 +418,54 @@ def _bead_views() -> dict[str, RegisteredImage]:
     return views
 
 
-def _hybrid_of(chord_x_m: float, height_m, views, depths) -> tuple[SeamMap, np.ndarray, LiftedPoints]:
-    """The hybrid seam of a triangulated seam along y at x = chord_x_m, 3 mm down, and the
-    depth-lifted centreline points beside it: the middles of each side's view of the bead, 2 mm
-    to either side, their normals leaning to their side as a convex edge's flanks do."""
+def _hybrid_of(chord_x_m: float, height_m, views, depths) -> tuple[SeamMap, SeamMap, LiftedPoints]:
+    """(hybrid, triangulated, depth-lifted): the hybrid seam map of a triangulated seam along y at
+    x = chord_x_m, 3 mm down, and the depth-lifted centreline points beside it: the middles of each
+    side's view of the bead, 2 mm to either side, their normals leaning to their side as a convex
+    edge's flanks do."""
     from weldmap.seam.hybrid import raise_to_surface
 
     y = np.arange(-0.01, 0.0101, 0.0005)
     chord = np.column_stack([np.full_like(y, chord_x_m), y, np.full_like(y, -0.003)])
-    seam = SeamPolyline(chord, False, np.full(len(y), 4), np.ones(len(y)), np.zeros(len(y)))
+    triangulated = SeamMap((SeamPolyline(chord, False, np.full(len(y), 4), np.ones(len(y)), np.zeros(len(y))),),
+                           "triangulation")
     ys = np.repeat(y, 2)
     xs = np.tile([0.002, -0.002], len(y))
     leaning = np.column_stack([np.sign(xs) * 0.5, np.zeros_like(xs), np.ones_like(xs)])
     lifted = LiftedPoints(np.column_stack([xs, ys, height_m(xs)]), np.zeros(len(ys), int), np.ones(len(ys)),
                           np.ones(len(ys), int), tuple(views), "depth",
                           leaning / np.linalg.norm(leaning, axis=1, keepdims=True))
-    return raise_to_surface(SeamMap((seam,), "triangulation"), lifted, views, depths, window_m=0.003), chord, lifted
+    return raise_to_surface(triangulated, lifted, views, depths, window_m=0.003), triangulated, lifted
 
 
-def test_hybrid_raises_the_seam_to_the_crown_of_a_bead_on_a_convex_edge():
+@pytest.fixture(scope="module")
+def convex_edge() -> tuple[dict[str, RegisteredImage], dict[str, DepthMap]]:
+    """Views of a bead on a convex edge and their depth maps (ray cast once for the module)."""
+    views = _bead_views()
+    return views, {name: _bead_depth(view) for name, view in views.items()}
+
+
+def test_hybrid_raises_the_seam_to_the_crown_of_a_bead_on_a_convex_edge(convex_edge):
     from weldmap.seam.hybrid import raise_to_surface
 
-    views = _bead_views()
-    depths = {name: _bead_depth(view) for name, view in views.items()}
+    views, depths = convex_edge
     # the depth-lifted points lie 2 mm down either flank (0.5 mm below the ridge, 2 mm below the crown)
-    hybrid, toe_chord, lifted = _hybrid_of(0.0, _ridge_height_m, views, depths)
-    raised = hybrid.seams[0].points_m
+    hybrid, triangulated, lifted = _hybrid_of(0.0, _ridge_height_m, views, depths)
+    toe_chord, raised = triangulated.seams[0].points_m, hybrid.seams[0].points_m
     assert hybrid.method == "hybrid"
     assert np.allclose(raised[:, 2], 0.0015, atol=5e-5)  # the crown, not the flanks' -0.5 mm
     assert np.allclose(raised[:, 1], toe_chord[:, 1], atol=1e-9) and np.abs(raised[:, 0]).max() < 5e-5
     assert np.allclose(hybrid.seams[0].normals, [0.0, 0.0, 1.0], atol=1e-9)
     # no depth map: the triangulated seam, said so
-    unchanged = raise_to_surface(SeamMap((hybrid.seams[0],), "triangulation"), lifted, views, {}, window_m=0.003)
-    assert np.array_equal(unchanged.seams[0].points_m, raised) and unchanged.warnings
+    unchanged = raise_to_surface(triangulated, lifted, views, {}, window_m=0.003)
+    assert np.array_equal(unchanged.seams[0].points_m, toe_chord) and unchanged.warnings
 
 
-def test_a_seam_beside_the_crown_of_a_convex_edge_moves_onto_it_and_one_on_a_plate_does_not():
+def test_a_seam_beside_the_crown_of_a_convex_edge_moves_onto_it_and_one_on_a_plate_does_not(convex_edge):
     """The triangulated seam 0.6 mm beside the crown (each side's views see their own flank): on
     the convex edge it moves across onto the crown; on a flat plate it keeps its place across the
     seam (a flat bead's top says no more than the triangulation)."""
-    views = _bead_views()
-    edge = {name: _bead_depth(view) for name, view in views.items()}
+    views, edge = convex_edge
     on_edge = _hybrid_of(0.0006, _ridge_height_m, views, edge)[0].seams[0].points_m
     # the crossings on lines across a dome this sharp (1 mm radius) read it up to 0.05 mm low
     assert np.abs(on_edge[:, 0]).max() < 1e-4 and np.allclose(on_edge[:, 2], 0.0015, atol=1e-4)
