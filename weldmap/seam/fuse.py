@@ -125,11 +125,10 @@ def corroborating_views(points_m: np.ndarray, view: np.ndarray, radius_m: float)
     """Per point, the distinct views whose points (view: (N,) source view index) lie within
     radius_m of it, its own included."""
     counts = np.ones(len(points_m), int)
-    if not len(points_m):
-        return counts
-    tree = cKDTree(points_m)
-    for i, near in enumerate(tree.query_ball_point(points_m, radius_m)):
-        counts[i] = len(np.unique(view[near]))
+    for k in np.unique(view):
+        own = view == k
+        nearest, _ = cKDTree(points_m[own]).query(points_m[~own], distance_upper_bound=radius_m)
+        counts[np.flatnonzero(~own)[np.isfinite(nearest)]] += 1
     return counts
 
 
@@ -139,6 +138,8 @@ def corroborated_or_extending(points_m: np.ndarray, corroborated: np.ndarray, li
     one seam: a seam's end that one view alone lifts extends it, but such a stretch neither
     stands alone nor joins two seams."""
     n = len(points_m)
+    if corroborated.all():
+        return corroborated
     pairs = cKDTree(points_m).query_pairs(link_m, output_type="ndarray")
     ends_corroborated = corroborated[pairs]
     both, neither = ends_corroborated.all(axis=1), ~ends_corroborated.any(axis=1)
