@@ -91,6 +91,12 @@ def _fill(values: np.ndarray, known: np.ndarray) -> np.ndarray:
     return values[pick]
 
 
+def _filled_median(values: np.ndarray, known: np.ndarray, size: int, closed: bool) -> np.ndarray:
+    """Values along a seam with the unknown ones filled (``_fill``), then median-filtered over size
+    samples, round the ends of a closed seam."""
+    return median_filter(_fill(values, known), size=size, mode="wrap" if closed else "nearest")
+
+
 def _with_normals_known(lifted: LiftedPoints) -> tuple[np.ndarray, np.ndarray, cKDTree]:
     """The depth-lifted points whose normals are known, their normals, and a tree over them."""
     good = np.all(np.isfinite(lifted.normals), axis=1)
@@ -159,36 +165,35 @@ def _across(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return across / np.maximum(np.linalg.norm(across, axis=1, keepdims=True), 1e-12)
 
 
-def on_convex_edge(surface_m: np.ndarray, normals: np.ndarray, views: dict[str, RegisteredImage],
-                   depths: dict[str, DepthMap]) -> bool:
-    """Whether a seam raised to the surface (surface_m, in order, with its normals) stands on a
-    convex edge: the surface CONVEX_PROBE_M to either side lies more than CONVEX_DROP_M below it,
-    the median over every fifth point."""
+def on_convex_edge(surface_m: np.ndarray, normals: np.ndarray, across: np.ndarray,
+                   views: dict[str, RegisteredImage], depths: dict[str, DepthMap]) -> bool:
+    """Whether a seam raised to the surface (surface_m, in order, with its normals and its unit
+    vectors across it, ``_across``) stands on a convex edge: the surface CONVEX_PROBE_M to either
+    side lies more than CONVEX_DROP_M below it, the median over every fifth point."""
     every = slice(None, None, 5)
-    points, normal = surface_m[every], normals[every]
-    across = _across(surface_m, normals)[every]
+    points, normal, side_step = surface_m[every], normals[every], CONVEX_PROBE_M * across[every]
     with warnings.catch_warnings():  # no crossing anywhere is NaN, which is no edge
         warnings.simplefilter("ignore", RuntimeWarning)
-        drops = [np.nanmedian(-surface_heights(points + side * CONVEX_PROBE_M * across, normal, views, depths))
+        drops = [np.nanmedian(-surface_heights(points + side * side_step, normal, views, depths))
                  for side in (1.0, -1.0)]
     return bool(all(drop > CONVEX_DROP_M for drop in drops))
 
 
-def crown_offsets(surface_m: np.ndarray, normals: np.ndarray, views: dict[str, RegisteredImage],
-                  depths: dict[str, DepthMap], smooth_samples: int, closed: bool) -> np.ndarray:
-    """How far across the seam (along tangent x normal from each point of surface_m, in order) the
-    crown of its bead lies: the top of a parabola through the surface's heights on lines
-    CROWN_STEP_M apart, each line's heights median-filtered over smooth_samples along the seam
-    (closed or not) first. NaN where the heights have no top within CROWN_REACH_M."""
-    across = _across(surface_m, normals)
+def crown_offsets(surface_m: np.ndarray, normals: np.ndarray, across: np.ndarray,
+                  views: dict[str, RegisteredImage], depths: dict[str, DepthMap], smooth_samples: int,
+                  closed: bool) -> np.ndarray:
+    """How far along ``across`` (the unit vectors across the seam, ``_across``) from each point of
+    surface_m (in order, with its normals) the crown of its bead lies: the top of a parabola
+    through the surface's heights on lines CROWN_STEP_M apart, each line's heights median-filtered
+    over smooth_samples along the seam (closed or not) first. NaN where the heights have no top
+    within CROWN_REACH_M."""
     offsets = np.arange(-CROWN_REACH_M, CROWN_REACH_M + CROWN_STEP_M / 2, CROWN_STEP_M)
     heights = np.full((len(surface_m), len(offsets)), np.nan)
     for j, offset in enumerate(offsets):
         h = surface_heights(surface_m + offset * across, normals, views, depths, CROWN_LINE_REACH_M)
         known = np.isfinite(h)
         if known.any():
-            smoothed = median_filter(_fill(h, known), size=smooth_samples, mode="wrap" if closed else "nearest")
-            heights[:, j] = np.where(known, smoothed, np.nan)
+            heights[:, j] = np.where(known, _filled_median(h, known, smooth_samples, closed), np.nan)
     # per point, least squares of h = c + b s + a s^2 over its known heights
     known = np.isfinite(heights)
     A = np.where(known[..., None], offsets[None, :, None] ** np.arange(3), 0.0)  # (N, S, 3): 1, s, s^2
@@ -226,6 +231,26 @@ def with_normals(seam_map: SeamMap, lifted: LiftedPoints, window_m: float) -> Se
     return replace(seam_map, seams=tuple(seams))
 
 
+def _onto_the_crown(surface_m: np.ndarray, normals: np.ndarray, views: dict[str, RegisteredImage],
+                    depths: dict[str, DepthMap], smooth_samples: int, closed: bool) -> np.ndarray:
+    """A seam raised to the surface (surface_m, in order, with its normals), moved across to its
+    bead's crown and then onto the surface there where it stands on a convex edge; unchanged
+    elsewhere, and where the crown or the surface over it is not found."""
+    across = _across(surface_m, normals)
+    if not on_convex_edge(surface_m, normals, across, views, depths):
+        return surface_m
+    offset = crown_offsets(surface_m, normals, across, views, depths, smooth_samples, closed)
+    found = np.isfinite(offset)
+    if not found.any():
+        return surface_m
+    crown = surface_m + _filled_median(offset, found, smooth_samples, closed)[:, None] * across
+    rise = surface_heights(crown, normals, views, depths, CROWN_LINE_REACH_M)
+    landed = np.isfinite(rise)
+    if not landed.any():
+        return surface_m
+    return crown + _filled_median(rise, landed, smooth_samples, closed)[:, None] * normals
+
+
 def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, RegisteredImage],
                      depths: dict[str, DepthMap], window_m: float, smooth_samples: int = 7) -> SeamMap:
     """The hybrid seam map; unchanged seams (with a warning) where no depth map sees them."""
@@ -247,21 +272,9 @@ def raise_to_surface(seam_map: SeamMap, lifted: LiftedPoints, views: dict[str, R
                             "triangulated height")
             seams.append(seam)
             continue
-        height, normal = _fill(height, known), _fill(normal, known)
-        mode = "wrap" if seam.closed else "nearest"
-        height = median_filter(height, size=smooth_samples, mode=mode)
-        surface = P + height[:, None] * normal
-        if len(P) >= smooth_samples and on_convex_edge(surface, normal, views, depths):
-            offset = crown_offsets(surface, normal, views, depths, smooth_samples, seam.closed)
-            found = np.isfinite(offset)
-            if found.any():
-                # across to the crown, then onto the surface there
-                crown = surface + median_filter(_fill(offset, found), size=smooth_samples, mode=mode)[:, None] \
-                    * _across(surface, normal)
-                rise = surface_heights(crown, normal, views, depths, CROWN_LINE_REACH_M)
-                landed = np.isfinite(rise)
-                if landed.any():
-                    rise = median_filter(_fill(rise, landed), size=smooth_samples, mode=mode)
-                    surface = crown + rise[:, None] * normal
+        normal = _fill(normal, known)
+        surface = P + _filled_median(height, known, smooth_samples, seam.closed)[:, None] * normal
+        if len(P) >= smooth_samples:
+            surface = _onto_the_crown(surface, normal, views, depths, smooth_samples, seam.closed)
         seams.append(SeamPolyline(surface, seam.closed, seam.support_views, seam.agreement, seam.spread_m, normal))
     return SeamMap(tuple(seams), "hybrid", tuple(notes))

@@ -164,16 +164,20 @@ def _parallel_fillets(gap_m: float) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack([densify(left, False, 0.0005), densify(right, False, 0.0005)]), densify(join, False, 0.0001)
 
 
+def _parallel_fillet_masks(views, beads: np.ndarray, join: np.ndarray) -> dict[str, np.ndarray]:
+    """Every view's mask of the two beads (drawn apart) and of the line joining them."""
+    left_masks, right_masks, join_masks = _masks(views, beads[:201]), _masks(views, beads[201:]), \
+        _masks(views, join, width_px=15)
+    return {n: left_masks[n] | right_masks[n] | join_masks[n] for n in views}
+
+
 def test_parallel_seams_joined_by_one_views_line_through_the_part_stay_apart():
     """One view's centreline runs round a web's end from one fillet to the next; its partners'
     masks cover the line's projection, but no other view lifts a point near it."""
     views = _views()
     beads, join = _parallel_fillets(0.01)
     lifted = _lifted_from([np.vstack([beads, join])] + [beads] * 3, views, np.random.default_rng(4))
-    bead_masks, join_masks = _masks(views, beads[:201]), _masks(views, join, width_px=15)
-    other_masks = _masks(views, beads[201:])
-    masks = {n: bead_masks[n] | other_masks[n] | join_masks[n] for n in views}
-    seam_map, _ = fuse(lifted, views, masks, {})
+    seam_map, _ = fuse(lifted, views, _parallel_fillet_masks(views, beads, join), {})
     assert len(seam_map.seams) == 2 and not any(seam.closed for seam in seam_map.seams)
     for seam in seam_map.seams:
         assert abs(seam.length_m - 0.1) < 0.004 and np.ptp(seam.points_m[:, 0]) < 0.001
@@ -208,9 +212,7 @@ def test_the_ends_of_two_seams_side_by_side_are_not_a_loop():
     views = _views()
     beads, join = _parallel_fillets(0.01)
     lifted = _lifted_from([np.vstack([beads, join])] * 4, views, np.random.default_rng(5))
-    bead_masks, join_masks = _masks(views, beads[:201]), _masks(views, join, width_px=15)
-    other_masks = _masks(views, beads[201:])
-    seam_map, _ = fuse(lifted, views, {n: bead_masks[n] | other_masks[n] | join_masks[n] for n in views}, {})
+    seam_map, _ = fuse(lifted, views, _parallel_fillet_masks(views, beads, join), {})
     assert len(seam_map.seams) == 1
     seam = seam_map.seams[0]
     assert not seam.closed and abs(seam.length_m - 0.21) < 0.006
