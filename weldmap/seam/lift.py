@@ -101,6 +101,37 @@ def _surface_normals(depth: DepthMap, image: RegisteredImage, px: np.ndarray, ra
     return np.where(normal[:, 2:3] > 0, -normal, normal)  # the camera looks down +z
 
 
+def squarest_normals(points_m: np.ndarray, views: dict[str, RegisteredImage], depths: dict[str, DepthMap],
+                     radius_m: float = 0.008, on_surface_m: float = 0.004, window_px: int = 3) -> np.ndarray:
+    """Unit surface normals (N, 3) in the marker frame at points_m (N, 3), each from the depth map
+    of the view that sees its surface most squarely, facing that view; NaN where no depth map has
+    the point's surface (within on_surface_m of it along the ray). A depth map's normals are
+    poor where its view sees the surface at a grazing angle (the stereo is), so the squarest
+    view's are taken. They span radius_m to either side: the parent surface's, past a bead's toes."""
+    normals = np.full((len(points_m), 3), np.nan)
+    best_cos = np.zeros(len(points_m))
+    for name, depth in depths.items():
+        image = views.get(name)
+        if image is None:
+            continue
+        px, z = image.project_px(points_m)
+        h, w = depth.depth_m.shape
+        idx = np.flatnonzero((z > 0) & (px[:, 0] >= 0) & (px[:, 0] < w - 1) & (px[:, 1] >= 0) & (px[:, 1] < h - 1))
+        if not len(idx):
+            continue
+        surface_z = sample_depth(depth, image, px[idx], undistort_px(image.camera, px[idx]), window_px)
+        idx = idx[np.abs(surface_z - z[idx]) < on_surface_m]  # NaN compares False: no surface known
+        if not len(idx):
+            continue
+        normal = _surface_normals(depth, image, px[idx], image.camera.fx_px * radius_m / z[idx], window_px)
+        cam = image.to_camera(points_m[idx])
+        cos = -np.einsum("ij,ij->i", normal, cam) / np.linalg.norm(cam, axis=1)
+        better = np.isfinite(cos) & (cos > best_cos[idx])
+        normals[idx[better]] = normal[better] @ image.T_world_cam[:3, :3].T
+        best_cos[idx[better]] = cos[better]
+    return normals
+
+
 def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, RegisteredImage],
                     depths: dict[str, DepthMap], window_px: int = 3, incidence_power: float = 2.0,
                     normal_radius_m: float = 0.008) -> LiftedPoints:

@@ -16,8 +16,8 @@ from weldmap.io.seam_map import SeamMap, SeamPolyline, read_seam_json, write_sea
 from weldmap.io.views import RegisteredImage
 from weldmap.localization import LocalizeOptions, localize
 from weldmap.seam.centerline import Centerline
-from weldmap.seam.fuse import FusionOptions, fuse
-from weldmap.seam.lift import DepthMap, LiftedPoints, lift_by_triangulation, lift_with_depth
+from weldmap.seam.fuse import FusionOptions, fuse, multiview_support
+from weldmap.seam.lift import DepthMap, LiftedPoints, lift_by_triangulation, lift_with_depth, squarest_normals
 from weldmap.sfm.triangulate import triangulate
 
 from ..planes import T_world_cam_looking_at
@@ -217,6 +217,41 @@ def test_the_ends_of_two_seams_side_by_side_are_not_a_loop():
     seam = seam_map.seams[0]
     assert not seam.closed and abs(seam.length_m - 0.21) < 0.006
     assert np.abs(np.sort(seam.points_m[[0, -1], 0]) - [-0.005, 0.005]).max() < 0.0015
+
+
+def _table_views_and_depths(elevations_deg) -> tuple[dict[str, RegisteredImage], dict[str, DepthMap]]:
+    """Views 0.3 m from the origin at the given elevations (azimuths spread round it), with their
+    depth maps of the table z = 0."""
+    camera = PinholeCamera(320, 240, 300.0, 300.0, 159.5, 119.5)
+    u, v = np.meshgrid(np.arange(camera.width_px), np.arange(camera.height_px))
+    rays_cam = np.stack([(u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, np.ones(u.shape)], -1)
+    views, depths = {}, {}
+    for k, elevation in enumerate(np.radians(elevations_deg)):
+        az = np.radians(35.0 * k)
+        eye = 0.3 * np.array([np.cos(elevation) * np.cos(az), np.cos(elevation) * np.sin(az), np.sin(elevation)])
+        view = RegisteredImage(f"v{k}.png", _look_at(eye, np.zeros(3)), camera)
+        with np.errstate(divide="ignore"):
+            depth = -eye[2] / (rays_cam @ view.T_world_cam[2, :3])
+        views[view.name], depths[view.name] = view, DepthMap(np.where(depth > 0, depth, np.nan), distorted=False)
+    return views, depths
+
+
+def test_views_that_see_a_bead_at_a_grazing_angle_count_for_it_but_not_against_it():
+    """A bead on the table that the two views above it find and five views 6 deg over the table
+    (84 deg from its normal) miss, as the segmenter misses a ring's flank seen past its limb."""
+    views, depths = _table_views_and_depths([80, 80, 6, 6, 6, 6, 6])
+    bead = densify(np.array([[0.0, -0.02, 0.0], [0.0, 0.02, 0.0]]), False, 0.001)
+    normals = squarest_normals(bead, views, depths)
+    assert np.allclose(normals, [0.0, 0.0, 1.0], atol=0.005)  # depths read at whole pixels
+    masks = _masks(views, bead[[0, -1]])
+    masks = {name: mask if name in ("v0.png", "v1.png") else np.zeros_like(mask) for name, mask in masks.items()}
+    support, seeing = multiview_support(bead, views, masks, depths, FusionOptions())
+    assert np.all(support == 2) and np.all(seeing == 2)
+    support, seeing = multiview_support(bead, views, masks, depths, FusionOptions(max_incidence_deg=90.0))
+    assert np.all(support == 2) and np.median(seeing) >= 6  # against it (a grazing depth read hides some)
+    masks["v2.png"] = _masks(views, bead[[0, -1]])["v2.png"]  # a grazing view that finds it
+    support, seeing = multiview_support(bead, views, masks, depths, FusionOptions())
+    assert np.median(support) == 3 and np.all(support == seeing)
 
 
 def _lifted_from(curves_per_view: list[np.ndarray], views, rng) -> LiftedPoints:
