@@ -222,7 +222,7 @@ def localize(run_dir: Path, options: LocalizeOptions = LocalizeOptions()) -> Loc
     t = time.perf_counter()
     evidence = Evidence(views, probabilities, masks,
                         {n: np.concatenate([line.points_px for line in pieces]) for n, pieces in lines.items() if pieces},
-                        depths, options.fusion.occlusion_tolerance_m)
+                        depths, options.fusion.occlusion_tolerance_m, options.fusion.max_incidence_deg)
     drawing = SeamPrior.from_json(drawing_file) if drawing_file is not None else None
     seam_maps = {method: assess(seam_map, [seam_maps[m] for m in SECOND_OPINION[method]], evidence, options.trust,
                                 drawing, absent_is_silent=method in SILENT_SECOND_OPINION)

@@ -4,7 +4,8 @@ No ground truth enters: every figure comes from the views, the masks, the centre
 other lifting methods. Per point:
 
 - ``mask_probability``: the segmenter's weld probability where the point projects, averaged over
-  the views that see it (a seam on a faint or doubtful bead scores low everywhere);
+  the views that see it (a seam on a faint or doubtful bead scores low everywhere), a view that
+  sees its surface at a grazing angle only where its mask holds the point;
 - ``reprojection_px``: how far the point projects from the nearest centreline of the views whose
   masks support it, the median over those views (a point the views place differently, or one the
   fusion smoothed away from every centreline, lies far);
@@ -83,6 +84,9 @@ class Evidence:
     depths: dict
     """name: DepthMap"""
     occlusion_tolerance_m: float
+    max_incidence_deg: float = 90.0
+    """A view that sees a point's surface farther than this from square on reads its probability
+    only where its mask holds the point (weldmap.seam.fuse.FusionOptions.max_incidence_deg)."""
     _slack: dict = field(default_factory=dict, repr=False, compare=False)
     """(name, slack) -> the view's maps dilated by it, made once for every seam and lifting"""
 
@@ -100,8 +104,11 @@ class Evidence:
 def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
                ) -> tuple[np.ndarray, np.ndarray]:
     """(mask_probability, reprojection_px) per point; NaN where no view sees (or supports) it."""
-    from weldmap.seam.fuse import visible_projections
+    from weldmap.seam.fuse import grazing, visible_projections
+    from weldmap.seam.lift import squarest_normals
 
+    normals = squarest_normals(points_m, evidence.views, evidence.depths) if evidence.depths and \
+        evidence.max_incidence_deg < 90 else np.full((len(points_m), 3), np.nan)
     prob_sum, seen = np.zeros(len(points_m)), np.zeros(len(points_m), int)
     distances = [[] for _ in range(len(points_m))]
     for name, image in evidence.views.items():
@@ -114,8 +121,9 @@ def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
         if not len(idx):
             continue
         u, v = np.round(px[idx, 0]).astype(int), np.round(px[idx, 1]).astype(int)
-        prob_sum[idx] += prob[v, u]
-        seen[idx] += 1
+        witness = mask[v, u] | ~grazing(points_m[idx], normals[idx], image, evidence.max_incidence_deg)
+        prob_sum[idx[witness]] += prob[v[witness], u[witness]]
+        seen[idx[witness]] += 1
         line = evidence.centerlines_px.get(name)
         supported = idx[mask[v, u]]
         if line is None or not len(line) or not len(supported):

@@ -17,7 +17,7 @@ from weldmap.scanplan import plan_scan
 from weldmap.seam.confidence import Evidence, TrustOptions, assess
 from weldmap.seam.fuse import FusionOptions, multiview_support
 
-from .test_seam import U_SEAM, _masks, _projected_lines, _views
+from .test_seam import U_SEAM, _masks, _projected_lines, _table_views_and_depths, _views
 
 VIEWS = _views(6)
 MASKS = _masks(VIEWS)
@@ -71,6 +71,25 @@ def test_a_stricter_gate_turns_the_verdict():
     strict = TrustOptions(min_support_views=7)  # more views than there are
     seam = assess(SeamMap((_seam(TRUE),), "triangulation"), [], EVIDENCE, strict).seams[0]
     assert not seam.confidence.trusted and seam.confidence.reasons == ("6 views support it (at least 7)",)
+
+
+def test_views_that_see_a_bead_at_a_grazing_angle_read_its_probability_only_where_their_masks_hold_it():
+    """The bead on the table of test_seam.py's grazing test: two views above it find it, five
+    6 deg over the table (84 deg from its normal) do not."""
+    views, depths = _table_views_and_depths([80, 80, 6, 6, 6, 6, 6])
+    bead = densify(np.array([[0.0, -0.02, 0.0], [0.0, 0.02, 0.0]]), False, 0.001)
+    masks = {n: m if n in ("v0.png", "v1.png") else np.zeros_like(m) for n, m in _masks(views, bead[[0, -1]]).items()}
+    lines = {n: np.concatenate([line.points_px for line in pieces])
+             for n, pieces in _projected_lines(views, bead[[0, -1]]).items()}
+    seam = SeamMap((SeamPolyline(bead, False, np.full(len(bead), 2), np.ones(len(bead)), np.zeros(len(bead))),), "depth")
+
+    def probability(max_incidence_deg: float) -> float:
+        evidence = Evidence(views, {n: m.astype(np.float32) for n, m in masks.items()}, masks, lines, depths, 0.004,
+                            max_incidence_deg)
+        return float(np.nanmedian(assess(seam, [], evidence).seams[0].mask_probability))
+
+    assert probability(80.0) == 1.0
+    assert probability(90.0) < TrustOptions().min_mask_probability  # the grazing views' zeros counted
 
 
 def _verdict(trusted: bool) -> SeamConfidence:
