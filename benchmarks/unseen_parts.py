@@ -22,6 +22,10 @@ mesh and weld drawing (mm), ready for `cell scene new --part part.stl --seam sea
   four L-shaped seams, each bending at right angles between two walls 50 mm tall.
 - ribbed_panel: three ribs 50 mm apart standing on a plate, filleted both sides: six parallel
   seams, each rib hiding its neighbour's near fillet from the low views.
+- mitred_elbow: a pipe of 60 mm (5 mm wall) standing on a plate, filleted round its foot, turned
+  through 90 deg by a mitre 80 mm up: a closed ring on the plate and a closed elliptical butt
+  seam in a 45 deg plane whose parents meet at 90 deg, convex on the bend's outside and concave
+  under the leg on its inside.
 
 docs/experiments.md ("Parts no family makes") has what the ci episode made of them.
 """
@@ -188,8 +192,45 @@ def ribbed_panel(plate_mm: float = 6.0, rib_mm: float = 6.0, height_mm: float = 
     return part, seams
 
 
+def _half_space(normal: np.ndarray, offset_mm: float) -> trimesh.Trimesh:
+    """A cube 1 m across holding the points p with normal . p <= offset_mm near the origin."""
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    cube = trimesh.creation.box((1000.0, 1000.0, 1000.0))
+    cube.apply_translation([0.0, 0.0, -500.0])  # its top face the plane z = 0
+    cube.apply_transform(trimesh.geometry.align_vectors([0.0, 0.0, 1.0], normal))
+    cube.apply_translation(offset_mm * normal)
+    return cube
+
+
+def mitred_elbow(plate_mm: float = 8.0, outer_mm: float = 30.0, wall_mm: float = 5.0, bend_mm: float = 80.0,
+                 reach_mm: float = 110.0) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    """A pipe standing on a plate, filleted round its foot, turned through 90 deg by a mitre: the
+    vertical leg cut by the plane x + z = bend_mm + plate_mm and a leg along +x butt-welded to it."""
+    H = bend_mm + plate_mm  # the legs' axes meet at (0, 0, H)
+    vertical = trimesh.creation.annulus(r_min=outer_mm - wall_mm, r_max=outer_mm, height=2 * H, sections=128)
+    vertical.apply_translation([0.0, 0.0, H - 5.0])  # its foot sunk 5 mm into the plate
+    vertical = trimesh.boolean.intersection([vertical, _half_space([1.0, 0.0, 1.0], H / np.sqrt(2))],
+                                            engine="manifold")
+    across = trimesh.creation.annulus(r_min=outer_mm - wall_mm, r_max=outer_mm, height=reach_mm + 2 * outer_mm,
+                                      sections=128)
+    across.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0.0, 1.0, 0.0]))
+    across.apply_translation([(reach_mm - 2 * outer_mm) / 2, 0.0, H])
+    across = trimesh.boolean.intersection([across, _half_space([-1.0, 0.0, -1.0], -H / np.sqrt(2))],
+                                          engine="manifold")
+    part = _above_table(trimesh.boolean.union([_box((170.0, 150.0, plate_mm), (20.0, 0.0, plate_mm / 2)), vertical,
+                                               across], engine="manifold"))
+    phi = np.linspace(0.0, 2 * np.pi, 181)[:, None]
+    foot = np.hstack([outer_mm * np.cos(phi), outer_mm * np.sin(phi), np.full_like(phi, plate_mm)])
+    # the mitre: the outer wall where x + z = H, an ellipse from the bend's outside (convex, at
+    # x = -outer_mm) to its inside (concave, under the leg along x)
+    mitre = np.hstack([outer_mm * np.cos(phi), outer_mm * np.sin(phi), H - outer_mm * np.cos(phi)])
+    foot[-1], mitre[-1] = foot[0], mitre[0]
+    return part, [foot, mitre]
+
+
 PARTS = {"tilted_pipe": tilted_pipe, "gusset": gusset, "reducer_column": reducer_column, "square_column": square_column,
-         "box_corner": box_corner, "crossed_webs": crossed_webs, "ribbed_panel": ribbed_panel}
+         "box_corner": box_corner, "crossed_webs": crossed_webs, "ribbed_panel": ribbed_panel,
+         "mitred_elbow": mitred_elbow}
 
 
 def write_part(name: str, out: Path) -> Path:
