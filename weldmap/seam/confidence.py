@@ -104,11 +104,9 @@ class Evidence:
 def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
                ) -> tuple[np.ndarray, np.ndarray]:
     """(mask_probability, reprojection_px) per point; NaN where no view sees (or supports) it."""
-    from weldmap.seam.fuse import grazing, visible_projections
-    from weldmap.seam.lift import squarest_normals
+    from weldmap.seam.fuse import grazing, visible_projections, witness_normals
 
-    normals = squarest_normals(points_m, evidence.views, evidence.depths) if evidence.depths and \
-        evidence.max_incidence_deg < 90 else np.full((len(points_m), 3), np.nan)
+    normals = witness_normals(points_m, evidence.views, evidence.depths, evidence.max_incidence_deg)
     prob_sum, seen = np.zeros(len(points_m)), np.zeros(len(points_m), int)
     distances = [[] for _ in range(len(points_m))]
     for name, image in evidence.views.items():

@@ -115,6 +115,15 @@ def visible_projections(points_m: np.ndarray, image: RegisteredImage, depth: Dep
     return px, sees
 
 
+def witness_normals(points_m: np.ndarray, views: dict[str, RegisteredImage], depths: dict[str, DepthMap],
+                    max_incidence_deg: float) -> np.ndarray:
+    """The points' surface normals (N, 3) that ``grazing`` judges by (squarest_normals); NaN, so
+    that every view is a witness, without depth maps or for a max_incidence_deg of 90 or more."""
+    if depths and max_incidence_deg < 90:
+        return squarest_normals(points_m, views, depths)
+    return np.full((len(points_m), 3), np.nan)
+
+
 def grazing(points_m: np.ndarray, normals_m: np.ndarray, image: RegisteredImage, max_incidence_deg: float
             ) -> np.ndarray:
     """(N,) whether the view sees the points' surface (normals_m (N, 3)) farther than
@@ -128,7 +137,7 @@ def multiview_support(points_m: np.ndarray, views: dict[str, RegisteredImage], m
                       depths: dict[str, DepthMap], options: FusionOptions) -> tuple[np.ndarray, np.ndarray]:
     """(support, seeing) per point: views whose (dilated) mask covers it, and views that see it; a
     view that sees it at a grazing angle (options.max_incidence_deg) counts only where it supports it."""
-    normals = squarest_normals(points_m, views, depths) if depths else np.full((len(points_m), 3), np.nan)
+    normals = witness_normals(points_m, views, depths, options.max_incidence_deg)
     support = np.zeros(len(points_m), int)
     seeing = np.zeros(len(points_m), int)
     kernel = np.ones((2 * options.mask_slack_px + 1,) * 2, np.uint8)
