@@ -101,8 +101,13 @@ def _surface_normals(depth: DepthMap, image: RegisteredImage, px: np.ndarray, ra
     return np.where(normal[:, 2:3] > 0, -normal, normal)  # the camera looks down +z
 
 
+PARENT_NORMAL_RADIUS_M = 0.008
+"""The depth maps' normals span this far to either side of a point: past the toes of a bead a few
+mm wide, so they are the parent surface's (see lift_with_depth)."""
+
+
 def squarest_normals(points_m: np.ndarray, views: dict[str, RegisteredImage], depths: dict[str, DepthMap],
-                     radius_m: float = 0.008, on_surface_m: float = 0.004, window_px: int = 3) -> np.ndarray:
+                     radius_m: float = PARENT_NORMAL_RADIUS_M, on_surface_m: float = 0.004, window_px: int = 3) -> np.ndarray:
     """Unit surface normals (N, 3) in the marker frame at points_m (N, 3), each from the depth map
     of the view that sees its surface most squarely, facing that view; NaN where no depth map has
     the point's surface (within on_surface_m of it along the ray). A depth map's normals are
@@ -134,7 +139,7 @@ def squarest_normals(points_m: np.ndarray, views: dict[str, RegisteredImage], de
 
 def lift_with_depth(lines: dict[str, list[Centerline]], views: dict[str, RegisteredImage],
                     depths: dict[str, DepthMap], window_px: int = 3, incidence_power: float = 2.0,
-                    normal_radius_m: float = 0.008) -> LiftedPoints:
+                    normal_radius_m: float = PARENT_NORMAL_RADIUS_M) -> LiftedPoints:
     """Back-project every centreline point of every view that has a depth map.
 
     A view that sees the bead obliquely puts its silhouette's middle off the crown (by about
