@@ -64,7 +64,7 @@ def _robust_fit(x: np.ndarray, z: np.ndarray, degree: int, iterations: int = 3) 
     if len(x) < 5 + degree:
         return None
     centre, scale = float(x.mean()), max(float(np.ptp(x)), 1e-12)
-    basis = ((x - centre) / scale)[:, None] ** np.arange(degree, -1, -1)  # (N, degree + 1), highest first
+    basis = _powers((x - centre) / scale, degree)[:, ::-1]  # (N, degree + 1), highest first
     keep = np.ones(len(x), bool)
     coef = None
     for _ in range(iterations):
@@ -76,6 +76,16 @@ def _robust_fit(x: np.ndarray, z: np.ndarray, degree: int, iterations: int = 3) 
         mad = _median(np.abs(r[keep])) + 1e-7
         keep = np.abs(r) < 3 * 1.4826 * mad
     return None if coef is None else _unscaled(coef, centre, scale)
+
+
+def _powers(u: np.ndarray, highest: int) -> np.ndarray:
+    """(N, highest + 1): u ** 0 .. u ** highest, each column the last one times u. A power with an
+    array of exponents calls pow for every element: a fifth of the bead finder's time."""
+    out = np.empty((len(u), highest + 1))
+    out[:, 0] = 1.0
+    for k in range(1, highest + 1):
+        np.multiply(out[:, k - 1], u, out=out[:, k])
+    return out
 
 
 def _median(values: np.ndarray) -> float:
@@ -157,7 +167,7 @@ def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.
     # stretch is within SIDE_BREAK_M where half its samples are.
     seed = _seed_length(x, z, out, side_m)
     u = (x - x[0]) / SIDE_SEED_M
-    powers = u[:, None] ** np.arange(5)
+    powers = _powers(u, 4)
     moments, moments_z = np.cumsum(powers, axis=0), np.cumsum(powers[:, :3] * z[:, None], axis=0)
     starts = side_m + seed + SIDE_GROW_M * np.arange(max(int(np.ceil((out[-1] - side_m - seed)
                                                                     / SIDE_GROW_M)), 0) + 1)
@@ -167,7 +177,8 @@ def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.
     line = np.linalg.solve(normal[:, :2, :2], rhs[:, :2, None])[..., 0]
     parabola = np.linalg.solve(normal, rhs[..., None])[..., 0]
     curved = (out[ends - 1] - out[0] >= MIN_CURVE_SPAN_M) & (np.arange(len(ends)) > 0)
-    coef = np.where(curved[:, None], parabola, np.pad(line, ((0, 0), (0, 1))))  # ascending powers of u
+    coef = parabola  # ascending powers of u; a line's u ** 2 term is 0
+    coef[~curved, :2], coef[~curved, 2] = line[~curved], 0.0
     stretch = np.searchsorted(ends, np.arange(ends[0], len(x)), side="right") - 1
     fitted = np.einsum("ik,ik->i", coef[stretch], powers[ends[0]:, :3])
     within = np.abs(z[ends[0]:] - fitted) <= SIDE_BREAK_M
