@@ -205,6 +205,18 @@ def choose_run(candidates: list[tuple[np.ndarray, Variant]], remaining: int, opt
     return gentlest if gentlest is not None else max(candidates, key=lambda c: len(c[0]))
 
 
+def _taken_whatever_follows(candidates: list[tuple[np.ndarray, Variant]], least_lean_deg: float, remaining: int,
+                            options: ScanExecutionOptions) -> bool:
+    """Whether choose_run takes one of candidates whatever runs of variants leaning least_lean_deg
+    or more are added: one leaning within options.refining_tilt_deg and no more than those covers
+    options.min_refining_poses or the rest of the pass, and choose_run takes the gentlest such
+    run, the first of equals. A pass whose planned poses are out of reach was solved for every
+    variant at each pose where one of its runs ended, most of them leaning far more than the one
+    taken."""
+    return any(len(qs) >= min(options.min_refining_poses, remaining)
+               and variant.tilt_deg <= min(options.refining_tilt_deg, least_lean_deg) for qs, variant in candidates)
+
+
 @dataclass(frozen=True)
 class PassRun:
     """Poses first..last (indices into the pass) reached on one branch with one variant: q (n, dof)
@@ -242,11 +254,16 @@ def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_
     where _gentler_from finds a gentler one going on, which is then among the next choices."""
     runs, k = [], 0
     handed_over: list[tuple[np.ndarray, Variant]] = []  # the gentler run that ended the last one
+    variants = _variants(options)
+    # the least lean of the variants from each one on (sorted by rounded lean: not quite monotonic)
+    least_lean_after = np.minimum.accumulate([v.tilt_deg for v in variants][::-1])[::-1]
     while k < len(targets):
         candidates, handed_over = handed_over, []
-        for variant in _variants(options):
+        for variant, least_lean in zip(variants, least_lean_after):
             if any(k + len(qs) == len(targets) for qs, _ in candidates):
                 break  # the rest of the pass on one branch: nothing can do better
+            if _taken_whatever_follows(candidates, least_lean, len(targets) - k, options):
+                break
             if k == 0 and variant in exclude_first:
                 continue
             T = varied(targets[k], standoff_m, variant)

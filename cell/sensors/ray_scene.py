@@ -72,7 +72,8 @@ def _fan_meets_spheres(origin: np.ndarray, ends: np.ndarray, centres: np.ndarray
         return False
     centres, radii = centres[near], radii[near]
     tested = np.arange(0, len(ends), SPHERE_TEST_STRIDE)
-    stray = float(np.linalg.norm(ends - ends[tested].repeat(SPHERE_TEST_STRIDE, axis=0)[:len(ends)], axis=1).max())
+    off_tested = ends - ends[tested].repeat(SPHERE_TEST_STRIDE, axis=0)[:len(ends)]
+    stray = float(np.sqrt(np.einsum("nk,nk->n", off_tested, off_tested).max()))
     chords = ends[tested] - origin  # (T, 3)
     t = np.clip(np.einsum("tk,sk->ts", chords, centres - origin)
                 / np.maximum(np.einsum("tk,tk->t", chords, chords), 1e-18)[:, None], 0.0, 1.0)

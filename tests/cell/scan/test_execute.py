@@ -11,7 +11,8 @@ import pytest
 
 from cell.motion.planning import MotionPlanningOptions, NoClearPath, plan_clear_path
 from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, check_limits, plan_motion
-from cell.scan.execute import STEEP_HANDOVER_POSES, ScanExecutionOptions, Variant, _timed_pass, choose_run, varied
+from cell.scan.execute import (STEEP_HANDOVER_POSES, ScanExecutionOptions, Variant, _taken_whatever_follows, _timed_pass,
+                               _variants, choose_run, varied)
 from cell.scan.run import run_scan
 from cell.sim.robot import RobotDescription
 from weldmap.io.ground_truth import read_seam_csv
@@ -128,6 +129,24 @@ def test_a_tilted_variant_that_goes_further_gives_way_to_a_gentler_one_that_goes
     assert choose_run([(_joints(8), Variant()), (_joints(12), gentle), (_joints(12), steep)], 146,
                       options)[1] == gentle
     assert choose_run([], 10, options) is None
+
+
+def test_the_search_of_variants_stops_only_where_no_later_one_could_change_the_choice():
+    options = ScanExecutionOptions()
+    variants = _variants(options)
+    rng = np.random.default_rng(3)
+    stopped = 0
+    for _ in range(300):
+        remaining = int(rng.integers(5, 60))
+        lengths = rng.integers(1, remaining + 1, len(variants))
+        runs = [(_joints(int(n)), v) for n, v in zip(lengths, variants)]
+        # where the search would stop after the first `seen` variants, the rest could not change the run taken
+        for seen in range(1, len(variants)):
+            if _taken_whatever_follows(runs[:seen], min(v.tilt_deg for v in variants[seen:]), remaining, options):
+                stopped += 1
+                assert choose_run(runs[:seen], remaining, options)[1] == choose_run(runs, remaining, options)[1]
+                break
+    assert stopped > 100  # the property was tried, not skipped
 
 
 def _carrying(T: np.ndarray, variant_index: int) -> np.ndarray:
