@@ -26,6 +26,9 @@ mesh and weld drawing (mm), ready for `cell scene new --part part.stl --seam sea
   through 90 deg by a mitre 80 mm up: a closed ring on the plate and a closed elliptical butt
   seam in a 45 deg plane whose parents meet at 90 deg, convex on the bend's outside and concave
   under the leg on its inside.
+- s_web: a web 45 mm tall bent to an S in plan (one period of a sine, 20 mm either way over 160
+  mm) standing on a plate, filleted both sides: two S-shaped seams, each bending both ways, the
+  web hiding each from the views on the other side.
 
 docs/experiments.md ("Parts no family makes") has what the ci episode made of them.
 """
@@ -228,9 +231,31 @@ def mitred_elbow(plate_mm: float = 8.0, outer_mm: float = 30.0, wall_mm: float =
     return part, [foot, mitre]
 
 
+def s_web(plate_mm: float = 8.0, web_mm: float = 8.0, height_mm: float = 45.0, amplitude_mm: float = 20.0,
+          length_mm: float = 160.0) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    """A web bent to an S in plan (one period of a sine) standing on a plate, filleted both sides."""
+    x = np.linspace(-length_mm / 2, length_mm / 2, 97)
+    k = 2 * np.pi / length_mm
+    y = amplitude_mm * np.sin(k * x)
+    normal = np.column_stack([-amplitude_mm * k * np.cos(k * x), np.ones_like(x)])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    mid = np.column_stack([x, y])
+    # the web as hulls of consecutive cross-sections (each convex), set 0.01 mm into the plate
+    sections = [np.array([[*(mid[i] + side * web_mm / 2 * normal[i]), z]
+                          for side in (-1, 1) for z in (plate_mm - 0.01, plate_mm + height_mm)]) for i in range(len(x))]
+    pieces = [trimesh.convex.convex_hull(np.vstack([a, b])) for a, b in zip(sections[:-1], sections[1:])]
+    plate = _box((length_mm + 30.0, 2 * amplitude_mm + 110.0, plate_mm), (0.0, 0.0, plate_mm / 2))
+    part = trimesh.boolean.union([plate, *pieces], engine="manifold")
+    inside = (np.abs(x) <= length_mm / 2 - 2.0)
+    seams = [np.column_stack([mid[inside] + side * web_mm / 2 * normal[inside], np.full(inside.sum(), plate_mm)])
+             for side in (1, -1)]
+    seams[1] = seams[1][::-1]
+    return part, seams
+
+
 PARTS = {"tilted_pipe": tilted_pipe, "gusset": gusset, "reducer_column": reducer_column, "square_column": square_column,
          "box_corner": box_corner, "crossed_webs": crossed_webs, "ribbed_panel": ribbed_panel,
-         "mitred_elbow": mitred_elbow}
+         "mitred_elbow": mitred_elbow, "s_web": s_web}
 
 
 def write_part(name: str, out: Path) -> Path:
