@@ -84,9 +84,10 @@ class Evidence:
     depths: dict
     """name: DepthMap"""
     occlusion_tolerance_m: float
-    max_incidence_deg: float = 90.0
+    max_incidence_deg: float | None = None
     """A view that sees a point's surface farther than this from square on reads its probability
-    only where its mask holds the point (weldmap.seam.fuse.FusionOptions.max_incidence_deg)."""
+    only where its mask holds the point; None: the fusion's limit
+    (weldmap.seam.fuse.FusionOptions.max_incidence_deg), 90 to read every view alike."""
     _slack: dict = field(default_factory=dict, repr=False, compare=False)
     """(name, slack) -> the view's maps dilated by it, made once for every seam and lifting"""
 
@@ -104,9 +105,11 @@ class Evidence:
 def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
                ) -> tuple[np.ndarray, np.ndarray]:
     """(mask_probability, reprojection_px) per point; NaN where no view sees (or supports) it."""
-    from weldmap.seam.fuse import grazing, visible_projections, witness_normals
+    from weldmap.seam.fuse import FusionOptions, grazing, visible_projections, witness_normals
 
-    normals = witness_normals(points_m, evidence.views, evidence.depths, evidence.max_incidence_deg)
+    max_incidence_deg = FusionOptions.max_incidence_deg if evidence.max_incidence_deg is None \
+        else evidence.max_incidence_deg
+    normals = witness_normals(points_m, evidence.views, evidence.depths, max_incidence_deg)
     prob_sum, seen = np.zeros(len(points_m)), np.zeros(len(points_m), int)
     distances = [[] for _ in range(len(points_m))]
     for name, image in evidence.views.items():
@@ -119,7 +122,7 @@ def _per_point(points_m: np.ndarray, evidence: Evidence, options: TrustOptions
         if not len(idx):
             continue
         u, v = np.round(px[idx, 0]).astype(int), np.round(px[idx, 1]).astype(int)
-        witness = mask[v, u] | ~grazing(points_m[idx], normals[idx], image, evidence.max_incidence_deg)
+        witness = mask[v, u] | ~grazing(points_m[idx], normals[idx], image, max_incidence_deg)
         prob_sum[idx[witness]] += prob[v[witness], u[witness]]
         seen[idx[witness]] += 1
         line = evidence.centerlines_px.get(name)
