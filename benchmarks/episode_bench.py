@@ -128,9 +128,10 @@ def raw_segmentation_s(run: Path) -> float:
     from weldmap.segmentation import SHIPPED_WEIGHTS, SegmentOptions
 
     options = SegmentOptions()
-    bf16 = use_bf16(options.bf16, torch.device("cpu"))
-    # the library the stage runs: the ONNX twin's session where it does, else torch
-    backend = json.loads((run / "masks" / "segment.json").read_text()).get("backend", "torch")
+    # the library the stage runs, as it ran it: the ONNX twin's session where it does, else torch
+    record = json.loads((run / "masks" / "segment.json").read_text())
+    backend = record.get("backend", "torch")
+    bf16 = record["bf16"] if record.get("bf16") is not None else use_bf16(options.bf16, torch.device("cpu"))
     twin = model = None
     if backend == "onnxruntime":
         from weldmap.seg.onnx_twin import twin_session

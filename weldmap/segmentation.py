@@ -23,7 +23,7 @@ from weldmap.io.capture import read_capture
 from weldmap.io.masks import SEGMENT_REPORT
 from weldmap.io.stage_record import is_done, options_doc, stage_key, write_record
 from weldmap.seg.data import read_image
-from weldmap.seg.model import load_checkpoint, predict_mean_probability, use_bf16
+from weldmap.seg.model import bf16_outruns_twin, load_checkpoint, predict_mean_probability, use_bf16
 from weldmap.seg.onnx_twin import OnnxSegmenter, twin_of, twin_session
 from weldmap.seg.options import SegmentOptions
 
@@ -96,7 +96,10 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
     backend = None
     if options.segmenter == "model":
         device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
-        bf16 = use_bf16(options.bf16, device)
+        requested = options.bf16
+        if requested is None and options.backend == "auto" and device.type == "cpu":
+            requested = bf16_outruns_twin()  # else the ONNX twin, in float32
+        bf16 = use_bf16(requested, device)
         model, backend = _segmenter(Path(weights), options, device, bf16)
     for i, image in enumerate(capture.images):
         if image.stem not in done:

@@ -48,6 +48,14 @@ def bf16_supported(device: torch.device) -> bool:
     return bool(torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported())
 
 
+def bf16_outruns_twin() -> bool:
+    """Whether torch in bfloat16 runs the segmenter faster on this CPU than its float32 ONNX twin
+    in ONNX Runtime: with AMX (twice float32's speed in torch). With AVX512-BF16 alone (an AMD
+    EPYC, 2 cores) the twin was faster: the ci capture's segment stage 16.3 and 16.6 s against 18.4
+    and 19.8 s, IoU 0.9036 against 0.9037."""
+    return bool(torch.cpu._is_amx_tile_supported())
+
+
 def use_bf16(requested: bool | None, device: torch.device) -> bool:
     """The bf16 setting of a training or a segmentation: as requested, or (None) where it is fast."""
     return bf16_supported(device) if requested is None else requested

@@ -109,5 +109,7 @@ class SegmentOptions:
     faster than torch on CPUs at the same probabilities), torch, or auto: the
     twin where it exists for these weights and neither bfloat16 nor a GPU is in use, else torch."""
     bf16: bool | None = None
-    """bfloat16 autocast; None: where the hardware runs it fast (twice the speed with AMX)."""
+    """bfloat16 autocast; None: with the auto backend on a CPU only with AMX (twice float32's speed;
+    elsewhere the float32 ONNX twin runs faster, weldmap.seg.model.bf16_outruns_twin), with torch
+    where the hardware runs it (AMX, AVX512-BF16, a GPU)."""
     overwrite: bool = False

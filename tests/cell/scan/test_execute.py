@@ -11,8 +11,8 @@ import pytest
 
 from cell.motion.planning import MotionPlanningOptions, NoClearPath, plan_clear_path
 from cell.motion.trajectory import SAMPLE_PERIOD_S, JointLimits, check_limits, plan_motion
-from cell.scan.execute import (STEEP_HANDOVER_POSES, ScanExecutionOptions, Variant, _taken_whatever_follows, _timed_pass,
-                               _variants, choose_run, varied)
+from cell.scan.execute import (STEEP_HANDOVER_POSES, ScanExecutionOptions, Variant, _taken_whatever_follows,
+                               _timed_pass, _variants, choose_run, varied)
 from cell.scan.run import run_scan
 from cell.sim.robot import RobotDescription
 from weldmap.io.ground_truth import read_seam_csv
