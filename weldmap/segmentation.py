@@ -42,18 +42,21 @@ def _write_png(path: Path, image: np.ndarray) -> None:
     partial.replace(path)
 
 
-def _segmenter(weights: Path, options: SegmentOptions, device: torch.device, bf16: bool):
-    """(the model or its ONNX twin, "torch" or "onnxruntime") as options.backend asks."""
+def _segmenter(weights: Path, options: SegmentOptions, device: torch.device):
+    """(the model or its ONNX twin, "torch" or "onnxruntime", whether torch runs it in bfloat16) as
+    options.backend and options.bf16 ask. Auto takes the twin on a CPU unless bfloat16 is asked for
+    or, unasked, outruns it (bf16_outruns_twin)."""
     if options.backend == "onnxruntime":
         if not twin_of(weights).is_file():
             raise InputFileError(f"no ONNX twin of {weights} at {twin_of(weights)}: make it with `weldmap export-onnx "
                                  f"{weights}`, or segment with backend torch")
-        return OnnxSegmenter(twin_of(weights), weights), "onnxruntime"
-    if options.backend == "auto" and device.type == "cpu" and not bf16:
+        return OnnxSegmenter(twin_of(weights), weights), "onnxruntime", False
+    wants_bf16 = bf16_outruns_twin() if options.bf16 is None else options.bf16
+    if options.backend == "auto" and device.type == "cpu" and not wants_bf16:
         twin = twin_session(weights)
         if twin is not None:
-            return twin, "onnxruntime"
-    return load_checkpoint(weights).to(device), "torch"
+            return twin, "onnxruntime", False
+    return load_checkpoint(weights).to(device), "torch", use_bf16(options.bf16, device)
 
 
 def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentOptions(),
@@ -96,11 +99,7 @@ def segment(capture_dir: Path, run_dir: Path, options: SegmentOptions = SegmentO
     backend = None
     if options.segmenter == "model":
         device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
-        requested = options.bf16
-        if requested is None and options.backend == "auto" and device.type == "cpu":
-            requested = bf16_outruns_twin()  # else the ONNX twin, in float32
-        bf16 = use_bf16(requested, device)
-        model, backend = _segmenter(Path(weights), options, device, bf16)
+        model, backend, bf16 = _segmenter(Path(weights), options, device)
     for i, image in enumerate(capture.images):
         if image.stem not in done:
             if options.segmenter == "oracle":
