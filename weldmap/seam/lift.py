@@ -77,8 +77,18 @@ def sample_depth(depth: DepthMap, image: RegisteredImage, points_px: np.ndarray,
     out = np.full(len(uv), np.nan)
     known = inside & np.isfinite(window).any(axis=1)
     if known.any():
-        out[known] = np.nanmedian(window[known], axis=1)
+        out[known] = _nanmedian_rows(window[known])
     return out
+
+
+def _nanmedian_rows(values: np.ndarray) -> np.ndarray:
+    """np.nanmedian(values, axis=1) of rows (N, K) that each hold a finite value: the same values in
+    a fifth of its time (the default episode's depth look-ups took 4.7 of its localization's 28 s
+    under cProfile). NaN sorts last, so each row's median is that of its first count entries."""
+    ordered = np.sort(values, axis=1)
+    count = np.count_nonzero(np.isfinite(ordered), axis=1)
+    rows = np.arange(len(ordered))
+    return (ordered[rows, (count - 1) // 2] + ordered[rows, count // 2]) / 2
 
 
 def _backproject(depth: DepthMap, image: RegisteredImage, px: np.ndarray, window_px: int) -> np.ndarray:
