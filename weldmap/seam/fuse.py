@@ -401,7 +401,10 @@ def _order_and_smooth(points_m: np.ndarray, weight: np.ndarray, pairs: np.ndarra
 
 
 def _links_within(members: np.ndarray, pairs: np.ndarray, n: int) -> np.ndarray:
-    """The pairs (of n points) that join two of ``members``, as indices into members."""
+    """The pairs (of n points) that join two of ``members`` (sorted, each once), as indices into
+    members."""
+    if len(members) == n:  # all of them, in order: every pair as it is
+        return pairs
     remap = -np.ones(n, int)
     remap[members] = np.arange(len(members))
     links = remap[pairs]
