@@ -117,7 +117,8 @@ mm wide, so they are the parent surface's (see lift_with_depth)."""
 
 
 def squarest_normals(points_m: np.ndarray, views: dict[str, RegisteredImage], depths: dict[str, DepthMap],
-                     radius_m: float = PARENT_NORMAL_RADIUS_M, on_surface_m: float = 0.004, window_px: int = 3) -> np.ndarray:
+                     radius_m: float = PARENT_NORMAL_RADIUS_M, on_surface_m: float = 0.004,
+                     window_px: int = 3) -> np.ndarray:
     """Unit surface normals (N, 3) in the marker frame at points_m (N, 3), each from the depth map
     of the view that sees its surface most squarely, facing that view; NaN where no depth map has
     the point's surface (within on_surface_m of it along the ray). A depth map's normals are

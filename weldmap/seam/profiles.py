@@ -79,8 +79,10 @@ def _robust_fit(x: np.ndarray, z: np.ndarray, degree: int, iterations: int = 3) 
 
 
 def _powers(u: np.ndarray, highest: int) -> np.ndarray:
-    """(N, highest + 1): u ** 0 .. u ** highest, each column the last one times u. A power with an
-    array of exponents calls pow for every element: a fifth of the bead finder's time."""
+    """(N, highest + 1): u ** 0 .. u ** highest, each column the last one times u: the values of
+    np.vander(u, highest + 1, increasing=True) in half its time for these short rows (its
+    accumulation runs along the rows). A power with an array of exponents calls pow for every
+    element: it was a fifth of the bead finder's time."""
     out = np.empty((len(u), highest + 1))
     out[:, 0] = 1.0
     for k in range(1, highest + 1):
