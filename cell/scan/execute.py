@@ -245,6 +245,26 @@ def _joinable(runs: deque[PassRun], run: PassRun, options: ScanExecutionOptions,
     return joined
 
 
+JOIN_BOW_POSES = 3
+"""Where two runs join in a pass, the joints turn by up to a pose step over one stretch of the timed
+spline, which bows there and settles within a few poses: a quintic interpolant's response to a kink
+falls below a tenth three knots on. A pass coming under the clearance this near a join is split
+there (on an S-shaped web's scan, 1 mm from the join of two variants: 2.19 mm from the table,
+against 3.22 mm at the nearest pose)."""
+
+
+def _bowing_join(joined: Sequence[PassRun], q: np.ndarray, q_closest: np.ndarray) -> int | None:
+    """The first pose of the run in joined (one pass, its poses' joint positions q (n, dof)) that
+    the pass should stop before, its timed spline coming nearest the cell at q_closest: the join
+    nearest the pose closest to q_closest, where it lies within JOIN_BOW_POSES; None otherwise."""
+    if len(joined) < 2:
+        return None
+    nearest_pose = joined[0].first + int(np.argmin(np.abs(q - q_closest).max(axis=1)))
+    join = min((r.first for r in joined[1:]), key=lambda first: abs(first - nearest_pose))
+    # the stretch that bows runs from the pose before the join to the join's first pose
+    return join if min(abs(nearest_pose - join), abs(nearest_pose - (join - 1))) <= JOIN_BOW_POSES else None
+
+
 def _solve_pass(checker: ReachChecker, sight: LineSight, targets: np.ndarray, q_start: np.ndarray,
                 options: ScanExecutionOptions, standoff_m: float, rng: np.random.Generator, first_index: int = 0,
                 exclude_first: frozenset[Variant] = frozenset()) -> list[PassRun]:
@@ -474,7 +494,7 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
         n_poses = len(targets)
         runs = deque(_solve_pass(checker, sight, targets, q_now, options, cell.scanner.standoff_m, rng))
         failed_at: dict[int, set[Variant]] = {}
-        apart: set[int] = set()  # first poses of runs whose joined pass touched the cell
+        apart: set[int] = set()  # first poses of runs whose joined pass came under the clearance
         while runs:
             run = runs.popleft()
             if run.q is None:
@@ -532,10 +552,15 @@ def execute_scan(cell: Cell, segments: Sequence[ScanSegment],
             times = seg.time_s[first:last + 1]
             timed, slowdown = _timed_pass(q, times, limits)
             # the spline between the poses is checked too: it may bow towards the cell
-            between = min(checker.clearance(qk)[0] for qk in timed.q[::options.check_every_steps])
-            if len(joined) > 1 and between <= 0:
-                # the joints' way from one variant to the next bows into the cell: stop between them
-                apart.update(r.first for r in joined[1:])
+            checked = timed.q[::options.check_every_steps]
+            clearances = np.array([checker.clearance(qk)[0] for qk in checked])
+            between = float(clearances.min())
+            split = _bowing_join(joined, q, checked[int(np.argmin(clearances))]) \
+                if between < options.clearance_m else None
+            if split is not None or (len(joined) > 1 and between <= 0):
+                # the joints' way from one variant to the next bows towards the cell: stop between
+                # them (all of them where the pass touches the cell away from every join)
+                apart.update([split] if split is not None else [r.first for r in joined[1:]])
                 runs.extendleft(reversed(joined))
                 del issues[reported:]
                 continue

@@ -218,6 +218,21 @@ def test_runs_that_meet_within_a_pose_step_are_one_pass_and_the_others_split_it(
     assert _joinable(runs, head, options, apart={10}) == []  # its joined pass touched the cell before
 
 
+def test_a_pass_coming_under_the_clearance_by_a_join_is_split_there_and_only_there():
+    """Three runs joined into one pass (poses 0-29): where the timed spline comes nearest the cell
+    within JOIN_BOW_POSES of a join, the pass stops before that join; away from every join (or in a
+    pass of one run) splitting would not take the spline off the cell."""
+    from cell.scan.execute import JOIN_BOW_POSES, PassRun, _bowing_join
+
+    joined = [PassRun(a, a + 9, None, Variant()) for a in (0, 10, 20)]
+    q = np.linspace(np.zeros(6), np.ones(6), 30)
+    between = 0.5 * (q[19] + q[20])  # the stretch from the second run into the third
+    assert _bowing_join(joined, q, between) == 20
+    assert _bowing_join(joined, q, q[9]) == 10 and _bowing_join(joined, q, q[10 + JOIN_BOW_POSES]) == 10
+    assert _bowing_join(joined, q, q[10 + JOIN_BOW_POSES + 1]) is None  # mid-run: no join to blame
+    assert _bowing_join(joined[:1], q[:10], q[9]) is None
+
+
 def test_a_run_tilted_to_start_a_pass_hands_over_to_the_plan_where_the_plan_goes_on(monkeypatch):
     """40 poses: a variant tilted by 10 deg reaches them all, the plan only from pose 7 on; the
     tilted run gives way at the first probe after (pose 10), and the plan's run found there is the
