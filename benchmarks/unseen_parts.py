@@ -29,6 +29,9 @@ mesh and weld drawing (mm), ready for `cell scene new --part part.stl --seam sea
 - s_web: a web 45 mm tall bent to an S in plan (one period of a sine, 20 mm either way over 160
   mm) standing on a plate, filleted both sides: two S-shaped seams, each bending both ways, the
   web hiding each from the views on the other side.
+- lateral: a branch pipe of 48 mm (4 mm wall) set on a header pipe of 80 mm lying on the table,
+  leaning 45 deg along it, filleted round its foot: one closed saddle seam whose corner opens
+  from about 45 deg (where the branch leans over the header) to about 135 deg.
 
 docs/experiments.md ("Parts no family makes") has what the ci episode made of them.
 """
@@ -253,9 +256,40 @@ def s_web(plate_mm: float = 8.0, web_mm: float = 8.0, height_mm: float = 45.0, a
     return part, seams
 
 
+def lateral(header_mm: float = 40.0, header_wall_mm: float = 5.0, branch_mm: float = 24.0, branch_wall_mm: float = 4.0,
+            angle_deg: float = 45.0, header_length_mm: float = 220.0, branch_length_mm: float = 110.0
+            ) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
+    """A branch pipe set on a header pipe lying on the table, leaning angle_deg from the vertical
+    along the header, its axis meeting the header's: filleted round its foot."""
+    lean = np.radians(angle_deg)
+    header = trimesh.creation.annulus(r_min=header_mm - header_wall_mm, r_max=header_mm, height=header_length_mm,
+                                      sections=128)
+    header.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0.0, 1.0, 0.0]))
+    header.apply_translation([0.0, 0.0, header_mm])
+    # the branch from the header's axis out, less the header's solid: set on its outer wall
+    branch = trimesh.creation.annulus(r_min=branch_mm - branch_wall_mm, r_max=branch_mm, height=2 * branch_length_mm,
+                                      sections=128)
+    branch.apply_transform(trimesh.transformations.rotation_matrix(lean, [0.0, 1.0, 0.0]))
+    branch.apply_translation([0.0, 0.0, header_mm])
+    solid = trimesh.creation.cylinder(radius=header_mm - 0.01, height=header_length_mm + 10.0, sections=128)
+    solid.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0.0, 1.0, 0.0]))
+    solid.apply_translation([0.0, 0.0, header_mm])
+    branch = trimesh.boolean.difference([branch, solid], engine="manifold")
+    part = _above_table(trimesh.boolean.union([header, branch], engine="manifold"))
+    # the joint line: the branch's outer wall where it meets the header's, p = c + t d + r (cos phi e1
+    # + sin phi e2), t from (t cos(lean) - r cos(phi) sin(lean))^2 + r^2 sin(phi)^2 = R^2
+    d, e1, e2 = (np.array([np.sin(lean), 0.0, np.cos(lean)]), np.array([np.cos(lean), 0.0, -np.sin(lean)]),
+                 np.array([0.0, 1.0, 0.0]))
+    phi = np.linspace(0.0, 2 * np.pi, 181)[:, None]
+    t = (branch_mm * np.cos(phi) * np.sin(lean) + np.sqrt(header_mm**2 - (branch_mm * np.sin(phi))**2)) / np.cos(lean)
+    seam = np.array([0.0, 0.0, header_mm]) + t * d + branch_mm * (np.cos(phi) * e1 + np.sin(phi) * e2)
+    seam[-1] = seam[0]
+    return part, [seam]
+
+
 PARTS = {"tilted_pipe": tilted_pipe, "gusset": gusset, "reducer_column": reducer_column, "square_column": square_column,
          "box_corner": box_corner, "crossed_webs": crossed_webs, "ribbed_panel": ribbed_panel,
-         "mitred_elbow": mitred_elbow, "s_web": s_web}
+         "mitred_elbow": mitred_elbow, "s_web": s_web, "lateral": lateral}
 
 
 def write_part(name: str, out: Path) -> Path:

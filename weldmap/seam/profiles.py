@@ -178,21 +178,36 @@ def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.
     normal, rhs = moments[ends - 1][:, index], moments_z[ends - 1]
     line = np.linalg.solve(normal[:, :2, :2], rhs[:, :2, None])[..., 0]
     parabola = np.linalg.solve(normal, rhs[..., None])[..., 0]
-    curved = (out[ends - 1] - out[0] >= MIN_CURVE_SPAN_M) & (np.arange(len(ends)) > 0)
-    coef = parabola  # ascending powers of u; a line's u ** 2 term is 0
-    coef[~curved, :2], coef[~curved, 2] = line[~curved], 0.0
+    line = np.column_stack([line, np.zeros(len(line))])  # ascending powers of u, as the parabolas
     stretch = np.searchsorted(ends, np.arange(ends[0], len(x)), side="right") - 1
-    fitted = np.einsum("ik,ik->i", coef[stretch], powers[ends[0]:, :3])
-    within = np.abs(z[ends[0]:] - fitted) <= SIDE_BREAK_M
     count = np.bincount(stretch, minlength=len(ends))
-    broken = np.flatnonzero((count > 0) & (2 * np.bincount(stretch, within, minlength=len(ends)) < count))
-    n = int(ends[broken[0]]) if len(broken) else len(x)
-    # a stretch half on the surface still ends where its samples leave the fit for good (SIDE_OFF_RUN)
-    off = (~within).astype(np.int32)
-    if len(off) >= SIDE_OFF_RUN:
-        runs = np.flatnonzero(np.convolve(off, np.ones(SIDE_OFF_RUN, np.int32), "valid") == SIDE_OFF_RUN)
-        if len(runs):
-            n = min(n, int(ends[0] + runs[0]))
+
+    def followed(curved: np.ndarray) -> int:
+        """How many samples the fits follow, parabolas where curved (per fit), lines elsewhere."""
+        coef = np.where(curved[:, None], parabola, line)
+        fitted = np.einsum("ik,ik->i", coef[stretch], powers[ends[0]:, :3])
+        within = np.abs(z[ends[0]:] - fitted) <= SIDE_BREAK_M
+        broken = np.flatnonzero((count > 0) & (2 * np.bincount(stretch, within, minlength=len(ends)) < count))
+        n = int(ends[broken[0]]) if len(broken) else len(x)
+        # a stretch half on the surface still ends where its samples leave the fit for good (SIDE_OFF_RUN)
+        off = (~within).astype(np.int32)
+        if len(off) >= SIDE_OFF_RUN:
+            runs = np.flatnonzero(np.convolve(off, np.ones(SIDE_OFF_RUN, np.int32), "valid") == SIDE_OFF_RUN)
+            if len(runs):
+                n = min(n, int(ends[0] + runs[0]))
+        return n
+
+    grown = np.arange(len(ends)) > 0
+    n = followed((out[ends - 1] - out[0] >= MIN_CURVE_SPAN_M) & grown)
+    if out[n - 1] - out[0] < MIN_CURVE_SPAN_M:
+        # the lines stopped short of a parabola's span: a parent curving tightly across the line
+        # (a branch pipe cut obliquely) leaves a line within a few millimetres, and a line carried
+        # to the bead misses its toe; parabolas from the first stretch on may follow it further (on
+        # a lateral's saddle the refined seam 0.141 mm over 81 % -> 0.087 mm over 86 %; see
+        # docs/experiments.md)
+        n_curved = followed(grown)
+        if out[n_curved - 1] - out[0] >= MIN_CURVE_SPAN_M:
+            n = n_curved
     return _robust_fit(x[:n], z[:n], _degree(x[:n]))
 
 

@@ -307,6 +307,25 @@ def test_a_profile_whose_bead_is_far_lower_than_the_others_is_left_out():
     assert len(refined) == 5 and np.allclose(refined[:, 0], 0.0008, atol=3e-5)
 
 
+def test_a_parent_curving_tightly_beyond_the_bead_is_followed_as_a_curve():
+    """A parent rising steeply from the bead and curving as it goes (the wall of a branch pipe that
+    the line cuts obliquely: a 30 mm arc, its slope 1 at 7 mm from the middle, 0.3 at 20 mm): lines
+    fitted outwards from 7 mm leave it within 8 mm, the span a parabola needs, and a line carried to
+    the bead's toe misses the surface there by a millimetre; the parabola followed from the first
+    stretch on keeps within 0.4 mm of it 2 mm inside the fit."""
+    from weldmap.seam.profiles import MIN_CURVE_SPAN_M, _side_surface
+
+    x = np.linspace(0.0, 0.02, 520)
+
+    def wall(x):
+        return np.sqrt(0.03**2 - (0.028 - x) ** 2) - np.sqrt(0.03**2 - 0.028**2)
+
+    depth = 0.1 - wall(x) + np.random.default_rng(0).normal(0.0, 1e-5, len(x))
+    surface = _side_surface(x, depth, 0.007, 1)
+    assert len(surface) == 3 and 0.02 - 0.007 > MIN_CURVE_SPAN_M  # a parabola
+    assert abs((0.1 - np.polyval(surface, 0.005)) - wall(0.005)) < 0.0004
+
+
 def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
     from weldmap.seam.profiles import drop_off_curve
 
