@@ -48,6 +48,10 @@ class BeadInProfile:
     face. A fillet next to a convex edge looks like a step: a pipe standing on a plate that reaches
     little beyond it, whose fillet covers most of the plate's top, shows the pipe's wall and the
     plate's edge face on either side, parallel and apart as a lap joint's plates (see refine_seam)."""
+    parents_turn_deg: float = 0.0
+    """How far the parent surfaces turn from each other across the bead, in the line's plane (the left
+    one's slope angle less the right one's, at side_m from the middle): about 0 between plates in
+    line, 90 in a right-angled inside corner, negative on a convex edge; 0 on a step."""
 
 
 MIN_CURVE_SPAN_M = 0.008
@@ -436,6 +440,7 @@ def _bead_above(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: floa
     # in the profile, and a centre taken along the line would lean towards the scanner by its
     # height times the tilt
     slopes = (np.polyval(np.polyder(left), -side_m), np.polyval(np.polyder(right), side_m))
+    turn_deg = float(np.degrees(np.arctan(slopes[0]) - np.arctan(slopes[1])))
     directions = [np.array([1.0, slope]) / np.hypot(1.0, slope) for slope in slopes]
     along = directions[0] + directions[1]
     along /= np.linalg.norm(along)
@@ -467,7 +472,8 @@ def _bead_above(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: floa
     if not convex and _hides_a_foot(p, left[-1] if len(left) else lo, right[0] if len(right) else hi,
                                     toes[1] - toes[0], max_gap_ratio):
         return None
-    return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes, np.array([along[0], 0.0, along[1]]))
+    return BeadInProfile(crown, float(np.interp(s_peak, s, height)), toes, np.array([along[0], 0.0, along[1]]),
+                         parents_turn_deg=turn_deg)
 
 
 @dataclass(frozen=True)
@@ -578,7 +584,8 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
                 beads: Sequence[BeadInProfile | None] | None = None, standoff_m: float | None = None) -> np.ndarray:
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
-    (toe to toe) is wider or narrower than the median bead by more than width_tolerance of it
+    (its legs: toe to toe over cos(BeadInProfile.parents_turn_deg / 2)) is wider or narrower than
+    the median bead by more than width_tolerance of it
     (there the line crossed something else, a corner or the table, along with the bead) or
     lower or higher than the median bead by more than height_tolerance of it (the line saw
     only part of the bead; the bead's own crown varies by about 12 %, so 0.2 keeps whole beads
@@ -618,7 +625,12 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     incidence = laser_incidence_deg(crowns, np.array([T[:3, :3] @ b.across_scanner for b, T in beads]),
                                     np.array([T[:3, 2] for _, T in beads]))
     side, lead = incidence.side_deg, incidence.lead_deg
-    widths = np.array([b.toes_x_m[1] - b.toes_x_m[0] for b, _ in beads])
+    # toe to toe, a fillet is the chord between its legs, 2 leg cos(turn / 2) for parents turned by
+    # turn from each other: the legs, what the weld is drawn with, keep along a seam whose corner
+    # opens and closes, the chord does not (a lateral's saddle, its corner opening from 45 to 139
+    # deg, measured 4.5 mm toe to toe where acute and 10.9 mm where open: 0.41 of it, the legs'
+    # chords 0.44), so the widths are compared as legs
+    widths = np.array([(b.toes_x_m[1] - b.toes_x_m[0]) / np.cos(np.radians(b.parents_turn_deg) / 2) for b, _ in beads])
     typical = np.nanmedian(widths) if np.isfinite(widths).any() else np.nan
     heights = np.array([b.height_m for b, _ in beads]) * np.where(np.isfinite(lead), np.cos(np.radians(lead)), 1.0)
     typical_height = float(np.median(heights))

@@ -326,6 +326,29 @@ def test_a_parent_curving_tightly_beyond_the_bead_is_followed_as_a_curve():
     assert abs((0.1 - np.polyval(surface, 0.005)) - wall(0.005)) < 0.0004
 
 
+def _fillet(opening_deg: float, leg_m: float = 0.006, bulge_m: float = 0.0008):
+    """A fillet with legs of leg_m in an inside corner opening opening_deg, seen along its bisector,
+    its face bulging bulge_m over the chord between its toes."""
+    rise = np.radians(90.0 - opening_deg / 2)  # each face's from the line
+    toe_x, toe_z = leg_m * np.cos(rise), leg_m * np.sin(rise)
+
+    def z(x):
+        face = np.where(np.abs(x) < toe_x, toe_z + bulge_m * np.clip(1 - (x / toe_x) ** 2, 0, None), -np.inf)
+        return np.maximum(np.tan(rise) * np.abs(x), face)
+    return z
+
+
+def test_a_fillet_whose_corner_closes_along_the_seam_is_compared_by_its_legs():
+    """A saddle's fillet, its corner opening 140 deg along most of the seam and 45 deg along the rest,
+    the legs 6 mm throughout: toe to toe 10.6 and 4.3 mm, under half the seam's median where the
+    corner is acute; the widths compared as legs, every profile stands."""
+    wide, acute = _tilted_pass(n=36, surface=_fillet(140.0)), _tilted_pass(n=12, start_m=0.02, surface=_fillet(45.0))
+    toes = [find_bead(points).toes_x_m for points, _ in (wide[0], acute[0])]
+    assert toes[1][1] - toes[1][0] < 0.5 * (toes[0][1] - toes[0][0])
+    refined = refine_seam(wide + acute)
+    assert len(refined) == 48 and np.abs(refined[:, 0]).max() < 3e-5
+
+
 def test_bead_points_off_the_seam_are_dropped_and_the_rest_kept():
     from weldmap.seam.profiles import drop_off_curve
 
