@@ -121,7 +121,10 @@ plate's edge, where the line drops to the table, or past a second face turned by
 more, the samples belong to another surface, which would bend the side's fit (a parabola
 through a plate and the table beyond its edge put the bead's middle 1.7 mm off the seam of a
 pipe standing on a plate). A parent curving at 30 mm radius leaves a line fitted over 8 mm
-of it by 0.33 mm over the next stretch, below this."""
+of it by 0.33 mm over the next stretch, below this. Measured square to the fit: a steep parent
+(the wall of a branch pipe that the line cuts obliquely, rising at 1-2 mm a millimetre) leaves a
+fit by its slope's secant more along the line than across it (on a lateral's saddle the refined
+seam 0.107 mm over 90.7 % -> 0.084 mm over 92.6 %; docs/experiments.md)."""
 
 
 SIDE_OFF_RUN = 10
@@ -189,8 +192,10 @@ def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.
     def followed(curved: np.ndarray) -> int:
         """How many samples the fits follow, parabolas where curved (per fit), lines elsewhere."""
         coef = np.where(curved[:, None], parabola, line)
-        fitted = np.einsum("ik,ik->i", coef[stretch], powers[ends[0]:, :3])
-        within = np.abs(z[ends[0]:] - fitted) <= SIDE_BREAK_M
+        c, u_ = coef[stretch], powers[ends[0]:, 1]
+        fitted = np.einsum("ik,ik->i", c, powers[ends[0]:, :3])
+        slope = (c[:, 1] + 2.0 * c[:, 2] * u_) / SIDE_SEED_M  # dz/dx of the fit at the sample
+        within = np.abs(z[ends[0]:] - fitted) <= SIDE_BREAK_M * np.sqrt(1.0 + slope**2)  # square to it
         broken = np.flatnonzero((count > 0) & (2 * np.bincount(stretch, within, minlength=len(ends)) < count))
         n = int(ends[broken[0]]) if len(broken) else len(x)
         # a stretch half on the surface still ends where its samples leave the fit for good (SIDE_OFF_RUN)

@@ -312,7 +312,8 @@ def test_a_parent_curving_tightly_beyond_the_bead_is_followed_as_a_curve():
     the line cuts obliquely: a 30 mm arc, its slope 1 at 7 mm from the middle, 0.3 at 20 mm): lines
     fitted outwards from 7 mm leave it within 8 mm, the span a parabola needs, and a line carried to
     the bead's toe misses the surface there by a millimetre; the parabola followed from the first
-    stretch on keeps within 0.4 mm of it 2 mm inside the fit."""
+    stretch on, its samples judged square to the fit (the wall is steep), keeps within 0.3 mm of it
+    2 mm short of where the fit begins."""
     from weldmap.seam.profiles import MIN_CURVE_SPAN_M, _side_surface
 
     x = np.linspace(0.0, 0.02, 520)
@@ -323,7 +324,7 @@ def test_a_parent_curving_tightly_beyond_the_bead_is_followed_as_a_curve():
     depth = 0.1 - wall(x) + np.random.default_rng(0).normal(0.0, 1e-5, len(x))
     surface = _side_surface(x, depth, 0.007, 1)
     assert len(surface) == 3 and 0.02 - 0.007 > MIN_CURVE_SPAN_M  # a parabola
-    assert abs((0.1 - np.polyval(surface, 0.005)) - wall(0.005)) < 0.0004
+    assert abs((0.1 - np.polyval(surface, 0.005)) - wall(0.005)) < 0.0003
 
 
 def _fillet(opening_deg: float, leg_m: float = 0.006, bulge_m: float = 0.0008):
