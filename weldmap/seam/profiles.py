@@ -192,9 +192,9 @@ def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.
     def followed(curved: np.ndarray) -> int:
         """How many samples the fits follow, parabolas where curved (per fit), lines elsewhere."""
         coef = np.where(curved[:, None], parabola, line)
-        c, u_ = coef[stretch], powers[ends[0]:, 1]
-        fitted = np.einsum("ik,ik->i", c, powers[ends[0]:, :3])
-        slope = (c[:, 1] + 2.0 * c[:, 2] * u_) / SIDE_SEED_M  # dz/dx of the fit at the sample
+        sample_fit, sample_u = coef[stretch], powers[ends[0]:, 1]
+        fitted = np.einsum("ik,ik->i", sample_fit, powers[ends[0]:, :3])
+        slope = (sample_fit[:, 1] + 2.0 * sample_fit[:, 2] * sample_u) / SIDE_SEED_M  # dz/dx of the fit there
         within = np.abs(z[ends[0]:] - fitted) <= SIDE_BREAK_M * np.sqrt(1.0 + slope**2)  # square to it
         broken = np.flatnonzero((count > 0) & (2 * np.bincount(stretch, within, minlength=len(ends)) < count))
         n = int(ends[broken[0]]) if len(broken) else len(x)
@@ -590,14 +590,13 @@ def refine_seam(profiles: list[tuple[np.ndarray, np.ndarray]], width_tolerance: 
     """Refined seam points (K, 3) in the marker frame from (points_scanner (P, 3), T_marker_scanner)
     pairs in scanning order. Profiles without a bead are skipped, and so are those whose bead
     (its legs: toe to toe over cos(BeadInProfile.parents_turn_deg / 2)) is wider or narrower than
-    the median bead by more than width_tolerance of it
-    (there the line crossed something else, a corner or the table, along with the bead) or
-    lower or higher than the median bead by more than height_tolerance of it (the line saw
-    only part of the bead; the bead's own crown varies by about 12 %, so 0.2 keeps whole beads
-    and drops partial ones). A line leading along the seam cuts the bead obliquely and sees it
-    higher by 1 / cos(lead), so the heights are compared as the bead's own: on two tubes' scans
-    those leading 45-55 deg measured 1.25-1.53 times the median, their own heights 0.95-1.07
-    times the median of those.
+    the median bead by more than width_tolerance of it (there the line crossed something else, a
+    corner or the table, along with the bead) or lower or higher than the median bead by more than
+    height_tolerance of it (the line saw only part of the bead; the bead's own crown varies by
+    about 12 %, so 0.2 keeps whole beads and drops partial ones). A line leading along the seam
+    cuts the bead obliquely and sees it higher by 1 / cos(lead), so the heights are compared as the
+    bead's own: on two tubes' scans those leading 45-55 deg measured 1.25-1.53 times the median,
+    their own heights 0.95-1.07 times the median of those.
 
     Left out too are the profiles whose laser leant to one flank more than max_incidence_deg
     from the surface normal (:func:`laser_incidence_deg`): that flank then shades the other and
