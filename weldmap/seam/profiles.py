@@ -183,9 +183,9 @@ def _side_surface(x: np.ndarray, z: np.ndarray, side_m: float, sign: int) -> np.
     ends = np.maximum(np.searchsorted(out, starts, side="right"), 8)  # fit j spans the first ends[j] samples
     index = np.add.outer(np.arange(3), np.arange(3))
     normal, rhs = moments[ends - 1][:, index], moments_z[ends - 1]
-    line = np.linalg.solve(normal[:, :2, :2], rhs[:, :2, None])[..., 0]
-    parabola = np.linalg.solve(normal, rhs[..., None])[..., 0]
-    line = np.column_stack([line, np.zeros(len(line))])  # ascending powers of u, as the parabolas
+    parabola = np.linalg.solve(normal, rhs[..., None])[..., 0]  # ascending powers of u
+    line = np.zeros_like(parabola)  # the same, its u ** 2 term 0
+    line[:, :2] = np.linalg.solve(normal[:, :2, :2], rhs[:, :2, None])[..., 0]
     stretch = np.searchsorted(ends, np.arange(ends[0], len(x)), side="right") - 1
     count = np.bincount(stretch, minlength=len(ends))
 
@@ -237,12 +237,21 @@ depths at the middle: the steep face's line, carried to the middle, passes far f
 when the laser sees the corner from one side."""
 
 
+def _side_slopes(left: np.ndarray, right: np.ndarray, side_m: float) -> tuple[float, float]:
+    """The parents' slopes dz/dx (polynomials z(x)) where they meet the bead's sides, at -+side_m."""
+    return float(np.polyval(np.polyder(left), -side_m)), float(np.polyval(np.polyder(right), side_m))
+
+
+def _turn_deg(slopes: tuple[float, float]) -> float:
+    """How far the parents turn from each other (BeadInProfile.parents_turn_deg) at these slopes."""
+    return float(np.degrees(np.arctan(slopes[0]) - np.arctan(slopes[1])))
+
+
 def _forms_step(left: np.ndarray, right: np.ndarray, side_m: float) -> bool:
     """Whether the two sides' surfaces (polynomials z(x)) form a step (see MIN_STEP_M)."""
     if abs(np.polyval(left, 0.0) - np.polyval(right, 0.0)) <= MIN_STEP_M:
         return False
-    slopes = np.polyval(np.polyder(left), -side_m), np.polyval(np.polyder(right), side_m)
-    return abs(np.degrees(np.arctan(slopes[0]) - np.arctan(slopes[1]))) <= MAX_STEP_TURN_DEG
+    return abs(_turn_deg(_side_slopes(left, right, side_m))) <= MAX_STEP_TURN_DEG
 
 
 EDGE_STRIP_M = 0.0001
@@ -355,12 +364,11 @@ MIN_CONVEX_TURN_DEG = 20.0
 weld's plates, a pipe's wall either side of its bead, run within a few degrees."""
 
 
-def _meet_convex(left: np.ndarray, right: np.ndarray, side_m: float) -> bool:
-    """Whether the parents (polynomials z(x), z the depth) meet in a convex edge, an outside corner:
-    turned MIN_CONVEX_TURN_DEG or more from each other, and each one carried past the middle passes
-    nearer the scanner than the other's surface."""
-    slopes = np.polyval(np.polyder(left), -side_m), np.polyval(np.polyder(right), side_m)
-    if abs(np.degrees(np.arctan(slopes[0]) - np.arctan(slopes[1]))) < MIN_CONVEX_TURN_DEG:
+def _meet_convex(left: np.ndarray, right: np.ndarray, side_m: float, turn_deg: float) -> bool:
+    """Whether the parents (polynomials z(x), z the depth, turned turn_deg from each other) meet in a
+    convex edge, an outside corner: turned MIN_CONVEX_TURN_DEG or more from each other, and each one
+    carried past the middle passes nearer the scanner than the other's surface."""
+    if abs(turn_deg) < MIN_CONVEX_TURN_DEG:
         return False
     return bool(np.polyval(right, -side_m) < np.polyval(left, -side_m)
                 and np.polyval(left, side_m) < np.polyval(right, side_m))
@@ -435,7 +443,9 @@ def _bead_above(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: floa
     x, z = p[:, 0], p[:, 2]
     above_left, above_right = _height_above(left, x, z), _height_above(right, x, z)
     wedge = np.minimum(above_left, above_right)  # above both parents
-    convex = _meet_convex(left, right, side_m)
+    slopes = _side_slopes(left, right, side_m)
+    turn_deg = _turn_deg(slopes)
+    convex = _meet_convex(left, right, side_m, turn_deg)
     height = np.maximum(above_left, above_right) if convex else wedge
     middle = np.abs(x) < side_m
     if not middle.any() or height[middle].max() < min_height_m:
@@ -444,8 +454,6 @@ def _bead_above(p: np.ndarray, left: np.ndarray, right: np.ndarray, side_m: floa
     # line: seen at an angle (the scanner tilted about the seam) the bead's cross-section is turned
     # in the profile, and a centre taken along the line would lean towards the scanner by its
     # height times the tilt
-    slopes = (np.polyval(np.polyder(left), -side_m), np.polyval(np.polyder(right), side_m))
-    turn_deg = float(np.degrees(np.arctan(slopes[0]) - np.arctan(slopes[1])))
     directions = [np.array([1.0, slope]) / np.hypot(1.0, slope) for slope in slopes]
     along = directions[0] + directions[1]
     along /= np.linalg.norm(along)
